@@ -1,0 +1,1 @@
+"""Diagram builders (``Make*``), scenarios and the command-line entry point."""

@@ -1,0 +1,1 @@
+"""LeafSystems of the air-hockey world and agents: one system per module."""

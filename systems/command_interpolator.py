@@ -1,0 +1,154 @@
+"""CommandInterpolator: turns one robot's 50 Hz ``[q_des; dq_des]`` command into 1 kHz set-points."""
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+
+def hermite_basis(steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """Cubic Hermite basis sampled at s = j / steps, j = 0..steps.
+
+    Returns (B, dB), each (steps + 1, 4), such that for a window of duration T
+    ``q = B @ [q0, T v0, q1, T v1]`` and ``dq = dB @ [q0, T v0, q1, T v1] / T``.
+    """
+    s = np.arange(steps + 1, dtype=float) / steps
+    s2, s3 = s * s, s * s * s
+    B = np.stack([2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2], axis=1)
+    dB = np.stack([6 * s2 - 6 * s, 3 * s2 - 4 * s + 1, -6 * s2 + 6 * s, 3 * s2 - 2 * s], axis=1)
+    return B, dB
+
+
+def apply_safety_limiter(q_table, v_table, q_prev, q_min, q_max, v_max, k, dt):
+    """Clips set-points sample by sample so that no joint can run into its limits (SPEC section 4).
+
+    For each sample the velocity set-point is clipped to [v_lo, v_hi] with
+    ``v_lo = clip(-k (q_prev - q_min), -v_max, v_max)`` and ``v_hi = clip(-k (q_prev - q_max), ...)``,
+    where q_prev is the previous (limited) position set-point, and the position step from q_prev is
+    bounded by the same velocities times dt. The position set-point therefore approaches a limit
+    geometrically and never crosses it. Samples 1..N are limited; sample 0 is the window's start and
+    is set to q_prev. Returns new (q_table, v_table); the inputs are not modified.
+    """
+    q_out = np.empty_like(q_table)
+    v_out = np.empty_like(v_table)
+    q_out[0] = q_prev
+    v_out[0] = v_table[0]
+    for j in range(1, q_table.shape[0]):
+        v_lo = np.clip(-k * (q_prev - q_min), -v_max, v_max)
+        v_hi = np.clip(-k * (q_prev - q_max), -v_max, v_max)
+        q_prev = np.clip(q_table[j], q_prev + dt * v_lo, q_prev + dt * v_hi)
+        q_out[j] = q_prev
+        v_out[j] = np.clip(v_table[j], v_lo, v_hi)
+    return q_out, v_out
+
+
+class CommandInterpolator(LeafSystem):
+    """Cubic interpolation from the previous command to the new one, then the joint safety limiter.
+
+    Every control period it reads ``command = [q_des; dq_des]`` (the position and velocity the agent
+    wants at the end of the period) and computes the whole table of set-points for the coming period
+    at once: a cubic Hermite segment from the *previous command* (not the measured state), sampled at
+    every physics step, passed through the safety limiter. Nothing here runs at 1 kHz: the
+    JointTracking system plays the table back.
+
+    The output ``setpoints`` is ``[t_start, q_0..q_N, v_0..v_N]`` (flattened, sample-major), where
+    sample j is the set-point at ``t_start + j * dt``. Sample N of one window equals sample 0 of the
+    next, so a physics step at a window boundary sees the same set-point whichever table it reads.
+
+    A command with NaN or inf entries raises ValueError naming the robot.
+
+    .. pydrake_system::
+
+        name: CommandInterpolator
+        input_ports:
+        - command
+        output_ports:
+        - setpoints
+    """
+
+    def __init__(self, *, name: str, q_min, q_max, v_max, q_initial, control_period: float,
+                 time_step: float, limiter_gain: float = 20.0):
+        super().__init__()
+        self.set_name(name)
+        self._n = n = len(q_initial)
+        self._steps = int(round(control_period / time_step))
+        self._T = control_period
+        self._dt = time_step
+        self._q_min = np.asarray(q_min, float)
+        self._q_max = np.asarray(q_max, float)
+        self._v_max = np.asarray(v_max, float)
+        self._k = limiter_gain
+        B, dB = hermite_basis(self._steps)
+        # One product gives both tables: [B; dB / T] @ [q0, T v0, q1, T v1].
+        self._basis = np.vstack([B, dB / control_period])
+        self._coeff_scale = np.array([1.0, control_period, 1.0, control_period])[:, None]
+        self._max_step = time_step * self._v_max
+        # A window whose samples all stay this far inside the limits is never touched by the limiter.
+        self._safe_margin = self._v_max / self._k
+        rows = self._steps + 1
+        self._table_size = 1 + 2 * rows * n
+
+        self._command_port = self.DeclareVectorInputPort("command", 2 * n)
+        # State: [previous command (2n); last limited position set-point (n); set-point table].
+        self._prev_slice = slice(0, 2 * n)
+        self._last_slice = slice(2 * n, 3 * n)
+        self._table_slice = slice(3 * n, 3 * n + self._table_size)
+        initial = self.initial_state(np.asarray(q_initial, float), 0.0)
+        self._state_size = len(initial)
+        self._state_index = self.DeclareDiscreteState(initial)
+        self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
+        self.DeclareVectorOutputPort(
+            "setpoints", self._table_size, self._CalcSetpoints,
+            prerequisites_of_calc={self.xd_ticket()})
+
+    @property
+    def num_joints(self) -> int:
+        return self._n
+
+    @property
+    def steps(self) -> int:
+        return self._steps
+
+    def initial_state(self, q: np.ndarray, t: float) -> np.ndarray:
+        """State vector for a robot holding still at ``q`` from time ``t``."""
+        n, rows = self._n, self._steps + 1
+        table = np.concatenate([[t], np.tile(q, rows), np.zeros(rows * n)])
+        return np.concatenate([q, np.zeros(n), q, table])
+
+    def SetHoldingState(self, context, q, t: float) -> None:
+        """Makes the robot hold ``q`` from time ``t`` (used at resets)."""
+        context.SetDiscreteState(self._state_index, self.initial_state(np.asarray(q, float), t))
+
+    def unpack_table(self, setpoints: np.ndarray):
+        """Splits a ``setpoints`` vector into (t_start, q_table, v_table)."""
+        rows, n = self._steps + 1, self._n
+        q = setpoints[1:1 + rows * n].reshape(rows, n)
+        v = setpoints[1 + rows * n:].reshape(rows, n)
+        return setpoints[0], q, v
+
+    def _Update(self, context, discrete_state):
+        command = self._command_port.Eval(context)
+        if not np.isfinite(command).all():
+            raise ValueError(f"{self.get_name()}: command has non-finite entries: {command}")
+        n, T, rows = self._n, self._T, self._steps + 1
+        x = context.get_discrete_state(self._state_index).get_value()
+        # coeffs = [q0, T v0, q1, T v1] with (q0, v0) the previous command.
+        coeffs = np.concatenate([x[:2 * n], command]).reshape(4, n) * self._coeff_scale
+        table = self._basis @ coeffs  # rows of q samples, then rows of v samples
+        q_table, v_table = table[:rows], table[rows:]
+        q_last = x[self._last_slice]
+        q_table[0] = q_last
+        lo, hi = self._q_min + self._safe_margin, self._q_max - self._safe_margin
+        if not ((np.abs(v_table) <= self._v_max).all() and (q_table >= lo).all()
+                and (q_table <= hi).all()
+                and (np.abs(q_table[1:] - q_table[:-1]) <= self._max_step).all()):
+            q_table, v_table = apply_safety_limiter(
+                q_table, v_table, q_last, self._q_min, self._q_max, self._v_max, self._k, self._dt)
+            table = np.concatenate([q_table, v_table])
+        new = np.empty(self._state_size)
+        new[:2 * n] = command
+        new[self._last_slice] = q_table[-1]
+        new[3 * n] = context.get_time()
+        new[3 * n + 1:] = table.ravel()
+        discrete_state.set_value(self._state_index, new)
+
+    def _CalcSetpoints(self, context, output: BasicVector):
+        output.SetFromVector(context.get_discrete_state(self._state_index).get_value()[self._table_slice])

@@ -1,0 +1,293 @@
+"""PuckImpacts: the analytic impact law of the puck against the rims, the goal posts and the mallets."""
+
+import dataclasses
+import math
+
+import numpy as np
+from pydrake.common.value import AbstractValue, Value
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialVelocity
+from pydrake.systems.framework import BasicVector, InputPortIndex, LeafSystem
+
+
+@dataclasses.dataclass(frozen=True)
+class TableGeometry:
+    """Rim and goal geometry in the table frame T, with the puck's radius (all in metres)."""
+
+    half_length: float = 0.974
+    half_width: float = 0.519
+    goal_half_width: float = 0.125
+    puck_radius: float = 0.03165
+
+    @property
+    def posts(self) -> np.ndarray:
+        """The four ends of the short rims at the goal mouths, shape (4, 2)."""
+        L, G = self.half_length, self.goal_half_width
+        return np.array([[L, G], [L, -G], [-L, G], [-L, -G]])
+
+
+@dataclasses.dataclass(frozen=True)
+class ImpactLaw:
+    """Restitution and friction of the puck's impacts (defaults: SPEC section 2)."""
+
+    rim_restitution: float = 0.77
+    rim_tangential_ratio: float = 0.85
+    rim_spin_ratio: float = 0.3
+    mallet_restitution: float = 0.45
+
+
+@dataclasses.dataclass(frozen=True)
+class MalletSpec:
+    """One robot's mallet: where it sits on the plant and how it hits."""
+
+    body_index: int  # plant BodyIndex of the body carrying the ee frame
+    p_BE: np.ndarray  # ee frame origin in that body's frame
+    radius: float
+    friction: float
+
+
+class PuckImpacts(LeafSystem):
+    """Resolves puck impacts as velocity jumps, applied through the plant's generalized forces.
+
+    The puck is a body of the plant on a planar (x, y, yaw) joint; the plant has no contact geometry.
+    Before each physics step this system predicts, from the current state, whether the puck will
+    touch a rim, a goal post or a mallet during the step. If it will, it computes the post-impact
+    velocity from the impact law and outputs the generalized force that makes the plant's next
+    velocity exactly that value (the plant treats the joint damping implicitly, and the force
+    accounts for it). The impact is thus resolved at the start of the step in which it occurs: up to
+    one physics step early, and the puck never penetrates a rim or a mallet, at any speed for which it
+    moves less than its radius per step (32 m/s at 1 ms).
+
+    Laws (n: contact normal into the puck, t = z x n):
+
+    - rims and posts: ``v_n' = -e_rim v_n``, ``v_t' = ratio v_t``; the puck then spins in the rolling
+      sense with ``omega' r = spin_ratio v_t``;
+    - mallets (infinitely heavy, moving with the ee velocity): the relative normal velocity is
+      reversed and scaled by ``e_mallet``; a Coulomb friction impulse (coefficient per mallet, limited
+      by mu times the normal impulse) acts on the contact point's relative tangential velocity,
+      coupling the puck's spin.
+
+    Contact gating: every control period this system also checks whether any contact is possible
+    before the next one (the puck moves at most |v| T; a mallet at most |v_m| T + a_max T^2 / 2). If
+    none is, its ``gate`` output selects a zero force in the world's PortSwitch, and this system is
+    not called at 1 kHz. Gating changes nothing in the trajectory (tested bit for bit).
+
+    It also counts, once per control period, the rim bounces and mallet hits of the last period.
+
+    .. pydrake_system::
+
+        name: PuckImpacts
+        input_ports:
+        - puck_state
+        - body_poses
+        - body_spatial_velocities
+        output_ports:
+        - generalized_force
+        - gate
+        - contact_counts
+    """
+
+    MALLET_ACCEL_BOUND = 200.0  # [m/s^2] bound on ee acceleration used by the gate (conservative)
+    GATE_MARGIN = 0.005  # [m]
+
+    def __init__(self, *, table: TableGeometry, law: ImpactLaw, mallets: list[MalletSpec],
+                 puck_mass: float, puck_inertia: float, linear_damping: float, yaw_damping: float,
+                 puck_velocity_start: int, num_plant_velocities: int, time_step: float,
+                 control_period: float, gate_contacts: bool = True):
+        super().__init__()
+        self.set_name("puck_impacts")
+        self._table = table
+        self._law = law
+        self._mallets = list(mallets)
+        self._m = puck_mass
+        self._I = puck_inertia
+        self._b = linear_damping
+        self._b_yaw = yaw_damping
+        self._v0 = puck_velocity_start
+        self._nv = num_plant_velocities
+        self._dt = time_step
+        self._T = control_period
+        self._gate_contacts = gate_contacts
+        self._posts = table.posts
+
+        self._puck_port = self.DeclareVectorInputPort("puck_state", 6)
+        self._poses_port = self.DeclareAbstractInputPort(
+            "body_poses", Value[list[RigidTransform]]([]))
+        self._velocities_port = self.DeclareAbstractInputPort(
+            "body_spatial_velocities", Value[list[SpatialVelocity]]([]))
+
+        # Discrete state: [gate (1: active, 0: idle); mallet near flags (n_mallets);
+        #                  previous puck state (6); rim bounces; mallet hits].
+        nm = len(self._mallets)
+        self._gate_index = self.DeclareDiscreteState(np.ones(1 + nm))
+        self._memory_index = self.DeclareDiscreteState(np.zeros(6))
+        self._counts_index = self.DeclareDiscreteState(np.zeros(2))
+        self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._UpdatePeriod)
+
+        self.DeclareVectorOutputPort("generalized_force", num_plant_velocities, self._CalcForce)
+        self.DeclareAbstractOutputPort(
+            "gate", lambda: AbstractValue.Make(InputPortIndex(0)), self._CalcGate,
+            prerequisites_of_calc={self.discrete_state_ticket(self._gate_index)})
+        self.DeclareVectorOutputPort(
+            "contact_counts", 2, self._CalcCounts,
+            prerequisites_of_calc={self.discrete_state_ticket(self._counts_index)})
+        # Port indices of the world's PortSwitch that the gate selects between.
+        self.idle_switch_input = InputPortIndex(0)
+        self.active_switch_input = InputPortIndex(1)
+
+    # ---------------------------------------------------------------- state helpers
+
+    def ResetMemory(self, context, puck_state) -> None:
+        """Records ``puck_state`` as the start of the current control period (after a reset)."""
+        context.SetDiscreteState(self._memory_index, np.asarray(puck_state, float))
+        context.SetDiscreteState(self._gate_index, np.ones(1 + len(self._mallets)))
+
+    # ---------------------------------------------------------------- the law
+
+    def _mallet_states(self, context, which):
+        poses = self._poses_port.Eval(context)
+        velocities = self._velocities_port.Eval(context)
+        out = []
+        for i in which:
+            spec = self._mallets[i]
+            X = poses[spec.body_index]
+            p = X.multiply(spec.p_BE)
+            v = velocities[spec.body_index].Shift(p - X.translation()).translational()
+            out.append((spec, p[:2], v[:2]))
+        return out
+
+    def resolve(self, puck_state: np.ndarray, mallets) -> tuple[np.ndarray, float, bool]:
+        """Post-impact (v_xy, omega) for the coming step, and whether any impact occurred.
+
+        ``mallets`` is a list of (MalletSpec, p_xy, v_xy). Pure function of its arguments.
+        """
+        dt, r = self._dt, self._table.puck_radius
+        p = puck_state[0:2]
+        v = puck_state[3:5].copy()
+        w = puck_state[5]
+        decay = self._m / (self._m + dt * self._b)  # one implicit damping step
+        hit = False
+
+        e_m = self._law.mallet_restitution
+        for spec, p_m, v_m in mallets:
+            d = p - p_m
+            dist = math.hypot(d[0], d[1])
+            if dist < 1e-12:
+                continue
+            n = d / dist
+            t = np.array([-n[1], n[0]])
+            gap = dist - r - spec.radius
+            # Relative velocity of the puck's contact point w.r.t. the mallet surface.
+            u = v - r * w * t - v_m
+            u_n = float(u @ n)
+            if u_n >= 0 or gap + dt * (decay * float(v @ n) - float(v_m @ n)) >= 0:
+                continue
+            hit = True
+            J_n = -self._m * (1 + e_m) * u_n
+            u_t = float(u @ t)
+            J_t = -u_t / (1 / self._m + r * r / self._I)
+            J_t = max(-spec.friction * J_n, min(spec.friction * J_n, J_t))
+            v = v + (J_n * n + J_t * t) / self._m
+            w = w - r * J_t / self._I
+            if gap < 0:  # already overlapping: make sure the next step separates the bodies
+                rel_n = float((v - v_m) @ n)
+                if gap + dt * rel_n < 0:
+                    v = v + (-gap / dt - rel_n) * n
+
+        L, W, G = self._table.half_length, self._table.half_width, self._table.goal_half_width
+        e, ratio, spin = self._law.rim_restitution, self._law.rim_tangential_ratio, self._law.rim_spin_ratio
+        # Rims: (inward normal, gap). The short rims exist only outside the goal mouths, and only for
+        # a puck still on the table: one that has crossed the goal line is in the goal.
+        contacts = [((0.0, -1.0), W - p[1] - r), ((0.0, 1.0), p[1] + W - r)]
+        if abs(p[1]) >= G and abs(p[0]) <= L:
+            contacts += [((-1.0, 0.0), L - p[0] - r), ((1.0, 0.0), p[0] + L - r)]
+        for post in self._posts:
+            d = p - post
+            dist = math.hypot(d[0], d[1])
+            if 1e-12 < dist < r + 0.05:
+                contacts.append(((d[0] / dist, d[1] / dist), dist - r))
+        for (nx, ny), gap in contacts:
+            v_n = v[0] * nx + v[1] * ny
+            if v_n >= 0 or gap + dt * decay * v_n >= 0:
+                continue
+            hit = True
+            v_t = v[1] * nx - v[0] * ny  # t = z x n = (-ny, nx)
+            v_n_new = -e * v_n
+            if gap < 0 and gap + dt * v_n_new < 0:
+                v_n_new = -gap / dt
+            v_t_new = ratio * v_t
+            v = np.array([v_n_new * nx - v_t_new * ny, v_n_new * ny + v_t_new * nx])
+            w = spin * v_t / r
+        return v, w, hit
+
+    def _CalcForce(self, context, output: BasicVector):
+        x = self._puck_port.Eval(context)
+        flags = context.get_discrete_state(self._gate_index).get_value()
+        near = [i for i in range(len(self._mallets)) if flags[1 + i] > 0.5]
+        mallets = self._mallet_states(context, near) if near else []
+        v_new, w_new, hit = self.resolve(x, mallets)
+        force = np.zeros(self._nv)
+        if hit:
+            dt = self._dt
+            force[self._v0:self._v0 + 2] = ((self._m + dt * self._b) * v_new - self._m * x[3:5]) / dt
+            force[self._v0 + 2] = ((self._I + dt * self._b_yaw) * w_new - self._I * x[5]) / dt
+        output.SetFromVector(force)
+
+    # ---------------------------------------------------------------- 50 Hz work
+
+    def contact_possible(self, puck_state, mallets) -> tuple[bool, list[bool]]:
+        """Whether the puck can touch a rim, a post or each mallet within one control period."""
+        T, r = self._T, self._table.puck_radius
+        p = puck_state[0:2]
+        reach = math.hypot(puck_state[3], puck_state[4]) * T + self.GATE_MARGIN
+        L, W, G = self._table.half_length, self._table.half_width, self._table.goal_half_width
+        rim = (W - abs(p[1]) - r < reach) or (L - abs(p[0]) - r < reach)
+        rim = rim or bool(np.min(np.hypot(*(self._posts - p).T)) - r < reach)
+        near = []
+        for spec, p_m, v_m in mallets:
+            mallet_reach = math.hypot(v_m[0], v_m[1]) * T + 0.5 * self.MALLET_ACCEL_BOUND * T * T
+            gap = math.hypot(p[0] - p_m[0], p[1] - p_m[1]) - r - spec.radius
+            near.append(gap < reach + mallet_reach)
+        return rim or any(near), near
+
+    def _UpdatePeriod(self, context, discrete_state):
+        x = self._puck_port.Eval(context)
+        all_mallets = self._mallet_states(context, range(len(self._mallets)))
+        active, near = self.contact_possible(x, all_mallets)
+        if not self._gate_contacts:
+            active, near = True, [True] * len(near)
+        discrete_state.set_value(self._gate_index, np.array([float(active)] + [float(f) for f in near]))
+
+        # Count the impacts of the period that just ended: any velocity change beyond free damping.
+        prev = context.get_discrete_state(self._memory_index).get_value()
+        steps = int(round(self._T / self._dt))
+        decay = (self._m / (self._m + self._dt * self._b)) ** steps
+        counts = context.get_discrete_state(self._counts_index).get_value().copy()
+        if np.linalg.norm(x[3:5] - decay * prev[3:5]) > 1e-6:
+            near_rim = self.rim_reversed(prev, x)
+            if near_rim:
+                counts[0] += near_rim
+            else:
+                counts[1] += 1
+        discrete_state.set_value(self._counts_index, counts)
+        discrete_state.set_value(self._memory_index, np.asarray(x, float))
+
+    def rim_reversed(self, before, after) -> int:
+        """How many rims the puck bounced off between two control ticks (normal velocity reversed)."""
+        r = self._table.puck_radius
+        L, W = self._table.half_length, self._table.half_width
+        reach = 0.05 + (math.hypot(before[3], before[4]) + math.hypot(after[3], after[4])) * self._T
+        n = 0
+        for axis, limit in ((0, L), (1, W)):
+            for sign in (1.0, -1.0):
+                close = limit - sign * after[axis] - r < reach
+                if close and sign * before[3 + axis] > 0 and sign * after[3 + axis] < 0:
+                    n += 1
+        return n
+
+    def _CalcGate(self, context, output):
+        active = context.get_discrete_state(self._gate_index).get_value()[0] > 0.5
+        output.set_value(self.active_switch_input if active else self.idle_switch_input)
+
+    def _CalcCounts(self, context, output: BasicVector):
+        output.SetFromVector(context.get_discrete_state(self._counts_index).get_value())

@@ -40,6 +40,14 @@ class RobotSpec:
         return len(self.joint_names)
 
 
+# Tracking gains. SPEC section 4 gives reference gains (iiwa Kp [1500, 1500, 1200, 1200, 1000, 1000,
+# 500], Kd [60, 80, 60, 30, 10, 1, 0.5]; planar Kp [960, 480, 240], Kd [60, 20, 4]) and lets the
+# gains be ours if tracking is at least as good. We keep the reference Kp on the iiwa and double it
+# on the planar arm, whose torque limits allow it (end-of-motion error 6 mm -> 3 mm). With our inertias the
+# reference Kd leaves the iiwa wrist almost undamped (damping ratio 0.04 on joint 6), so Kd is
+# 1.6 sqrt(Kp M_ii) (damping ratio 0.8 at q_home), capped at tau_max / (1.2 v_max): the D term is
+# implicit joint damping (stable at 1 ms) outside the torque clip, and a larger Kd would keep a
+# torque-limited joint from reaching its velocity limit. tests/test_tracking.py measures the result.
 _IIWA_VEL = np.array([1.4835, 1.4835, 1.7453, 1.3090, 2.2689, 2.3562, 2.3562])
 
 ROBOT_SPECS: dict[str, RobotSpec] = {
@@ -51,7 +59,7 @@ ROBOT_SPECS: dict[str, RobotSpec] = {
         ee_frame="iiwa_ee",
         q_home=np.array([0.0, -0.19607, 0.0, -1.84364, 0.0, 0.97042, 0.0]),
         kp=np.array([1500.0, 1500.0, 1200.0, 1200.0, 1000.0, 1000.0, 500.0]),
-        kd=np.array([60.0, 80.0, 60.0, 30.0, 10.0, 1.0, 0.5]),
+        kd=np.array([56.0, 102.0, 56.0, 64.0, 18.0, 14.0, 1.6]),
         acceleration_limits=10.0 * _IIWA_VEL,
         ee_height=0.1645,
         mallet_radius=0.04815,
@@ -65,8 +73,8 @@ ROBOT_SPECS: dict[str, RobotSpec] = {
         joint_names=("planar_joint_1", "planar_joint_2", "planar_joint_3"),
         ee_frame="planar_ee",
         q_home=np.array([-1.15570723, 1.30024401, 1.44280414]),
-        kp=np.array([960.0, 480.0, 240.0]),
-        kd=np.array([60.0, 20.0, 4.0]),
+        kp=2.0 * np.array([960.0, 480.0, 240.0]),
+        kd=np.array([53.0, 26.0, 10.0]),
         acceleration_limits=np.array([2 * np.pi, 2 * np.pi, 8 * np.pi / 3]),
         ee_height=0.1,
         mallet_radius=0.04815,

@@ -43,6 +43,9 @@ from ..systems.robot_frame import RobotFrame
 from .robots import IIWA_MALLET_WELD_PITCH, MODELS_DIR, RobotSpec, robot_spec
 from .scenario import RobotConfig, Scenario
 
+# A mallet strikes the puck only while its ee is at most this far above the desired ee height (the
+# evaluator's ee height tolerance, 0.02 m, plus a margin); a lifted arm carries it over the puck.
+MALLET_STRIKE_TOLERANCE = 0.03
 VELOCITY_EMA_GAIN = 0.274  # dq_obs <- 0.274 dq + 0.726 dq_obs at every physics step (SPEC section 4)
 
 
@@ -299,7 +302,8 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
             body_index=int(ee_frame.body().index()),
             p_BE=ee_frame.GetFixedPoseInBodyFrame().translation(),
             radius=spec.mallet_radius,
-            friction=config.mallet_friction if config.mallet_friction is not None else spec.mallet_friction))
+            friction=config.mallet_friction if config.mallet_friction is not None else spec.mallet_friction,
+            max_strike_height=frame.point_to_table([0, 0, spec.ee_height + MALLET_STRIKE_TOLERANCE])[2]))
         robots[config.side] = RobotHandles(
             side=config.side, spec=spec, config=config, frame=frame, model_instance=instance,
             q_indices=q_indices, v_indices=v_indices, q_min=q_min, q_max=q_max, v_max=v_max,

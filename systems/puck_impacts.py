@@ -44,6 +44,9 @@ class MalletSpec:
     p_BE: np.ndarray  # ee frame origin in that body's frame
     radius: float
     friction: float
+    # The mallet strikes only while its ee is at most this high in T (desired height + tolerance);
+    # an arm lifted higher carries the mallet over the puck.
+    max_strike_height: float = np.inf
 
 
 class PuckImpacts(LeafSystem):
@@ -62,7 +65,8 @@ class PuckImpacts(LeafSystem):
 
     - rims and posts: ``v_n' = -e_rim v_n``, ``v_t' = ratio v_t``; the puck then spins in the rolling
       sense with ``omega' r = spin_ratio v_t``;
-    - mallets (infinitely heavy, moving with the ee velocity): the relative normal velocity is
+    - mallets (infinitely heavy, moving with the ee velocity, striking while the ee is no higher than
+      ``MalletSpec.max_strike_height``): the relative normal velocity is
       reversed and scaled by ``e_mallet``; a Coulomb friction impulse (coefficient per mallet, limited
       by mu times the normal impulse) acts on the contact point's relative tangential velocity,
       coupling the puck's spin.
@@ -116,11 +120,11 @@ class PuckImpacts(LeafSystem):
         self._velocities_port = self.DeclareAbstractInputPort(
             "body_spatial_velocities", Value[list[SpatialVelocity]]([]))
 
-        # Discrete state: [gate (1: active, 0: idle); mallet near flags (n_mallets);
-        #                  previous puck state (6); rim bounces; mallet hits].
+        # Discrete state groups: gate [active; mallet near flags], memory [puck state at the last
+        # tick; its time], counts [rim bounces; mallet hits].
         nm = len(self._mallets)
         self._gate_index = self.DeclareDiscreteState(np.ones(1 + nm))
-        self._memory_index = self.DeclareDiscreteState(np.zeros(6))
+        self._memory_index = self.DeclareDiscreteState(np.zeros(7))  # puck state and its time
         self._counts_index = self.DeclareDiscreteState(np.zeros(2))
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._UpdatePeriod)
 
@@ -139,12 +143,15 @@ class PuckImpacts(LeafSystem):
 
     def ResetMemory(self, context, puck_state) -> None:
         """Records ``puck_state`` as the start of the current control period (after a reset)."""
-        context.SetDiscreteState(self._memory_index, np.asarray(puck_state, float))
+        context.SetDiscreteState(
+            self._memory_index, np.concatenate([np.asarray(puck_state, float), [context.get_time()]]))
         context.SetDiscreteState(self._gate_index, np.ones(1 + len(self._mallets)))
 
     # ---------------------------------------------------------------- the law
 
-    def _mallet_states(self, context, which):
+    def _mallet_states(self, context, which, striking_only: bool):
+        """(MalletSpec, p_xy, v_xy) of the mallets in ``which``; with ``striking_only``, only those
+        low enough to strike the puck."""
         poses = self._poses_port.Eval(context)
         velocities = self._velocities_port.Eval(context)
         out = []
@@ -152,6 +159,8 @@ class PuckImpacts(LeafSystem):
             spec = self._mallets[i]
             X = poses[spec.body_index]
             p = X.multiply(spec.p_BE)
+            if striking_only and p[2] > spec.max_strike_height:
+                continue
             v = velocities[spec.body_index].Shift(p - X.translation()).translational()
             out.append((spec, p[:2], v[:2]))
         return out
@@ -224,7 +233,7 @@ class PuckImpacts(LeafSystem):
         x = self._puck_port.Eval(context)
         flags = context.get_discrete_state(self._gate_index).get_value()
         near = [i for i in range(len(self._mallets)) if flags[1 + i] > 0.5]
-        mallets = self._mallet_states(context, near) if near else []
+        mallets = self._mallet_states(context, near, striking_only=True) if near else []
         v_new, w_new, hit = self.resolve(x, mallets)
         force = np.zeros(self._nv)
         if hit:
@@ -252,15 +261,17 @@ class PuckImpacts(LeafSystem):
 
     def _UpdatePeriod(self, context, discrete_state):
         x = self._puck_port.Eval(context)
-        all_mallets = self._mallet_states(context, range(len(self._mallets)))
+        # Every mallet, high or low: a lifted mallet may come down before the next tick.
+        all_mallets = self._mallet_states(context, range(len(self._mallets)), striking_only=False)
         active, near = self.contact_possible(x, all_mallets)
         if not self._gate_contacts:
             active, near = True, [True] * len(near)
         discrete_state.set_value(self._gate_index, np.array([float(active)] + [float(f) for f in near]))
 
         # Count the impacts of the period that just ended: any velocity change beyond free damping.
-        prev = context.get_discrete_state(self._memory_index).get_value()
-        steps = int(round(self._T / self._dt))
+        memory = context.get_discrete_state(self._memory_index).get_value()
+        prev = memory[:6]
+        steps = int(round((context.get_time() - memory[6]) / self._dt))
         decay = (self._m / (self._m + self._dt * self._b)) ** steps
         counts = context.get_discrete_state(self._counts_index).get_value().copy()
         if np.linalg.norm(x[3:5] - decay * prev[3:5]) > 1e-6:
@@ -270,7 +281,7 @@ class PuckImpacts(LeafSystem):
             else:
                 counts[1] += 1
         discrete_state.set_value(self._counts_index, counts)
-        discrete_state.set_value(self._memory_index, np.asarray(x, float))
+        discrete_state.set_value(self._memory_index, np.concatenate([x, [context.get_time()]]))
 
     def rim_reversed(self, before, after) -> int:
         """How many rims the puck bounced off between two control ticks (normal velocity reversed)."""

@@ -1,0 +1,120 @@
+"""Shared helpers: worlds built from shipped scenarios, 1 ms stepping, and ee-path commands."""
+
+import numpy as np
+import pytest
+
+from airhockey.diagrams.scenario import load_scenario
+from airhockey.diagrams.world import MakeWorld, WorldSimulation
+
+
+def make_sim(name: str = "planar", overrides: str | None = None, seed: int = 0) -> WorldSimulation:
+    return WorldSimulation(MakeWorld(load_scenario(name, overrides)), seed=seed)
+
+
+def place_puck(sim: WorldSimulation, x, y, vx=0.0, vy=0.0, yaw_rate=0.0) -> None:
+    """Puts the puck at (x, y) in T with the given velocity, at the current time."""
+    sim.world.SetPuckState(sim.context, [x, y, 0.0, vx, vy, yaw_rate])
+
+
+def advance_ms(sim: WorldSimulation, n: int = 1) -> None:
+    """Advances n physics steps, to an exact multiple of the step (no drift from adding floats)."""
+    dt = sim.world.scenario.time_step
+    sim.simulator.AdvanceTo((round(sim.time / dt) + n) * dt)
+
+
+def step_control(sim: WorldSimulation, commands: dict | None = None) -> None:
+    """Applies commands and advances exactly one control period (no referee resets)."""
+    for side, command in (commands or {}).items():
+        sim.world.SetCommand(sim.context, side, command)
+    advance_ms(sim, sim.world.scenario.steps_per_control)
+
+
+def record_puck_ms(sim: WorldSimulation, duration: float) -> tuple[np.ndarray, np.ndarray]:
+    """Advances ``duration`` seconds in 1 ms steps; returns times and puck states (after each ms).
+
+    The referee's resets are not applied while recording (it is the raw diagram).
+    """
+    n = int(round(duration / sim.world.scenario.time_step))
+    times, states = [], []
+    for _ in range(n):
+        advance_ms(sim)
+        times.append(sim.time)
+        states.append(sim.world.puck_state(sim.context))
+    return np.array(times), np.array(states)
+
+
+class EeKinematics:
+    """Forward kinematics and Jacobians of one robot's ee point on a private plant context."""
+
+    def __init__(self, world, side: str):
+        self.world = world
+        self.robot = world.robot(side)
+        self.plant = world.plant
+        self.context = self.plant.CreateDefaultContext()
+        self.frame = self.plant.GetFrameByName(self.robot.spec.ee_frame, self.robot.model_instance)
+
+    def set_q(self, q):
+        self.plant.SetPositions(self.context, self.robot.model_instance, q)
+
+    def position_R(self, q) -> np.ndarray:
+        self.set_q(q)
+        p_T = self.frame.CalcPoseInWorld(self.context).translation()
+        return self.robot.frame.point_to_robot(p_T)
+
+    def jacobian_R(self, q) -> np.ndarray:
+        """d(ee xyz in R)/dq, shape (3, n)."""
+        self.set_q(q)
+        J = self.plant.CalcJacobianTranslationalVelocity(
+            self.context, _JV, self.frame, np.zeros(3), self.plant.world_frame(), self.plant.world_frame())
+        J = J[:, self.robot.v_indices].copy()
+        J[:2] *= self.robot.frame.sign
+        return J
+
+
+from pydrake.multibody.tree import JacobianWrtVariable  # noqa: E402
+
+_JV = JacobianWrtVariable.kV
+
+
+def ee_line_commands(world, side: str, start_R, velocity_R, ramp: float, duration: float):
+    """Joint commands [q; dq] at each control tick moving the ee in a straight line in (x, y).
+
+    The ee accelerates linearly from rest at ``start_R`` to ``velocity_R`` over ``ramp`` seconds,
+    then keeps that velocity until ``duration``, at the robot's desired ee height. Joint positions
+    come from Gauss-Newton steps with a null-space pull toward home (for redundant arms).
+    """
+    kin = EeKinematics(world, side)
+    robot = kin.robot
+    T = world.control_period
+    vel = np.asarray(velocity_R, float)
+    start = np.asarray(start_R, float)
+
+    def path(t):
+        if t < ramp:
+            return start + 0.5 * vel * t * t / ramp, vel * t / ramp
+        return start + vel * (0.5 * ramp + (t - ramp)), vel
+
+    rows = slice(0, 2) if robot.num_joints < 7 else slice(0, 3)  # the planar arm's height is fixed
+    q = robot.q_home.copy()
+    commands = []
+    for k in range(1, int(round(duration / T)) + 1):
+        p_des, v_des = path(k * T)
+        p_des = np.append(p_des, robot.spec.ee_height)[rows]
+        v_des = np.append(v_des, 0.0)[rows]
+        for _ in range(30):
+            err = p_des - kin.position_R(q)[rows]
+            J = kin.jacobian_R(q)[rows]
+            Jp = J.T @ np.linalg.inv(J @ J.T + 1e-10 * np.eye(J.shape[0]))
+            null = np.eye(robot.num_joints) - Jp @ J
+            q = q + Jp @ err + 0.05 * null @ (robot.q_home - q)
+            if np.linalg.norm(err) < 1e-10:
+                break
+        J = kin.jacobian_R(q)[rows]
+        Jp = J.T @ np.linalg.inv(J @ J.T + 1e-10 * np.eye(J.shape[0]))
+        commands.append(np.concatenate([q, Jp @ v_des]))
+    return commands
+
+
+@pytest.fixture
+def planar_sim():
+    return make_sim("planar")

@@ -20,23 +20,27 @@ def hermite_basis(steps: int) -> tuple[np.ndarray, np.ndarray]:
 def apply_safety_limiter(q_table, v_table, q_prev, q_min, q_max, v_max, k, dt):
     """Clips set-points sample by sample so that no joint can run into its limits (SPEC section 4).
 
-    For each sample the velocity set-point is clipped to [v_lo, v_hi] with
-    ``v_lo = clip(-k (q_prev - q_min), -v_max, v_max)`` and ``v_hi = clip(-k (q_prev - q_max), ...)``,
-    where q_prev is the previous (limited) position set-point, and the position step from q_prev is
-    bounded by the same velocities times dt. The position set-point therefore approaches a limit
-    geometrically and never crosses it. Samples 1..N are limited; sample 0 is the window's start and
-    is set to q_prev. Returns new (q_table, v_table); the inputs are not modified.
+    At a position set-point q the admissible velocities are [v_lo, v_hi] with
+    ``v_lo = clip(-k (q - q_min), -v_max, v_max)`` and ``v_hi = clip(-k (q - q_max), -v_max, v_max)``.
+    Each sample's velocity set-point is clipped to the range at its own position set-point, and each
+    position step is bounded by dt times the range at the previous (limited) position. The position
+    set-point therefore approaches a limit geometrically (factor 1 - k dt per step) and never
+    crosses it. Sample 0, the window's start, is ``q_prev``. Returns new (q_table, v_table).
     """
+
+    def bounds(q):
+        return np.clip(-k * (q - q_min), -v_max, v_max), np.clip(-k * (q - q_max), -v_max, v_max)
+
     q_out = np.empty_like(q_table)
     v_out = np.empty_like(v_table)
-    q_out[0] = q_prev
-    v_out[0] = v_table[0]
-    for j in range(1, q_table.shape[0]):
-        v_lo = np.clip(-k * (q_prev - q_min), -v_max, v_max)
-        v_hi = np.clip(-k * (q_prev - q_max), -v_max, v_max)
-        q_prev = np.clip(q_table[j], q_prev + dt * v_lo, q_prev + dt * v_hi)
-        q_out[j] = q_prev
-        v_out[j] = np.clip(v_table[j], v_lo, v_hi)
+    q = np.asarray(q_prev, float)
+    lo, hi = bounds(q)
+    for j in range(q_table.shape[0]):
+        if j > 0:
+            q = np.clip(q_table[j], q + dt * lo, q + dt * hi)
+            lo, hi = bounds(q)
+        q_out[j] = q
+        v_out[j] = np.clip(v_table[j], lo, hi)
     return q_out, v_out
 
 

@@ -1,0 +1,71 @@
+"""The command line a user runs: simulate, graph, bench (short runs)."""
+
+import json
+import shutil
+
+import pytest
+
+from airhockey.diagrams.cli import main
+
+
+@pytest.mark.slow
+def test_simulate_writes_replay_and_summary(tmp_path):
+    html, summary = tmp_path / "replay.html", tmp_path / "summary.json"
+    assert main(["simulate", "--scenario", "iiwa_vs_iiwa", "--duration", "3", "--seed", "2",
+                 "--html", str(html), "--summary", str(summary)]) == 0
+    data = json.loads(summary.read_text())
+    for key in ("goals", "bounces", "final_state", "real_time_factor", "events", "score"):
+        assert key in data
+    assert data["control_steps"] == 150 and data["duration_s"] == pytest.approx(3.0)
+    assert set(data["final_state"]["robots"]) == {"home", "away"}
+    assert data["bounces"]["rim"] + data["bounces"]["mallet"] >= 1
+    text = html.read_text()
+    # Self-contained: the meshcat viewer is inlined, nothing is fetched from a server.
+    assert text.lstrip().lower().startswith("<!doctype html") or text.lstrip().startswith("<html")
+    assert "<script src=\"http" not in text and len(text) > 100_000
+
+
+def test_simulate_is_reproducible(tmp_path):
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    for path in (a, b):
+        assert main(["simulate", "--scenario", "planar", "--duration", "2", "--seed", "4",
+                     "--summary", str(path)]) == 0
+    da, db = json.loads(a.read_text()), json.loads(b.read_text())
+    assert da["final_state"] == db["final_state"] and da["events"] == db["events"]
+
+
+@pytest.mark.skipif(shutil.which("dot") is None, reason="graphviz's dot is installed by `make setup`")
+def test_graph_renders_svg(tmp_path):
+    out = tmp_path / "graph.svg"
+    assert main(["graph", "--scenario", "iiwa_vs_iiwa", "--out", str(out)]) == 0
+    svg = out.read_text()
+    assert "<svg" in svg
+    for name in ("home_command_interpolator", "joint_tracking", "puck_impacts", "referee", "plant"):
+        assert name in svg
+
+
+def test_graph_writes_dot_source(tmp_path):
+    out = tmp_path / "graph.dot"
+    assert main(["graph", "--scenario", "planar", "--out", str(out)]) == 0
+    assert out.read_text().startswith("digraph")
+
+
+def test_bench_reports_the_documented_keys(tmp_path, capsys):
+    out = tmp_path / "bench.json"
+    assert main(["bench", "--scenarios", "planar", "iiwa", "--steps", "40", "--repeats", "2",
+                 "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    for name in ("planar", "iiwa"):
+        entry = data["scenarios"][name]
+        assert entry["control_steps_per_s"] > 0
+        assert entry["real_time_factor"] == pytest.approx(entry["control_steps_per_s"] * 0.02)
+    assert "steps/s (median)" in capsys.readouterr().out
+
+
+def test_help_lists_the_subcommands(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--help"])
+    assert exit_info.value.code == 0
+    text = capsys.readouterr().out
+    for command in ("simulate", "graph", "bench"):
+        assert command in text

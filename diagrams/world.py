@@ -102,6 +102,11 @@ class World:
         self.visualizer = visualizer
         self.control_period = scenario.control_period
         self._puck_joint = plant.GetJointByName("puck_planar", puck_instance)
+        if diagram is not None:  # port handles, looked up once
+            self._command_ports = {s: diagram.GetInputPort(f"{s}_command") for s in robots}
+            self._observation_ports = {s: diagram.GetOutputPort(f"{s}_observation") for s in robots}
+            self._state_ports = {s: diagram.GetOutputPort(f"{s}_state") for s in robots}
+            self._puck_port = diagram.GetOutputPort("puck_state")
 
     @property
     def sides(self) -> list[str]:
@@ -172,16 +177,20 @@ class World:
                 f"got {command.shape}")
         if not np.all(np.isfinite(command)):
             raise ValueError(f"{side} command has non-finite entries: {command}")
-        self.diagram.GetInputPort(f"{side}_command").FixValue(context, command)
+        self._command_ports[side].FixValue(context, command)
 
     def observation(self, context: Context, side: str) -> np.ndarray:
-        return self.diagram.GetOutputPort(f"{side}_observation").Eval(context).copy()
+        """The challenge-layout observation of the robot on ``side`` (its own frame)."""
+        self.robot(side)
+        return self._observation_ports[side].Eval(context)
 
     def robot_state(self, context: Context, side: str) -> np.ndarray:
-        return self.diagram.GetOutputPort(f"{side}_state").Eval(context).copy()
+        self.robot(side)
+        return self._state_ports[side].Eval(context)
 
     def puck_state(self, context: Context) -> np.ndarray:
-        return self.diagram.GetOutputPort("puck_state").Eval(context).copy()
+        """``[x, y, yaw, x_dot, y_dot, yaw_rate]`` in the table frame T."""
+        return self._puck_port.Eval(context)
 
     def referee_status(self, context: Context) -> dict:
         return self.referee.status(self.referee.GetMyContextFromRoot(context))

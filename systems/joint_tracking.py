@@ -58,8 +58,9 @@ class JointTracking(LeafSystem):
                 iq[j].extend(offset + 1 + j * n + np.arange(n))
                 iv[j].extend(offset + 1 + (rows + j) * n + np.arange(n))
             offset += 1 + 2 * rows * n
-        self._iq = [np.array(i) for i in iq]
-        self._iv = [np.array(i) for i in iv]
+        # One gather per step: sample j's q set-points for all robots, then its v set-points.
+        self._iqv = [np.array(q + v) for q, v in zip(iq, iv)]
+        self._num = len(iq[0])
         self._q = _as_slice(np.concatenate([r["q_indices"] for r in robots]))
         self._act = _as_slice(np.concatenate([r["actuator_indices"] for r in robots]))
         self._kp = np.concatenate([r["kp"] for r in robots]).astype(float)
@@ -76,7 +77,8 @@ class JointTracking(LeafSystem):
         j = int((context.get_time() - table[0]) * self._inv_dt + 0.5)
         if j > self._steps:
             j = self._steps
-        u = self._kp * (table[self._iq[j]] - x[self._q]) + self._kd * table[self._iv[j]]
+        sp = table[self._iqv[j]]
+        u = self._kp * (sp[:self._num] - x[self._q]) + self._kd * sp[self._num:]
         np.maximum(u, -self._tau_max, out=u)
         np.minimum(u, self._tau_max, out=u)
         output.get_mutable_value()[self._act] = u

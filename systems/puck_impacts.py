@@ -92,6 +92,7 @@ class PuckImpacts(LeafSystem):
     """
 
     MALLET_ACCEL_BOUND = 200.0  # [m/s^2] bound on ee acceleration used by the gate (conservative)
+    MALLET_SPEED_BOUND = 5.0  # [m/s] bound on ee speed, to skip reading mallet velocities when far
     GATE_MARGIN = 0.005  # [m]
 
     def __init__(self, *, table: TableGeometry, law: ImpactLaw, mallets: list[MalletSpec],
@@ -245,25 +246,34 @@ class PuckImpacts(LeafSystem):
     # ---------------------------------------------------------------- 50 Hz work
 
     def contact_possible(self, puck_state, mallets) -> tuple[bool, list[bool]]:
-        """Whether the puck can touch a rim, a post or each mallet within one control period."""
+        """Whether the puck can touch a rim, a post or each mallet within one control period.
+
+        ``mallets`` is a list of (MalletSpec, p_xy, v_xy); ``v_xy`` may be None, in which case the
+        mallet is assumed to move at up to MALLET_SPEED_BOUND.
+        """
         T, r = self._T, self._table.puck_radius
-        p = puck_state[0:2]
-        reach = math.hypot(puck_state[3], puck_state[4]) * T + self.GATE_MARGIN
-        L, W, G = self._table.half_length, self._table.half_width, self._table.goal_half_width
-        rim = (W - abs(p[1]) - r < reach) or (L - abs(p[0]) - r < reach)
-        rim = rim or bool(np.min(np.hypot(*(self._posts - p).T)) - r < reach)
+        x, y, _, vx, vy, _ = puck_state.tolist()
+        reach = math.hypot(vx, vy) * T + self.GATE_MARGIN
+        # The posts lie on the short rims' line, so the short-rim test covers them too.
+        rim = (self._table.half_width - abs(y) - r < reach) or (self._table.half_length - abs(x) - r < reach)
         near = []
         for spec, p_m, v_m in mallets:
-            mallet_reach = math.hypot(v_m[0], v_m[1]) * T + 0.5 * self.MALLET_ACCEL_BOUND * T * T
-            gap = math.hypot(p[0] - p_m[0], p[1] - p_m[1]) - r - spec.radius
+            speed = self.MALLET_SPEED_BOUND if v_m is None else math.hypot(v_m[0], v_m[1])
+            mallet_reach = speed * T + 0.5 * self.MALLET_ACCEL_BOUND * T * T
+            gap = math.hypot(x - p_m[0], y - p_m[1]) - r - spec.radius
             near.append(gap < reach + mallet_reach)
         return rim or any(near), near
 
     def _UpdatePeriod(self, context, discrete_state):
         x = self._puck_port.Eval(context)
-        # Every mallet, high or low: a lifted mallet may come down before the next tick.
-        all_mallets = self._mallet_states(context, range(len(self._mallets)), striking_only=False)
-        active, near = self.contact_possible(x, all_mallets)
+        # Every mallet, high or low: a lifted mallet may come down before the next tick. Positions
+        # first; velocities (a second port read) only when a mallet might be in reach.
+        poses = self._poses_port.Eval(context)
+        mallets = [(spec, poses[spec.body_index].multiply(spec.p_BE)[:2], None) for spec in self._mallets]
+        active, near = self.contact_possible(x, mallets)
+        if any(near):
+            mallets = self._mallet_states(context, range(len(self._mallets)), striking_only=False)
+            active, near = self.contact_possible(x, mallets)
         if not self._gate_contacts:
             active, near = True, [True] * len(near)
         discrete_state.set_value(self._gate_index, np.array([float(active)] + [float(f) for f in near]))
@@ -273,14 +283,14 @@ class PuckImpacts(LeafSystem):
         prev = memory[:6]
         steps = int(round((context.get_time() - memory[6]) / self._dt))
         decay = (self._m / (self._m + self._dt * self._b)) ** steps
-        counts = context.get_discrete_state(self._counts_index).get_value().copy()
-        if np.linalg.norm(x[3:5] - decay * prev[3:5]) > 1e-6:
-            near_rim = self.rim_reversed(prev, x)
-            if near_rim:
-                counts[0] += near_rim
+        if math.hypot(*(x[3:5] - decay * prev[3:5])) > 1e-6:
+            counts = context.get_discrete_state(self._counts_index).get_value().copy()
+            rims = self.rim_reversed(prev, x)
+            if rims:
+                counts[0] += rims
             else:
                 counts[1] += 1
-        discrete_state.set_value(self._counts_index, counts)
+            discrete_state.set_value(self._counts_index, counts)
         discrete_state.set_value(self._memory_index, np.concatenate([x, [context.get_time()]]))
 
     def rim_reversed(self, before, after) -> int:

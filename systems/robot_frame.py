@@ -65,13 +65,9 @@ class RobotFrame:
 
     def puck_to_robot(self, puck_T) -> np.ndarray:
         """Puck state [x, y, yaw, vx, vy, yaw_rate] in T, expressed in R (yaw wrapped to [-pi, pi])."""
-        s = np.asarray(puck_T, float)
-        out = np.empty(6)
-        out[0:2] = self.point_to_robot(s[0:2])
-        out[2] = wrap_angle(s[2] - self.yaw)
-        out[3:5] = self.sign * s[3:5]
-        out[5] = s[5]
-        return out
+        x, y, yaw, vx, vy, w = (float(v) for v in puck_T)
+        k = self.sign
+        return np.array([k * x + BASE_X, k * y, wrap_angle(yaw - self.yaw), k * vx, k * vy, w])
 
 
 def wrap_angle(a: float) -> float:

@@ -52,6 +52,10 @@ def RunSimulation(scenario: Scenario, *, duration: float, seed: int, html: Path 
     if html is not None:
         from pydrake.geometry import Meshcat
         meshcat = Meshcat()
+        # Look at the table from above the home side's right corner.
+        meshcat.SetCameraPose([-1.6, -1.9, 1.6], [0.0, 0.0, 0.0])
+        meshcat.SetProperty("/Grid", "visible", False)
+        meshcat.SetProperty("/Axes", "visible", False)
     world = MakeWorld(scenario, meshcat=meshcat)
     sim = WorldSimulation(world, seed=seed)
     agents = {side: HoldHomeAgent(robot.hold_home_command) for side, robot in world.robots.items()}

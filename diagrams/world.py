@@ -37,7 +37,8 @@ from pydrake.systems.primitives import ConstantVectorSource, LinearSystem, Multi
 from ..systems.challenge_observation import ChallengeObservation
 from ..systems.command_interpolator import CommandInterpolator
 from ..systems.joint_tracking import JointTracking
-from ..systems.puck_impacts import ImpactLaw, MalletSpec, PuckImpacts, TableGeometry
+from ..systems.puck_impacts import ImpactLaw, MalletSpec, PuckImpacts
+from ..systems.table_geometry import TableGeometry
 from ..systems.referee import Referee, RefereeRules
 from ..systems.robot_frame import RobotFrame
 from .robots import IIWA_MALLET_WELD_PITCH, MODELS_DIR, RobotSpec, robot_spec
@@ -334,8 +335,9 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
 
     puck_body = plant.GetBodyByName("puck", puck)
     t = scenario.table
+    table = TableGeometry(t.length / 2, t.width / 2, t.goal_width / 2, t.puck_radius)
     impacts = builder.AddSystem(PuckImpacts(
-        table=TableGeometry(t.length / 2, t.width / 2, t.goal_width / 2, t.puck_radius),
+        table=table,
         law=ImpactLaw(scenario.puck.rim_restitution, scenario.puck.rim_tangential_ratio,
                       scenario.puck.rim_spin_ratio, scenario.puck.mallet_restitution),
         mallets=mallets,
@@ -371,8 +373,7 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
     r = scenario.referee
     referee = builder.AddSystem(Referee(
         RefereeRules(
-            half_length=t.length / 2, half_width=t.width / 2, goal_half_width=t.goal_width / 2,
-            puck_radius=t.puck_radius, fault_time=r.fault_time, neutral_zone=r.neutral_zone,
+            table=table, fault_time=r.fault_time, neutral_zone=r.neutral_zone,
             stall_speed=r.stall_speed, faults_per_point=r.faults_per_point,
             serve_x=tuple(r.serve_x), serve_y=r.serve_y, serve_speed=tuple(r.serve_speed),
             first_serve=r.first_serve, end_episode_on_goal=r.end_episode_on_goal),

@@ -6,6 +6,8 @@ import enum
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
+from .table_geometry import TableGeometry
+
 
 class RefereeEvent(enum.IntEnum):
     """What the referee called at its last decision (the ``last_event`` field of its status)."""
@@ -37,10 +39,7 @@ S = {name: i for i, name in enumerate(STATUS_FIELDS)}
 class RefereeRules:
     """Numbers of the rules; defaults from SPEC sections 2 and 8."""
 
-    half_length: float = 0.974
-    half_width: float = 0.519
-    goal_half_width: float = 0.125
-    puck_radius: float = 0.03165
+    table: TableGeometry = TableGeometry()
     fault_time: float = 15.0
     neutral_zone: float = 0.15
     stall_speed: float = 0.025
@@ -162,7 +161,7 @@ class Referee(LeafSystem):
         """Applies the rules to one control tick: updates ``status`` in place, returns the call."""
         r = self._rules
         x, y, vx = puck[0], puck[1], puck[3]
-        L, W, G = r.half_length, r.half_width, r.goal_half_width
+        L, W, G = r.table.half_length, r.table.half_width, r.table.goal_half_width
         event = RefereeEvent.NONE
         serve_side = 0.0
         if abs(x) > L and abs(y) <= G:

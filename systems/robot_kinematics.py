@@ -1,0 +1,78 @@
+"""RobotKinematics: forward kinematics and Jacobians of one robot, in its own robot frame R."""
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable
+
+from ..diagrams.robots import IIWA_MALLET_WELD_PITCH, robot_spec
+
+# Points whose height the link constraint watches (SPEC section 6): elbow and wrist of the iiwa.
+IIWA_LINK_BODIES = ("iiwa_link_4", "iiwa_link_7")
+
+
+class RobotKinematics:
+    """A robot-only MultibodyPlant with its base at the origin, so that every result is in R.
+
+    Agents and evaluators use it for the ee and link positions from (possibly noisy) joint angles,
+    without touching the world's plant. It keeps one scratch Context, overwritten by every call: it
+    holds no state, but one instance must not be shared between threads.
+    """
+
+    def __init__(self, kind: str):
+        self.spec = spec = robot_spec(kind)
+        self.plant = plant = MultibodyPlant(0.0)
+        (instance,) = Parser(plant).AddModels(str(spec.model_file))
+        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(spec.base_link, instance))
+        if spec.mallet_model_file is not None:
+            (mallet,) = Parser(plant, "tool").AddModels(str(spec.mallet_model_file))
+            plant.WeldFrames(plant.GetFrameByName(spec.ee_frame, instance),
+                             plant.GetFrameByName("mallet", mallet),
+                             RigidTransform(RotationMatrix.MakeYRotation(IIWA_MALLET_WELD_PITCH)))
+        plant.Finalize()
+        self.instance = instance
+        self._context = plant.CreateDefaultContext()
+        self._ee = plant.GetFrameByName(spec.ee_frame, instance)
+        self._links = [plant.GetBodyByName(b, instance).body_frame() for b in IIWA_LINK_BODIES] \
+            if kind == "iiwa" else []
+        self._world = plant.world_frame()
+        joints = [plant.GetJointByName(n, instance) for n in spec.joint_names]
+        self.q_min = np.array([j.position_lower_limits()[0] for j in joints])
+        self.q_max = np.array([j.position_upper_limits()[0] for j in joints])
+        self.v_max = np.array([j.velocity_upper_limits()[0] for j in joints])
+        self.n = spec.num_joints
+
+    @property
+    def num_links(self) -> int:
+        return len(self._links)
+
+    def _set(self, q) -> None:
+        q = np.asarray(q, float)
+        if q.shape != (self.n,):
+            raise ValueError(f"expected {self.n} joint positions, got shape {q.shape}")
+        self.plant.SetPositions(self._context, q)
+
+    def ee_position(self, q) -> np.ndarray:
+        """ee (universal joint centre, or the planar arm's mallet centre) in R."""
+        self._set(q)
+        return self._ee.CalcPoseInWorld(self._context).translation().copy()
+
+    def ee_jacobian(self, q) -> np.ndarray:
+        """d(ee position)/dq, shape (3, n)."""
+        self._set(q)
+        return self.plant.CalcJacobianTranslationalVelocity(
+            self._context, JacobianWrtVariable.kQDot, self._ee, np.zeros(3), self._world, self._world)
+
+    def link_heights(self, q) -> np.ndarray:
+        """z of the watched link origins (iiwa: elbow, wrist) in R; empty for the planar arm."""
+        self._set(q)
+        return np.array([f.CalcPoseInWorld(self._context).translation()[2] for f in self._links])
+
+    def link_height_jacobians(self, q) -> np.ndarray:
+        """d(link heights)/dq, shape (num_links, n)."""
+        self._set(q)
+        rows = [self.plant.CalcJacobianTranslationalVelocity(
+            self._context, JacobianWrtVariable.kQDot, f, np.zeros(3), self._world, self._world)[2]
+            for f in self._links]
+        return np.array(rows).reshape(len(self._links), self.n)

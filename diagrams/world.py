@@ -151,6 +151,23 @@ class World:
         self.plant.SetPositionsAndVelocities(plant_context, self.puck_instance, puck_state)
         self.puck_impacts.ResetMemory(self.puck_impacts.GetMyMutableContextFromRoot(context), puck_state)
 
+    def SetPuckPhysics(self, context: Context, **values) -> None:
+        """Changes the impact law and the puck's damping in ``context`` (e.g. per-episode mismatch).
+
+        Keys: ``rim_restitution``, ``rim_tangential_ratio``, ``rim_spin_ratio``,
+        ``mallet_restitution``, ``linear_damping``, ``yaw_damping``. The damping goes to both the
+        plant's puck joint and the impact law, which must agree.
+        """
+        impacts_context = self.puck_impacts.GetMyMutableContextFromRoot(context)
+        self.puck_impacts.SetParameters(impacts_context, **values)
+        params = self.puck_impacts.GetParameters(impacts_context)
+        plant_context = self.plant.GetMyMutableContextFromRoot(context)
+        self._puck_joint.SetDampingVector(
+            plant_context, [params["linear_damping"], params["linear_damping"], params["yaw_damping"]])
+
+    def puck_physics(self, context: Context) -> dict:
+        return self.puck_impacts.GetParameters(self.puck_impacts.GetMyContextFromRoot(context))
+
     def SetRobotState(self, context: Context, side: str, q, v=None) -> None:
         """Sets a robot's joints and makes it hold ``q``: plant state, interpolator and EMA."""
         robot = self.robot(side)

@@ -88,12 +88,9 @@ class PuckImpacts(LeafSystem):
         super().__init__()
         self.set_name("puck_impacts")
         self._table = table
-        self._law = law
         self._mallets = list(mallets)
         self._m = puck_mass
         self._I = puck_inertia
-        self._b = linear_damping
-        self._b_yaw = yaw_damping
         self._v0 = puck_velocity_start
         self._nv = num_plant_velocities
         self._dt = time_step
@@ -101,6 +98,11 @@ class PuckImpacts(LeafSystem):
         self._gate_contacts = gate_contacts
         self._posts = table.posts
 
+        # The law and the puck's damping are parameters (changed per episode by model mismatch); the
+        # damping must equal the plant's puck joint damping, which World.SetPuckPhysics keeps in sync.
+        self._params_index = self.DeclareNumericParameter(BasicVector(np.array([
+            law.rim_restitution, law.rim_tangential_ratio, law.rim_spin_ratio,
+            law.mallet_restitution, linear_damping, yaw_damping])))
         self._puck_port = self.DeclareVectorInputPort("puck_state", 6)
         self._poses_port = self.DeclareAbstractInputPort(
             "body_poses", Value[list[RigidTransform]]([]))
@@ -152,19 +154,39 @@ class PuckImpacts(LeafSystem):
             out.append((spec, p[:2], v[:2]))
         return out
 
-    def resolve(self, puck_state: np.ndarray, mallets) -> tuple[np.ndarray, float, bool]:
+    PARAMETERS = ("rim_restitution", "rim_tangential_ratio", "rim_spin_ratio", "mallet_restitution",
+                  "linear_damping", "yaw_damping")
+
+    def GetParameters(self, context) -> dict:
+        values = context.get_numeric_parameter(self._params_index).get_value()
+        return dict(zip(self.PARAMETERS, (float(v) for v in values)))
+
+    def SetParameters(self, context, **values) -> None:
+        """Sets some of PARAMETERS in ``context``; unknown names and bad values raise ValueError."""
+        current = self.GetParameters(context)
+        for name, value in values.items():
+            if name not in current:
+                raise ValueError(f"unknown puck physics parameter {name!r}; known: {list(self.PARAMETERS)}")
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
+            current[name] = float(value)
+        context.get_mutable_numeric_parameter(self._params_index).SetFromVector(
+            np.array([current[n] for n in self.PARAMETERS]))
+
+    def resolve(self, puck_state: np.ndarray, mallets, params) -> tuple[np.ndarray, float, bool]:
         """Post-impact (v_xy, omega) for the coming step, and whether any impact occurred.
 
-        ``mallets`` is a list of (MalletSpec, p_xy, v_xy). Pure function of its arguments.
+        ``mallets`` is a list of (MalletSpec, p_xy, v_xy); ``params`` the parameter vector in the
+        order of PARAMETERS. Pure function of its arguments.
         """
         dt, r = self._dt, self._table.puck_radius
         p = puck_state[0:2]
         v = puck_state[3:5].copy()
         w = puck_state[5]
-        decay = self._m / (self._m + dt * self._b)  # one implicit damping step
+        e, ratio, spin, e_m, b, _ = params
+        decay = self._m / (self._m + dt * b)  # one implicit damping step
         hit = False
 
-        e_m = self._law.mallet_restitution
         for spec, p_m, v_m in mallets:
             d = p - p_m
             dist = math.hypot(d[0], d[1])
@@ -191,7 +213,6 @@ class PuckImpacts(LeafSystem):
                     v = v + (-gap / dt - rel_n) * n
 
         L, W, G = self._table.half_length, self._table.half_width, self._table.goal_half_width
-        e, ratio, spin = self._law.rim_restitution, self._law.rim_tangential_ratio, self._law.rim_spin_ratio
         # Rims: (inward normal, gap). The short rims exist only outside the goal mouths, and only for
         # a puck still on the table: one that has crossed the goal line is in the goal.
         contacts = [((0.0, -1.0), W - p[1] - r), ((0.0, 1.0), p[1] + W - r)]
@@ -221,12 +242,13 @@ class PuckImpacts(LeafSystem):
         flags = context.get_discrete_state(self._gate_index).get_value()
         near = [i for i in range(len(self._mallets)) if flags[1 + i] > 0.5]
         mallets = self._mallet_states(context, near, striking_only=True) if near else []
-        v_new, w_new, hit = self.resolve(x, mallets)
+        params = context.get_numeric_parameter(self._params_index).get_value()
+        v_new, w_new, hit = self.resolve(x, mallets, params)
         force = np.zeros(self._nv)
         if hit:
-            dt = self._dt
-            force[self._v0:self._v0 + 2] = ((self._m + dt * self._b) * v_new - self._m * x[3:5]) / dt
-            force[self._v0 + 2] = ((self._I + dt * self._b_yaw) * w_new - self._I * x[5]) / dt
+            dt, b, b_yaw = self._dt, params[4], params[5]
+            force[self._v0:self._v0 + 2] = ((self._m + dt * b) * v_new - self._m * x[3:5]) / dt
+            force[self._v0 + 2] = ((self._I + dt * b_yaw) * w_new - self._I * x[5]) / dt
         output.SetFromVector(force)
 
     # ---------------------------------------------------------------- 50 Hz work
@@ -268,7 +290,8 @@ class PuckImpacts(LeafSystem):
         memory = context.get_discrete_state(self._memory_index).get_value()
         prev = memory[:6]
         steps = int(round((context.get_time() - memory[6]) / self._dt))
-        decay = (self._m / (self._m + self._dt * self._b)) ** steps
+        b = context.get_numeric_parameter(self._params_index).GetAtIndex(4)
+        decay = (self._m / (self._m + self._dt * b)) ** steps
         if math.hypot(*(x[3:5] - decay * prev[3:5])) > 1e-6:
             counts = context.get_discrete_state(self._counts_index).get_value().copy()
             rims = self.rim_reversed(prev, x)

@@ -83,3 +83,19 @@ def test_free_slide_decays_exponentially(sim):
     assert np.max(np.abs(ratio - 1)) < 0.01
     spin = states[:, 5] / (2.0 * np.exp(-0.4 * (times - t0)))
     assert np.max(np.abs(spin - 1)) < 0.01
+
+
+def test_puck_physics_can_change_per_episode_in_the_context():
+    sim = make_sim("planar")
+    sim.world.SetPuckPhysics(sim.context, rim_restitution=0.65, linear_damping=0.0075)
+    place_puck(sim, 0.0, 0.0, vy=1.0)
+    t0 = sim.time
+    times, states = record_puck_ms(sim, 0.8)
+    # Damping 0.0075 N s/m on 10 g: speed decays as exp(-0.75 t), in the plant and in the law.
+    k = 300
+    before_bounce = states[:k][states[:k, 4] > 0]
+    assert np.allclose(before_bounce[:, 4], np.exp(-0.75 * (times[:len(before_bounce)] - t0)), rtol=1e-3)
+    before, after = first_reversal(states, axis=1)
+    assert abs(-after[4] / before[4] - 0.65) <= 0.02
+    with pytest.raises(ValueError, match="unknown puck physics parameter"):
+        sim.world.SetPuckPhysics(sim.context, restitution=0.5)

@@ -103,11 +103,13 @@ class World:
         self.visualizer = visualizer
         self.control_period = scenario.control_period
         self._puck_joint = plant.GetJointByName("puck_planar", puck_instance)
-        if diagram is not None:  # port handles, looked up once
-            self._command_ports = {s: diagram.GetInputPort(f"{s}_command") for s in robots}
-            self._observation_ports = {s: diagram.GetOutputPort(f"{s}_observation") for s in robots}
-            self._state_ports = {s: diagram.GetOutputPort(f"{s}_state") for s in robots}
-            self._puck_port = diagram.GetOutputPort("puck_state")
+        # Readings go through the subsystems' own ports, so that they work on the root Context of
+        # this world's diagram or of any diagram that embeds the world.
+        self._puck_port = plant.get_state_output_port(puck_instance)
+        # Commands are fixed on the exported ports when the world has its own diagram; an
+        # embedding diagram connects the interpolators itself.
+        self._command_ports = ({s: diagram.GetInputPort(f"{s}_command") for s in robots}
+                               if diagram is not None else {})
 
     @property
     def sides(self) -> list[str]:
@@ -195,26 +197,30 @@ class World:
                 f"got {command.shape}")
         if not np.all(np.isfinite(command)):
             raise ValueError(f"{side} command has non-finite entries: {command}")
+        if side not in self._command_ports:
+            raise ValueError("this world is embedded in a larger diagram, which drives its commands")
         self._command_ports[side].FixValue(context, command)
 
     def observation(self, context: Context, side: str) -> np.ndarray:
         """The challenge-layout observation of the robot on ``side`` (its own frame)."""
-        self.robot(side)
-        return self._observation_ports[side].Eval(context)
+        system = self.robot(side).observation
+        return system.get_output_port().Eval(system.GetMyContextFromRoot(context))
 
     def robot_state(self, context: Context, side: str) -> np.ndarray:
-        self.robot(side)
-        return self._state_ports[side].Eval(context)
+        robot = self.robot(side)
+        return self.plant.get_state_output_port(robot.model_instance).Eval(
+            self.plant.GetMyContextFromRoot(context))
 
     def puck_state(self, context: Context) -> np.ndarray:
         """``[x, y, yaw, x_dot, y_dot, yaw_rate]`` in the table frame T."""
-        return self._puck_port.Eval(context)
+        return self._puck_port.Eval(self.plant.GetMyContextFromRoot(context))
 
     def referee_status(self, context: Context) -> dict:
         return self.referee.status(self.referee.GetMyContextFromRoot(context))
 
     def contact_counts(self, context: Context) -> dict:
-        rim, mallet = self.diagram.GetOutputPort("contact_counts").Eval(context)
+        port = self.puck_impacts.GetOutputPort("contact_counts")
+        rim, mallet = port.Eval(self.puck_impacts.GetMyContextFromRoot(context))
         return {"rim_bounces": int(rim), "mallet_hits": int(mallet)}
 
     def ee_position(self, context: Context, side: str) -> np.ndarray:
@@ -232,8 +238,9 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
     Args:
         scenario: a validated Scenario.
         meshcat: if given, a MeshcatVisualizer is added (publishing at the control rate).
-        builder: build into this DiagramBuilder instead of a new one; the caller then builds the
-            diagram and the returned World's ``diagram`` is None.
+        builder: add the world's systems to this DiagramBuilder instead of building a diagram of
+            its own. Nothing is exported then: the caller connects the robots' ``interpolator``
+            inputs and the outputs it needs, builds the diagram and may set ``World.diagram``.
     """
     scenario.validate()
     own_builder = builder is None
@@ -303,7 +310,8 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
         interpolator = builder.AddSystem(CommandInterpolator(
             name=f"{config.side}_command_interpolator", q_min=q_min, q_max=q_max, v_max=v_max,
             q_initial=spec.q_home, control_period=scenario.control_period, time_step=dt))
-        builder.ExportInput(interpolator.get_input_port(), f"{config.side}_command")
+        if own_builder:
+            builder.ExportInput(interpolator.get_input_port(), f"{config.side}_command")
 
         # dq_obs <- g dq + (1 - g) dq_obs, a C++ discrete LinearSystem fed the robot's [q; v].
         g = VELOCITY_EMA_GAIN
@@ -317,8 +325,9 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
         builder.Connect(plant.get_state_output_port(puck), observation.GetInputPort("puck_state"))
         builder.Connect(plant.get_state_output_port(instance), observation.GetInputPort("robot_state"))
         builder.Connect(velocity_filter.get_output_port(), observation.GetInputPort("filtered_velocity"))
-        builder.ExportOutput(observation.get_output_port(), f"{config.side}_observation")
-        builder.ExportOutput(plant.get_state_output_port(instance), f"{config.side}_state")
+        if own_builder:
+            builder.ExportOutput(observation.get_output_port(), f"{config.side}_observation")
+            builder.ExportOutput(plant.get_state_output_port(instance), f"{config.side}_state")
 
         tracking_robots.append(dict(
             q_indices=q_indices, v_indices=v_indices,
@@ -385,7 +394,8 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
     builder.Connect(impacts.GetOutputPort("generalized_force"), active)
     builder.Connect(impacts.GetOutputPort("gate"), switch.get_port_selector_input_port())
     builder.Connect(switch.get_output_port(), plant.get_applied_generalized_force_input_port())
-    builder.ExportOutput(impacts.GetOutputPort("contact_counts"), "contact_counts")
+    if own_builder:
+        builder.ExportOutput(impacts.GetOutputPort("contact_counts"), "contact_counts")
 
     r = scenario.referee
     referee = builder.AddSystem(Referee(
@@ -396,9 +406,10 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
             first_serve=r.first_serve, end_episode_on_goal=r.end_episode_on_goal),
         scenario.control_period))
     builder.Connect(plant.get_state_output_port(puck), referee.get_input_port())
-    builder.ExportOutput(referee.GetOutputPort("status"), "referee")
-    builder.ExportOutput(referee.GetOutputPort("score"), "score")
-    builder.ExportOutput(plant.get_state_output_port(puck), "puck_state")
+    if own_builder:
+        builder.ExportOutput(referee.GetOutputPort("status"), "referee")
+        builder.ExportOutput(referee.GetOutputPort("score"), "score")
+        builder.ExportOutput(plant.get_state_output_port(puck), "puck_state")
 
     visualizer = None
     if meshcat is not None:

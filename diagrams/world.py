@@ -108,8 +108,16 @@ class World:
         self._puck_port = plant.get_state_output_port(puck_instance)
         # Commands are fixed on the exported ports when the world has its own diagram; an
         # embedding diagram connects the interpolators itself.
-        self._command_ports = ({s: diagram.GetInputPort(f"{s}_command") for s in robots}
-                               if diagram is not None else {})
+        self._command_ports = {}
+        self.reset_hooks = []  # callables (root context, seed) run at the end of Reset
+        if diagram is not None:
+            self.AttachDiagram(diagram)
+
+    def AttachDiagram(self, diagram: Diagram) -> None:
+        """Makes ``diagram`` (this world's own or one that embeds it and exports ``<side>_command``)
+        the one that Reset, SetCommand and WorldSimulation work on."""
+        self.diagram = diagram
+        self._command_ports = {s: diagram.GetInputPort(f"{s}_command") for s in self.robots}
 
     @property
     def sides(self) -> list[str]:
@@ -128,6 +136,8 @@ class World:
         context.SetTime(0.0)
         self.referee.Reset(self.referee.GetMyMutableContextFromRoot(context), seed)
         self.ApplyPendingReset(context)
+        for hook in self.reset_hooks:
+            hook(context, seed)
 
     def ApplyPendingReset(self, context: Context):
         """Applies the referee's pending serve, if any, and sends the robots home (SPEC section 8).
@@ -198,7 +208,8 @@ class World:
         if not np.all(np.isfinite(command)):
             raise ValueError(f"{side} command has non-finite entries: {command}")
         if side not in self._command_ports:
-            raise ValueError("this world is embedded in a larger diagram, which drives its commands")
+            raise ValueError("this world is embedded in a diagram that has not been attached "
+                             "(World.AttachDiagram); that diagram drives its commands")
         self._command_ports[side].FixValue(context, command)
 
     def observation(self, context: Context, side: str) -> np.ndarray:
@@ -439,7 +450,7 @@ class WorldSimulation:
 
     def __init__(self, world: World, seed: int = 0):
         if world.diagram is None:
-            raise ValueError("WorldSimulation needs a World built with its own diagram")
+            raise ValueError("WorldSimulation needs a World with a diagram (MakeWorld, or AttachDiagram)")
         self.world = world
         self.simulator = Simulator(world.diagram)
         self.context = self.simulator.get_mutable_context()

@@ -1,0 +1,277 @@
+"""PuckKalmanFilter: puck position and velocity from noisy 50 Hz observations, with rim bounces."""
+
+import dataclasses
+import math
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from .robot_frame import BASE_X
+from .table_geometry import TableGeometry
+
+
+@dataclasses.dataclass(frozen=True)
+class KalmanConfig:
+    """Filter parameters; the defaults suit SPEC section 9's noise and section 2's puck."""
+
+    position_std: float = 0.005  # measurement noise of x and y [m]
+    yaw_std: float = 0.008  # measurement noise of the yaw [rad]
+    acceleration_std: float = 0.05  # process noise: white acceleration [m/s^2]
+    yaw_acceleration_std: float = 20.0  # [rad/s^2]
+    damping_rate: float = 0.5  # expected speed decay [1/s] (puck damping / mass)
+    rim_restitution: float = 0.77  # bounce model: v_n' = -e v_n
+    rim_tangential_ratio: float = 0.85  # v_t' = ratio v_t
+    bounce_velocity_std: float = 0.12  # added velocity uncertainty at a bounce, per m/s of v_n
+    # Near a rim the step of the bounce is uncertain, and a one-step error flips v_n. When the
+    # straight prediction ends within this many position standard deviations (plus half a step of
+    # travel) of a rim line, the filter also weighs the other hypothesis (bounced / not yet) and
+    # keeps the one the measurement makes more likely.
+    bounce_timing_sigmas: float = 3.0
+    gate_chi2: float = 16.0  # measurements with a larger squared Mahalanobis distance are rejected
+    rejects_before_reinit: int = 2  # consecutive rejections that restart the filter on the data
+    initial_velocity_std: float = 1.0  # [m/s] at (re)initialisation
+
+
+# Layout of the state vector.
+_X, _P = slice(0, 4), slice(4, 20)  # [px, py, vx, vy] and its covariance
+_YAW, _PYAW = slice(20, 22), slice(22, 26)  # [yaw, yaw rate] and its covariance
+_INIT, _REJECTS, _RAW = 26, 27, slice(28, 31)  # initialised, consecutive rejections, last raw z
+_STATS = slice(31, 35)  # [updates, rejections, coasted steps, bounces predicted]
+_SIZE = 35
+
+
+class PuckKalmanFilter(LeafSystem):
+    """Estimates the puck's [x, y, x_dot, y_dot, yaw, yaw_rate] in the robot frame at 50 Hz.
+
+    Model: constant velocity with the puck's exponential damping, and the rims. When a prediction
+    crosses a rim line (outside the goal mouths) the state is reflected with the configured law
+    (``v_n' = -e v_n``, ``v_t' = ratio v_t``), the covariance is carried through the same linear map
+    and inflated by ``bounce_velocity_std * |v_n|`` along the normal.
+
+    Measurements: the noisy puck position (and yaw) of the challenge observation. A measurement
+    identical to the previous one is a held sample (a tracking dropout): the filter coasts on its
+    prediction. An outlier (squared Mahalanobis distance above ``gate_chi2``) is rejected; after
+    ``rejects_before_reinit`` consecutive rejections (e.g. after a mallet hit, which the model does
+    not know) the filter restarts on the data.
+
+    The output is the posterior at the current time, computed from the stored posterior of the
+    previous control step and the current measurement; the periodic update stores it. So the
+    estimate an agent reads between two simulator steps is up to date, and (x, P) live in the
+    Context.
+
+    .. pydrake_system::
+
+        name: PuckKalmanFilter
+        input_ports:
+        - observation
+        output_ports:
+        - estimate
+        - covariance
+    """
+
+    def __init__(self, config: KalmanConfig = KalmanConfig(), *, num_joints: int, control_period: float,
+                 table: TableGeometry = TableGeometry(), name: str = "puck_kalman_filter"):
+        super().__init__()
+        self.set_name(name)
+        self._c = config
+        self._T = T = control_period
+        self._table = table
+        a = math.exp(-config.damping_rate * T)
+        g = (1 - a) / config.damping_rate if config.damping_rate > 0 else T
+        self._F = np.array([[1, 0, g, 0], [0, 1, 0, g], [0, 0, a, 0], [0, 0, 0, a]], float)
+        # White acceleration noise integrated over one step.
+        q = config.acceleration_std ** 2
+        block = q * np.array([[T ** 3 / 3, T ** 2 / 2], [T ** 2 / 2, T]])
+        Q = np.zeros((4, 4))
+        Q[np.ix_([0, 2], [0, 2])] = block
+        Q[np.ix_([1, 3], [1, 3])] = block
+        self._Q = Q
+        qy = config.yaw_acceleration_std ** 2
+        self._F_yaw = np.array([[1.0, T], [0.0, 1.0]])
+        self._Q_yaw = qy * np.array([[T ** 3 / 3, T ** 2 / 2], [T ** 2 / 2, T]])
+        self._R = config.position_std ** 2 * np.eye(2)
+        self._R_yaw = config.yaw_std ** 2
+        # Rim lines of the puck centre in R (the home robot's frame and the away robot's coincide).
+        r = table.puck_radius
+        self._x_lo = BASE_X - table.half_length + r
+        self._x_hi = BASE_X + table.half_length - r
+        self._y_hi = table.half_width - r
+        self._n = num_joints
+        self._obs_port = self.DeclareVectorInputPort("observation", 6 + 2 * num_joints)
+        self._index = self.DeclareDiscreteState(_SIZE)
+        self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
+        self.DeclareVectorOutputPort("estimate", 6, self._CalcEstimate)
+        self.DeclareVectorOutputPort("covariance", 4, self._CalcCovariance)
+
+    def Reset(self, context) -> None:
+        """Forgets the puck: the next measurement initialises the filter."""
+        context.SetDiscreteState(self._index, np.zeros(_SIZE))
+
+    def stats(self, context) -> dict:
+        s = context.get_discrete_state(self._index).get_value()[_STATS]
+        return dict(zip(("updates", "rejections", "coasted", "bounces"), (int(v) for v in s)))
+
+    # ---------------------------------------------------------------- the filter
+
+    def predict(self, x: np.ndarray, P: np.ndarray):
+        """One step of the motion model with rim reflections; returns (x, P, bounced)."""
+        x = self._F @ x
+        P = self._F @ P @ self._F.T + self._Q
+        bounced = False
+        c = self._c
+        for axis, lo, hi in self._rims(x[1]):
+            line = hi if x[axis] > hi else (lo if x[axis] < lo else None)
+            if line is None:
+                continue
+            bounced = True
+            e, ratio = c.rim_restitution, c.rim_tangential_ratio
+            other = 1 - axis
+            # Reflect the overshoot about the rim line and apply the law to the velocity.
+            M = np.eye(4)
+            M[axis, axis] = -e
+            M[2 + axis, 2 + axis] = -e
+            M[2 + other, 2 + other] = ratio
+            offset = np.zeros(4)
+            offset[axis] = (1 + e) * line
+            v_n = x[2 + axis]
+            x = M @ x + offset
+            P = M @ P @ M.T
+            P[2 + axis, 2 + axis] += (c.bounce_velocity_std * v_n) ** 2
+        return x, P, bounced
+
+    def _rims(self, y: float):
+        """(axis, low line, high line) of the rims that apply at lateral position ``y``."""
+        # A puck whose centre is within a radius of a goal post hits the post: treated as the rim.
+        mouth = self._table.goal_half_width - self._table.puck_radius
+        rims = [(1, -self._y_hi, self._y_hi)]
+        if abs(y) >= mouth:
+            rims.append((0, self._x_lo, self._x_hi))
+        return rims
+
+    def alternative(self, x: np.ndarray, P: np.ndarray):
+        """The other bounce hypothesis for a prior (x, P) whose step ends close to a rim, or None.
+
+        Returns (x, P, probability of the alternative before the measurement).
+
+        If the straight prediction crosses the rim line by a little, the alternative is "not yet":
+        the puck still approaches, touching the line. If it stops short by a little, the
+        alternative is "bounced late in the step": at the line, reflected by the law, with the
+        velocity uncertainty of a bounce.
+        """
+        c = self._c
+        xs = self._F @ x
+        Ps = self._F @ P @ self._F.T + self._Q
+        for axis, lo, hi in self._rims(xs[1]):
+            v_n = xs[2 + axis]
+            line = hi if v_n > 0 else lo
+            overshoot = (xs[axis] - line) * np.sign(v_n)  # > 0: the straight path crossed
+            band = c.bounce_timing_sigmas * math.sqrt(Ps[axis, axis]) + 0.5 * abs(v_n) * self._T
+            if v_n == 0 or abs(overshoot) > band:
+                continue
+            alt = xs.copy()
+            alt[axis] = line
+            P_alt = Ps.copy()
+            if overshoot <= 0:  # predicted short of the rim: the alternative is a late bounce
+                e, ratio = c.rim_restitution, c.rim_tangential_ratio
+                M = np.eye(4)
+                M[2 + axis, 2 + axis] = -e
+                M[3 - axis, 3 - axis] = ratio
+                alt = M @ alt
+                P_alt = M @ P_alt @ M.T
+                P_alt[2 + axis, 2 + axis] += (c.bounce_velocity_std * v_n) ** 2
+            # Probability that the path really crossed the line, from the normal position's spread.
+            crossed = 0.5 * (1 + math.erf(overshoot / math.sqrt(2 * Ps[axis, axis])))
+            return alt, P_alt, (1 - crossed) if overshoot > 0 else crossed
+        return None
+
+    def _update(self, x, P, z):
+        """Kalman update of (x, P) with position z; returns (x, P, log-likelihood, squared distance)."""
+        innovation = z[:2] - x[:2]
+        S = P[:2, :2] + self._R
+        S_inv = np.linalg.inv(S)
+        d2 = float(innovation @ S_inv @ innovation)
+        K = P[:, :2] @ S_inv
+        x = x + K @ innovation
+        P = P - K @ P[:2, :]
+        P = 0.5 * (P + P.T)
+        return x, P, -0.5 * d2 - 0.5 * math.log(np.linalg.det(S)), d2
+
+    def step(self, state: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """The posterior state vector after measurement ``z`` = [x, y, yaw] (pure function)."""
+        s = state.copy()
+        c = self._c
+        if s[_INIT] < 0.5:
+            return self._initialise(s, z, velocity=np.zeros(2))
+        x_prior = s[_X]
+        P_prior = s[_P].reshape(4, 4)
+        x, P, bounced = self.predict(x_prior, P_prior)
+        s[_STATS.start + 3] += bounced
+        yaw = self._F_yaw @ s[_YAW]
+        P_yaw = self._F_yaw @ s[_PYAW].reshape(2, 2) @ self._F_yaw.T + self._Q_yaw
+        held = np.array_equal(z, s[_RAW])
+        if held:
+            s[_STATS.start + 2] += 1
+        else:
+            x_new, P_new, log_l, d2 = self._update(x, P, z)
+            other = self.alternative(x_prior, P_prior)
+            if other is not None:
+                # Two bounce hypotheses: weigh them by prior and likelihood, keep the moments.
+                x_b, P_b, log_l_b, d2_b = self._update(other[0], other[1], z)
+                p_b = other[2]
+                w_b = p_b * math.exp(log_l_b) / (p_b * math.exp(log_l_b) + (1 - p_b) * math.exp(log_l) + 1e-300)
+                mean = (1 - w_b) * x_new + w_b * x_b
+                da, db = x_new - mean, x_b - mean
+                P_new = (1 - w_b) * (P_new + np.outer(da, da)) + w_b * (P_b + np.outer(db, db))
+                x_new = mean
+                d2 = min(d2, d2_b)
+            if d2 > c.gate_chi2:
+                s[_REJECTS] += 1
+                s[_STATS.start + 1] += 1
+                if s[_REJECTS] >= c.rejects_before_reinit:
+                    velocity = (z[:2] - s[_RAW][:2]) / self._T
+                    return self._initialise(s, z, velocity=velocity)
+            else:
+                s[_REJECTS] = 0
+                s[_STATS.start] += 1
+                x, P = x_new, P_new
+                # Yaw: an angle, so the innovation is wrapped.
+                nu = math.remainder(z[2] - yaw[0], 2 * math.pi)
+                S_yaw = P_yaw[0, 0] + self._R_yaw
+                K_yaw = P_yaw[:, 0] / S_yaw
+                yaw = yaw + K_yaw * nu
+                P_yaw = P_yaw - np.outer(K_yaw, P_yaw[0, :])
+            s[_RAW] = z
+        yaw[0] = math.remainder(yaw[0], 2 * math.pi)
+        s[_X] = x
+        s[_P] = P.ravel()
+        s[_YAW] = yaw
+        s[_PYAW] = P_yaw.ravel()
+        return s
+
+    def _initialise(self, s, z, velocity):
+        c = self._c
+        s[_X] = np.concatenate([z[:2], velocity])
+        s[_P] = np.diag([c.position_std ** 2] * 2 + [c.initial_velocity_std ** 2] * 2).ravel()
+        s[_YAW] = [z[2], 0.0]
+        s[_PYAW] = np.diag([c.yaw_std ** 2, 10.0 ** 2]).ravel()
+        s[_INIT] = 1.0
+        s[_REJECTS] = 0.0
+        s[_RAW] = z
+        return s
+
+    def _posterior(self, context) -> np.ndarray:
+        obs = self._obs_port.Eval(context)
+        state = context.get_discrete_state(self._index).get_value()
+        return self.step(state, obs[0:3])
+
+    def _Update(self, context, discrete_state):
+        discrete_state.set_value(self._index, self._posterior(context))
+
+    def _CalcEstimate(self, context, output: BasicVector):
+        s = self._posterior(context)
+        output.SetFromVector(np.concatenate([s[_X], s[_YAW]]))
+
+    def _CalcCovariance(self, context, output: BasicVector):
+        """Variances of [x, y, x_dot, y_dot]."""
+        s = self._posterior(context)
+        output.SetFromVector(np.diag(s[_P].reshape(4, 4)))

@@ -1,0 +1,94 @@
+"""PuckKalmanFilter: the bounce model, dropouts, outliers, and its accuracy in the noisy world."""
+
+import numpy as np
+import pytest
+
+from airhockey.diagrams.filter_evaluation import EvaluatePuckFilter
+from airhockey.systems.puck_kalman_filter import KalmanConfig, PuckKalmanFilter
+
+R = 0.03165
+Y_LINE = 0.519 - R
+
+
+@pytest.fixture(scope="module")
+def kf():
+    return PuckKalmanFilter(KalmanConfig(), num_joints=7, control_period=0.02)
+
+
+def run(kf, z_sequence, state=None):
+    s = np.zeros(35) if state is None else state
+    out = []
+    for z in z_sequence:
+        s = kf.step(s, np.asarray(z, float))
+        out.append(s.copy())
+    return out
+
+
+def straight(p0, v, steps, T=0.02, rate=0.5):
+    p, v = np.array(p0, float), np.array(v, float)
+    zs = []
+    for _ in range(steps):
+        zs.append([p[0], p[1], 0.0])
+        p = p + v * (1 - np.exp(-rate * T)) / rate
+        v = v * np.exp(-rate * T)
+    return zs
+
+
+def test_tracks_a_clean_straight_line(kf):
+    states = run(kf, straight([1.0, 0.0], [1.0, 0.2], 40))
+    assert np.allclose(states[-1][2:4], np.array([1.0, 0.2]) * np.exp(-0.5 * 0.02 * 39), atol=0.01)
+
+
+def test_prediction_reflects_off_a_rim_with_the_law(kf):
+    x = np.array([1.2, Y_LINE - 0.01, 0.5, 2.0])  # 1 cm from the +y rim line, 4 cm of travel
+    x_new, _, bounced = kf.predict(x, np.eye(4) * 1e-6)
+    assert bounced
+    assert x_new[1] < Y_LINE  # back inside
+    v_free = 2.0 * np.exp(-0.5 * 0.02)
+    assert x_new[3] == pytest.approx(-0.77 * v_free)
+    assert x_new[2] == pytest.approx(0.85 * 0.5 * np.exp(-0.5 * 0.02))
+
+
+def test_no_reflection_through_the_goal_mouth(kf):
+    x = np.array([2.484 - R - 0.005, 0.0, 1.0, 0.0])  # heading into the away goal
+    _, _, bounced = kf.predict(x, np.eye(4) * 1e-6)
+    assert not bounced
+
+
+def test_held_measurements_are_coasted(kf):
+    zs = straight([1.0, 0.0], [1.0, 0.0], 20)
+    states = run(kf, zs + [zs[-1]] * 5)
+    stats_coasted = states[-1][33]
+    assert stats_coasted == 5
+    # While coasting the estimate keeps moving with the velocity.
+    assert states[-1][0] > states[-6][0] + 4 * 0.02 * 0.9
+
+
+def test_a_single_outlier_is_rejected(kf):
+    zs = straight([1.0, 0.0], [1.0, 0.0], 20)
+    states = run(kf, zs)
+    bad = list(zs[-1])
+    bad[1] += 0.2
+    after = kf.step(states[-1], np.array(bad))
+    assert after[32] == states[-1][32] + 1  # one rejection counted
+    assert abs(after[1]) < 0.01  # the estimate ignored it
+
+
+def test_consecutive_rejections_restart_on_the_data(kf):
+    zs = straight([1.0, 0.0], [1.0, 0.0], 20)
+    states = run(kf, zs)
+    jumped = [[z[0] + 0.3, z[1] + 0.3, 0.0] for z in straight([1.5, 0.0], [1.0, 0.0], 3)]
+    after = run(kf, jumped, state=states[-1])
+    assert np.allclose(after[-1][0:2], jumped[-1][:2], atol=0.01)
+
+
+@pytest.mark.slow
+def test_accuracy_over_200_noisy_serves():
+    errors = EvaluatePuckFilter(episodes=200)
+    assert errors.bounces >= 150
+    # Far better than the raw signal.
+    assert errors.velocity_rms < errors.finite_difference_velocity_rms / 5
+    assert errors.position_rms < 0.005
+    assert errors.velocity_rms < 0.15
+    # Recovered from a bounce within 3 steps: no worse than twice the steady error.
+    assert errors.velocity_rms_after_bounce[3] <= 2 * errors.velocity_rms_steady

@@ -1,0 +1,193 @@
+"""DiffIkConstraintLayer: an ee target in the table plane to safe joint commands, by Drake's diff IK."""
+
+import dataclasses
+
+import numpy as np
+from pydrake.multibody.inverse_kinematics import (DifferentialInverseKinematicsParameters,
+                                                   DifferentialInverseKinematicsStatus,
+                                                   DoDifferentialInverseKinematics)
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from .robot_frame import BASE_X
+from .robot_kinematics import RobotKinematics
+from .table_geometry import TableGeometry
+
+
+@dataclasses.dataclass(frozen=True)
+class DiffIkConfig:
+    """Margins and gains. The limits sit below the evaluator's 95 % (SPEC section 6)."""
+
+    position_limit_fraction: float = 0.9  # of the joint position limits
+    velocity_limit_fraction: float = 0.85  # of the joint velocity limits
+    acceleration_limit_fraction: float = 0.9  # of the joint acceleration limits
+    table_margin: float = 0.01  # [m] inside the evaluator's ee box
+    max_ee_speed: float = 1.5  # [m/s] cap of the commanded ee speed
+    approach_gain: float = 12.0  # [1/s] commanded ee velocity per metre of distance to the target
+    # [m/s^2] the commanded ee velocity changes at most this fast (the planar arm's joint
+    # acceleration limits are 4-5 times lower than the iiwa's)
+    max_ee_acceleration: dict = dataclasses.field(default_factory=lambda: {"iiwa": 8.0, "planar": 2.5})
+    height_gain: float = 0.5  # fraction of the ee height error corrected per step
+    nominal_gain: float = 0.5  # [1/s] pull of the null space toward q_home
+    link_z_guard: float = 0.32  # [m] below this the elbow / wrist height joins the task ...
+    link_z_goal: float = 0.40  # [m] ... and is pushed back toward this height
+    link_gain: float = 0.3  # fraction of the link height deficit corrected per step
+    # Targets are kept within this horizontal distance of the base, inside the arm's comfortable
+    # reach (at the border of the workspace the straight-line task becomes infeasible).
+    reach: dict = dataclasses.field(default_factory=lambda: {"iiwa": 1.25, "planar": 1.3})
+
+
+class DiffIkConstraintLayer(LeafSystem):
+    """Maps a desired ee position ``ee_target`` = (x, y) in the robot frame R to ``[q_des; dq_des]``.
+
+    Each control step it solves Drake's differential IK QP (``DoDifferentialInverseKinematics``)
+    for joint velocities that move the ee toward the target along a straight line, as fast as the
+    limits allow, under joint position, velocity and acceleration limits (``DiffIkConfig``
+    fractions of the robot's, below the 95 % the evaluator checks). The task is:
+
+    - the ee (x, y) toward the target clipped into the evaluator's table box (SPEC section 6) minus
+      ``table_margin``, on the far side into the table minus the mallet radius, and within
+      ``reach`` of the base;
+    - the ee height toward the desired height (7-DoF; the planar arm's is fixed by construction);
+    - for the iiwa, the elbow and wrist heights, which join the task when they sink below
+      ``link_z_guard`` and are pushed back up;
+    - in the null space, a pull toward q_home.
+
+    The joint state it integrates is its own previous command (not the noisy measurement), so the
+    commands are smooth. A non-finite target, or a QP without solution, makes the arm brake: each
+    joint decelerates at its acceleration limit toward rest. ``status`` counts such steps (``[last status, non-finite targets, failed solves]``,
+    status 0 ok, 1 no solution, 2 stuck, 3 bad target).
+
+    The output is computed from the state of the previous step and the current target, and the
+    periodic update stores it: the command for a target set between two simulator steps takes
+    effect at the next step. The commanded ee velocity is ``approach_gain`` times the distance to
+    the (clipped) target, capped at ``max_ee_speed``, so that the arm slows down as it arrives.
+
+    .. pydrake_system::
+
+        name: DiffIkConstraintLayer
+        input_ports:
+        - ee_target
+        output_ports:
+        - command
+        - status
+    """
+
+    def __init__(self, kind: str, control_period: float, config: DiffIkConfig = DiffIkConfig(),
+                 table: TableGeometry = TableGeometry(), name: str = "diff_ik"):
+        super().__init__()
+        self.set_name(name)
+        self._kin = k = RobotKinematics(kind)
+        self._c = config
+        self._T = control_period
+        self._n = n = k.n
+        spec = k.spec
+        self._spatial = n == 7  # the iiwa controls x, y and z; the planar arm x and y
+        acc = spec.acceleration_limits
+        params = DifferentialInverseKinematicsParameters(n, n)
+        params.set_time_step(control_period)
+        params.set_joint_position_limits((config.position_limit_fraction * k.q_min,
+                                          config.position_limit_fraction * k.q_max))
+        params.set_joint_velocity_limits((-config.velocity_limit_fraction * k.v_max,
+                                          config.velocity_limit_fraction * k.v_max))
+        params.set_joint_acceleration_limits((-config.acceleration_limit_fraction * acc,
+                                              config.acceleration_limit_fraction * acc))
+        params.set_nominal_joint_position(spec.q_home)
+        params.set_joint_centering_gain(config.nominal_gain * np.eye(n))
+        self._params = params
+        r_m = spec.mallet_radius
+        self._x_min = 0.58415 + config.table_margin
+        self._x_max = BASE_X + table.half_length - r_m - 0.0065
+        self._y_max = 0.47085 - config.table_margin
+        self._ee_height = spec.ee_height
+        self._reach = config.reach[kind]
+        self._max_ee_acceleration = config.max_ee_acceleration[kind]
+        self._target_port = self.DeclareVectorInputPort("ee_target", 2)
+        # State: [q command (n); dq command (n); last status; bad targets; failed solves].
+        self._index = self.DeclareDiscreteState(np.concatenate([spec.q_home, np.zeros(n), np.zeros(3)]))
+        self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
+        self.DeclareVectorOutputPort("command", 2 * n, self._CalcCommand)
+        self.DeclareVectorOutputPort("status", 3, self._CalcStatus)
+
+    @property
+    def kinematics(self) -> RobotKinematics:
+        return self._kin
+
+    def Reset(self, context, q=None) -> None:
+        """Holds ``q`` (default q_home) at rest."""
+        q = self._kin.spec.q_home if q is None else np.asarray(q, float)
+        context.SetDiscreteState(self._index, np.concatenate([q, np.zeros(self._n), np.zeros(3)]))
+
+    def clip_target(self, target) -> np.ndarray:
+        """The target moved into the reachable, allowed part of the table."""
+        p = np.array([np.clip(target[0], self._x_min, self._x_max), np.clip(target[1], -self._y_max, self._y_max)])
+        distance = np.hypot(p[0], p[1])
+        if distance > self._reach:
+            p *= self._reach / distance
+            p[0] = max(p[0], self._x_min)
+        return p
+
+    def brake(self, state: np.ndarray) -> np.ndarray:
+        """The fallback: every joint decelerates at its acceleration limit toward rest."""
+        n, T = self._n, self._T
+        out = state.copy()
+        v = state[n:2 * n]
+        v_next = np.sign(v) * np.maximum(0.0, np.abs(v) - T * self._params.get_joint_acceleration_limits()[1])
+        out[:n] = np.clip(state[:n] + T * v_next, *self._params.get_joint_position_limits())
+        out[n:2 * n] = v_next
+        return out
+
+    def solve(self, state: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """The next state vector [q_cmd; dq_cmd; status...] for ``target`` (pure function)."""
+        n, T, c, k = self._n, self._T, self._c, self._kin
+        q, v = state[:n], state[n:2 * n]
+        if not np.all(np.isfinite(target)):
+            out = self.brake(state)
+            out[2 * n], out[2 * n + 1] = 3, state[2 * n + 1] + 1
+            return out
+        out = state.copy()
+        goal = self.clip_target(target)
+        ee = k.ee_position(q)
+        J_ee = k.ee_jacobian(q)
+        rows = 3 if self._spatial else 2
+        V = np.empty(rows)
+        V[:2] = c.approach_gain * (goal - ee[:2])
+        if self._spatial:
+            V[2] = c.height_gain * (self._ee_height - ee[2]) / T
+        speed = np.linalg.norm(V[:2])
+        if speed > c.max_ee_speed:
+            V[:2] *= c.max_ee_speed / speed
+        # Turn and brake gradually: a velocity the joints' acceleration limits can reach.
+        v_ee = J_ee[:2] @ v
+        change = V[:2] - v_ee
+        step = np.linalg.norm(change)
+        if step > self._max_ee_acceleration * T:
+            V[:2] = v_ee + change * (self._max_ee_acceleration * T / step)
+        J = J_ee[:rows]
+        if k.num_links:
+            heights = k.link_heights(q)
+            low = heights < c.link_z_guard
+            if np.any(low):
+                J = np.vstack([J, k.link_height_jacobians(q)[low]])
+                V = np.concatenate([V, c.link_gain * (c.link_z_goal - heights[low]) / T])
+        result = DoDifferentialInverseKinematics(q, v, V, J, self._params)
+        if result.status == DifferentialInverseKinematicsStatus.kNoSolutionFound or result.joint_velocities is None:
+            out = self.brake(state)
+            out[2 * n], out[2 * n + 2] = 1, state[2 * n + 2] + 1
+            return out
+        v_next = np.asarray(result.joint_velocities).reshape(-1)
+        out[:n] = q + T * v_next
+        out[n:2 * n] = v_next
+        out[2 * n] = 2 if result.status == DifferentialInverseKinematicsStatus.kStuck else 0
+        return out
+
+    def _next(self, context) -> np.ndarray:
+        return self.solve(context.get_discrete_state(self._index).get_value(), self._target_port.Eval(context))
+
+    def _Update(self, context, discrete_state):
+        discrete_state.set_value(self._index, self._next(context))
+
+    def _CalcCommand(self, context, output: BasicVector):
+        output.SetFromVector(self._next(context)[:2 * self._n])
+
+    def _CalcStatus(self, context, output: BasicVector):
+        output.SetFromVector(self._next(context)[2 * self._n:])

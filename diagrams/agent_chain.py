@@ -1,24 +1,41 @@
-"""The chain between the world and an agent: noise, puck filter (and, later, the safety layers).
+"""The chain between the world and an agent: noise, puck filter, agent state and a safety layer.
 
 ::
 
     world observation[r] -> NoiseInjector -> noisy_observation -> PuckKalmanFilter -> puck_estimate
-    <side>_command -> NoiseInjector (command delay) -> world CommandInterpolator[r]
+                                          \\-> ObservationBuilder (noisy q, dq; filtered puck) -> agent_state
+    agent -> [DiffIkConstraintLayer] -> NoiseInjector (command delay) -> world CommandInterpolator[r]
 
-``MakeNoisyWorld(scenario, noise)`` builds the world with a chain for every robot in one diagram and
-returns a World whose Reset also seeds the noise, applies the episode's model mismatch and resets
-the filters. Its exported ports: ``<side>_command`` (input, the agent's ``[q_des; dq_des]``),
-``<side>_noisy_observation``, ``<side>_puck_estimate`` and every port of the plain world.
+``MakeNoisyWorld(scenario, noise, layers=...)`` builds the world with a chain for every robot in one
+diagram. For each side it exports:
+
+- input ``<side>_command`` (``[q_des; dq_des]``; layer ``"command"``) or ``<side>_ee_target``
+  (an ee position (x, y) in the robot frame; layer ``"diff_ik"``);
+- input ``<side>_agent_step_time`` (seconds, for the ConstraintMonitor's computation rule; may
+  stay unset);
+- outputs ``<side>_noisy_observation``, ``<side>_puck_estimate``, ``<side>_agent_state`` (scaled
+  to [-1, 1]), ``<side>_agent_state_raw``, ``<side>_challenge_observation`` (filtered puck) and
+  ``<side>_violations`` (the ConstraintMonitor on the world's observation);
+
+and every port of the plain world is reachable through ``World``. The returned World's Reset also
+seeds the noise, applies the episode's model mismatch and resets the filters and layers; a robot
+sent home by the referee resets its chain too.
 """
 
 import dataclasses
 
+import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 
+from ..systems.constraint_monitor import ConstraintMonitor
+from ..systems.diff_ik_constraint_layer import DiffIkConfig, DiffIkConstraintLayer
 from ..systems.noise_injector import NoiseInjector, NoiseModel
+from ..systems.observation_builder import ObservationBuilder
 from ..systems.puck_kalman_filter import KalmanConfig, PuckKalmanFilter
 from .scenario import Scenario
 from .world import MakeWorld, World
+
+LAYERS = ("command", "diff_ik")
 
 
 @dataclasses.dataclass
@@ -26,35 +43,75 @@ class AgentChain:
     side: str
     noise: NoiseInjector
     filter: PuckKalmanFilter
+    observation: ObservationBuilder
+    layer: DiffIkConstraintLayer | None
+    monitor: ConstraintMonitor
+    input_name: str  # the exported input the agent drives
+
+    def constraint_report(self, context):
+        """The ConstraintMonitor's report of the episode so far (world observations, SPEC 6)."""
+        return self.monitor.Report(self.monitor.GetMyContextFromRoot(context))
 
 
 def AddAgentChain(builder: DiagramBuilder, world: World, side: str, noise: NoiseModel,
-                  kalman: KalmanConfig = KalmanConfig()) -> AgentChain:
-    """Adds one robot's NoiseInjector and PuckKalmanFilter and connects them to ``world``.
-
-    The injector's ``command`` input and the outputs are left for the caller to connect or export.
-    """
+                  kalman: KalmanConfig = KalmanConfig(), layer: str = "command",
+                  diff_ik: DiffIkConfig = DiffIkConfig(), use_commanded_joints: bool = False) -> AgentChain:
+    """Adds one robot's chain, connected to ``world``; the agent-side ports are left unexported."""
+    if layer not in LAYERS:
+        raise ValueError(f"unknown layer {layer!r}; expected one of {list(LAYERS)}")
     robot = world.robot(side)
-    n = robot.num_joints
-    injector = builder.AddSystem(NoiseInjector(noise, n, world.control_period, name=f"{side}_noise"))
+    n, T = robot.num_joints, world.control_period
+    injector = builder.AddSystem(NoiseInjector(noise, n, T, name=f"{side}_noise"))
     builder.Connect(robot.observation.get_output_port(), injector.GetInputPort("observation"))
     builder.Connect(injector.GetOutputPort("delayed_command"), robot.interpolator.get_input_port())
-    puck_filter = builder.AddSystem(PuckKalmanFilter(
-        kalman, num_joints=n, control_period=world.control_period, name=f"{side}_puck_filter"))
+    puck_filter = builder.AddSystem(PuckKalmanFilter(kalman, num_joints=n, control_period=T,
+                                                     name=f"{side}_puck_filter"))
     builder.Connect(injector.GetOutputPort("noisy_observation"), puck_filter.GetInputPort("observation"))
-    return AgentChain(side=side, noise=injector, filter=puck_filter)
+    observation = builder.AddSystem(ObservationBuilder(robot.spec.kind, use_commanded_joints=use_commanded_joints,
+                                                       name=f"{side}_observation_builder"))
+    builder.Connect(injector.GetOutputPort("noisy_observation"), observation.GetInputPort("observation"))
+    builder.Connect(puck_filter.GetOutputPort("estimate"), observation.GetInputPort("puck_estimate"))
+    builder.Connect(injector.GetOutputPort("previous_command"), observation.GetInputPort("previous_command"))
+    monitor = builder.AddSystem(ConstraintMonitor(robot.spec.kind, T))
+    monitor.set_name(f"{side}_constraint_monitor")
+    builder.Connect(robot.observation.get_output_port(), monitor.GetInputPort("observation"))
+    ik = None
+    if layer == "diff_ik":
+        ik = builder.AddSystem(DiffIkConstraintLayer(robot.spec.kind, T, diff_ik, name=f"{side}_diff_ik"))
+        builder.Connect(ik.GetOutputPort("command"), injector.GetInputPort("command"))
+    return AgentChain(side=side, noise=injector, filter=puck_filter, observation=observation, layer=ik,
+                      monitor=monitor,
+                      input_name=f"{side}_ee_target" if layer == "diff_ik" else f"{side}_command")
 
 
 def MakeNoisyWorld(scenario: Scenario, noise: NoiseModel = NoiseModel(),
-                   kalman: KalmanConfig = KalmanConfig(), meshcat=None) -> tuple[World, dict]:
-    """The world with an agent chain per robot; returns (world, {side: AgentChain})."""
+                   kalman: KalmanConfig = KalmanConfig(), *, layers: dict | None = None,
+                   diff_ik: DiffIkConfig = DiffIkConfig(), use_commanded_joints: bool = False,
+                   meshcat=None) -> tuple[World, dict]:
+    """The world with an agent chain per robot; returns (world, {side: AgentChain}).
+
+    ``layers`` maps a side to ``"command"`` (default) or ``"diff_ik"``.
+    """
+    layers = layers or {}
     builder = DiagramBuilder()
     world = MakeWorld(scenario, meshcat=meshcat, builder=builder)
-    chains = {side: AddAgentChain(builder, world, side, noise, kalman) for side in world.robots}
+    unknown = set(layers) - set(world.robots)
+    if unknown:
+        raise ValueError(f"layers name sides without a robot: {sorted(unknown)}")
+    chains = {side: AddAgentChain(builder, world, side, noise, kalman, layers.get(side, "command"),
+                                  diff_ik, use_commanded_joints)
+              for side in world.robots}
     for side, chain in chains.items():
-        builder.ExportInput(chain.noise.GetInputPort("command"), f"{side}_command")
+        if chain.layer is None:
+            builder.ExportInput(chain.noise.GetInputPort("command"), chain.input_name)
+        else:
+            builder.ExportInput(chain.layer.GetInputPort("ee_target"), chain.input_name)
         builder.ExportOutput(chain.noise.GetOutputPort("noisy_observation"), f"{side}_noisy_observation")
         builder.ExportOutput(chain.filter.GetOutputPort("estimate"), f"{side}_puck_estimate")
+        for port in ("agent_state", "agent_state_raw", "challenge_observation"):
+            builder.ExportOutput(chain.observation.GetOutputPort(port), f"{side}_{port}")
+        builder.ExportInput(chain.monitor.GetInputPort("agent_step_time"), f"{side}_agent_step_time")
+        builder.ExportOutput(chain.monitor.GetOutputPort("violations"), f"{side}_violations")
     diagram = builder.Build()
     diagram.set_name(f"noisy_world_{scenario.name}")
     world.AttachDiagram(diagram)
@@ -68,12 +125,26 @@ def MakeNoisyWorld(scenario: Scenario, noise: NoiseModel = NoiseModel(),
     def reset_chains(context, seed):
         mismatch = None
         for side, chain in chains.items():
-            chain.noise.Reset(chain.noise.GetMyMutableContextFromRoot(context), seed,
-                              world.robot(side).hold_home_command)
+            robot = world.robot(side)
+            chain.noise.Reset(chain.noise.GetMyMutableContextFromRoot(context), seed, robot.hold_home_command)
             chain.filter.Reset(chain.filter.GetMyMutableContextFromRoot(context))
+            chain.monitor.Reset(chain.monitor.GetMyMutableContextFromRoot(context))
+            if chain.layer is not None:
+                chain.layer.Reset(chain.layer.GetMyMutableContextFromRoot(context))
+                home_ee = chain.layer.kinematics.ee_position(robot.q_home)[:2]
+                diagram.GetInputPort(chain.input_name).FixValue(context, home_ee)
             mismatch = chain.noise.SampleModelMismatch(seed, nominal)
         if mismatch is not None:
             world.SetPuckPhysics(context, **mismatch)
 
+    def reset_robot(context, side, q):
+        chain = chains[side]
+        n = len(q)
+        chain.noise.SetHeldCommand(chain.noise.GetMyMutableContextFromRoot(context),
+                                   np.concatenate([q, np.zeros(n)]))
+        if chain.layer is not None:
+            chain.layer.Reset(chain.layer.GetMyMutableContextFromRoot(context), q)
+
     world.reset_hooks.append(reset_chains)
+    world.robot_reset_hooks.append(reset_robot)
     return world, chains

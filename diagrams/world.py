@@ -41,6 +41,7 @@ from ..systems.puck_impacts import ImpactLaw, MalletSpec, PuckImpacts
 from ..systems.table_geometry import TableGeometry
 from ..systems.referee import Referee, RefereeRules
 from ..systems.robot_frame import RobotFrame
+from ..systems.robot_kinematics import RobotKinematics
 from .robots import IIWA_MALLET_WELD_PITCH, MODELS_DIR, RobotSpec, robot_spec
 from .scenario import RobotConfig, Scenario
 
@@ -110,6 +111,7 @@ class World:
         # embedding diagram connects the interpolators itself.
         self._command_ports = {}
         self.reset_hooks = []  # callables (root context, seed) run at the end of Reset
+        self.robot_reset_hooks = []  # callables (root context, side, q) run by SetRobotState
         if diagram is not None:
             self.AttachDiagram(diagram)
 
@@ -117,7 +119,8 @@ class World:
         """Makes ``diagram`` (this world's own or one that embeds it and exports ``<side>_command``)
         the one that Reset, SetCommand and WorldSimulation work on."""
         self.diagram = diagram
-        self._command_ports = {s: diagram.GetInputPort(f"{s}_command") for s in self.robots}
+        self._command_ports = {s: diagram.GetInputPort(f"{s}_command") for s in self.robots
+                               if diagram.HasInputPort(f"{s}_command")}
 
     @property
     def sides(self) -> list[str]:
@@ -191,8 +194,13 @@ class World:
         robot.interpolator.SetHoldingState(
             robot.interpolator.GetMyMutableContextFromRoot(context), q, context.get_time())
         robot.velocity_filter.GetMyMutableContextFromRoot(context).SetDiscreteState(v)
+        for hook in self.robot_reset_hooks:
+            hook(context, side, q)
 
     # ---------------------------------------------------------------- commands and readings
+
+    def HasCommandPort(self, side: str) -> bool:
+        return side in self._command_ports
 
     def SetCommand(self, context: Context, side: str, command) -> None:
         """Fixes ``<side>_command`` to ``[q_des; dq_des]``; rejects a wrong shape or NaN/inf."""
@@ -318,9 +326,13 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
         tau_max = np.array([a.effort_limit() for a in ordered])
         n = spec.num_joints
 
+        # A robot-only, gravity-free plant for the tracking feed-forward (the world's robots feel no
+        # gravity either).
+        dynamics_plant = RobotKinematics(spec.kind).plant
         interpolator = builder.AddSystem(CommandInterpolator(
             name=f"{config.side}_command_interpolator", q_min=q_min, q_max=q_max, v_max=v_max,
-            q_initial=spec.q_home, control_period=scenario.control_period, time_step=dt))
+            q_initial=spec.q_home, control_period=scenario.control_period, time_step=dt,
+            dynamics=(dynamics_plant, dynamics_plant.CreateDefaultContext())))
         if own_builder:
             builder.ExportInput(interpolator.get_input_port(), f"{config.side}_command")
 
@@ -460,7 +472,8 @@ class WorldSimulation:
     def reset(self, seed: int) -> None:
         self.world.Reset(self.context, seed)
         for side, robot in self.world.robots.items():
-            self.world.SetCommand(self.context, side, robot.hold_home_command)
+            if self.world.HasCommandPort(side):
+                self.world.SetCommand(self.context, side, robot.hold_home_command)
         self.simulator.Initialize()
         self.steps = 0
 
@@ -468,15 +481,22 @@ class WorldSimulation:
     def time(self) -> float:
         return self.context.get_time()
 
-    def step(self, commands: dict | None = None):
-        """Applies ``commands`` ({side: [q_des; dq_des]}; a missing side keeps its last command),
-        advances one control period, then applies any reset the referee asked for.
+    def step(self, commands: dict | None = None, inputs: dict | None = None):
+        """Applies ``commands`` ({side: [q_des; dq_des]}; a missing side keeps its last command) and
+        ``inputs`` ({diagram input port name: value}, e.g. ``home_ee_target``), advances one
+        control period, then applies any reset the referee asked for.
 
         Returns the simulator status (``reached_termination()`` tells whether the referee ended the
         episode) and the serve applied after the step, if any.
         """
         for side, command in (commands or {}).items():
             self.world.SetCommand(self.context, side, command)
+        for name, value in (inputs or {}).items():
+            value = np.asarray(value, float)
+            port = self.world.diagram.GetInputPort(name)
+            if value.shape != (port.size(),):
+                raise ValueError(f"{name} takes {port.size()} values, got shape {value.shape}")
+            port.FixValue(self.context, value)
         self.steps += 1
         status = self.simulator.AdvanceTo(self.steps * self.world.control_period)
         serve = self.world.ApplyPendingReset(self.context)

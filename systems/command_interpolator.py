@@ -53,9 +53,13 @@ class CommandInterpolator(LeafSystem):
     every physics step, passed through the safety limiter. Nothing here runs at 1 kHz: the
     JointTracking system plays the table back.
 
-    The output ``setpoints`` is ``[t_start, q_0..q_N, v_0..v_N]`` (flattened, sample-major), where
-    sample j is the set-point at ``t_start + j * dt``. Sample N of one window equals sample 0 of the
-    next, so a physics step at a window boundary sees the same set-point whichever table it reads.
+    The output ``setpoints`` is ``[t_start, q_0..q_N, v_0..v_N, tau_0..tau_N]`` (flattened,
+    sample-major), where sample j is the set-point at ``t_start + j * dt``. Sample N of one window
+    equals sample 0 of the next, so a physics step at a window boundary sees the same set-point
+    whichever table it reads. ``tau_j`` is the inverse-dynamics feed-forward
+    ``M(q) a_j + C(q, v) v`` of the set-point acceleration a_j (central differences of the limited
+    velocity set-points), with M and C evaluated once per window, at its middle sample, on a
+    robot-only plant (``dynamics``); without one it is zero.
 
     A command with NaN or inf entries raises ValueError naming the robot.
 
@@ -69,7 +73,8 @@ class CommandInterpolator(LeafSystem):
     """
 
     def __init__(self, *, name: str, q_min, q_max, v_max, q_initial, control_period: float,
-                 time_step: float, limiter_gain: float = 20.0):
+                 time_step: float, limiter_gain: float = 20.0, dynamics=None):
+        """``dynamics``: a robot-only (MultibodyPlant, Context) pair for the feed-forward, or None."""
         super().__init__()
         self.set_name(name)
         self._n = n = len(q_initial)
@@ -88,7 +93,8 @@ class CommandInterpolator(LeafSystem):
         # A window whose samples all stay this far inside the limits is never touched by the limiter.
         self._safe_margin = self._v_max / self._k
         rows = self._steps + 1
-        self._table_size = 1 + 2 * rows * n
+        self._table_size = 1 + 3 * rows * n
+        self._dynamics = dynamics
 
         self._command_port = self.DeclareVectorInputPort("command", 2 * n)
         # State: [previous command (2n); last limited position set-point (n); set-point table].
@@ -114,7 +120,7 @@ class CommandInterpolator(LeafSystem):
     def initial_state(self, q: np.ndarray, t: float) -> np.ndarray:
         """State vector for a robot holding still at ``q`` from time ``t``."""
         n, rows = self._n, self._steps + 1
-        table = np.concatenate([[t], np.tile(q, rows), np.zeros(rows * n)])
+        table = np.concatenate([[t], np.tile(q, rows), np.zeros(2 * rows * n)])
         return np.concatenate([q, np.zeros(n), q, table])
 
     def SetHoldingState(self, context, q, t: float) -> None:
@@ -122,11 +128,25 @@ class CommandInterpolator(LeafSystem):
         context.SetDiscreteState(self._state_index, self.initial_state(np.asarray(q, float), t))
 
     def unpack_table(self, setpoints: np.ndarray):
-        """Splits a ``setpoints`` vector into (t_start, q_table, v_table)."""
+        """Splits a ``setpoints`` vector into (t_start, q_table, v_table, tau_table)."""
         rows, n = self._steps + 1, self._n
         q = setpoints[1:1 + rows * n].reshape(rows, n)
-        v = setpoints[1 + rows * n:].reshape(rows, n)
-        return setpoints[0], q, v
+        v = setpoints[1 + rows * n:1 + 2 * rows * n].reshape(rows, n)
+        tau = setpoints[1 + 2 * rows * n:].reshape(rows, n)
+        return setpoints[0], q, v, tau
+
+    def feed_forward(self, q_table: np.ndarray, v_table: np.ndarray) -> np.ndarray:
+        """Inverse-dynamics torques M(q) a + C(q, v) v for the set-point table (zeros without a model)."""
+        if self._dynamics is None:
+            return np.zeros_like(q_table)
+        plant, context = self._dynamics
+        a = np.gradient(v_table, self._dt, axis=0)
+        mid = q_table.shape[0] // 2
+        plant.SetPositions(context, q_table[mid])
+        plant.SetVelocities(context, v_table[mid])
+        M = plant.CalcMassMatrix(context)
+        bias = plant.CalcBiasTerm(context)
+        return a @ M.T + bias
 
     def _Update(self, context, discrete_state):
         command = self._command_port.Eval(context)
@@ -147,6 +167,7 @@ class CommandInterpolator(LeafSystem):
             q_table, v_table = apply_safety_limiter(
                 q_table, v_table, q_last, self._q_min, self._q_max, self._v_max, self._k, self._dt)
             table = np.concatenate([q_table, v_table])
+        table = np.concatenate([table, self.feed_forward(q_table, v_table)])
         new = np.empty(self._state_size)
         new[:2 * n] = command
         new[self._last_slice] = q_table[-1]

@@ -22,6 +22,7 @@ class DiffIkConfig:
     acceleration_limit_fraction: float = 0.9  # of the joint acceleration limits
     table_margin: float = 0.01  # [m] inside the evaluator's ee box
     max_ee_speed: float = 1.5  # [m/s] cap of the commanded ee speed
+    speed_headroom: float = 0.8  # the ee speed is cut so that J+ V stays within this part of the limits
     approach_gain: float = 12.0  # [1/s] commanded ee velocity per metre of distance to the target
     # [m/s^2] the commanded ee velocity changes at most this fast (the planar arm's joint
     # acceleration limits are 4-5 times lower than the iiwa's)
@@ -53,8 +54,10 @@ class DiffIkConstraintLayer(LeafSystem):
     - in the null space, a pull toward q_home.
 
     The joint state it integrates is its own previous command (not the noisy measurement), so the
-    commands are smooth. A non-finite target, or a QP without solution, makes the arm brake: each
-    joint decelerates at its acceleration limit toward rest. ``status`` counts such steps (``[last status, non-finite targets, failed solves]``,
+    commands are smooth. The commanded ee velocity is scaled down when its least-norm joint
+    velocities would come close to the limits. When the QP has no solution (a sharp change of
+    target), a second one slows the ee down along its current direction; when that fails too, or
+    the target is not finite, the arm brakes: each joint decelerates at its acceleration limit. ``status`` counts such steps (``[last status, non-finite targets, failed solves]``,
     status 0 ok, 1 no solution, 2 stuck, 3 bad target).
 
     The output is computed from the state of the previous step and the current target, and the
@@ -162,7 +165,19 @@ class DiffIkConstraintLayer(LeafSystem):
         step = np.linalg.norm(change)
         if step > self._max_ee_acceleration * T:
             V[:2] = v_ee + change * (self._max_ee_acceleration * T / step)
+        # Never toward a face of the box faster than allows stopping at it (nor past it in a step).
+        a = self._max_ee_acceleration
+        for axis, lo, hi in ((0, self._x_min, self._x_max), (1, -self._y_max, self._y_max)):
+            room = (hi - ee[axis]) if V[axis] > 0 else (ee[axis] - lo)
+            room = max(room, 0.0)
+            limit = min(room / T, np.sqrt(2 * a * room))
+            V[axis] = np.clip(V[axis], -limit, limit)
         J = J_ee[:rows]
+        # Keep clear of the joint velocity limits: at one, the straight-line task can turn infeasible.
+        v_ls = np.linalg.lstsq(J, V, rcond=None)[0]
+        ratio = np.max(np.abs(v_ls) / (c.speed_headroom * self._params.get_joint_velocity_limits()[1]))
+        if ratio > 1:
+            V[:2] /= ratio
         if k.num_links:
             heights = k.link_heights(q)
             low = heights < c.link_z_guard
@@ -170,6 +185,12 @@ class DiffIkConstraintLayer(LeafSystem):
                 J = np.vstack([J, k.link_height_jacobians(q)[low]])
                 V = np.concatenate([V, c.link_gain * (c.link_z_goal - heights[low]) / T])
         result = DoDifferentialInverseKinematics(q, v, V, J, self._params)
+        if result.status == DifferentialInverseKinematicsStatus.kNoSolutionFound:
+            # Second try: slow down along the current direction, keeping the height and links.
+            V_brake = V.copy()
+            speed = np.linalg.norm(v_ee)
+            V_brake[:2] = v_ee * (max(0.0, speed - self._max_ee_acceleration * T) / speed if speed > 0 else 0.0)
+            result = DoDifferentialInverseKinematics(q, v, V_brake, J, self._params)
         if result.status == DifferentialInverseKinematicsStatus.kNoSolutionFound or result.joint_velocities is None:
             out = self.brake(state)
             out[2 * n], out[2 * n + 2] = 1, state[2 * n + 2] + 1

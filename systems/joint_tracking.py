@@ -9,7 +9,9 @@ class JointTracking(LeafSystem):
 
     For robot r with set-point (q_sp, v_sp) at the current physics step::
 
-        tau = clip(Kp (q_sp - q) + Kd v_sp, -tau_max, tau_max)
+        tau = clip(Kp (q_sp - q) + Kd v_sp + tau_ff, -tau_max, tau_max)
+
+    where tau_ff is the table's inverse-dynamics feed-forward.
 
     The damping half of the PD, ``-Kd v``, is not computed here: the world adds Kd to the joints'
     damping, which the discrete plant integrates implicitly. That keeps the light iiwa wrist joints
@@ -51,15 +53,17 @@ class JointTracking(LeafSystem):
         # Index of every robot's q and v set-point for sample j in the concatenated tables.
         iq = [[] for _ in range(rows)]
         iv = [[] for _ in range(rows)]
+        it = [[] for _ in range(rows)]
         offset = 0
         for r in robots:
             n = len(r["q_indices"])
             for j in range(rows):
                 iq[j].extend(offset + 1 + j * n + np.arange(n))
                 iv[j].extend(offset + 1 + (rows + j) * n + np.arange(n))
-            offset += 1 + 2 * rows * n
-        # One gather per step: sample j's q set-points for all robots, then its v set-points.
-        self._iqv = [np.array(q + v) for q, v in zip(iq, iv)]
+                it[j].extend(offset + 1 + (2 * rows + j) * n + np.arange(n))
+            offset += 1 + 3 * rows * n
+        # One gather per step: sample j's q, v and feed-forward set-points for all robots.
+        self._iqv = [np.array(q + v + t) for q, v, t in zip(iq, iv, it)]
         self._num = len(iq[0])
         self._q = _as_slice(np.concatenate([r["q_indices"] for r in robots]))
         self._act = _as_slice(np.concatenate([r["actuator_indices"] for r in robots]))
@@ -78,7 +82,8 @@ class JointTracking(LeafSystem):
         if j > self._steps:
             j = self._steps
         sp = table[self._iqv[j]]
-        u = self._kp * (sp[:self._num] - x[self._q]) + self._kd * sp[self._num:]
+        m = self._num
+        u = self._kp * (sp[:m] - x[self._q]) + self._kd * sp[m:2 * m] + sp[2 * m:]
         np.maximum(u, -self._tau_max, out=u)
         np.minimum(u, self._tau_max, out=u)
         output.get_mutable_value()[self._act] = u

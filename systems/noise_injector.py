@@ -85,6 +85,7 @@ class NoiseInjector(LeafSystem):
         output_ports:
         - noisy_observation
         - delayed_command
+        - previous_command
     """
 
     # State layout: [seed, delay, step of the last update, last seen puck (6), previous command (2n)]
@@ -100,6 +101,8 @@ class NoiseInjector(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
         self.DeclareVectorOutputPort("noisy_observation", 6 + 2 * n, self._CalcObservation)
         self.DeclareVectorOutputPort("delayed_command", 2 * n, self._CalcCommand)
+        self.DeclareVectorOutputPort("previous_command", 2 * n, self._CalcPreviousCommand,
+                                     prerequisites_of_calc={self.xd_ticket()})
 
     @property
     def model(self) -> NoiseModel:
@@ -194,6 +197,16 @@ class NoiseInjector(LeafSystem):
 
     def _CalcObservation(self, context, output: BasicVector):
         output.SetFromVector(self.noisy(context))
+
+    def SetHeldCommand(self, context, command) -> None:
+        """Replaces the stored previous command (a reset of the robot to ``command``)."""
+        x = context.get_discrete_state(self._index).get_value().copy()
+        x[9:] = np.asarray(command, float)
+        context.SetDiscreteState(self._index, x)
+
+    def _CalcPreviousCommand(self, context, output: BasicVector):
+        """The agent's command of the previous control step."""
+        output.SetFromVector(context.get_discrete_state(self._index).get_value()[9:])
 
     def _CalcCommand(self, context, output: BasicVector):
         x = context.get_discrete_state(self._index).get_value()

@@ -1,0 +1,73 @@
+"""DiffIkConstraintLayer: targets reached, constraints kept, bad input handled, for both robots."""
+
+import numpy as np
+import pytest
+
+from airhockey.diagrams.safety_evaluation import RandomTargetEpisodes
+from airhockey.systems.diff_ik_constraint_layer import DiffIkConstraintLayer
+
+
+def drive(layer, targets, steps_each=40):
+    n = layer.kinematics.n
+    state = np.concatenate([layer.kinematics.spec.q_home, np.zeros(n), np.zeros(3)])
+    for target in targets:
+        for _ in range(steps_each):
+            state = layer.solve(state, np.asarray(target, float))
+    return state
+
+
+@pytest.mark.parametrize("kind,target", [("iiwa", (0.9, 0.3)), ("iiwa", (1.15, -0.35)),
+                                         ("planar", (0.9, 0.2)), ("planar", (1.1, -0.3))])
+def test_reaches_a_table_target_at_the_ee_height(kind, target):
+    layer = DiffIkConstraintLayer(kind, 0.02)
+    state = drive(layer, [target], steps_each=150)
+    ee = layer.kinematics.ee_position(state[:layer.kinematics.n])
+    assert np.allclose(ee[:2], target, atol=0.005)
+    assert ee[2] == pytest.approx(layer.kinematics.spec.ee_height, abs=0.003)
+
+
+def test_targets_off_the_table_are_clipped_into_the_box():
+    layer = DiffIkConstraintLayer("iiwa", 0.02)
+    for target in [(0.2, 0.0), (1.0, 0.9), (1.0, -0.9), (3.0, 0.0)]:
+        goal = layer.clip_target(target)
+        assert goal[0] >= 0.58415 and abs(goal[1]) <= 0.47085
+        assert np.hypot(*goal) <= 1.25 + 1e-9
+        state = drive(layer, [target], steps_each=60)
+        ee = layer.kinematics.ee_position(state[:7])
+        assert ee[0] >= 0.58415 and abs(ee[1]) <= 0.47085
+
+
+def test_commands_respect_the_joint_limits_with_margin():
+    layer = DiffIkConstraintLayer("iiwa", 0.02)
+    k = layer.kinematics
+    rng = np.random.default_rng(1)
+    state = np.concatenate([k.spec.q_home, np.zeros(7), np.zeros(3)])
+    for _ in range(30):
+        target = rng.uniform([0.3, -0.8], [2.6, 0.8])
+        for _ in range(10):
+            previous = state
+            state = layer.solve(state, target)
+            q, v = state[:7], state[7:14]
+            assert np.all(np.abs(q) <= 0.9 * k.q_max + 1e-9)
+            assert np.all(np.abs(v) <= 0.85 * k.v_max + 1e-9)
+            assert np.all(np.abs(v - previous[7:14]) <= 0.9 * k.spec.acceleration_limits * 0.02 + 1e-9)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_non_finite_target_brakes_and_is_counted(bad):
+    layer = DiffIkConstraintLayer("iiwa", 0.02)
+    state = drive(layer, [(1.2, 0.3)], steps_each=5)  # moving
+    speed = np.abs(state[7:14]).max()
+    after = layer.solve(state, np.array([bad, 0.2]))
+    assert np.all(np.isfinite(after))
+    assert after[14] == 3 and after[15] == state[15] + 1
+    assert np.abs(after[7:14]).max() < speed  # slowing down, not a jump to a wrong command
+
+
+@pytest.mark.slow
+def test_200_episodes_of_random_targets_keep_every_constraint():
+    result = RandomTargetEpisodes(episodes=200, steps=150)
+    assert result.episodes_with["joint_pos"] == 0
+    assert result.episodes_with["ee"] == 0
+    assert result.episodes_with["link"] == 0
+    assert result.episodes_with["joint_vel"] == 0

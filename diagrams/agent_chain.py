@@ -9,8 +9,9 @@
 ``MakeNoisyWorld(scenario, noise, layers=...)`` builds the world with a chain for every robot in one
 diagram. For each side it exports:
 
-- input ``<side>_command`` (``[q_des; dq_des]``; layer ``"command"``) or ``<side>_ee_target``
-  (an ee position (x, y) in the robot frame; layer ``"diff_ik"``);
+- input ``<side>_command`` (``[q_des; dq_des]``; layer ``"command"``), ``<side>_ee_target``
+  (an ee position (x, y) in the robot frame; layer ``"diff_ik"``) or ``<side>_action`` (in
+  [-1, 1]^n; layers ``"atacom_double"``, joint accelerations, and ``"atacom_single"``, velocities);
 - input ``<side>_agent_step_time`` (seconds, for the ConstraintMonitor's computation rule; may
   stay unset);
 - outputs ``<side>_noisy_observation``, ``<side>_puck_estimate``, ``<side>_agent_state`` (scaled
@@ -27,6 +28,7 @@ import dataclasses
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 
+from ..systems.atacom_layer import AtacomConfig, AtacomLayer
 from ..systems.constraint_monitor import ConstraintMonitor
 from ..systems.diff_ik_constraint_layer import DiffIkConfig, DiffIkConstraintLayer
 from ..systems.noise_injector import NoiseInjector, NoiseModel
@@ -35,7 +37,8 @@ from ..systems.puck_kalman_filter import KalmanConfig, PuckKalmanFilter
 from .scenario import Scenario
 from .world import MakeWorld, World
 
-LAYERS = ("command", "diff_ik")
+LAYERS = ("command", "diff_ik", "atacom_double", "atacom_single")
+_INPUTS = {"command": "command", "diff_ik": "ee_target", "atacom_double": "action", "atacom_single": "action"}
 
 
 @dataclasses.dataclass
@@ -44,7 +47,7 @@ class AgentChain:
     noise: NoiseInjector
     filter: PuckKalmanFilter
     observation: ObservationBuilder
-    layer: DiffIkConstraintLayer | None
+    layer: DiffIkConstraintLayer | AtacomLayer | None
     monitor: ConstraintMonitor
     input_name: str  # the exported input the agent drives
 
@@ -55,7 +58,8 @@ class AgentChain:
 
 def AddAgentChain(builder: DiagramBuilder, world: World, side: str, noise: NoiseModel,
                   kalman: KalmanConfig = KalmanConfig(), layer: str = "command",
-                  diff_ik: DiffIkConfig = DiffIkConfig(), use_commanded_joints: bool = False) -> AgentChain:
+                  diff_ik: DiffIkConfig = DiffIkConfig(), use_commanded_joints: bool = False,
+                  atacom: AtacomConfig = AtacomConfig()) -> AgentChain:
     """Adds one robot's chain, connected to ``world``; the agent-side ports are left unexported."""
     if layer not in LAYERS:
         raise ValueError(f"unknown layer {layer!r}; expected one of {list(LAYERS)}")
@@ -78,19 +82,23 @@ def AddAgentChain(builder: DiagramBuilder, world: World, side: str, noise: Noise
     ik = None
     if layer == "diff_ik":
         ik = builder.AddSystem(DiffIkConstraintLayer(robot.spec.kind, T, diff_ik, name=f"{side}_diff_ik"))
+    elif layer.startswith("atacom"):
+        mode = "double_integrator" if layer == "atacom_double" else "single_integrator"
+        ik = builder.AddSystem(AtacomLayer(robot.spec.kind, T, mode, atacom, name=f"{side}_atacom"))
+    if ik is not None:
         builder.Connect(ik.GetOutputPort("command"), injector.GetInputPort("command"))
     return AgentChain(side=side, noise=injector, filter=puck_filter, observation=observation, layer=ik,
                       monitor=monitor,
-                      input_name=f"{side}_ee_target" if layer == "diff_ik" else f"{side}_command")
+                      input_name=f"{side}_{_INPUTS[layer]}")
 
 
 def MakeNoisyWorld(scenario: Scenario, noise: NoiseModel = NoiseModel(),
                    kalman: KalmanConfig = KalmanConfig(), *, layers: dict | None = None,
                    diff_ik: DiffIkConfig = DiffIkConfig(), use_commanded_joints: bool = False,
-                   meshcat=None) -> tuple[World, dict]:
+                   atacom: AtacomConfig = AtacomConfig(), meshcat=None) -> tuple[World, dict]:
     """The world with an agent chain per robot; returns (world, {side: AgentChain}).
 
-    ``layers`` maps a side to ``"command"`` (default) or ``"diff_ik"``.
+    ``layers`` maps a side to one of LAYERS (default ``"command"``).
     """
     layers = layers or {}
     builder = DiagramBuilder()
@@ -99,13 +107,13 @@ def MakeNoisyWorld(scenario: Scenario, noise: NoiseModel = NoiseModel(),
     if unknown:
         raise ValueError(f"layers name sides without a robot: {sorted(unknown)}")
     chains = {side: AddAgentChain(builder, world, side, noise, kalman, layers.get(side, "command"),
-                                  diff_ik, use_commanded_joints)
+                                  diff_ik, use_commanded_joints, atacom)
               for side in world.robots}
     for side, chain in chains.items():
         if chain.layer is None:
             builder.ExportInput(chain.noise.GetInputPort("command"), chain.input_name)
         else:
-            builder.ExportInput(chain.layer.GetInputPort("ee_target"), chain.input_name)
+            builder.ExportInput(chain.layer.get_input_port(), chain.input_name)
         builder.ExportOutput(chain.noise.GetOutputPort("noisy_observation"), f"{side}_noisy_observation")
         builder.ExportOutput(chain.filter.GetOutputPort("estimate"), f"{side}_puck_estimate")
         for port in ("agent_state", "agent_state_raw", "challenge_observation"):
@@ -131,8 +139,11 @@ def MakeNoisyWorld(scenario: Scenario, noise: NoiseModel = NoiseModel(),
             chain.monitor.Reset(chain.monitor.GetMyMutableContextFromRoot(context))
             if chain.layer is not None:
                 chain.layer.Reset(chain.layer.GetMyMutableContextFromRoot(context))
-                home_ee = chain.layer.kinematics.ee_position(robot.q_home)[:2]
-                diagram.GetInputPort(chain.input_name).FixValue(context, home_ee)
+                if isinstance(chain.layer, DiffIkConstraintLayer):
+                    rest = chain.layer.kinematics.ee_position(robot.q_home)[:2]  # hold the home ee
+                else:
+                    rest = np.zeros(robot.num_joints)  # no action
+                diagram.GetInputPort(chain.input_name).FixValue(context, rest)
             mismatch = chain.noise.SampleModelMismatch(seed, nominal)
         if mismatch is not None:
             world.SetPuckPhysics(context, **mismatch)

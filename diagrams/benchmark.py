@@ -3,6 +3,8 @@
 import statistics
 import time
 
+import numpy as np
+
 from .scenario import load_scenario
 from .simulate import HoldHomeAgent, scenario_with_serve_speed
 from .world import MakeWorld, WorldSimulation
@@ -50,3 +52,64 @@ def BenchmarkScenario(name: str, *, steps: int, repeats: int, seed: int = 0) -> 
                                          "source": "SPEC section 12 (not measured in this run)"}
         result["speedup_vs_challenge_reference"] = median / reference
     return result
+
+
+def _timed(fn, calls: int) -> dict:
+    times = []
+    for i in range(calls):
+        start = time.perf_counter()
+        fn(i)
+        times.append(time.perf_counter() - start)
+    ms = 1e3 * np.array(times)
+    return {"median_ms": float(np.median(ms)), "p99_ms": float(np.percentile(ms, 99)),
+            "max_ms": float(ms.max()), "calls": calls}
+
+
+def BenchmarkLayers(kind: str = "iiwa", calls: int = 500, seed: int = 0) -> dict:
+    """Per-step cost (one 50 Hz control step) of each perception and safety layer.
+
+    Each layer runs its step function on a realistic stream: the safety layers on random targets
+    and actions (their own state carried over), the filter on a noisy bouncing puck.
+    """
+    from ..systems.atacom_layer import AtacomLayer
+    from ..systems.diff_ik_constraint_layer import DiffIkConstraintLayer
+    from ..systems.puck_kalman_filter import PuckKalmanFilter
+
+    rng = np.random.default_rng(seed)
+    results = {}
+    ik = DiffIkConstraintLayer(kind, 0.02)
+    n = ik.kinematics.n
+    state = {"x": np.concatenate([ik.kinematics.spec.q_home, np.zeros(n), np.zeros(3)])}
+    targets = rng.uniform([0.3, -0.8], [2.6, 0.8], size=(calls // 10 + 1, 2))
+
+    def ik_step(i):
+        state["x"] = ik.solve(state["x"], targets[i // 10])
+
+    results["diff_ik_constraint_layer"] = _timed(ik_step, calls)
+    for mode in ("double_integrator", "single_integrator"):
+        atacom = AtacomLayer(kind, 0.02, mode)
+        state[mode] = np.concatenate([atacom.kinematics.spec.q_home, np.zeros(n), np.zeros(2)])
+        actions = rng.uniform(-1, 1, size=(calls, n))
+
+        def atacom_step(i, atacom=atacom, mode=mode):
+            state[mode] = atacom.step(state[mode], actions[i])
+
+        results[f"atacom_layer_{mode}"] = _timed(atacom_step, calls)
+    kf = PuckKalmanFilter(num_joints=n, control_period=0.02)
+    state["kf"] = np.zeros(35)
+    p, v = np.array([1.2, 0.0]), np.array([1.5, 2.0])
+    zs = []
+    for _ in range(calls):  # a puck bouncing between the long rims
+        p = p + 0.02 * v
+        if abs(p[1]) > 0.487:
+            v[1] = -0.77 * v[1]
+            p[1] = np.clip(p[1], -0.487, 0.487)
+        if p[0] > 2.3 or p[0] < 0.7:
+            v[0] = -v[0]
+        zs.append(np.array([p[0], p[1], 0.0]) + rng.normal(0, [0.005, 0.005, 0.008]))
+
+    def kf_step(i):
+        state["kf"] = kf.step(state["kf"], zs[i])
+
+    results["puck_kalman_filter"] = _timed(kf_step, calls)
+    return results

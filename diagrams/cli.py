@@ -53,16 +53,18 @@ def cmd_graph(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .benchmark import BenchmarkScenario
+    from .benchmark import BenchmarkLayers, BenchmarkScenario
 
     names = args.scenarios or scenario_names()
     results = {}
     for name in names:
         results[name] = BenchmarkScenario(name, steps=args.steps, repeats=args.repeats)
+    layers = BenchmarkLayers("iiwa", calls=args.layer_calls)
     report = {
         "benchmark": "world control steps per second, hold-home agents in the loop, puck served at 1-3 m/s",
         "machine": {"python": platform.python_version(), "processor": platform.processor() or platform.machine()},
         "scenarios": results,
+        "layers_iiwa": layers,
     }
     print(f"{'scenario':<18} {'steps/s (median)':>17} {'real-time':>10} {'challenge ref':>14} {'ratio':>7}")
     for name, r in results.items():
@@ -70,6 +72,9 @@ def cmd_bench(args) -> int:
         ratio = r.get("speedup_vs_challenge_reference")
         print(f"{name:<18} {r['control_steps_per_s']:>17.0f} {r['real_time_factor']:>9.1f}x "
               f"{(f'{ref:.0f}' if ref else '-'):>14} {(f'{ratio:.1f}x' if ratio else '-'):>7}")
+    print(f"\n{'layer (iiwa, one 50 Hz step)':<38} {'median ms':>10} {'p99 ms':>8} {'max ms':>8}")
+    for name, r in layers.items():
+        print(f"{name:<38} {r['median_ms']:>10.3f} {r['p99_ms']:>8.3f} {r['max_ms']:>8.3f}")
     text = json.dumps(report, indent=2)
     if args.json:
         Path(args.json).write_text(text + "\n")
@@ -111,6 +116,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenarios", nargs="*", default=None, help="scenario names (default: all shipped)")
     p.add_argument("--steps", type=int, default=500, help="control steps per repeat (default 500)")
     p.add_argument("--repeats", type=int, default=5, help="repeats; the median is reported (default 5)")
+    p.add_argument("--layer-calls", type=int, default=1000,
+                   help="calls per perception/safety layer in the per-step cost table (default 1000)")
     p.set_defaults(func=cmd_bench)
     return parser
 

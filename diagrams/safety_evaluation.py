@@ -1,4 +1,4 @@
-"""RandomActionEpisodes: a safety layer driven by random actions, scored by the ConstraintMonitor."""
+"""Safety layers driven by random inputs in the noisy world, scored by the ConstraintMonitor."""
 
 import dataclasses
 
@@ -51,3 +51,26 @@ def RandomTargetEpisodes(*, episodes: int, steps: int, seed: int = 0, kind: str 
             episode_counts[name] += count > 0
     return SafetyResult(episodes=episodes, steps=episodes * steps, episodes_with=episode_counts,
                         steps_with=totals, layer_failures=failures)
+
+
+def RandomActionEpisodes(*, episodes: int, steps: int, mode: str = "double_integrator", seed: int = 0,
+                         kind: str = "iiwa", noise: NoiseModel = NoiseModel()) -> SafetyResult:
+    """Episodes of uniformly random actions in [-1, 1]^n through the AtacomLayer, noisy world."""
+    layer = "atacom_double" if mode == "double_integrator" else "atacom_single"
+    world, chains = MakeNoisyWorld(load_scenario(kind), noise=noise, layers={"home": layer})
+    chain = chains["home"]
+    n = world.robot("home").num_joints
+    sim = WorldSimulation(world, seed=seed)
+    rng = np.random.default_rng([seed, 98])
+    totals = {name: 0 for name in ("joint_pos", "joint_vel", "ee", "link")}
+    episode_counts = dict(totals)
+    for episode in range(episodes):
+        sim.reset(seed + episode)
+        for _ in range(steps):
+            sim.step(inputs={chain.input_name: rng.uniform(-1.0, 1.0, n)})
+        report = chain.constraint_report(sim.context)
+        for name, count in report.violation_steps.items():
+            totals[name] += count
+            episode_counts[name] += count > 0
+    return SafetyResult(episodes=episodes, steps=episodes * steps, episodes_with=episode_counts,
+                        steps_with=totals, layer_failures=0)

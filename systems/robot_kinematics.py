@@ -64,6 +64,26 @@ class RobotKinematics:
         return self.plant.CalcJacobianTranslationalVelocity(
             self._context, JacobianWrtVariable.kQDot, self._ee, np.zeros(3), self._world, self._world)
 
+    def task_kinematics(self, q, v):
+        """Positions, Jacobians and bias accelerations (J_dot v) of the ee and the watched links.
+
+        Returns (p_ee (3,), J_ee (3, n), b_ee (3,), z_links (m,), J_links (m, n), b_links (m,)),
+        where the link entries are the z components of the elbow and wrist origins.
+        """
+        self._set(q)
+        self.plant.SetVelocities(self._context, np.asarray(v, float))
+        ctx, kv, world, zero = self._context, JacobianWrtVariable.kV, self._world, np.zeros(3)
+        p_ee = self._ee.CalcPoseInWorld(ctx).translation().copy()
+        J_ee = self.plant.CalcJacobianTranslationalVelocity(ctx, kv, self._ee, zero, world, world)
+        b_ee = self.plant.CalcBiasTranslationalAcceleration(ctx, kv, self._ee, zero, world, world)[:, 0]
+        z, J, b = [], [], []
+        for frame in self._links:
+            z.append(frame.CalcPoseInWorld(ctx).translation()[2])
+            J.append(self.plant.CalcJacobianTranslationalVelocity(ctx, kv, frame, zero, world, world)[2])
+            b.append(self.plant.CalcBiasTranslationalAcceleration(ctx, kv, frame, zero, world, world)[2, 0])
+        m = len(self._links)
+        return p_ee, J_ee, b_ee, np.array(z), np.array(J).reshape(m, self.n), np.array(b)
+
     def link_heights(self, q) -> np.ndarray:
         """z of the watched link origins (iiwa: elbow, wrist) in R; empty for the planar arm."""
         self._set(q)

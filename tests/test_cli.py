@@ -52,7 +52,7 @@ def test_graph_writes_dot_source(tmp_path):
 
 def test_bench_reports_the_documented_keys(tmp_path, capsys):
     out = tmp_path / "bench.json"
-    assert main(["bench", "--scenarios", "planar", "iiwa", "--steps", "40", "--repeats", "2",
+    assert main(["bench", "--scenarios", "planar", "iiwa", "--steps", "40", "--repeats", "2", "--layer-calls", "50",
                  "--json", str(out)]) == 0
     data = json.loads(out.read_text())
     for name in ("planar", "iiwa"):
@@ -60,6 +60,8 @@ def test_bench_reports_the_documented_keys(tmp_path, capsys):
         assert entry["control_steps_per_s"] > 0
         assert entry["real_time_factor"] == pytest.approx(entry["control_steps_per_s"] * 0.02)
     assert "steps/s (median)" in capsys.readouterr().out
+    for layer in ("diff_ik_constraint_layer", "atacom_layer_double_integrator", "atacom_layer_single_integrator"):
+        assert data["layers_iiwa"][layer]["median_ms"] > 0
 
 
 def test_help_lists_the_subcommands(capsys):

@@ -1,0 +1,198 @@
+"""AtacomLayer: actions in [-1, 1]^n to joint commands on the constraint manifold (ATACOM)."""
+
+import dataclasses
+import math
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from .robot_kinematics import RobotKinematics
+
+MODES = ("double_integrator", "single_integrator")
+
+
+@dataclasses.dataclass(frozen=True)
+class AtacomConfig:
+    """Constraint margins, slack and gains (SPEC section 11 where it gives them)."""
+
+    position_limit_fraction: float = 0.9  # joint position constraint, of the limits (evaluator: 0.95)
+    velocity_limit_fraction: float = 0.85  # joint velocity constraint (evaluator: 0.95)
+    acceleration_fraction: float = 0.9  # action 1 = this part of the acceleration limit
+    joint_margin: float = 0.01  # [rad] inside the position constraint
+    ee_margin: float = 0.02  # [m] inside the evaluator's ee box and height band
+    ee_height_band: float = 0.02  # evaluator's +- band around the desired height
+    link_z_min: float = 0.25  # evaluator's link height bound ...
+    link_margin: float = 0.05  # ... plus this margin
+    slack_beta: float = 4.0  # soft-corner slack: s = log(1 + exp(beta mu)) / beta
+    slack_tolerance: float = 1e-6  # smallest slack (a violated constraint)
+    approach_rate: float = 8.0  # [1/s] double integrator: psi = dc/dt + rate * c <= 0
+    error_gain: float = 0.5  # fraction of a constraint error corrected per control step
+
+
+class AtacomLayer(LeafSystem):
+    """Maps ``action`` in [-1, 1]^n to ``[q_des; dq_des]`` that move on the constraint manifold.
+
+    Constraints ``c(q) <= 0``: joint position limits, the ee table box (x >= 0.58415, |y| <= 0.47085)
+    and height band of SPEC section 6 tightened by margins, and for the iiwa the elbow and wrist
+    heights. Each gets a slack through the soft corner ``s = log(1 + exp(beta mu)) / beta`` so that
+    ``c + s = 0`` defines a manifold, whose tangent space is the null space of the augmented
+    Jacobian ``[dc/d(control), diag(ds/dmu)]``. The action is a point of that tangent space (in an
+    orthonormal basis), plus a correction that pulls any constraint error back to zero:
+    ``[u; mu_dot] = N alpha - [J, diag(s')]^+ (b + K (c + s))``.
+
+    - ``single_integrator``: the control is the joint velocity; ``alpha = action * v_max``. The
+      constraints are ``c(q)``, and joint velocity limits are a clip.
+    - ``double_integrator``: the control is the joint acceleration; ``alpha = action * a_max``.
+      Every position constraint becomes ``psi = J q_dot + rate * c(q) <= 0`` (relative degree one
+      in the acceleration; keeps ``c <= 0``), with ``b = J_dot q_dot + rate * J q_dot``, and the
+      joint velocity limits join as ``|q_dot| - v_max <= 0``.
+
+    The joint state integrated is the layer's own previous command. Actions outside [-1, 1] are
+    clipped; a non-finite action is replaced by the one that brakes (toward q_dot = 0) and counted.
+    ``status``: ``[active constraints, non-finite actions]``.
+
+    .. pydrake_system::
+
+        name: AtacomLayer
+        input_ports:
+        - action
+        output_ports:
+        - command
+        - status
+    """
+
+    def __init__(self, kind: str, control_period: float, mode: str = "double_integrator",
+                 config: AtacomConfig = AtacomConfig(), name: str = "atacom"):
+        super().__init__()
+        if mode not in MODES:
+            raise ValueError(f"unknown ATACOM mode {mode!r}; expected one of {list(MODES)}")
+        self.set_name(name)
+        self._kin = k = RobotKinematics(kind)
+        self._c = config
+        self._mode = mode
+        self._T = control_period
+        self._n = n = k.n
+        spec = k.spec
+        self._q_hi = config.position_limit_fraction * k.q_max - config.joint_margin
+        self._q_lo = config.position_limit_fraction * k.q_min + config.joint_margin
+        self._v_max = config.velocity_limit_fraction * k.v_max
+        self._a_max = config.acceleration_fraction * spec.acceleration_limits
+        self._x_min = 0.58415 + config.ee_margin
+        self._y_max = 0.47085 - config.ee_margin
+        self._z_lo = spec.ee_height - (config.ee_height_band - config.ee_margin / 2)
+        self._z_hi = spec.ee_height + (config.ee_height_band - config.ee_margin / 2)
+        self._spatial = n == 7
+        self._link_min = config.link_z_min + config.link_margin
+        self._action_port = self.DeclareVectorInputPort("action", n)
+        self._index = self.DeclareDiscreteState(np.concatenate([spec.q_home, np.zeros(n), np.zeros(2)]))
+        self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
+        self.DeclareVectorOutputPort("command", 2 * n, self._CalcCommand)
+        self.DeclareVectorOutputPort("status", 2, self._CalcStatus)
+
+    @property
+    def kinematics(self) -> RobotKinematics:
+        return self._kin
+
+    @property
+    def mode(self) -> str:
+        return self._mode
+
+    def Reset(self, context, q=None) -> None:
+        q = self._kin.spec.q_home if q is None else np.asarray(q, float)
+        context.SetDiscreteState(self._index, np.concatenate([q, np.zeros(self._n), np.zeros(2)]))
+
+    def constraints(self, q, v):
+        """(c, J, b): constraint values c(q) <= 0, their Jacobian and J_dot v, stacked."""
+        n, k = self._n, self._kin
+        p, J_ee, b_ee, z, J_z, b_z = k.task_kinematics(q, v)
+        I = np.eye(n)
+        c = [q - self._q_hi, self._q_lo - q, [self._x_min - p[0], p[1] - self._y_max, -self._y_max - p[1]]]
+        J = [I, -I, np.vstack([-J_ee[0], J_ee[1], -J_ee[1]])]
+        b = [np.zeros(n), np.zeros(n), [-b_ee[0], b_ee[1], -b_ee[1]]]
+        if self._spatial:
+            c.append([p[2] - self._z_hi, self._z_lo - p[2]])
+            J.append(np.vstack([J_ee[2], -J_ee[2]]))
+            b.append([b_ee[2], -b_ee[2]])
+            c.append(self._link_min - z)
+            J.append(-J_z)
+            b.append(-b_z)
+        return np.concatenate(c), np.vstack(J), np.concatenate(b)
+
+    def _slack(self, psi):
+        """Slack s >= tol with c + s = 0 where possible, and its derivative ds/dmu."""
+        beta, tol = self._c.slack_beta, self._c.slack_tolerance
+        s = np.maximum(-psi, tol)
+        # s = log(1 + exp(beta mu)) / beta  =>  ds/dmu = 1 - exp(-beta s).
+        return s, -np.expm1(-beta * s)
+
+    def control(self, q, v, action):
+        """The joint velocity (single) or acceleration (double) for ``action`` at state (q, v)."""
+        c_q, J_q, b_q = self.constraints(q, v)
+        n = self._n
+        if self._mode == "single_integrator":
+            psi, J, b = c_q, J_q, np.zeros_like(c_q)
+            scale = self._v_max
+        else:
+            rate = self._c.approach_rate
+            psi = np.concatenate([J_q @ v + rate * c_q, v - self._v_max, -self._v_max - v])
+            J = np.vstack([J_q, np.eye(n), -np.eye(n)])
+            b = np.concatenate([b_q + rate * (J_q @ v), np.zeros(2 * n)])
+            scale = self._a_max
+        s, ds = self._slack(psi)
+        alpha = np.clip(action, -1.0, 1.0) * scale
+        rhs = b + self._c.error_gain / self._T * (psi + s)
+        u = self.project(J, ds, alpha, rhs)
+        return u, int(np.sum(psi > -0.05 * np.abs(scale).mean() * self._T))
+
+    @staticmethod
+    def project(J: np.ndarray, ds: np.ndarray, alpha: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        """The control part of ``N N_u^T alpha - [J, D]^+ rhs`` for D = diag(ds), in closed form.
+
+        The tangent space of ``[J, D] [u; mu_dot] = 0`` is spanned by B = [I; -D^-1 J]; with
+        A = B^T B = I + J^T D^-2 J, the orthonormal basis is N = B A^-1/2 and the control part of
+        N N_u^T alpha is A^-1 alpha. The pseudo-inverse uses Woodbury:
+        (D^2 + J J^T)^-1 = D^-2 - D^-2 J A^-1 J^T D^-2. Only n x n systems are solved.
+        """
+        d2 = 1.0 / (ds * ds)
+        JtD = J.T * d2  # J^T D^-2
+        A = np.eye(J.shape[1]) + JtD @ J
+        w = d2 * rhs - d2 * (J @ np.linalg.solve(A, JtD @ rhs))
+        return np.linalg.solve(A, alpha) - J.T @ w
+
+    def brake_action(self, v) -> np.ndarray:
+        """The action that drives the joint velocities toward zero."""
+        if self._mode == "single_integrator":
+            return np.zeros(self._n)
+        return np.clip(-v / (self._T * self._a_max), -1.0, 1.0)
+
+    def step(self, state: np.ndarray, action: np.ndarray) -> np.ndarray:
+        """The next [q_cmd; dq_cmd; status] for ``action`` (pure function)."""
+        n, T = self._n, self._T
+        q, v = state[:n], state[n:2 * n]
+        out = state.copy()
+        action = np.asarray(action, float)
+        if not np.all(np.isfinite(action)):
+            action = self.brake_action(v)
+            out[2 * n + 1] += 1
+        u, active = self.control(q, v, action)
+        if self._mode == "single_integrator":
+            v_next = np.clip(u, -self._v_max, self._v_max)
+            out[:n] = q + T * v_next
+        else:
+            v_next = v + T * u
+            out[:n] = q + T * v + 0.5 * T * T * u
+        out[n:2 * n] = v_next
+        out[2 * n] = active
+        return out
+
+    def _next(self, context) -> np.ndarray:
+        return self.step(context.get_discrete_state(self._index).get_value(), self._action_port.Eval(context))
+
+    def _Update(self, context, discrete_state):
+        discrete_state.set_value(self._index, self._next(context))
+
+    def _CalcCommand(self, context, output: BasicVector):
+        output.SetFromVector(self._next(context)[:2 * self._n])
+
+    def _CalcStatus(self, context, output: BasicVector):
+        output.SetFromVector(self._next(context)[2 * self._n:])

@@ -332,7 +332,7 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
         interpolator = builder.AddSystem(CommandInterpolator(
             name=f"{config.side}_command_interpolator", q_min=q_min, q_max=q_max, v_max=v_max,
             q_initial=spec.q_home, control_period=scenario.control_period, time_step=dt,
-            dynamics=(dynamics_plant, dynamics_plant.CreateDefaultContext())))
+            dynamics=(dynamics_plant, dynamics_plant.CreateDefaultContext()), kp=kp, kd=kd))
         if own_builder:
             builder.ExportInput(interpolator.get_input_port(), f"{config.side}_command")
 
@@ -373,13 +373,13 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
         robots=tracking_robots, num_plant_positions=nq, num_plant_velocities=nv,
         num_actuators=plant.num_actuated_dofs(), steps=scenario.steps_per_control, time_step=dt))
     builder.Connect(plant.get_state_output_port(), joint_tracking.GetInputPort("plant_state"))
-    # The tables change at 50 Hz; the C++ Multiplexer's cached output is read at 1 kHz.
-    tables = builder.AddSystem(Multiplexer(
-        [robots[side].interpolator.get_output_port().size() for side in robots]))
-    tables.set_name("setpoint_tables")
+    # The feeds change at 50 Hz; the C++ Multiplexer's cached output is read at 1 kHz.
+    feeds = builder.AddSystem(Multiplexer(
+        [robots[side].interpolator.GetOutputPort("tracking_feed").size() for side in robots]))
+    feeds.set_name("tracking_feeds")
     for i, side in enumerate(robots):
-        builder.Connect(robots[side].interpolator.get_output_port(), tables.get_input_port(i))
-    builder.Connect(tables.get_output_port(), joint_tracking.GetInputPort("setpoints"))
+        builder.Connect(robots[side].interpolator.GetOutputPort("tracking_feed"), feeds.get_input_port(i))
+    builder.Connect(feeds.get_output_port(), joint_tracking.GetInputPort("tracking_feeds"))
     builder.Connect(joint_tracking.get_output_port(), plant.get_actuation_input_port())
 
     puck_body = plant.GetBodyByName("puck", puck)

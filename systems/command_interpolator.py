@@ -4,17 +4,19 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 
-def hermite_basis(steps: int) -> tuple[np.ndarray, np.ndarray]:
+def hermite_basis(steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Cubic Hermite basis sampled at s = j / steps, j = 0..steps.
 
-    Returns (B, dB), each (steps + 1, 4), such that for a window of duration T
-    ``q = B @ [q0, T v0, q1, T v1]`` and ``dq = dB @ [q0, T v0, q1, T v1] / T``.
+    Returns (B, dB, ddB), each (steps + 1, 4), such that for a window of duration T and
+    c = [q0, T v0, q1, T v1]: ``q = B @ c``, ``dq = dB @ c / T`` and ``ddq = ddB @ c / T**2``.
     """
     s = np.arange(steps + 1, dtype=float) / steps
     s2, s3 = s * s, s * s * s
+    one = np.ones_like(s)
     B = np.stack([2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2], axis=1)
     dB = np.stack([6 * s2 - 6 * s, 3 * s2 - 4 * s + 1, -6 * s2 + 6 * s, 3 * s2 - 2 * s], axis=1)
-    return B, dB
+    ddB = np.stack([12 * s - 6 * one, 6 * s - 4 * one, -12 * s + 6 * one, 6 * s - 2 * one], axis=1)
+    return B, dB, ddB
 
 
 def apply_safety_limiter(q_table, v_table, q_prev, q_min, q_max, v_max, k, dt):
@@ -57,8 +59,9 @@ class CommandInterpolator(LeafSystem):
     sample-major), where sample j is the set-point at ``t_start + j * dt``. Sample N of one window
     equals sample 0 of the next, so a physics step at a window boundary sees the same set-point
     whichever table it reads. ``tau_j`` is the inverse-dynamics feed-forward
-    ``M(q) a_j + C(q, v) v`` of the set-point acceleration a_j (central differences of the limited
-    velocity set-points), with M and C evaluated once per window, at its middle sample, on a
+    ``M(q) a_j + C(q, v) v`` of the set-point acceleration a_j (the cubic's, or central differences
+    of the velocity set-points where the limiter acted), with M and C evaluated once per window, at
+    its middle sample, on a
     robot-only plant (``dynamics``); without one it is zero.
 
     A command with NaN or inf entries raises ValueError naming the robot.
@@ -70,11 +73,13 @@ class CommandInterpolator(LeafSystem):
         - command
         output_ports:
         - setpoints
+        - tracking_feed
     """
 
     def __init__(self, *, name: str, q_min, q_max, v_max, q_initial, control_period: float,
-                 time_step: float, limiter_gain: float = 20.0, dynamics=None):
-        """``dynamics``: a robot-only (MultibodyPlant, Context) pair for the feed-forward, or None."""
+                 time_step: float, limiter_gain: float = 20.0, dynamics=None, kp=None, kd=None):
+        """``dynamics``: a robot-only (MultibodyPlant, Context) pair for the feed-forward, or None.
+        ``kp``, ``kd``: the tracking gains, for the ``tracking_feed`` output."""
         super().__init__()
         self.set_name(name)
         self._n = n = len(q_initial)
@@ -85,9 +90,9 @@ class CommandInterpolator(LeafSystem):
         self._q_max = np.asarray(q_max, float)
         self._v_max = np.asarray(v_max, float)
         self._k = limiter_gain
-        B, dB = hermite_basis(self._steps)
-        # One product gives both tables: [B; dB / T] @ [q0, T v0, q1, T v1].
-        self._basis = np.vstack([B, dB / control_period])
+        B, dB, ddB = hermite_basis(self._steps)
+        # One product gives the q, v and a tables: [B; dB / T; ddB / T^2] @ [q0, T v0, q1, T v1].
+        self._basis = np.vstack([B, dB / control_period, ddB / control_period ** 2])
         self._coeff_scale = np.array([1.0, control_period, 1.0, control_period])[:, None]
         self._max_step = time_step * self._v_max
         # A window whose samples all stay this far inside the limits is never touched by the limiter.
@@ -107,6 +112,11 @@ class CommandInterpolator(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
         self.DeclareVectorOutputPort(
             "setpoints", self._table_size, self._CalcSetpoints,
+            prerequisites_of_calc={self.xd_ticket()})
+        self._kp = np.zeros(n) if kp is None else np.asarray(kp, float)
+        self._kd = np.zeros(n) if kd is None else np.asarray(kd, float)
+        self.DeclareVectorOutputPort(
+            "tracking_feed", 1 + rows * n, self._CalcTrackingFeed,
             prerequisites_of_calc={self.xd_ticket()})
 
     @property
@@ -135,12 +145,12 @@ class CommandInterpolator(LeafSystem):
         tau = setpoints[1 + 2 * rows * n:].reshape(rows, n)
         return setpoints[0], q, v, tau
 
-    def feed_forward(self, q_table: np.ndarray, v_table: np.ndarray) -> np.ndarray:
+    def feed_forward(self, q_table: np.ndarray, v_table: np.ndarray, a_table: np.ndarray) -> np.ndarray:
         """Inverse-dynamics torques M(q) a + C(q, v) v for the set-point table (zeros without a model)."""
         if self._dynamics is None:
             return np.zeros_like(q_table)
         plant, context = self._dynamics
-        a = np.gradient(v_table, self._dt, axis=0)
+        a = a_table
         mid = q_table.shape[0] // 2
         plant.SetPositions(context, q_table[mid])
         plant.SetVelocities(context, v_table[mid])
@@ -156,8 +166,9 @@ class CommandInterpolator(LeafSystem):
         x = context.get_discrete_state(self._state_index).get_value()
         # coeffs = [q0, T v0, q1, T v1] with (q0, v0) the previous command.
         coeffs = np.concatenate([x[:2 * n], command]).reshape(4, n) * self._coeff_scale
-        table = self._basis @ coeffs  # rows of q samples, then rows of v samples
-        q_table, v_table = table[:rows], table[rows:]
+        table = self._basis @ coeffs  # rows of q samples, then of v, then of a
+        q_table, v_table, a_table = table[:rows], table[rows:2 * rows], table[2 * rows:]
+        table = table[:2 * rows]
         q_last = x[self._last_slice]
         q_table[0] = q_last
         lo, hi = self._q_min + self._safe_margin, self._q_max - self._safe_margin
@@ -167,13 +178,20 @@ class CommandInterpolator(LeafSystem):
             q_table, v_table = apply_safety_limiter(
                 q_table, v_table, q_last, self._q_min, self._q_max, self._v_max, self._k, self._dt)
             table = np.concatenate([q_table, v_table])
-        table = np.concatenate([table, self.feed_forward(q_table, v_table)])
+            a_table = np.gradient(v_table, self._dt, axis=0)  # the limited samples are no cubic
+        table = np.concatenate([table, self.feed_forward(q_table, v_table, a_table)])
         new = np.empty(self._state_size)
         new[:2 * n] = command
         new[self._last_slice] = q_table[-1]
         new[3 * n] = context.get_time()
         new[3 * n + 1:] = table.ravel()
         discrete_state.set_value(self._state_index, new)
+
+    def _CalcTrackingFeed(self, context, output: BasicVector):
+        """``[t_start, f_0..f_N]`` with ``f_j = Kp q_j + Kd v_j + tau_j``: all of the PD that does not
+        depend on the measured state, so that the 1 kHz tracking only subtracts ``Kp q``."""
+        t, q, v, tau = self.unpack_table(context.get_discrete_state(self._state_index).get_value()[self._table_slice])
+        output.SetFromVector(np.concatenate([[t], (self._kp * q + self._kd * v + tau).ravel()]))
 
     def _CalcSetpoints(self, context, output: BasicVector):
         output.SetFromVector(context.get_discrete_state(self._state_index).get_value()[self._table_slice])

@@ -50,7 +50,7 @@ def test_joint_limits_hold_against_commands_beyond_them(scenario):
         step_control(sim, {"home": beyond})
         q = sim.world.robot_state(sim.context, "home")[:n]
         worst = max(worst, np.max(q - robot.q_max))
-        table = robot.interpolator.get_output_port().Eval(robot.interpolator.GetMyContextFromRoot(sim.context))
+        table = robot.interpolator.GetOutputPort("setpoints").Eval(robot.interpolator.GetMyContextFromRoot(sim.context))
         _, q_sp, v_sp, _ = robot.interpolator.unpack_table(table)
         assert np.all(q_sp <= robot.q_max + 1e-12)
         assert np.all(np.abs(v_sp) <= robot.v_max + 1e-12)

@@ -83,7 +83,7 @@ def BenchmarkLayers(kind: str = "iiwa", calls: int = 500, seed: int = 0) -> dict
     targets = rng.uniform([0.3, -0.8], [2.6, 0.8], size=(calls // 10 + 1, 2))
 
     def ik_step(i):
-        state["x"] = ik.solve(state["x"], targets[i // 10])
+        state["x"] = ik.step(state["x"], targets[i // 10])
 
     results["diff_ik_constraint_layer"] = _timed(ik_step, calls)
     for mode in ("double_integrator", "single_integrator"):

@@ -4,8 +4,7 @@ import dataclasses
 import math
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
-
+from .joint_command_layer import JointCommandLayer
 from .robot_kinematics import RobotKinematics
 
 MODES = ("double_integrator", "single_integrator")
@@ -29,7 +28,7 @@ class AtacomConfig:
     error_gain: float = 0.5  # fraction of a constraint error corrected per control step
 
 
-class AtacomLayer(LeafSystem):
+class AtacomLayer(JointCommandLayer):
     """Maps ``action`` in [-1, 1]^n to ``[q_des; dq_des]`` that move on the constraint manifold.
 
     Constraints ``c(q) <= 0``: joint position limits, the ee table box (x >= 0.58415, |y| <= 0.47085)
@@ -63,11 +62,12 @@ class AtacomLayer(LeafSystem):
 
     def __init__(self, kind: str, control_period: float, mode: str = "double_integrator",
                  config: AtacomConfig = AtacomConfig(), name: str = "atacom"):
-        super().__init__()
         if mode not in MODES:
             raise ValueError(f"unknown ATACOM mode {mode!r}; expected one of {list(MODES)}")
-        self.set_name(name)
-        self._kin = k = RobotKinematics(kind)
+        k = RobotKinematics(kind)
+        super().__init__(name=name, input_name="action", input_size=k.n, q_initial=k.spec.q_home,
+                         num_status=2, control_period=control_period)
+        self._kin = k
         self._c = config
         self._mode = mode
         self._T = control_period
@@ -83,11 +83,6 @@ class AtacomLayer(LeafSystem):
         self._z_hi = spec.ee_height + (config.ee_height_band - config.ee_margin / 2)
         self._spatial = n == 7
         self._link_min = config.link_z_min + config.link_margin
-        self._action_port = self.DeclareVectorInputPort("action", n)
-        self._index = self.DeclareDiscreteState(np.concatenate([spec.q_home, np.zeros(n), np.zeros(2)]))
-        self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
-        self.DeclareVectorOutputPort("command", 2 * n, self._CalcCommand)
-        self.DeclareVectorOutputPort("status", 2, self._CalcStatus)
 
     @property
     def kinematics(self) -> RobotKinematics:
@@ -98,8 +93,7 @@ class AtacomLayer(LeafSystem):
         return self._mode
 
     def Reset(self, context, q=None) -> None:
-        q = self._kin.spec.q_home if q is None else np.asarray(q, float)
-        context.SetDiscreteState(self._index, np.concatenate([q, np.zeros(self._n), np.zeros(2)]))
+        super().Reset(context, self._kin.spec.q_home if q is None else np.asarray(q, float))
 
     def constraints(self, q, v):
         """(c, J, b): constraint values c(q) <= 0, their Jacobian and J_dot v, stacked."""
@@ -184,15 +178,3 @@ class AtacomLayer(LeafSystem):
         out[n:2 * n] = v_next
         out[2 * n] = active
         return out
-
-    def _next(self, context) -> np.ndarray:
-        return self.step(context.get_discrete_state(self._index).get_value(), self._action_port.Eval(context))
-
-    def _Update(self, context, discrete_state):
-        discrete_state.set_value(self._index, self._next(context))
-
-    def _CalcCommand(self, context, output: BasicVector):
-        output.SetFromVector(self._next(context)[:2 * self._n])
-
-    def _CalcStatus(self, context, output: BasicVector):
-        output.SetFromVector(self._next(context)[2 * self._n:])

@@ -6,8 +6,7 @@ import numpy as np
 from pydrake.multibody.inverse_kinematics import (DifferentialInverseKinematicsParameters,
                                                    DifferentialInverseKinematicsStatus,
                                                    DoDifferentialInverseKinematics)
-from pydrake.systems.framework import BasicVector, LeafSystem
-
+from .joint_command_layer import JointCommandLayer
 from .robot_frame import BASE_X
 from .robot_kinematics import RobotKinematics
 from .table_geometry import TableGeometry
@@ -37,7 +36,7 @@ class DiffIkConfig:
     reach: dict = dataclasses.field(default_factory=lambda: {"iiwa": 1.25, "planar": 1.3})
 
 
-class DiffIkConstraintLayer(LeafSystem):
+class DiffIkConstraintLayer(JointCommandLayer):
     """Maps a desired ee position ``ee_target`` = (x, y) in the robot frame R to ``[q_des; dq_des]``.
 
     Each control step it solves Drake's differential IK QP (``DoDifferentialInverseKinematics``)
@@ -60,8 +59,7 @@ class DiffIkConstraintLayer(LeafSystem):
     the target is not finite, the arm brakes: each joint decelerates at its acceleration limit. ``status`` counts such steps (``[last status, non-finite targets, failed solves]``,
     status 0 ok, 1 no solution, 2 stuck, 3 bad target).
 
-    The output is computed from the state of the previous step and the current target, and the
-    periodic update stores it: the command for a target set between two simulator steps takes
+    As every JointCommandLayer, its output for a target set between two simulator steps takes
     effect at the next step. The commanded ee velocity is ``approach_gain`` times the distance to
     the (clipped) target, capped at ``max_ee_speed``, so that the arm slows down as it arrives.
 
@@ -77,9 +75,10 @@ class DiffIkConstraintLayer(LeafSystem):
 
     def __init__(self, kind: str, control_period: float, config: DiffIkConfig = DiffIkConfig(),
                  table: TableGeometry = TableGeometry(), name: str = "diff_ik"):
-        super().__init__()
-        self.set_name(name)
-        self._kin = k = RobotKinematics(kind)
+        k = RobotKinematics(kind)
+        super().__init__(name=name, input_name="ee_target", input_size=2, q_initial=k.spec.q_home,
+                         num_status=3, control_period=control_period)
+        self._kin = k
         self._c = config
         self._T = control_period
         self._n = n = k.n
@@ -104,12 +103,7 @@ class DiffIkConstraintLayer(LeafSystem):
         self._ee_height = spec.ee_height
         self._reach = config.reach[kind]
         self._max_ee_acceleration = config.max_ee_acceleration[kind]
-        self._target_port = self.DeclareVectorInputPort("ee_target", 2)
         # State: [q command (n); dq command (n); last status; bad targets; failed solves].
-        self._index = self.DeclareDiscreteState(np.concatenate([spec.q_home, np.zeros(n), np.zeros(3)]))
-        self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
-        self.DeclareVectorOutputPort("command", 2 * n, self._CalcCommand)
-        self.DeclareVectorOutputPort("status", 3, self._CalcStatus)
 
     @property
     def kinematics(self) -> RobotKinematics:
@@ -117,8 +111,7 @@ class DiffIkConstraintLayer(LeafSystem):
 
     def Reset(self, context, q=None) -> None:
         """Holds ``q`` (default q_home) at rest."""
-        q = self._kin.spec.q_home if q is None else np.asarray(q, float)
-        context.SetDiscreteState(self._index, np.concatenate([q, np.zeros(self._n), np.zeros(3)]))
+        super().Reset(context, self._kin.spec.q_home if q is None else np.asarray(q, float))
 
     def clip_target(self, target) -> np.ndarray:
         """The target moved into the reachable, allowed part of the table."""
@@ -139,7 +132,7 @@ class DiffIkConstraintLayer(LeafSystem):
         out[n:2 * n] = v_next
         return out
 
-    def solve(self, state: np.ndarray, target: np.ndarray) -> np.ndarray:
+    def step(self, state: np.ndarray, target: np.ndarray) -> np.ndarray:
         """The next state vector [q_cmd; dq_cmd; status...] for ``target`` (pure function)."""
         n, T, c, k = self._n, self._T, self._c, self._kin
         q, v = state[:n], state[n:2 * n]
@@ -200,15 +193,3 @@ class DiffIkConstraintLayer(LeafSystem):
         out[n:2 * n] = v_next
         out[2 * n] = 2 if result.status == DifferentialInverseKinematicsStatus.kStuck else 0
         return out
-
-    def _next(self, context) -> np.ndarray:
-        return self.solve(context.get_discrete_state(self._index).get_value(), self._target_port.Eval(context))
-
-    def _Update(self, context, discrete_state):
-        discrete_state.set_value(self._index, self._next(context))
-
-    def _CalcCommand(self, context, output: BasicVector):
-        output.SetFromVector(self._next(context)[:2 * self._n])
-
-    def _CalcStatus(self, context, output: BasicVector):
-        output.SetFromVector(self._next(context)[2 * self._n:])

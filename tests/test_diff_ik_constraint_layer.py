@@ -12,7 +12,7 @@ def drive(layer, targets, steps_each=40):
     state = np.concatenate([layer.kinematics.spec.q_home, np.zeros(n), np.zeros(3)])
     for target in targets:
         for _ in range(steps_each):
-            state = layer.solve(state, np.asarray(target, float))
+            state = layer.step(state, np.asarray(target, float))
     return state
 
 
@@ -46,7 +46,7 @@ def test_commands_respect_the_joint_limits_with_margin():
         target = rng.uniform([0.3, -0.8], [2.6, 0.8])
         for _ in range(10):
             previous = state
-            state = layer.solve(state, target)
+            state = layer.step(state, target)
             q, v = state[:7], state[7:14]
             assert np.all(np.abs(q) <= 0.9 * k.q_max + 1e-9)
             assert np.all(np.abs(v) <= 0.85 * k.v_max + 1e-9)
@@ -58,7 +58,7 @@ def test_non_finite_target_brakes_and_is_counted(bad):
     layer = DiffIkConstraintLayer("iiwa", 0.02)
     state = drive(layer, [(1.2, 0.3)], steps_each=5)  # moving
     speed = np.abs(state[7:14]).max()
-    after = layer.solve(state, np.array([bad, 0.2]))
+    after = layer.step(state, np.array([bad, 0.2]))
     assert np.all(np.isfinite(after))
     assert after[14] == 3 and after[15] == state[15] + 1
     assert np.abs(after[7:14]).max() < speed  # slowing down, not a jump to a wrong command

@@ -1,0 +1,49 @@
+"""JointCommandLayer: the shared shape of the safety layers (an agent input to world commands)."""
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+
+class JointCommandLayer(LeafSystem):
+    """Base of the layers that turn an agent's input into ``[q_des; dq_des]`` every control step.
+
+    The layer's state is ``[q_cmd; dq_cmd; status...]``: it integrates its own previous command.
+    Subclasses implement :meth:`step` (state, input) -> next state, a pure function. The outputs
+    ``command`` and ``status`` are that next state, computed from the stored state of the previous
+    step and the current input; the periodic update stores it. So a command for an input set
+    between two simulator steps reaches the world at the next step, not one step later.
+    """
+
+    def __init__(self, *, name: str, input_name: str, input_size: int, q_initial, num_status: int,
+                 control_period: float):
+        super().__init__()
+        self.set_name(name)
+        self._n = n = len(q_initial)
+        self._num_status = num_status
+        self._input_port = self.DeclareVectorInputPort(input_name, input_size)
+        self._index = self.DeclareDiscreteState(np.concatenate([q_initial, np.zeros(n + num_status)]))
+        self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
+        self.DeclareVectorOutputPort("command", 2 * n, self._CalcCommand)
+        self.DeclareVectorOutputPort("status", num_status, self._CalcStatus)
+
+    def step(self, state: np.ndarray, value: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def Reset(self, context, q) -> None:
+        """Holds ``q`` at rest and clears the status."""
+        context.SetDiscreteState(self._index, np.concatenate([q, np.zeros(self._n + self._num_status)]))
+
+    def initial_state(self, q) -> np.ndarray:
+        return np.concatenate([q, np.zeros(self._n + self._num_status)])
+
+    def _next(self, context) -> np.ndarray:
+        return self.step(context.get_discrete_state(self._index).get_value(), self._input_port.Eval(context))
+
+    def _Update(self, context, discrete_state):
+        discrete_state.set_value(self._index, self._next(context))
+
+    def _CalcCommand(self, context, output: BasicVector):
+        output.SetFromVector(self._next(context)[:2 * self._n])
+
+    def _CalcStatus(self, context, output: BasicVector):
+        output.SetFromVector(self._next(context)[2 * self._n:])

@@ -1,9 +1,9 @@
 """AtacomLayer: actions in [-1, 1]^n to joint commands on the constraint manifold (ATACOM)."""
 
 import dataclasses
-import math
 
 import numpy as np
+
 from .joint_command_layer import JointCommandLayer
 from .robot_kinematics import RobotKinematics
 
@@ -48,7 +48,8 @@ class AtacomLayer(JointCommandLayer):
 
     The joint state integrated is the layer's own previous command. Actions outside [-1, 1] are
     clipped; a non-finite action is replaced by the one that brakes (toward q_dot = 0) and counted.
-    ``status``: ``[active constraints, non-finite actions]``.
+    ``status``: ``[active constraints, non-finite actions]``, where a constraint is active when its
+    slack derivative is below 0.5 (slack under log(2) / beta, where the manifold starts to bend).
 
     .. pydrake_system::
 
@@ -136,7 +137,7 @@ class AtacomLayer(JointCommandLayer):
         alpha = np.clip(action, -1.0, 1.0) * scale
         rhs = b + self._c.error_gain / self._T * (psi + s)
         u = self.project(J, ds, alpha, rhs)
-        return u, int(np.sum(psi > -0.05 * np.abs(scale).mean() * self._T))
+        return u, int(np.sum(ds < 0.5))
 
     @staticmethod
     def project(J: np.ndarray, ds: np.ndarray, alpha: np.ndarray, rhs: np.ndarray) -> np.ndarray:

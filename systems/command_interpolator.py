@@ -162,7 +162,7 @@ class CommandInterpolator(LeafSystem):
         command = self._command_port.Eval(context)
         if not np.isfinite(command).all():
             raise ValueError(f"{self.get_name()}: command has non-finite entries: {command}")
-        n, T, rows = self._n, self._T, self._steps + 1
+        n, rows = self._n, self._steps + 1
         x = context.get_discrete_state(self._state_index).get_value()
         # coeffs = [q0, T v0, q1, T v1] with (q0, v0) the previous command.
         coeffs = np.concatenate([x[:2 * n], command]).reshape(4, n) * self._coeff_scale

@@ -1,0 +1,101 @@
+"""TaskSwitcher: RL3 Polimi's geometric rules for the next skill, and when a skill is done."""
+
+import dataclasses
+import math
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from .observation_builder import agent_state_layout
+from .robot_frame import BASE_X
+from .skill import Skill
+from .table_geometry import TableGeometry
+
+
+@dataclasses.dataclass(frozen=True)
+class SwitcherRules:
+    """Every threshold of SPEC section 11's switcher (robot frame R, SI units)."""
+
+    home_x: float = 1.36  # puck at x >= this (the opponent's side, far away): go home
+    fast_speed: float = 0.3  # approaching faster than this: the fast-approach skill
+    fast_approach_skill: str = "counter_attack"  # or "defend"
+    slow_away_speed: float = 0.2  # moving away slower than this: hit or prepare
+    wall_clearance: float = 0.068  # closer to a long wall or our short wall: prepare, not hit
+    defend_done_speed: float = 0.2  # defend / counter-attack are done below this puck speed
+    home_tolerance: float = 0.05  # home is done with the ee this close to its home position
+
+    def __post_init__(self):
+        if self.fast_approach_skill not in ("counter_attack", "defend"):
+            raise ValueError(f"fast_approach_skill must be 'counter_attack' or 'defend', got {self.fast_approach_skill!r}")
+        for name in ("home_x", "fast_speed", "slow_away_speed", "wall_clearance", "defend_done_speed", "home_tolerance"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)!r}")
+
+
+def propose(rules: SwitcherRules, puck_xy, puck_v, table: TableGeometry = TableGeometry()) -> Skill:
+    """The skill the rules pick for a puck at ``puck_xy`` moving with ``puck_v`` (robot frame)."""
+    x, y = float(puck_xy[0]), float(puck_xy[1])
+    vx, vy = float(puck_v[0]), float(puck_v[1])
+    if x >= rules.home_x:
+        return Skill.HOME
+    speed = math.hypot(vx, vy)
+    approaching = vx < 0.0  # toward our goal, at the small-x end of R
+    room = (table.half_width - abs(y) >= rules.wall_clearance
+            and x - (BASE_X - table.half_length) >= rules.wall_clearance)
+    if approaching and speed > rules.fast_speed:
+        return Skill.COUNTER_ATTACK if rules.fast_approach_skill == "counter_attack" else Skill.DEFEND
+    if approaching or speed < rules.slow_away_speed:
+        return Skill.HIT if room else Skill.PREPARE
+    return Skill.HOME
+
+
+def skill_done(rules: SwitcherRules, skill: Skill, *, puck_v, contact: bool, ee_xy, home_ee_xy) -> bool:
+    """Whether ``skill`` has finished (SPEC section 11)."""
+    if skill in (Skill.DEFEND, Skill.COUNTER_ATTACK):
+        return bool(contact or puck_v[0] > 0.0 or math.hypot(puck_v[0], puck_v[1]) < rules.defend_done_speed)
+    if skill in (Skill.HIT, Skill.PREPARE):
+        return bool(contact)
+    return math.hypot(ee_xy[0] - home_ee_xy[0], ee_xy[1] - home_ee_xy[1]) <= rules.home_tolerance
+
+
+class TaskSwitcher(LeafSystem):
+    """Proposes the next skill and tells which skills are done, from the agent state.
+
+    Input ``agent_state`` is the ObservationBuilder's unscaled state (``agent_state_raw``:
+    puck position and velocity, joints, ee position and velocity, contact flag). Outputs:
+    ``proposal`` ([Skill]) and ``done`` (one 0/1 entry per Skill, in Skill order). Stateless: the
+    rules are a pure function of the current state.
+
+    .. pydrake_system::
+
+        name: TaskSwitcher
+        input_ports:
+        - agent_state
+        output_ports:
+        - proposal
+        - done
+    """
+
+    def __init__(self, num_joints: int, home_ee_xy, rules: SwitcherRules = SwitcherRules(),
+                 table: TableGeometry = TableGeometry(), name: str = "task_switcher"):
+        super().__init__()
+        self.set_name(name)
+        self._rules = rules
+        self._table = table
+        self._home = np.asarray(home_ee_xy, float)
+        layout = agent_state_layout(num_joints)
+        self._ee = slice(layout.index("ee_x"), layout.index("ee_y") + 1)
+        self._contact = layout.index("collision")
+        self._state_port = self.DeclareVectorInputPort("agent_state", len(layout))
+        self.DeclareVectorOutputPort("proposal", 1, self._CalcProposal)
+        self.DeclareVectorOutputPort("done", len(Skill), self._CalcDone)
+
+    def _CalcProposal(self, context, output: BasicVector):
+        s = self._state_port.Eval(context)
+        output.SetFromVector([float(propose(self._rules, s[0:2], s[2:4], self._table))])
+
+    def _CalcDone(self, context, output: BasicVector):
+        s = self._state_port.Eval(context)
+        done = [skill_done(self._rules, skill, puck_v=s[2:4], contact=s[self._contact] > 0.5,
+                           ee_xy=s[self._ee], home_ee_xy=self._home) for skill in Skill]
+        output.SetFromVector(np.array(done, float))

@@ -1,0 +1,137 @@
+"""TaskSwitcher rules and the SkillFsm transitions (SPEC section 11), as tables."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+
+from airhockey.systems.skill import Skill
+from airhockey.systems.skill_fsm import SkillFsm, next_skill
+from airhockey.systems.task_switcher import SwitcherRules, TaskSwitcher, propose, skill_done
+
+H, HIT, P, D, C = Skill.HOME, Skill.HIT, Skill.PREPARE, Skill.DEFEND, Skill.COUNTER_ATTACK
+RULES = SwitcherRules()
+
+# Robot frame: our short rim at x = 0.536, the long rims at |y| = 0.519.
+PROPOSALS = [
+    # (x, y, vx, vy, expected, why)
+    (1.40, 0.0, -1.0, 0.0, H, "puck beyond x = 1.36: home, whatever it does"),
+    (1.36, 0.0, 0.0, 0.0, H, "exactly at 1.36"),
+    (1.20, 0.0, -0.5, 0.0, C, "approaching faster than 0.3"),
+    (1.20, 0.0, -0.25, 0.2, C, "speed 0.32 counts, not just x"),
+    (1.00, 0.1, -0.2, 0.0, HIT, "approaching slowly, room around it"),
+    (1.00, 0.46, -0.2, 0.0, P, "approaching slowly, 5.9 cm from a long wall"),
+    (0.59, 0.0, -0.1, 0.0, P, "approaching slowly, 5.4 cm from our short wall"),
+    (1.00, 0.0, 0.1, 0.0, HIT, "moving away slower than 0.2"),
+    (1.00, -0.47, 0.1, 0.0, P, "moving away slowly, at a long wall"),
+    (1.00, 0.0, 0.0, 0.0, HIT, "at rest"),
+    (1.00, 0.0, 0.5, 0.0, H, "moving away fast"),
+    (1.00, 0.0, 0.15, 0.15, H, "moving away at 0.21"),
+]
+
+
+@pytest.mark.parametrize("x,y,vx,vy,expected,why", PROPOSALS, ids=[p[-1] for p in PROPOSALS])
+def test_switcher_rules(x, y, vx, vy, expected, why):
+    assert propose(RULES, [x, y], [vx, vy]) == expected
+
+
+def test_fast_approach_skill_is_a_parameter():
+    assert propose(SwitcherRules(fast_approach_skill="defend"), [1.0, 0.0], [-1.0, 0.0]) == D
+    with pytest.raises(ValueError, match="fast_approach_skill"):
+        SwitcherRules(fast_approach_skill="attack")
+
+
+def test_thresholds_are_parameters():
+    assert propose(SwitcherRules(home_x=1.0), [1.1, 0.0], [0.0, 0.0]) == H
+    assert propose(SwitcherRules(fast_speed=1.0), [1.0, 0.0], [-0.5, 0.0]) == HIT
+    assert propose(SwitcherRules(wall_clearance=0.01), [1.0, 0.46], [-0.2, 0.0]) == HIT
+
+
+DONE = [
+    # (skill, puck v, contact, ee offset from home, done)
+    (D, (-1.0, 0.0), True, 0.3, True),
+    (D, (0.5, 0.0), False, 0.3, True),  # moving away
+    (D, (-0.1, 0.1), False, 0.3, True),  # slower than 0.2
+    (D, (-1.0, 0.0), False, 0.3, False),
+    (C, (-1.0, 0.0), True, 0.3, True),
+    (C, (-1.0, 0.0), False, 0.3, False),
+    (HIT, (0.0, 0.0), True, 0.3, True),
+    (HIT, (0.0, 0.0), False, 0.3, False),
+    (P, (0.0, 0.0), True, 0.3, True),
+    (H, (0.0, 0.0), False, 0.04, True),
+    (H, (0.0, 0.0), False, 0.06, False),
+]
+
+
+@pytest.mark.parametrize("skill,v,contact,offset,done", DONE)
+def test_done_rules(skill, v, contact, offset, done):
+    home = np.array([0.65, 0.0])
+    assert skill_done(RULES, skill, puck_v=v, contact=contact, ee_xy=home + [offset, 0.0], home_ee_xy=home) == done
+
+
+TRANSITIONS = [
+    # (current, proposal, done, next)
+    (H, HIT, True, HIT),  # from home any skill may start
+    (H, P, True, P),
+    (H, C, True, C),
+    (H, HIT, False, H),  # the arm is not home yet
+    (H, C, False, C),  # ... but a fast puck does not wait
+    (H, D, False, D),
+    (HIT, P, False, HIT),  # a running skill keeps the robot
+    (HIT, P, True, H),  # no skill-to-skill jump: home in between
+    (HIT, C, True, H),
+    (C, HIT, True, H),
+    (D, P, True, H),
+    (HIT, HIT, True, HIT),  # the same skill may follow itself
+    (P, H, True, H),
+]
+
+
+@pytest.mark.parametrize("current,proposal,done,expected", TRANSITIONS)
+def test_fsm_transitions(current, proposal, done, expected):
+    assert next_skill(current, proposal, done) == expected
+
+
+def test_no_sequence_jumps_between_skills():
+    rng = np.random.default_rng(0)
+    current = H
+    for _ in range(2000):
+        nxt = next_skill(current, Skill(int(rng.integers(len(Skill)))), bool(rng.random() < 0.5))
+        assert current == H or nxt in (current, H)
+        current = nxt
+
+
+def test_fsm_system_steps_in_a_diagram():
+    builder = DiagramBuilder()
+    fsm = builder.AddSystem(SkillFsm(0.02))
+    builder.ExportInput(fsm.GetInputPort("proposal"), "proposal")
+    builder.ExportInput(fsm.GetInputPort("done"), "done")
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    seen = []
+    script = [(HIT, H), (HIT, HIT), (P, None), (P, HIT), (P, H), (P, P)]  # (proposal, done skill)
+    for k, (proposal, finished) in enumerate(script):
+        done = np.zeros(len(Skill))
+        if finished is not None:
+            done[int(finished)] = 1.0
+        diagram.GetInputPort("proposal").FixValue(context, [float(proposal)])
+        diagram.GetInputPort("done").FixValue(context, done)
+        seen.append(Skill(int(fsm.GetOutputPort("active_skill").Eval(fsm.GetMyContextFromRoot(context))[0])))
+        simulator.AdvanceTo((k + 1) * 0.02)
+    assert seen == [HIT, HIT, HIT, H, P, P]
+    fsm.Reset(fsm.GetMyMutableContextFromRoot(context))
+    assert fsm.current(fsm.GetMyContextFromRoot(context)) == H
+
+
+def test_switcher_system_reads_the_agent_state():
+    from airhockey.systems.observation_builder import agent_state_layout
+    switcher = TaskSwitcher(7, [0.65, 0.0])
+    context = switcher.CreateDefaultContext()
+    state = np.zeros(len(agent_state_layout(7)))
+    state[0:4] = [1.0, 0.0, -1.0, 0.0]  # fast approach
+    state[-5:-3] = [0.65, 0.0]  # ee at home
+    switcher.GetInputPort("agent_state").FixValue(context, state)
+    assert switcher.GetOutputPort("proposal").Eval(context)[0] == C
+    done = switcher.GetOutputPort("done").Eval(context)
+    assert done[int(H)] == 1 and done[int(HIT)] == 0 and done[int(C)] == 0

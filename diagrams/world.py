@@ -2,8 +2,9 @@
 
 ::
 
-    command[r] -> CommandInterpolator[r] --setpoints--> JointTracking -> MultibodyPlant (1 kHz)
-                  (50 Hz: cubic + limiter)               (1 kHz PD)      table, puck, robots
+    command[r] -> CommandInterpolator[r] --tracking_feed--> JointTracking -> MultibodyPlant (1 kHz)
+                  (50 Hz: cubic, limiter,    (Multiplexer)  (1 kHz PD)      table, puck, robots
+                   inverse-dynamics feed-forward)
     PuckImpacts (rim, post and mallet law) -> PortSwitch (gated) -> plant generalized forces
     velocity_filter[r] (1 kHz EMA, C++ LinearSystem), observation[r], Referee (50 Hz)
 

@@ -21,6 +21,8 @@ def BenchmarkScenario(name: str, *, steps: int, repeats: int, seed: int = 0) -> 
     The puck is served with a random speed in [1, 3] m/s so that rim bounces and mallet hits are in
     the measurement; each agent reads its observation every step.
     """
+    if steps < 1 or repeats < 1:
+        raise ValueError(f"bench needs steps >= 1 and repeats >= 1, got steps={steps}, repeats={repeats}")
     scenario = scenario_with_serve_speed(load_scenario(name), (1.0, 3.0))
     world = MakeWorld(scenario)
     sim = WorldSimulation(world, seed=seed)
@@ -75,6 +77,8 @@ def BenchmarkLayers(kind: str = "iiwa", calls: int = 500, seed: int = 0) -> dict
     from ..systems.diff_ik_constraint_layer import DiffIkConstraintLayer
     from ..systems.puck_kalman_filter import PuckKalmanFilter
 
+    if calls < 1:
+        raise ValueError(f"layer benchmark needs calls >= 1, got {calls}")
     rng = np.random.default_rng(seed)
     results = {}
     ik = DiffIkConstraintLayer(kind, 0.02)

@@ -48,6 +48,8 @@ def RunSimulation(scenario: Scenario, *, duration: float, seed: int, html: Path 
     """
     if not (duration > 0 and np.isfinite(duration)):
         raise ValueError(f"duration must be a positive number of seconds, got {duration!r}")
+    if duration < scenario.control_period:
+        raise ValueError(f"duration must be at least one control period ({scenario.control_period} s), got {duration!r}")
     meshcat = None
     if html is not None:
         from pydrake.geometry import Meshcat

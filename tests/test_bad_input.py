@@ -83,6 +83,13 @@ def test_cli_reports_bad_scenario_and_exits_2(capsys):
 def test_cli_rejects_bad_duration(capsys):
     assert main(["simulate", "--scenario", "planar", "--duration", "-1"]) == 2
     assert "duration must be a positive" in capsys.readouterr().err
+    assert main(["simulate", "--scenario", "planar", "--duration", "0.01"]) == 2
+    assert "at least one control period" in capsys.readouterr().err
+
+
+def test_cli_rejects_empty_benchmarks(capsys):
+    assert main(["bench", "--scenarios", "planar", "--steps", "0"]) == 2
+    assert "steps >= 1" in capsys.readouterr().err
 
 
 def test_bad_seed_is_rejected(sim):

@@ -149,7 +149,9 @@ def MakeNoisyWorld(scenario: Scenario, noise: NoiseModel = NoiseModel(),
             world.SetPuckPhysics(context, **mismatch)
 
     def reset_robot(context, side, q):
+        # A serve: the robot is sent home and the puck placed anew, so the filter starts over too.
         chain = chains[side]
+        chain.filter.Reset(chain.filter.GetMyMutableContextFromRoot(context))
         n = len(q)
         chain.noise.SetHeldCommand(chain.noise.GetMyMutableContextFromRoot(context),
                                    np.concatenate([q, np.zeros(n)]))

@@ -92,3 +92,22 @@ def test_accuracy_over_200_noisy_serves():
     assert errors.velocity_rms < 0.15
     # Recovered from a bounce within 3 steps: no worse than twice the steady error.
     assert errors.velocity_rms_after_bounce[3] <= 2 * errors.velocity_rms_steady
+
+
+def test_filter_restarts_on_a_serve():
+    from airhockey.diagrams.agent_chain import MakeNoisyWorld
+    from airhockey.diagrams.scenario import load_scenario
+    from airhockey.diagrams.world import WorldSimulation
+
+    world, chains = MakeNoisyWorld(load_scenario("iiwa"))
+    sim = WorldSimulation(world, seed=1)
+    world.SetPuckState(sim.context, [0.5, 0.02, 0, 3.0, 0, 0])  # into the away goal
+    for _ in range(50):
+        _, serve = sim.step()
+        if serve is not None:
+            break
+    assert serve is not None
+    sim.step()
+    estimate = world.diagram.GetOutputPort("home_puck_estimate").Eval(sim.context)
+    serve_R = world.robot("home").frame.point_to_robot(serve[:2])
+    assert np.linalg.norm(estimate[:2] - serve_R) < 0.02

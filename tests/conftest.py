@@ -1,10 +1,10 @@
 """Shared helpers: worlds built from shipped scenarios, 1 ms stepping, and ee-path commands."""
 
 import numpy as np
-import pytest
 
 from airhockey.diagrams.scenario import load_scenario
 from airhockey.diagrams.world import MakeWorld, WorldSimulation
+from airhockey.systems.robot_kinematics import RobotKinematics
 
 
 def make_sim(name: str = "planar", overrides: str | None = None, seed: int = 0) -> WorldSimulation:
@@ -44,36 +44,21 @@ def record_puck_ms(sim: WorldSimulation, duration: float) -> tuple[np.ndarray, n
 
 
 class EeKinematics:
-    """Forward kinematics and Jacobians of one robot's ee point on a private plant context."""
+    """The ee position of one robot on the world's own plant (a private Context), in R.
+
+    It checks the world's model and frames; agents' kinematics are ``RobotKinematics``.
+    """
 
     def __init__(self, world, side: str):
-        self.world = world
         self.robot = world.robot(side)
         self.plant = world.plant
         self.context = self.plant.CreateDefaultContext()
         self.frame = self.plant.GetFrameByName(self.robot.spec.ee_frame, self.robot.model_instance)
 
-    def set_q(self, q):
-        self.plant.SetPositions(self.context, self.robot.model_instance, q)
-
     def position_R(self, q) -> np.ndarray:
-        self.set_q(q)
+        self.plant.SetPositions(self.context, self.robot.model_instance, q)
         p_T = self.frame.CalcPoseInWorld(self.context).translation()
         return self.robot.frame.point_to_robot(p_T)
-
-    def jacobian_R(self, q) -> np.ndarray:
-        """d(ee xyz in R)/dq, shape (3, n)."""
-        self.set_q(q)
-        J = self.plant.CalcJacobianTranslationalVelocity(
-            self.context, _JV, self.frame, np.zeros(3), self.plant.world_frame(), self.plant.world_frame())
-        J = J[:, self.robot.v_indices].copy()
-        J[:2] *= self.robot.frame.sign
-        return J
-
-
-from pydrake.multibody.tree import JacobianWrtVariable  # noqa: E402
-
-_JV = JacobianWrtVariable.kV
 
 
 def ee_line_commands(world, side: str, start_R, velocity_R, ramp: float, duration: float):
@@ -83,8 +68,8 @@ def ee_line_commands(world, side: str, start_R, velocity_R, ramp: float, duratio
     then keeps that velocity until ``duration``, at the robot's desired ee height. Joint positions
     come from Gauss-Newton steps with a null-space pull toward home (for redundant arms).
     """
-    kin = EeKinematics(world, side)
-    robot = kin.robot
+    robot = world.robot(side)
+    kin = RobotKinematics(robot.spec.kind)  # base at the origin: results are in R
     T = world.control_period
     vel = np.asarray(velocity_R, float)
     start = np.asarray(start_R, float)
@@ -102,19 +87,15 @@ def ee_line_commands(world, side: str, start_R, velocity_R, ramp: float, duratio
         p_des = np.append(p_des, robot.spec.ee_height)[rows]
         v_des = np.append(v_des, 0.0)[rows]
         for _ in range(30):
-            err = p_des - kin.position_R(q)[rows]
-            J = kin.jacobian_R(q)[rows]
+            err = p_des - kin.ee_position(q)[rows]
+            J = kin.ee_jacobian(q)[rows]
             Jp = J.T @ np.linalg.inv(J @ J.T + 1e-10 * np.eye(J.shape[0]))
             null = np.eye(robot.num_joints) - Jp @ J
             q = q + Jp @ err + 0.05 * null @ (robot.q_home - q)
             if np.linalg.norm(err) < 1e-10:
                 break
-        J = kin.jacobian_R(q)[rows]
+        J = kin.ee_jacobian(q)[rows]
         Jp = J.T @ np.linalg.inv(J @ J.T + 1e-10 * np.eye(J.shape[0]))
         commands.append(np.concatenate([q, Jp @ v_des]))
     return commands
 
-
-@pytest.fixture
-def planar_sim():
-    return make_sim("planar")

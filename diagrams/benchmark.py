@@ -6,7 +6,7 @@ import time
 import numpy as np
 
 from .scenario import load_scenario
-from .simulate import HoldHomeAgent, scenario_with_serve_speed
+from .simulate import AgentCommands, HoldHomeAgent, scenario_with_serve_speed
 from .world import MakeWorld, WorldSimulation
 
 # SPEC section 12: the challenge's MuJoCo environment on a 2-core machine like ours, "hold home"
@@ -30,8 +30,7 @@ def BenchmarkScenario(name: str, *, steps: int, repeats: int, seed: int = 0) -> 
 
     def run(n):
         for _ in range(n):
-            sim.step({side: agent.draw_action(world.observation(sim.context, side))
-                      for side, agent in agents.items()})
+            sim.step(AgentCommands(world, sim.context, agents))
 
     run(min(50, steps))  # warm-up: first-call allocations and caches
     rates = []

@@ -26,6 +26,11 @@ class HoldHomeAgent:
         return self._command
 
 
+def AgentCommands(world, context, agents: dict) -> dict:
+    """Each agent's command for its robot's current observation: {side: [q_des; dq_des]}."""
+    return {side: agent.draw_action(world.observation(context, side)) for side, agent in agents.items()}
+
+
 def progress(fraction: float, label: str, stream=sys.stderr) -> None:
     """A one-line progress bar on stderr (only when it is a terminal)."""
     if not stream.isatty():
@@ -67,9 +72,7 @@ def RunSimulation(scenario: Scenario, *, duration: float, seed: int, html: Path 
         world.visualizer.StartRecording()
     start = time.perf_counter()
     for k in range(steps):
-        commands = {side: agent.draw_action(world.observation(sim.context, side))
-                    for side, agent in agents.items()}
-        _, serve = sim.step(commands)
+        _, serve = sim.step(AgentCommands(world, sim.context, agents))
         if serve is not None:
             after = world.referee_status(sim.context)
             events.append({

@@ -21,7 +21,7 @@ class JointCommandLayer(LeafSystem):
         self._n = n = len(q_initial)
         self._num_status = num_status
         self._input_port = self.DeclareVectorInputPort(input_name, input_size)
-        self._index = self.DeclareDiscreteState(np.concatenate([q_initial, np.zeros(n + num_status)]))
+        self._index = self.DeclareDiscreteState(self.initial_state(q_initial))
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
         self.DeclareVectorOutputPort("command", 2 * n, self._CalcCommand)
         self.DeclareVectorOutputPort("status", num_status, self._CalcStatus)
@@ -31,9 +31,10 @@ class JointCommandLayer(LeafSystem):
 
     def Reset(self, context, q) -> None:
         """Holds ``q`` at rest and clears the status."""
-        context.SetDiscreteState(self._index, np.concatenate([q, np.zeros(self._n + self._num_status)]))
+        context.SetDiscreteState(self._index, self.initial_state(q))
 
     def initial_state(self, q) -> np.ndarray:
+        """The state of a layer holding ``q`` at rest, status cleared."""
         return np.concatenate([q, np.zeros(self._n + self._num_status)])
 
     def _next(self, context) -> np.ndarray:

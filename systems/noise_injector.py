@@ -6,6 +6,8 @@ import functools
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from .seeding import check_seed
+
 
 @dataclasses.dataclass(frozen=True)
 class NoiseModel:
@@ -115,8 +117,7 @@ class NoiseInjector(LeafSystem):
 
         Returns the command delay in steps.
         """
-        if not (isinstance(seed, (int, np.integer)) and 0 <= seed < 2**53):
-            raise ValueError(f"seed must be an integer in [0, 2**53), got {seed!r}")
+        seed = check_seed(seed)
         m = self._model
         delay = 0
         if m.enabled:

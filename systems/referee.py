@@ -6,6 +6,7 @@ import enum
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
+from .seeding import check_seed
 from .table_geometry import TableGeometry
 
 
@@ -107,8 +108,7 @@ class Referee(LeafSystem):
 
     def Reset(self, context, seed: int) -> None:
         """Clears the score and counters and requests the episode's first serve, drawn from ``seed``."""
-        if not (isinstance(seed, (int, np.integer)) and 0 <= seed < 2**53):
-            raise ValueError(f"seed must be an integer in [0, 2**53), got {seed!r}")
+        seed = check_seed(seed)
         context.SetDiscreteState(self._seed_index, np.array([float(seed)]))
         status = np.zeros(len(STATUS_FIELDS))
         rng = self._serve_rng(seed, 0)

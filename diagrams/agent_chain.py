@@ -95,10 +95,13 @@ def AddAgentChain(builder: DiagramBuilder, world: World, side: str, noise: Noise
 def MakeNoisyWorld(scenario: Scenario, noise: NoiseModel = NoiseModel(),
                    kalman: KalmanConfig = KalmanConfig(), *, layers: dict | None = None,
                    diff_ik: DiffIkConfig = DiffIkConfig(), use_commanded_joints: bool = False,
-                   atacom: AtacomConfig = AtacomConfig(), meshcat=None) -> tuple[World, dict]:
+                   atacom: AtacomConfig = AtacomConfig(), meshcat=None,
+                   connect=None) -> tuple[World, dict]:
     """The world with an agent chain per robot; returns (world, {side: AgentChain}).
 
-    ``layers`` maps a side to one of LAYERS (default ``"command"``).
+    ``layers`` maps a side to one of LAYERS (default ``"command"``). ``connect(builder, world,
+    chains)``, if given, runs before the diagram is built: it may add systems (a skill, an agent)
+    that drive chains' agent inputs, and returns the sides it drove; their inputs are not exported.
     """
     layers = layers or {}
     builder = DiagramBuilder()
@@ -109,11 +112,14 @@ def MakeNoisyWorld(scenario: Scenario, noise: NoiseModel = NoiseModel(),
     chains = {side: AddAgentChain(builder, world, side, noise, kalman, layers.get(side, "command"),
                                   diff_ik, use_commanded_joints, atacom)
               for side in world.robots}
+    driven = set(connect(builder, world, chains) or ()) if connect is not None else set()
     for side, chain in chains.items():
-        if chain.layer is None:
+        if side in driven:
+            pass
+        elif chain.layer is None:
             builder.ExportInput(chain.noise.GetInputPort("command"), chain.input_name)
         else:
-            builder.ExportInput(chain.layer.get_input_port(), chain.input_name)
+            builder.ExportInput(chain.layer.get_input_port(0), chain.input_name)
         builder.ExportOutput(chain.noise.GetOutputPort("noisy_observation"), f"{side}_noisy_observation")
         builder.ExportOutput(chain.filter.GetOutputPort("estimate"), f"{side}_puck_estimate")
         for port in ("agent_state", "agent_state_raw", "challenge_observation"):
@@ -143,7 +149,8 @@ def MakeNoisyWorld(scenario: Scenario, noise: NoiseModel = NoiseModel(),
                     rest = chain.layer.kinematics.ee_position(robot.q_home)[:2]  # hold the home ee
                 else:
                     rest = np.zeros(robot.num_joints)  # no action
-                diagram.GetInputPort(chain.input_name).FixValue(context, rest)
+                if diagram.HasInputPort(chain.input_name):
+                    diagram.GetInputPort(chain.input_name).FixValue(context, rest)
             mismatch = chain.noise.SampleModelMismatch(seed, nominal)
         if mismatch is not None:
             world.SetPuckPhysics(context, **mismatch)

@@ -24,6 +24,11 @@ class AtacomConfig:
     link_margin: float = 0.05  # ... plus this margin
     slack_beta: float = 4.0  # soft-corner slack: s = log(1 + exp(beta mu)) / beta
     slack_tolerance: float = 1e-6  # smallest slack (a violated constraint)
+    # s = scale log(1 + exp(beta mu)) / beta: far from a constraint ds/dmu -> scale. With scale 1
+    # every inactive constraint still takes its share of the action's norm in the orthonormal
+    # tangent basis: a full action gives a fraction of the acceleration limit (about a fifth on
+    # the iiwa). Larger scales free the action but, measured, let the ee box leak; kept at 1.
+    slack_scale: float = 1.0
     approach_rate: float = 8.0  # [1/s] double integrator: psi = dc/dt + rate * c <= 0
     error_gain: float = 0.5  # fraction of a constraint error corrected per control step
 
@@ -49,7 +54,8 @@ class AtacomLayer(JointCommandLayer):
     The joint state integrated is the layer's own previous command. Actions outside [-1, 1] are
     clipped; a non-finite action is replaced by the one that brakes (toward q_dot = 0) and counted.
     ``status``: ``[active constraints, non-finite actions]``, where a constraint is active when its
-    slack derivative is below 0.5 (slack under log(2) / beta, where the manifold starts to bend).
+    slack derivative is below half its far value (slack under scale log(2) / beta, where the manifold
+    starts to bend).
 
     .. pydrake_system::
 
@@ -78,6 +84,7 @@ class AtacomLayer(JointCommandLayer):
         self._q_lo = config.position_limit_fraction * k.q_min + config.joint_margin
         self._v_max = config.velocity_limit_fraction * k.v_max
         self._a_max = config.acceleration_fraction * spec.acceleration_limits
+        self._u_limit = spec.acceleration_limits if mode == "double_integrator" else k.v_max
         self._x_min = 0.58415 + config.ee_margin
         self._y_max = 0.47085 - config.ee_margin
         self._z_lo = spec.ee_height - (config.ee_height_band - config.ee_margin / 2)
@@ -115,13 +122,13 @@ class AtacomLayer(JointCommandLayer):
 
     def _slack(self, psi):
         """Slack s >= tol with c + s = 0 where possible, and its derivative ds/dmu."""
-        beta, tol = self._c.slack_beta, self._c.slack_tolerance
+        beta, tol, k = self._c.slack_beta, self._c.slack_tolerance, self._c.slack_scale
         s = np.maximum(-psi, tol)
-        # s = log(1 + exp(beta mu)) / beta  =>  ds/dmu = 1 - exp(-beta s).
-        return s, -np.expm1(-beta * s)
+        # s = k log(1 + exp(beta mu)) / beta  =>  ds/dmu = k (1 - exp(-beta s / k)).
+        return s, -k * np.expm1(-beta * s / k)
 
-    def control(self, q, v, action):
-        """The joint velocity (single) or acceleration (double) for ``action`` at state (q, v)."""
+    def _manifold(self, q, v):
+        """(J, ds, rhs, scale, active): the augmented Jacobian, slack derivatives, correction, action scale."""
         c_q, J_q, b_q = self.constraints(q, v)
         n = self._n
         if self._mode == "single_integrator":
@@ -134,10 +141,31 @@ class AtacomLayer(JointCommandLayer):
             b = np.concatenate([b_q + rate * (J_q @ v), np.zeros(2 * n)])
             scale = self._a_max
         s, ds = self._slack(psi)
-        alpha = np.clip(action, -1.0, 1.0) * scale
         rhs = b + self._c.error_gain / self._T * (psi + s)
-        u = self.project(J, ds, alpha, rhs)
-        return u, int(np.sum(ds < 0.5))
+        return J, ds, rhs, scale, int(np.sum(ds < 0.5 * self._c.slack_scale))
+
+    def control(self, q, v, action):
+        """The joint velocity (single) or acceleration (double) for ``action`` at state (q, v)."""
+        J, ds, rhs, scale, active = self._manifold(q, v)
+        alpha = np.clip(action, -1.0, 1.0) * scale
+        return self.project(J, ds, alpha, rhs), active
+
+    def action_for(self, q, v, u_desired) -> np.ndarray:
+        """The action (clipped to [-1, 1]) whose control at (q, v) is closest to ``u_desired``.
+
+        The inverse of :meth:`control` for rule-based skills that think in joint accelerations
+        (double integrator) or velocities (single): u = A^-1 alpha - J^T w, so alpha = A (u + J^T w).
+        Away from the constraints the result is exact; near them the clip and the manifold bend it.
+        """
+        J, ds, rhs, scale, _ = self._manifold(q, v)
+        d2 = 1.0 / (ds * ds)
+        JtD = J.T * d2
+        A = np.eye(J.shape[1]) + JtD @ J
+        w = d2 * rhs - d2 * (J @ np.linalg.solve(A, JtD @ rhs))
+        alpha = A @ (np.asarray(u_desired, float) + J.T @ w)
+        if not np.all(np.isfinite(alpha)):  # a constraint at its slack floor: ask for braking
+            return self.brake_action(v)
+        return np.clip(alpha / scale, -1.0, 1.0)
 
     @staticmethod
     def project(J: np.ndarray, ds: np.ndarray, alpha: np.ndarray, rhs: np.ndarray) -> np.ndarray:
@@ -170,6 +198,12 @@ class AtacomLayer(JointCommandLayer):
             action = self.brake_action(v)
             out[2 * n + 1] += 1
         u, active = self.control(q, v, action)
+        # Outside the constraint set (a reset into a violation) the correction can ask for more
+        # than the joints can do; the command never exceeds the acceleration limits.
+        if not np.all(np.isfinite(u)):
+            u = self.brake_action(v) * self._a_max if self._mode != "single_integrator" else np.zeros(n)
+            out[2 * n + 1] += 1
+        u = np.clip(u, -self._u_limit, self._u_limit)
         if self._mode == "single_integrator":
             v_next = np.clip(u, -self._v_max, self._v_max)
             out[:n] = q + T * v_next

@@ -2,6 +2,7 @@
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
+from .tickets import untimed
 
 
 class JointCommandLayer(LeafSystem):
@@ -12,6 +13,10 @@ class JointCommandLayer(LeafSystem):
     ``command`` and ``status`` are that next state, computed from the stored state of the previous
     step and the current input; the periodic update stores it. So a command for an input set
     between two simulator steps reaches the world at the next step, not one step later.
+
+    An optional input ``previous_command`` (``[q; dq]``) replaces the integrated joint state when
+    it is connected: an agent that switches between layers feeds each layer the command that was
+    actually sent, so the layer it switches to continues from there without a jump.
     """
 
     def __init__(self, *, name: str, input_name: str, input_size: int, q_initial, num_status: int,
@@ -21,8 +26,13 @@ class JointCommandLayer(LeafSystem):
         self._n = n = len(q_initial)
         self._num_status = num_status
         self._input_port = self.DeclareVectorInputPort(input_name, input_size)
+        self._previous_port = self.DeclareVectorInputPort("previous_command", 2 * n)
         self._index = self.DeclareDiscreteState(self.initial_state(q_initial))
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
+        # The next state is computed once per step: the outputs and the update read this port, whose
+        # value the Context caches until a state or an input changes.
+        self._next_port = self.DeclareVectorOutputPort("next_state", 2 * n + num_status, self._CalcNext,
+                                                      prerequisites_of_calc=untimed(self))
         self.DeclareVectorOutputPort("command", 2 * n, self._CalcCommand)
         self.DeclareVectorOutputPort("status", num_status, self._CalcStatus)
 
@@ -38,13 +48,20 @@ class JointCommandLayer(LeafSystem):
         return np.concatenate([q, np.zeros(self._n + self._num_status)])
 
     def _next(self, context) -> np.ndarray:
-        return self.step(context.get_discrete_state(self._index).get_value(), self._input_port.Eval(context))
+        state = context.get_discrete_state(self._index).get_value()
+        if self._previous_port.HasValue(context):
+            state = state.copy()
+            state[:2 * self._n] = self._previous_port.Eval(context)
+        return self.step(state, self._input_port.Eval(context))
+
+    def _CalcNext(self, context, output: BasicVector):
+        output.SetFromVector(self._next(context))
 
     def _Update(self, context, discrete_state):
-        discrete_state.set_value(self._index, self._next(context))
+        discrete_state.set_value(self._index, self._next_port.Eval(context))
 
     def _CalcCommand(self, context, output: BasicVector):
-        output.SetFromVector(self._next(context)[:2 * self._n])
+        output.SetFromVector(self._next_port.Eval(context)[:2 * self._n])
 
     def _CalcStatus(self, context, output: BasicVector):
-        output.SetFromVector(self._next(context)[2 * self._n:])
+        output.SetFromVector(self._next_port.Eval(context)[2 * self._n:])

@@ -101,7 +101,11 @@ class NoiseInjector(LeafSystem):
         self._command_port = self.DeclareVectorInputPort("command", 2 * n)
         self._index = self.DeclareDiscreteState(9 + 2 * n)
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
-        self.DeclareVectorOutputPort("noisy_observation", 6 + 2 * n, self._CalcObservation)
+        # The noisy observation does not depend on the command: an agent may close the loop
+        # observation -> command through this system.
+        self.DeclareVectorOutputPort("noisy_observation", 6 + 2 * n, self._CalcObservation,
+                                     prerequisites_of_calc={self._obs_port.ticket(), self.xd_ticket(),
+                                                            self.time_ticket()})
         self.DeclareVectorOutputPort("delayed_command", 2 * n, self._CalcCommand)
         self.DeclareVectorOutputPort("previous_command", 2 * n, self._CalcPreviousCommand,
                                      prerequisites_of_calc={self.xd_ticket()})

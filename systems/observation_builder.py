@@ -8,6 +8,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from .robot_frame import BASE_X
 from .robot_kinematics import RobotKinematics
 from .table_geometry import TableGeometry
+from .tickets import untimed
 
 
 @dataclasses.dataclass(frozen=True)
@@ -23,6 +24,23 @@ def agent_state_layout(n: int) -> list[str]:
     """Names of the agent state's entries, in order."""
     return (["puck_x", "puck_y", "puck_vx", "puck_vy"] + [f"q{i + 1}" for i in range(n)]
             + [f"dq{i + 1}" for i in range(n)] + ["ee_x", "ee_y", "ee_vx", "ee_vy", "collision"])
+
+
+def agent_state_bounds(kinematics: RobotKinematics, bounds: ObservationBounds = ObservationBounds(),
+                       table: TableGeometry = TableGeometry()) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) of the agent state's entries: the ranges mapped onto [-1, 1]."""
+    k = kinematics
+    L, W = table.half_length, table.half_width
+    lo = np.concatenate([[BASE_X - L, -W, -bounds.puck_speed, -bounds.puck_speed], k.q_min, -k.v_max,
+                         [BASE_X - L, -W, -bounds.ee_speed, -bounds.ee_speed, 0.0]])
+    hi = np.concatenate([[BASE_X + L, W, bounds.puck_speed, bounds.puck_speed], k.q_max, k.v_max,
+                         [BASE_X + L, W, bounds.ee_speed, bounds.ee_speed, 1.0]])
+    return lo, hi
+
+
+def scale_agent_state(raw, lower, upper) -> np.ndarray:
+    """The agent state mapped onto [-1, 1] (clipped)."""
+    return np.clip(2.0 * (np.asarray(raw) - lower) / (upper - lower) - 1.0, -1.0, 1.0)
 
 
 class ObservationBuilder(LeafSystem):
@@ -64,26 +82,22 @@ class ObservationBuilder(LeafSystem):
         self._n = n = k.n
         self._commanded = use_commanded_joints
         self._contact = table.puck_radius + k.spec.mallet_radius + bounds.contact_margin
-        L, W = table.half_length, table.half_width
-        lo = np.concatenate([[BASE_X - L, -W, -bounds.puck_speed, -bounds.puck_speed], k.q_min, -k.v_max,
-                             [BASE_X - L, -W, -bounds.ee_speed, -bounds.ee_speed, 0.0]])
-        hi = np.concatenate([[BASE_X + L, W, bounds.puck_speed, bounds.puck_speed], k.q_max, k.v_max,
-                             [BASE_X + L, W, bounds.ee_speed, bounds.ee_speed, 1.0]])
-        self.lower, self.upper = lo, hi
+        self.lower, self.upper = lo, hi = agent_state_bounds(k, bounds, table)
         size = len(lo)
         self._obs_port = self.DeclareVectorInputPort("observation", 6 + 2 * n)
         self._puck_port = self.DeclareVectorInputPort("puck_estimate", 6)
         self._command_port = self.DeclareVectorInputPort("previous_command", 2 * n)
-        self.DeclareVectorOutputPort("agent_state", size, self._CalcScaled)
-        self.DeclareVectorOutputPort("agent_state_raw", size, self._CalcRaw)
-        self.DeclareVectorOutputPort("challenge_observation", 6 + 2 * n, self._CalcChallenge)
+        self.DeclareVectorOutputPort("agent_state", size, self._CalcScaled, prerequisites_of_calc=untimed(self))
+        self.DeclareVectorOutputPort("agent_state_raw", size, self._CalcRaw, prerequisites_of_calc=untimed(self))
+        self.DeclareVectorOutputPort("challenge_observation", 6 + 2 * n, self._CalcChallenge,
+                                     prerequisites_of_calc=untimed(self))
 
     @property
     def kinematics(self) -> RobotKinematics:
         return self._kin
 
     def scale(self, raw: np.ndarray) -> np.ndarray:
-        return np.clip(2.0 * (raw - self.lower) / (self.upper - self.lower) - 1.0, -1.0, 1.0)
+        return scale_agent_state(raw, self.lower, self.upper)
 
     def unscale(self, scaled: np.ndarray) -> np.ndarray:
         return self.lower + 0.5 * (np.asarray(scaled) + 1.0) * (self.upper - self.lower)

@@ -8,6 +8,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from .robot_frame import BASE_X
 from .table_geometry import TableGeometry
+from .tickets import untimed
 
 
 @dataclasses.dataclass(frozen=True)
@@ -100,8 +101,8 @@ class PuckKalmanFilter(LeafSystem):
         self._obs_port = self.DeclareVectorInputPort("observation", 6 + 2 * num_joints)
         self._index = self.DeclareDiscreteState(_SIZE)
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
-        self.DeclareVectorOutputPort("estimate", 6, self._CalcEstimate)
-        self.DeclareVectorOutputPort("covariance", 4, self._CalcCovariance)
+        self.DeclareVectorOutputPort("estimate", 6, self._CalcEstimate, prerequisites_of_calc=untimed(self))
+        self.DeclareVectorOutputPort("covariance", 4, self._CalcCovariance, prerequisites_of_calc=untimed(self))
 
     def Reset(self, context) -> None:
         """Forgets the puck: the next measurement initialises the filter."""

@@ -1,9 +1,9 @@
 """SkillFsm: which skill drives the robot; Home between any two skills (SPEC section 11)."""
 
-from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from .skill import Skill
+from .tickets import untimed
 
 
 def next_skill(current: Skill, proposal: Skill, done: bool, urgent=(Skill.DEFEND, Skill.COUNTER_ATTACK)) -> Skill:
@@ -24,7 +24,13 @@ def next_skill(current: Skill, proposal: Skill, done: bool, urgent=(Skill.DEFEND
 
 
 class SkillFsm(LeafSystem):
-    """Holds the active Skill (an Enum in abstract state) and steps it every control period.
+    """Holds the active Skill and steps it every control period.
+
+    The Skill (an IntEnum) is kept as a one-entry discrete state, not as abstract state: Drake
+    applies unrestricted (abstract) updates before the discrete ones of the same time, so the skills
+    and layers updating after it would see the next decision instead of the one that produced this
+    step's command, and recompute their outputs. With a discrete state all updates of a step read
+    the same Context.
 
     Inputs: ``proposal`` ([Skill]) and ``done`` (per Skill) from the TaskSwitcher. Output
     ``active_skill`` ([Skill]) is the transition applied to the stored skill with the current
@@ -47,15 +53,15 @@ class SkillFsm(LeafSystem):
         self._urgent = tuple(urgent)
         self._proposal_port = self.DeclareVectorInputPort("proposal", 1)
         self._done_port = self.DeclareVectorInputPort("done", len(Skill))
-        self._index = self.DeclareAbstractState(AbstractValue.Make(Skill.HOME))
-        self.DeclarePeriodicUnrestrictedUpdateEvent(control_period, 0.0, self._Update)
-        self.DeclareVectorOutputPort("active_skill", 1, self._CalcActive)
+        self._index = self.DeclareDiscreteState([float(Skill.HOME)])
+        self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
+        self.DeclareVectorOutputPort("active_skill", 1, self._CalcActive, prerequisites_of_calc=untimed(self))
 
     def Reset(self, context, skill: Skill = Skill.HOME) -> None:
-        context.get_mutable_abstract_state(self._index).set_value(Skill(skill))
+        context.SetDiscreteState(self._index, [float(Skill(skill))])
 
     def current(self, context) -> Skill:
-        return context.get_abstract_state(self._index).get_value()
+        return Skill(int(round(context.get_discrete_state(self._index).get_value()[0])))
 
     def _next(self, context) -> Skill:
         current = self.current(context)
@@ -63,8 +69,8 @@ class SkillFsm(LeafSystem):
         done = self._done_port.Eval(context)[int(current)] > 0.5
         return next_skill(current, proposal, done, self._urgent)
 
-    def _Update(self, context, state):
-        state.get_mutable_abstract_state(self._index).set_value(self._next(context))
+    def _Update(self, context, discrete_state):
+        discrete_state.set_value(self._index, [float(self._next(context))])
 
     def _CalcActive(self, context, output: BasicVector):
         output.SetFromVector([float(self._next(context))])

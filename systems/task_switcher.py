@@ -10,6 +10,7 @@ from .observation_builder import agent_state_layout
 from .robot_frame import BASE_X
 from .skill import Skill
 from .table_geometry import TableGeometry
+from .tickets import untimed
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,8 +88,8 @@ class TaskSwitcher(LeafSystem):
         self._ee = slice(layout.index("ee_x"), layout.index("ee_y") + 1)
         self._contact = layout.index("collision")
         self._state_port = self.DeclareVectorInputPort("agent_state", len(layout))
-        self.DeclareVectorOutputPort("proposal", 1, self._CalcProposal)
-        self.DeclareVectorOutputPort("done", len(Skill), self._CalcDone)
+        self.DeclareVectorOutputPort("proposal", 1, self._CalcProposal, prerequisites_of_calc=untimed(self))
+        self.DeclareVectorOutputPort("done", len(Skill), self._CalcDone, prerequisites_of_calc=untimed(self))
 
     def _CalcProposal(self, context, output: BasicVector):
         s = self._state_port.Eval(context)

@@ -1,0 +1,186 @@
+"""The hierarchical agent: filter -> observation -> switcher -> FSM -> skills -> layers, for one robot.
+
+::
+
+    observation (challenge layout, noisy) -> PuckKalmanFilter -> ObservationBuilder -> agent_state_raw
+        agent_state_raw -> TaskSwitcher -> proposal -> SkillFsm <- done (every skill) ; SkillFsm -> active_skill
+        agent_state_raw + active_skill -> Hit / Prepare -> SkillSelector.ee_target -> DiffIkConstraintLayer
+        agent_state_raw + active_skill -> Home / Defend / CounterAttack -> SkillSelector.action -> AtacomLayer
+        SkillSelector.command (the active layer's) -> command; previous_command -> both layers
+
+``AddHierarchicalAgent`` adds it to any builder (a match diagram embeds one per robot);
+``HierarchicalAgent`` runs it in its own small diagram as a plain object with ``reset()`` and
+``draw_action(observation)``, so any simulator that speaks SPEC section 5's layout can drive it.
+"""
+
+import dataclasses
+import time
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Multiplexer
+
+from ..systems.atacom_layer import AtacomConfig, AtacomLayer
+from ..systems.diff_ik_constraint_layer import DiffIkConfig, DiffIkConstraintLayer
+from ..systems.observation_builder import ObservationBuilder
+from ..systems.puck_kalman_filter import KalmanConfig, PuckKalmanFilter
+from ..systems.skill import Skill
+from ..systems.skill_fsm import SkillFsm
+from ..systems.skill_selector import ACTION_SKILLS, TARGET_SKILLS, SkillSelector
+from ..systems.task_switcher import SwitcherRules, TaskSwitcher
+from .robots import robot_spec
+from .skills import MakeSkill, SkillConfigs
+
+
+@dataclasses.dataclass(frozen=True)
+class HierarchicalAgentConfig:
+    kalman: KalmanConfig = KalmanConfig()
+    skills: SkillConfigs = SkillConfigs()
+    rules: SwitcherRules = SwitcherRules()
+    diff_ik: DiffIkConfig = DiffIkConfig()
+    atacom: AtacomConfig = AtacomConfig()
+
+
+@dataclasses.dataclass
+class AgentSystems:
+    """Handles to one agent's systems inside a diagram, and its exported-port-ready ports."""
+
+    kind: str
+    filter: PuckKalmanFilter
+    observation: ObservationBuilder
+    switcher: TaskSwitcher
+    fsm: SkillFsm
+    skills: dict  # Skill -> SkillController
+    diff_ik: DiffIkConstraintLayer
+    atacom: AtacomLayer
+    selector: SkillSelector
+    observation_inputs: list  # input ports to feed the challenge-layout observation
+
+    def Reset(self, root_context, q=None) -> None:
+        """Home skill, filter cleared, layers and selector holding ``q`` (default q_home)."""
+        q = robot_spec(self.kind).q_home if q is None else np.asarray(q, float)
+        self.filter.Reset(self.filter.GetMyMutableContextFromRoot(root_context))
+        self.fsm.Reset(self.fsm.GetMyMutableContextFromRoot(root_context))
+        for skill in self.skills.values():
+            skill.Reset(skill.GetMyMutableContextFromRoot(root_context))
+        self.diff_ik.Reset(self.diff_ik.GetMyMutableContextFromRoot(root_context), q)
+        self.atacom.Reset(self.atacom.GetMyMutableContextFromRoot(root_context), q)
+        self.selector.Reset(self.selector.GetMyMutableContextFromRoot(root_context), q)
+
+    def active_skill(self, root_context) -> Skill:
+        return self.fsm.current(self.fsm.GetMyContextFromRoot(root_context))
+
+
+def AddHierarchicalAgent(builder: DiagramBuilder, kind: str, control_period: float,
+                         config: HierarchicalAgentConfig = HierarchicalAgentConfig(), prefix: str = "") -> AgentSystems:
+    """Adds one agent's systems to ``builder``; connect ``observation_inputs`` and read
+    ``selector.GetOutputPort("command")``."""
+    spec = robot_spec(kind)
+    n, T = spec.num_joints, control_period
+    add = builder.AddSystem
+    puck_filter = add(PuckKalmanFilter(config.kalman, num_joints=n, control_period=T, name=f"{prefix}puck_filter"))
+    observation = add(ObservationBuilder(kind, name=f"{prefix}observation_builder"))
+    builder.Connect(puck_filter.GetOutputPort("estimate"), observation.GetInputPort("puck_estimate"))
+    diff_ik = add(DiffIkConstraintLayer(kind, T, config.diff_ik, name=f"{prefix}diff_ik"))
+    atacom = add(AtacomLayer(kind, T, "double_integrator", config.atacom, name=f"{prefix}atacom"))
+    home_ee = diff_ik.kinematics.ee_position(spec.q_home)[:2]
+    switcher = add(TaskSwitcher(n, home_ee, config.rules, name=f"{prefix}task_switcher"))
+    fsm = add(SkillFsm(T, name=f"{prefix}skill_fsm"))
+    selector = add(SkillSelector(n, T, spec.q_home, name=f"{prefix}skill_selector"))
+    state = observation.GetOutputPort("agent_state_raw")
+    builder.Connect(state, switcher.GetInputPort("agent_state"))
+    builder.Connect(switcher.GetOutputPort("proposal"), fsm.GetInputPort("proposal"))
+    done = add(Multiplexer([1] * len(Skill)))
+    done.set_name(f"{prefix}skill_done")
+    builder.Connect(done.get_output_port(0), fsm.GetInputPort("done"))
+    active = fsm.GetOutputPort("active_skill")
+    builder.Connect(active, selector.GetInputPort("active_skill"))
+    skills = {}
+    for skill in Skill:
+        system = add(MakeSkill(skill, kind, T, config.skills))
+        system.set_name(f"{prefix}{system.get_name()}")
+        builder.Connect(state, system.GetInputPort("agent_state"))
+        builder.Connect(active, system.GetInputPort("active_skill"))
+        builder.Connect(system.GetOutputPort("done"), done.get_input_port(int(skill)))
+        if skill in TARGET_SKILLS:
+            builder.Connect(system.GetOutputPort("ee_target"), selector.GetInputPort(f"{skill.name.lower()}_target"))
+        else:
+            builder.Connect(system.GetOutputPort("action"), selector.GetInputPort(f"{skill.name.lower()}_action"))
+        skills[skill] = system
+    assert set(ACTION_SKILLS) | set(TARGET_SKILLS) == set(Skill)
+    builder.Connect(selector.GetOutputPort("ee_target"), diff_ik.GetInputPort("ee_target"))
+    builder.Connect(selector.GetOutputPort("action"), atacom.GetInputPort("action"))
+    builder.Connect(diff_ik.GetOutputPort("command"), selector.GetInputPort("diff_ik_command"))
+    builder.Connect(atacom.GetOutputPort("command"), selector.GetInputPort("atacom_command"))
+    previous = selector.GetOutputPort("previous_command")
+    for system in (diff_ik, atacom, observation):
+        builder.Connect(previous, system.GetInputPort("previous_command"))
+    return AgentSystems(kind=kind, filter=puck_filter, observation=observation, switcher=switcher, fsm=fsm,
+                        skills=skills, diff_ik=diff_ik, atacom=atacom, selector=selector,
+                        observation_inputs=[puck_filter.GetInputPort("observation"),
+                                            observation.GetInputPort("observation")])
+
+
+class DiagramAgent:
+    """A plain-object agent: a small diagram with input ``observation`` and output ``command``,
+    stepped by hand once per ``draw_action``. Records its step times."""
+
+    def __init__(self, diagram, kind: str, control_period: float, reset):
+        self.kind = kind
+        self.control_period = control_period
+        self.diagram = diagram
+        self._reset = reset
+        self._simulator = Simulator(diagram)
+        self.context = self._simulator.get_mutable_context()
+        self._observation = diagram.GetInputPort("observation")
+        self._command = diagram.GetOutputPort("command")
+        self._size = self._observation.size()
+        self._steps = 0
+        self.step_times = []
+        self.reset()
+
+    def reset(self) -> None:
+        self.context.SetTime(0.0)
+        self._reset(self.context)
+        self._observation.FixValue(self.context, np.zeros(self._size))
+        self._simulator.Initialize()
+        self._steps = 0
+
+    def draw_action(self, observation) -> np.ndarray:
+        """``[q_des; dq_des]`` (2n) for one observation in the challenge layout (6 + 2n values)."""
+        start = time.perf_counter()
+        observation = np.asarray(observation, float)
+        if observation.shape != (self._size,):
+            raise ValueError(f"{self.kind} agent expects an observation of {self._size} values "
+                             f"(SPEC section 5 layout), got shape {observation.shape}")
+        self._observation.FixValue(self.context, observation)
+        command = self._command.Eval(self.context).copy()
+        self._steps += 1
+        self._simulator.AdvanceTo(self._steps * self.control_period)
+        self.step_times.append(time.perf_counter() - start)
+        return command
+
+
+class HierarchicalAgent(DiagramAgent):
+    """The hierarchical agent as a plain object (see the module docstring)."""
+
+    def __init__(self, kind: str = "iiwa", control_period: float = 0.02,
+                 config: HierarchicalAgentConfig = HierarchicalAgentConfig()):
+        builder = DiagramBuilder()
+        systems = AddHierarchicalAgent(builder, kind, control_period, config)
+        first = systems.observation_inputs[0]
+        builder.ExportInput(first, "observation")
+        for port in systems.observation_inputs[1:]:
+            builder.ConnectInput("observation", port)
+        builder.ExportOutput(systems.selector.GetOutputPort("command"), "command")
+        builder.ExportOutput(systems.fsm.GetOutputPort("active_skill"), "active_skill")
+        diagram = builder.Build()
+        diagram.set_name(f"hierarchical_agent_{kind}")
+        self.systems = systems
+        super().__init__(diagram, kind, control_period, lambda context: systems.Reset(context))
+
+    @property
+    def active_skill(self) -> Skill:
+        """The skill that produced the last command."""
+        return self.systems.active_skill(self.context)

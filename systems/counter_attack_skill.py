@@ -1,0 +1,38 @@
+"""CounterAttackSkill: returns an incoming puck at speed (trained policy, or an intercept-and-strike fallback)."""
+
+import dataclasses
+
+from .atacom_layer import AtacomConfig
+from .policy_network import PolicyNetwork
+from .policy_skill import InterceptConfig, PolicySkill, fast_skill_done, intercept_target
+from .skill import Skill
+from .table_geometry import TableGeometry
+
+
+@dataclasses.dataclass(frozen=True)
+class CounterAttackConfig:
+    intercept: InterceptConfig = InterceptConfig(meet_offset=0.15)  # strike forward at the meeting
+    done_speed: float = 0.2  # [m/s] done below this puck speed (SPEC section 11)
+
+
+class CounterAttackSkill(PolicySkill):
+    """Joint-acceleration action for the AtacomLayer.
+
+    Fallback: the defence-line intercept of DefendSkill, but ``meet_time`` before the puck arrives
+    the mallet strikes forward by ``meet_offset``: the puck goes back at about 1.45 times the
+    mallet's speed plus 0.45 times its own. ``done`` as SPEC section 11.
+    """
+
+    def __init__(self, kind: str, control_period: float, config: CounterAttackConfig = CounterAttackConfig(), *,
+                 policy: PolicyNetwork | None = None, atacom: AtacomConfig = AtacomConfig(),
+                 table: TableGeometry = TableGeometry(), name: str = "counter_attack_skill"):
+        super().__init__(Skill.COUNTER_ATTACK, kind, control_period, policy=policy, atacom=atacom, name=name)
+        self.config = config
+        self._table = table
+
+    def fallback(self, memory, steps, s):
+        target = intercept_target(self.view, s, self.config.intercept, self.kinematics.spec.mallet_radius, self._table)
+        return memory, steps + 1, self.ee_action(s, target)
+
+    def finished(self, memory, steps, s):
+        return fast_skill_done(s, self.view, self.config.done_speed)

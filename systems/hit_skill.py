@@ -1,0 +1,151 @@
+"""HitSkill: RL3 Polimi's polar ee controller that drives the mallet through the puck at the goal."""
+
+import dataclasses
+import math
+
+import numpy as np
+
+from .robot_frame import BASE_X
+from .skill import Skill
+from .skill_controller import SkillController
+from .table_geometry import TableGeometry
+
+# Submitted theta of the reference team (SPEC section 11).
+DEFAULT_HIT_THETA = (9.82e-3, 3.01e-2, 2.96e-4, 8.82e-5)
+ADJUST, ACCELERATE, FINAL = 0, 1, 2
+
+
+@dataclasses.dataclass(frozen=True)
+class HitConfig:
+    """The hit law's parameters. ``theta`` is what PGPE tunes; the rest are fixed rules.
+
+    Units: the law is written for the reference's 1 kHz simulation tick: ``t`` counts the ticks
+    of the current phase and ``dt`` is the tick (``tick`` s), so ``t * dt`` is the phase time in
+    seconds, and dbeta and ds are per tick. The skill integrates the law over the ticks of each
+    control step. Angles are degrees, distances metres.
+    """
+
+    theta: tuple = DEFAULT_HIT_THETA
+    tick: float = 0.001  # [s]
+    goal: tuple = (BASE_X + 0.974, 0.0)  # aim point in R: the middle of the opponent's goal line
+    aligned_deg: float = 2.5  # adjustment ends at a correction this small
+    circle_clearance: float = 0.03  # [m] while adjusting, the ee circles at least this far off the puck
+    follow_through: float = 0.25  # [m] the aim point runs at most this far past the puck centre
+    final_steps: int = 5  # follow-through steps after contact, then done
+    adjust_timeout_steps: int = 75  # [control steps]  # adjustment longer than this: accelerate anyway
+    accelerate_timeout_steps: int = 75  # no contact within this: give up (done)
+
+    def __post_init__(self):
+        if len(self.theta) != 4 or not all(math.isfinite(v) for v in self.theta):
+            raise ValueError(f"hit theta must be 4 finite numbers, got {self.theta!r}")
+        if self.final_steps < 0 or self.adjust_timeout_steps < 1 or self.accelerate_timeout_steps < 1:
+            raise ValueError("hit step counts must be positive")
+
+
+def wrap_degrees(angle: float) -> float:
+    """An angle in degrees mapped to [0, 360)."""
+    return angle % 360.0
+
+
+class HitSkill(SkillController):
+    """Outputs ``ee_target`` (x, y in R) that circles behind the puck and then strikes it at the goal.
+
+    The target is a point in polar coordinates (r, phi) around the (filtered) puck. Each control
+    step starts from the ee's own angle phi (and, while adjusting, its distance r). beta is the angle from puck->goal to puck->point, and correction = |180 - beta|: zero when the
+    point is right behind the puck on the line to the goal. Each tick (SPEC section 11):
+
+    - adjustment: phi turns toward the alignment by dbeta = (theta0 + theta1 t dt) correction and r
+      shrinks by ds = theta2 (never closer than the contact distance plus ``circle_clearance``),
+      until correction <= ``aligned_deg``;
+    - acceleration: ds <- ds + theta3 dt t / (r_puck + r_mallet), r <- r - ds, and the point lies at
+      distance r - (r_puck + r_mallet) before the contact point C (the mallet centre touching the
+      puck on the line to the goal) on the line from the ee through C: dbeta = correction / 2 per
+      tick turns the aim onto that line within a step. The point runs through C up to
+      ``follow_through`` past the puck;
+    - final: from contact on, the target stays ``follow_through`` past the puck along the strike
+      direction for ``final_steps`` (the follow-through), then ``done`` (the next skill slows the
+      arm down).
+
+    ``done`` also when the acceleration times out or the puck leaves our half without a hit.
+    r_puck + r_mallet normalises the acceleration term (the reference gives "r + r_mallet").
+    """
+
+    def __init__(self, num_joints: int, mallet_radius: float, control_period: float,
+                 config: HitConfig = HitConfig(), table: TableGeometry = TableGeometry(), name: str = "hit_skill"):
+        # memory: [phase, r, phi, ds, ticks in phase, target_x, target_y]
+        super().__init__(Skill.HIT, num_joints=num_joints, output_name="ee_target", output_size=2,
+                         memory_size=7, control_period=control_period, name=name)
+        self.config = config
+        self._contact = table.puck_radius + mallet_radius
+        self._goal = np.asarray(config.goal, float)
+
+    def start(self, s):
+        d = self.view.ee(s) - self.view.puck(s)
+        e = self.view.ee(s)
+        return np.array([ADJUST, math.hypot(d[0], d[1]), math.atan2(d[1], d[0]), 0.0, 0.0, e[0], e[1]])
+
+    def idle_output(self, s):
+        return self.view.ee(s).copy()
+
+    def correction(self, puck, phi: float):
+        """(correction in degrees, direction of phi that reduces it)."""
+        g = self._goal - puck
+        beta = wrap_degrees(math.degrees(phi - math.atan2(g[1], g[0])))
+        return abs(180.0 - beta), (1.0 if beta < 180.0 else -1.0)
+
+    def act(self, memory, steps, s):
+        c, T = self.config, self.control_period
+        th0, th1, th2, th3 = c.theta
+        phase, r, phi, ds, t = memory[0], memory[1], memory[2], memory[3], int(memory[4])
+        puck = self.view.puck(s)
+        if phase != FINAL and self.view.contact(s):
+            # Follow through: keep striking at the aim point past the puck (the flag is raised a
+            # little before the touch, and the puck leaves about 5 ms after it).
+            target = puck + c.follow_through * (puck - self.view.ee(s)) / max(np.linalg.norm(puck - self.view.ee(s)), 1e-9)
+            memory = np.array([FINAL, r, phi, ds, 0, *target])
+            phase, steps = FINAL, 0
+        if phase == FINAL:
+            return memory, steps + 1, memory[5:7].copy()
+        # The law is applied to the ee where it is: the point that matters is the mallet's at contact.
+        ee = self.view.ee(s)
+        d = ee - puck
+        if phase == ADJUST:
+            r, phi = math.hypot(d[0], d[1]), math.atan2(d[1], d[0])
+        start_phase = phase
+        for _ in range(max(1, int(round(T / c.tick)))):
+            if phase == ADJUST:
+                correction, direction = self.correction(puck, phi)
+                dbeta = min((th0 + th1 * t * c.tick) * correction, correction)
+                phi += direction * math.radians(dbeta)
+                r = max(r - th2, self._contact + c.circle_clearance)
+                if correction - dbeta <= c.aligned_deg:
+                    phase, t, ds = ACCELERATE, -1, th2
+            else:
+                ds += th3 * c.tick * t / self._contact
+                r = max(r - ds, -c.follow_through)
+            t += 1
+        if phase == ADJUST and steps + 1 >= c.adjust_timeout_steps:
+            phase, t, ds = ACCELERATE, 0, th2
+        steps = steps + 1 if phase == start_phase else 0
+        if phase == ADJUST:
+            target = puck + r * np.array([math.cos(phi), math.sin(phi)])
+        else:
+            # dbeta = correction / 2 per tick turns the aim onto the goal line within a control
+            # step; its limit is the line from the ee through the contact point C behind the puck,
+            # so that the mallet meets the puck there whatever its lateral offset. Inside 3 cm of C
+            # the direction is frozen.
+            g = self._goal - puck
+            contact_point = puck - self._contact * g / max(np.linalg.norm(g), 1e-9)
+            w = contact_point - ee
+            if np.linalg.norm(w) > 0.03:
+                phi = math.atan2(w[1], w[0])
+            target = contact_point + (self._contact - r) * np.array([math.cos(phi), math.sin(phi)])
+        return np.array([phase, r, phi, ds, t, *target]), steps, target
+
+    def finished(self, memory, steps, s):
+        phase = memory[0]
+        if phase == FINAL:
+            return steps >= self.config.final_steps
+        if phase == ACCELERATE and steps >= self.config.accelerate_timeout_steps:
+            return True
+        return bool(self.view.puck(s)[0] > BASE_X)  # the puck is on the opponent's half: nothing to hit

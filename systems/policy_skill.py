@@ -1,0 +1,126 @@
+"""PolicySkill: the shared shape of the joint-acceleration skills (home, defend, counter-attack).
+
+Each hosts a trained policy (a PolicyNetwork on the scaled agent state) when one is given, and
+otherwise runs its documented rule-based fallback. Both produce an action in [-1, 1]^n for the
+AtacomLayer (double integrator). The fallbacks think in joint accelerations and convert them with
+``AtacomLayer.action_for``, the exact inverse of the layer's map away from the constraints.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+
+from .atacom_layer import AtacomConfig, AtacomLayer
+from .observation_builder import agent_state_bounds, scale_agent_state
+from .policy_network import PolicyNetwork
+from .robot_frame import BASE_X
+from .skill import Skill
+from .skill_controller import SkillController
+from .table_geometry import TableGeometry
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskSpaceGains:
+    """The fallbacks' ee PD (per axis) and the null-space pull toward q_home."""
+
+    kp: float = 150.0  # [1/s^2]
+    kd: float = 24.0  # [1/s]
+    null_kp: float = 20.0
+    null_kd: float = 9.0
+
+
+class PolicySkill(SkillController):
+    """Base: ``action`` from the policy if there is one, else from :meth:`fallback`."""
+
+    def __init__(self, skill: Skill, kind: str, control_period: float, *, policy: PolicyNetwork | None,
+                 atacom: AtacomConfig = AtacomConfig(), gains: TaskSpaceGains = TaskSpaceGains(),
+                 memory_size: int = 1, name: str):
+        self._layer = AtacomLayer(kind, control_period, "double_integrator", atacom, name=f"{name}_atacom_map")
+        k = self._layer.kinematics
+        super().__init__(skill, num_joints=k.n, output_name="action", output_size=k.n,
+                         memory_size=memory_size, control_period=control_period, name=name)
+        self.kinematics = k
+        self.gains = gains
+        self._lower, self._upper = agent_state_bounds(k)
+        if policy is not None and (policy.obs_dim, policy.act_dim) != (self.view.size, k.n):
+            raise ValueError(f"{name}: the policy maps {policy.obs_dim} -> {policy.act_dim} values, but this "
+                             f"skill has a state of {self.view.size} and {k.n} joints")
+        self.policy = policy
+
+    @property
+    def uses_policy(self) -> bool:
+        return self.policy is not None
+
+    def idle_output(self, s):
+        return np.zeros(self.view.n)
+
+    def act(self, memory, steps, s):
+        if self.policy is not None:
+            return memory, steps + 1, self.policy(scale_agent_state(s, self._lower, self._upper))
+        return self.fallback(memory, steps, s)
+
+    def fallback(self, memory, steps, s):
+        raise NotImplementedError
+
+    def joint_action(self, s, u_desired) -> np.ndarray:
+        return self._layer.action_for(self.view.q(s), self.view.dq(s), u_desired)
+
+    def ee_action(self, s, ee_target_xy) -> np.ndarray:
+        """The action of the ee PD toward ``ee_target_xy`` (at the desired height), null space to home."""
+        k, g = self.kinematics, self.gains
+        q, dq = self.view.q(s), self.view.dq(s)
+        p, J, b, *_ = k.task_kinematics(q, dq)
+        rows = 3 if k.n == 7 else 2
+        target = np.array([ee_target_xy[0], ee_target_xy[1], k.spec.ee_height])[:rows]
+        J, p, b = J[:rows], p[:rows], b[:rows]
+        a_task = g.kp * (target - p) - g.kd * (J @ dq)
+        J_pinv = np.linalg.pinv(J)
+        null = np.eye(k.n) - J_pinv @ J
+        u = J_pinv @ (a_task - b) + null @ (g.null_kp * (k.spec.q_home - q) - g.null_kd * dq)
+        return self.joint_action(s, u)
+
+
+@dataclasses.dataclass(frozen=True)
+class InterceptConfig:
+    """The intercept fallback of defend and counter-attack (robot frame R, metres, seconds)."""
+
+    line_x: float = 0.85  # the mallet waits on this line
+    max_y: float = 0.40  # and covers |y| up to this
+    meet_time: float = 0.14  # [s] when the puck is this close in time, the mallet moves along x ...
+    meet_offset: float = -0.10  # ... by this much: negative backs off (a soft catch), positive strikes
+
+
+def predict_crossing_y(puck, velocity, line_x: float, table: TableGeometry = TableGeometry()):
+    """(y, time) where a puck moving at ``velocity`` crosses x = line_x, with the side rims unfolded.
+
+    Damping is ignored (it only delays the crossing). None when the puck does not head for the line.
+    """
+    vx = velocity[0]
+    if abs(vx) < 1e-6 or (line_x - puck[0]) / vx <= 0.0:
+        return None
+    t = (line_x - puck[0]) / vx
+    half = table.half_width - table.puck_radius
+    y = (puck[1] + velocity[1] * t + half) % (4 * half)  # unfold the reflections off y = +-half
+    y = y - half if y <= 2 * half else 3 * half - y
+    return y, t
+
+
+def intercept_target(view, s, config: InterceptConfig, mallet_radius: float, table: TableGeometry = TableGeometry()):
+    """Where the intercepting mallet should be now (R)."""
+    puck, v = view.puck(s), view.puck_velocity(s)
+    line = config.line_x
+    crossing = predict_crossing_y(puck, v, line + table.puck_radius + mallet_radius, table)
+    if crossing is None or v[0] >= 0.0:
+        y = float(np.clip(puck[1], -config.max_y, config.max_y))
+        return np.array([line, y])
+    y, t = crossing
+    x = line + (config.meet_offset if t < config.meet_time else 0.0)
+    return np.array([x, float(np.clip(y, -config.max_y, config.max_y))])
+
+
+def fast_skill_done(s, view, done_speed: float) -> bool:
+    """SPEC section 11: defend and counter-attack end on a hit, when the puck moves away, or below a speed."""
+    v = view.puck_velocity(s)
+    return bool(view.contact(s) or v[0] > 0.0 or math.hypot(v[0], v[1]) < done_speed
+                or view.puck(s)[0] > BASE_X)

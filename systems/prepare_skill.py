@@ -1,0 +1,116 @@
+"""PrepareSkill: RL3 Polimi's polar ee controller that moves a puck off the wall, ready for a hit."""
+
+import dataclasses
+import math
+
+import numpy as np
+
+from .skill import Skill
+from .skill_controller import SkillController
+from .table_geometry import TableGeometry
+
+# The reference's hand-set constants (SPEC section 11), in theta form so that PGPE can tune them.
+DEFAULT_PREPARE_THETA = (0.01, 0.03, 5e-3, 3.5e-3)
+ADJUST, ACCELERATE, FINAL = 0, 1, 2
+
+
+@dataclasses.dataclass(frozen=True)
+class PrepareConfig:
+    """The prepare law's parameters; units as in HitConfig (per control step, degrees, metres)."""
+
+    theta: tuple = DEFAULT_PREPARE_THETA
+    aligned_deg: float = 2.5  # adjustment ends at a correction this small
+    # The aim angle is tilted toward our own goal (beta* = 90 + tilt for y <= 0), so that the push
+    # has a component along +x: a little for a puck at a long wall (it should come off the wall, not
+    # slide along it), more for one in the back band by our short wall (it must come forward).
+    tilt_deg: float = 10.0
+    back_tilt_deg: float = 45.0
+    back_band_x: float = 0.71  # [m, R] pucks below this x are in the back band (SPEC section 7: x_T < -0.8)
+    circle_clearance: float = 0.02  # [m] while adjusting, the ee keeps at least this far off the puck
+    push_through: float = 0.01  # [m] the aim point runs at most this far past the puck centre
+    retreat: float = 0.12  # [m] after contact the mallet backs off this far, away from the puck
+    final_steps: int = 8  # retreat steps after contact, then done
+    # Contact, for this skill, is the puck moving faster than this [m/s]: the agent state's flag
+    # has a 2 cm margin and would end the push before it starts.
+    moved_speed: float = 0.15
+    adjust_timeout_steps: int = 100
+    accelerate_timeout_steps: int = 75
+
+    def __post_init__(self):
+        if len(self.theta) != 4 or not all(math.isfinite(v) for v in self.theta):
+            raise ValueError(f"prepare theta must be 4 finite numbers, got {self.theta!r}")
+        for name in ("tilt_deg", "back_tilt_deg"):
+            if not 0.0 <= getattr(self, name) < 90.0:
+                raise ValueError(f"{name} must be in [0, 90), got {getattr(self, name)!r}")
+
+
+class PrepareSkill(SkillController):
+    """Outputs ``ee_target`` that brings the mallet to the centre side of a wall puck and pushes it.
+
+    beta is the angle of puck->point from +x (degrees). The aim is beta* = 90 + tilt for a puck at
+    y <= 0 and 270 - tilt for y > 0 (the centre side, a little toward our goal), correction =
+    beta - beta*. Each control step (SPEC section 11's structure, theta = (a, b, ds_adjust,
+    ds_push)):
+
+    - adjustment: dbeta = a t + b correction (bounded by the correction), ds = ds_adjust, until
+      |correction| <= ``aligned_deg``;
+    - acceleration: dbeta = correction, ds = ds_push: the point moves through the puck, pushing it
+      toward the wall, which sends it back toward the centre;
+    - final: after contact the mallet backs off along the puck->mallet direction, out of the puck's
+      way; ``done`` after ``final_steps``.
+    """
+
+    def __init__(self, num_joints: int, mallet_radius: float, control_period: float,
+                 config: PrepareConfig = PrepareConfig(), table: TableGeometry = TableGeometry(),
+                 name: str = "prepare_skill"):
+        # memory: [phase, r, phi, retreat_x, retreat_y]
+        super().__init__(Skill.PREPARE, num_joints=num_joints, output_name="ee_target", output_size=2,
+                         memory_size=5, control_period=control_period, name=name)
+        self.config = config
+        self._contact = table.puck_radius + mallet_radius
+
+    def start(self, s):
+        d = self.view.ee(s) - self.view.puck(s)
+        return np.array([ADJUST, math.hypot(d[0], d[1]), math.atan2(d[1], d[0]), 0.0, 0.0])
+
+    def idle_output(self, s):
+        return self.view.ee(s).copy()
+
+    def correction(self, puck, phi: float) -> float:
+        """beta - beta*, in (-180, 180] (positive: phi must decrease)."""
+        c = self.config
+        tilt = c.back_tilt_deg if puck[0] < c.back_band_x else c.tilt_deg
+        aim = 90.0 + tilt if puck[1] <= 0.0 else 270.0 - tilt
+        return (math.degrees(phi) - aim + 180.0) % 360.0 - 180.0
+
+    def act(self, memory, steps, s):
+        c = self.config
+        a, b, ds_adjust, ds_push = c.theta
+        phase, r, phi = memory[0], memory[1], memory[2]
+        puck, ee = self.view.puck(s), self.view.ee(s)
+        if phase != FINAL and np.linalg.norm(self.view.puck_velocity(s)) > c.moved_speed:
+            away = ee - puck
+            away /= max(np.linalg.norm(away), 1e-9)
+            point = ee + c.retreat * away
+            phase, steps, memory = FINAL, 0, np.array([FINAL, r, phi, point[0], point[1]])
+        if phase == FINAL:
+            return memory, steps + 1, memory[3:5].copy()
+        correction = self.correction(puck, phi)
+        if phase == ADJUST:
+            dbeta = min(a * steps + b * abs(correction), abs(correction))
+            phi -= math.copysign(math.radians(dbeta), correction)
+            r = max(r - ds_adjust, self._contact + c.circle_clearance)
+            if abs(correction) - dbeta <= c.aligned_deg or steps + 1 >= c.adjust_timeout_steps:
+                phase, steps = ACCELERATE, -1
+        else:
+            if r > self._contact:
+                phi -= math.radians(correction)
+            r = max(r - ds_push, -c.push_through)
+        target = puck + r * np.array([math.cos(phi), math.sin(phi)])
+        return np.array([phase, r, phi, 0.0, 0.0]), steps + 1, target
+
+    def finished(self, memory, steps, s):
+        phase = memory[0]
+        if phase == FINAL:
+            return steps >= self.config.final_steps
+        return phase == ACCELERATE and steps >= self.config.accelerate_timeout_steps

@@ -1,0 +1,158 @@
+"""The skills in the running diagram (SkillRig: world, chain, skill, layer), and their pieces."""
+
+import math
+
+import numpy as np
+import pytest
+
+from airhockey.diagrams.scenario import load_scenario
+from airhockey.diagrams.skill_rig import MakeSkillRig
+from airhockey.diagrams.skills import MakeSkill, SkillConfigs
+from airhockey.systems.defend_skill import DefendSkill
+from airhockey.systems.diff_ik_constraint_layer import DiffIkConstraintLayer
+from airhockey.systems.hit_skill import HitConfig, HitSkill
+from airhockey.systems.noise_injector import NoiseModel
+from airhockey.systems.observation_builder import agent_state_bounds, scale_agent_state
+from airhockey.systems.policy_network import PolicyNetwork
+from airhockey.systems.prepare_skill import PrepareConfig
+from airhockey.systems.skill import Skill
+
+HIT_WIDTH = 0.519 - 0.03165 - 2 * 0.04815
+
+
+def run_until(rig, steps, stop):
+    for k in range(steps):
+        rig.simulation.step()
+        if stop():
+            return k
+    return steps
+
+
+@pytest.mark.slow
+def test_hit_scores_from_rest_with_the_default_theta():
+    """SPEC section 7 hit starts (puck at rest, noise off): at least 60 % of 50 seeded episodes score."""
+    rig = MakeSkillRig(load_scenario("iiwa"), "hit", noise=NoiseModel.off())
+    world = rig.world
+    rng = np.random.default_rng(2024)
+    goals = 0
+    for episode in range(50):
+        x, y = rng.uniform(-0.7, -0.2), rng.uniform(-HIT_WIDTH, HIT_WIDTH)
+        rig.reset(episode, puck_state=[x, y, 0, 0, 0, 0])
+        status = lambda: world.referee_status(rig.simulation.context)
+        puck = lambda: world.puck_state(rig.simulation.context)
+        run_until(rig, 500, lambda: status()["goals_home"] > 0 or status()["serves"] > 1
+                  or (puck()[0] > 0 and puck()[3] < 0))
+        goals += status()["goals_home"] > 0
+    assert goals >= 30, goals
+
+
+def test_hit_correction_is_zero_behind_the_puck_on_the_goal_line():
+    skill = HitSkill(7, 0.04815, 0.02)
+    puck = np.array([1.0, 0.2])
+    goal = np.array(HitConfig().goal)
+    behind = math.atan2(*(puck - goal)[::-1])  # the direction from the puck away from the goal
+    correction, _ = skill.correction(puck, behind)
+    assert correction == pytest.approx(0.0, abs=1e-9)
+    correction, direction = skill.correction(puck, behind + math.radians(30))
+    assert correction == pytest.approx(30.0) and direction == -1.0
+
+
+def test_hit_theta_is_validated():
+    with pytest.raises(ValueError, match="4 finite numbers"):
+        HitConfig(theta=(1.0, 2.0, 3.0))
+    with pytest.raises(ValueError, match="tilt_deg"):
+        PrepareConfig(tilt_deg=95.0)
+
+
+@pytest.mark.parametrize("start", [(-0.84, -0.19), (-0.69, 0.42), (-0.87, -0.37)])
+def test_prepare_moves_a_wall_puck_into_the_success_region(start):
+    """SPEC section 7: -0.8 < x <= -0.2, |y| < 0.39105, x_dot < 0.1, without crossing the midline."""
+    rig = MakeSkillRig(load_scenario("iiwa"), "prepare", noise=NoiseModel.off())
+    rig.reset(0, puck_state=[start[0], start[1], 0, 0, 0, 0])
+    crossed = []
+
+    def stop():
+        p = rig.world.puck_state(rig.simulation.context)
+        if abs(p[1]) < 0.01 or p[0] > 0:
+            crossed.append(p.copy())
+        return bool(crossed)
+
+    run_until(rig, 500, stop)
+    p = rig.world.puck_state(rig.simulation.context)
+    assert not crossed, crossed
+    assert -0.8 < p[0] <= -0.2 and abs(p[1]) < HIT_WIDTH and p[3] < 0.1, p
+    assert rig.done()
+
+
+def harvested_configuration(target, steps=40):
+    """A configuration the arm reaches through the DiffIkConstraintLayer (the home task's starts)."""
+    layer = DiffIkConstraintLayer("iiwa", 0.02)
+    state = layer.initial_state(layer.kinematics.spec.q_home)
+    for _ in range(steps):
+        state = layer.step(state, np.asarray(target, float))
+    return state[:7], state[7:14]
+
+
+@pytest.mark.parametrize("target", [(0.96, 0.41), (1.13, 0.03), (0.98, -0.43), (0.7, 0.4)])
+def test_return_home_reaches_q_home(target):
+    rig = MakeSkillRig(load_scenario("iiwa"), "home", noise=NoiseModel())
+    q, v = harvested_configuration(target)
+    rig.reset(0, q=q, v=v)
+    q_home = rig.world.robot("home").q_home
+    assert np.max(np.abs(q - q_home)) > 0.2  # it starts well away
+    run_until(rig, 150, lambda: False)
+    q_end = rig.world.robot_state(rig.simulation.context, "home")[:7]
+    assert np.max(np.abs(q_end - q_home)) < 0.05
+    assert rig.done()
+    violations = rig.chain.constraint_report(rig.simulation.context).violation_steps
+    assert violations["joint_pos"] == violations["link"] == 0, violations
+
+
+def test_defend_fallback_stops_a_2_m_per_s_puck_on_our_half():
+    rig = MakeSkillRig(load_scenario("iiwa"), "defend", noise=NoiseModel.off())
+    rig.reset(0, puck_state=[0.3, 0.0, 0, -2.0, 0.0, 0])
+    conceded = lambda: rig.world.referee_status(rig.simulation.context)["goals_away"] > 0
+    slow = lambda: np.hypot(*rig.world.puck_state(rig.simulation.context)[3:5]) < 0.1
+    was_done = []
+    run_until(rig, 300, lambda: was_done.append(rig.done()) or conceded() or slow())
+    p = rig.world.puck_state(rig.simulation.context)
+    assert not conceded()
+    assert -0.8 < p[0] <= -0.2 and p[3] < 0.1, p
+    assert any(was_done)  # the skill said it was done (hit, or the puck moving away / slow)
+
+
+def test_policy_file_round_trip_and_hosting(tmp_path):
+    rng = np.random.default_rng(0)
+    skill = MakeSkill(Skill.DEFEND, "iiwa", 0.02, SkillConfigs(policies={"defend": None}))
+    size = skill.view.size
+    policy = PolicyNetwork([rng.normal(size=(16, size)), rng.normal(size=(7, 16))],
+                           [rng.normal(size=16), rng.normal(size=7)], config={"note": "test"})
+    path = tmp_path / "defend.pt"
+    policy.save(path)
+    loaded = PolicyNetwork.load(path)
+    s = rng.uniform(-1, 1, size)
+    assert np.allclose(loaded(s), policy(s), atol=1e-5)
+    assert loaded.config == {"note": "test"}
+    hosted = MakeSkill(Skill.DEFEND, "iiwa", 0.02, SkillConfigs(policies={"defend": str(path)}))
+    assert hosted.uses_policy and not skill.uses_policy
+    raw = hosted.kinematics.ee_position(hosted.kinematics.spec.q_home)  # any raw state will do
+    state = np.concatenate([[1.2, 0.1, -1.0, 0.0], hosted.kinematics.spec.q_home, np.zeros(7), raw[:2], [0, 0, 0]])
+    context = hosted.CreateDefaultContext()
+    hosted.GetInputPort("agent_state").FixValue(context, state)
+    lo, hi = agent_state_bounds(hosted.kinematics)
+    assert np.allclose(hosted.GetOutputPort("action").Eval(context), policy(scale_agent_state(state, lo, hi)), atol=1e-5)
+
+
+def test_bad_policy_files_are_rejected(tmp_path):
+    with pytest.raises(FileNotFoundError):
+        PolicyNetwork.load(tmp_path / "missing.pt")
+    import torch
+
+    torch.save({"format": "something-else"}, tmp_path / "other.pt")
+    with pytest.raises(ValueError, match="not an airhockey-policy-v1"):
+        PolicyNetwork.load(tmp_path / "other.pt")
+    wrong = PolicyNetwork([np.zeros((4, 5))], [np.zeros(4)])
+    with pytest.raises(ValueError, match="policy maps 5 -> 4"):
+        DefendSkill("iiwa", 0.02, policy=wrong)
+    with pytest.raises(ValueError, match="policies name skills"):
+        SkillConfigs(policies={"hit": None})

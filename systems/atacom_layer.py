@@ -22,13 +22,23 @@ class AtacomConfig:
     ee_height_band: float = 0.02  # evaluator's +- band around the desired height
     link_z_min: float = 0.25  # evaluator's link height bound ...
     link_margin: float = 0.05  # ... plus this margin
-    slack_beta: float = 4.0  # soft-corner slack: s = log(1 + exp(beta mu)) / beta
+    slack_beta: float = 4.0  # soft-corner slack: s = log(1 + exp(beta mu)) / beta (single integrator)
+    # The double integrator's: with the normalised gain below its actions are about five times
+    # stronger, and a softer corner makes the constraints take hold earlier (measured: 4 and 2 let
+    # a full push into joint 5 exceed the velocity constraint; 1 keeps every test bound).
+    double_integrator_slack_beta: float = 1.0
     slack_tolerance: float = 1e-6  # smallest slack (a violated constraint)
     # s = scale log(1 + exp(beta mu)) / beta: far from a constraint ds/dmu -> scale. With scale 1
     # every inactive constraint still takes its share of the action's norm in the orthonormal
     # tangent basis: a full action gives a fraction of the acceleration limit (about a fifth on
     # the iiwa). Larger scales free the action but, measured, let the ee box leak; kept at 1.
     slack_scale: float = 1.0
+    # Double integrator: multiply the action by A_0 = I + J^T J, the tangent metric with every
+    # slack far from its constraint (ds = 1): away from the constraints a full action is then the
+    # full acceleration (without it, about a fifth on the iiwa), and an active constraint
+    # (ds -> 0) still closes. (Measured on the single integrator: 200 of 200 random-action
+    # episodes violated a bound with it, so that mode keeps the plain basis.)
+    free_gain_normalised: bool = True
     approach_rate: float = 8.0  # [1/s] double integrator: psi = dc/dt + rate * c <= 0
     error_gain: float = 0.5  # fraction of a constraint error corrected per control step
 
@@ -84,6 +94,7 @@ class AtacomLayer(JointCommandLayer):
         self._q_lo = config.position_limit_fraction * k.q_min + config.joint_margin
         self._v_max = config.velocity_limit_fraction * k.v_max
         self._a_max = config.acceleration_fraction * spec.acceleration_limits
+        self._normalised = config.free_gain_normalised and mode == "double_integrator"
         self._u_limit = spec.acceleration_limits if mode == "double_integrator" else k.v_max
         self._x_min = 0.58415 + config.ee_margin
         self._y_max = 0.47085 - config.ee_margin
@@ -122,7 +133,8 @@ class AtacomLayer(JointCommandLayer):
 
     def _slack(self, psi):
         """Slack s >= tol with c + s = 0 where possible, and its derivative ds/dmu."""
-        beta, tol, k = self._c.slack_beta, self._c.slack_tolerance, self._c.slack_scale
+        beta = self._c.double_integrator_slack_beta if self._mode == "double_integrator" else self._c.slack_beta
+        tol, k = self._c.slack_tolerance, self._c.slack_scale
         s = np.maximum(-psi, tol)
         # s = k log(1 + exp(beta mu)) / beta  =>  ds/dmu = k (1 - exp(-beta s / k)).
         return s, -k * np.expm1(-beta * s / k)
@@ -148,6 +160,8 @@ class AtacomLayer(JointCommandLayer):
         """The joint velocity (single) or acceleration (double) for ``action`` at state (q, v)."""
         J, ds, rhs, scale, active = self._manifold(q, v)
         alpha = np.clip(action, -1.0, 1.0) * scale
+        if self._normalised:
+            alpha = alpha + J.T @ (J @ alpha)  # A_0 alpha, A_0 = I + J^T J (every slack at ds = 1)
         return self.project(J, ds, alpha, rhs), active
 
     def action_for(self, q, v, u_desired) -> np.ndarray:
@@ -163,6 +177,8 @@ class AtacomLayer(JointCommandLayer):
         A = np.eye(J.shape[1]) + JtD @ J
         w = d2 * rhs - d2 * (J @ np.linalg.solve(A, JtD @ rhs))
         alpha = A @ (np.asarray(u_desired, float) + J.T @ w)
+        if self._normalised:
+            alpha = np.linalg.solve(np.eye(J.shape[1]) + J.T @ J, alpha)
         if not np.all(np.isfinite(alpha)):  # a constraint at its slack floor: ask for braking
             return self.brake_action(v)
         return np.clip(alpha / scale, -1.0, 1.0)

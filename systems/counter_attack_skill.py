@@ -11,7 +11,7 @@ from .table_geometry import TableGeometry
 
 @dataclasses.dataclass(frozen=True)
 class CounterAttackConfig:
-    intercept: InterceptConfig = InterceptConfig(meet_offset=0.15)  # strike forward at the meeting
+    intercept: InterceptConfig = InterceptConfig(meet_speed=0.6, meet_min_speed=0.8)  # strike forward
     done_speed: float = 0.2  # [m/s] done below this puck speed (SPEC section 11)
 
 
@@ -19,8 +19,9 @@ class CounterAttackSkill(PolicySkill):
     """Joint-acceleration action for the AtacomLayer.
 
     Fallback: the defence-line intercept of DefendSkill, but ``meet_time`` before the puck arrives
-    the mallet strikes forward by ``meet_offset``: the puck goes back at about 1.45 times the
-    mallet's speed plus 0.45 times its own. ``done`` as SPEC section 11.
+    the mallet strikes forward at ``meet_speed`` times the puck's speed (at least
+    ``meet_min_speed``): the puck goes back at about 1.45 times the mallet's speed plus 0.45 times
+    its own. ``done`` as SPEC section 11.
     """
 
     def __init__(self, kind: str, control_period: float, config: CounterAttackConfig = CounterAttackConfig(), *,
@@ -31,8 +32,9 @@ class CounterAttackSkill(PolicySkill):
         self._table = table
 
     def fallback(self, memory, steps, s):
-        target = intercept_target(self.view, s, self.config.intercept, self.kinematics.spec.mallet_radius, self._table)
-        return memory, steps + 1, self.ee_action(s, target)
+        target, velocity = intercept_target(self.view, s, self.config.intercept, self.kinematics.spec.mallet_radius,
+                                            self._table)
+        return memory, steps + 1, self.ee_action(s, target, velocity)
 
     def finished(self, memory, steps, s):
         return fast_skill_done(s, self.view, self.config.done_speed)

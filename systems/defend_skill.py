@@ -11,7 +11,7 @@ from .table_geometry import TableGeometry
 
 @dataclasses.dataclass(frozen=True)
 class DefendConfig:
-    intercept: InterceptConfig = InterceptConfig(line_x=1.0, meet_offset=-0.4, meet_time=0.45)  # back off at the meeting: a soft catch
+    intercept: InterceptConfig = InterceptConfig(meet_speed=-0.55, meet_time=0.15)  # back off: a soft catch
     done_speed: float = 0.2  # [m/s] done below this puck speed (SPEC section 11)
 
 
@@ -19,10 +19,11 @@ class DefendSkill(PolicySkill):
     """Joint-acceleration action for the AtacomLayer.
 
     Fallback: the mallet waits on the defence line x = ``line_x`` (R) at the predicted crossing
-    (rim bounces unfolded) and, ``meet_time`` before the puck arrives, backs off by
-    ``meet_offset`` so that the impact takes most of the puck's speed (with e = 0.45 a mallet
-    moving back at about 0.3 times the puck's speed stops it). ``done`` as SPEC section 11: on a
-    hit, when the puck moves away, or when it is slower than ``done_speed``.
+    (rim bounces unfolded) and, ``meet_time`` before the puck arrives, moves back at
+    ``meet_speed`` times the puck's speed, so that the impact takes most of the puck's speed (with
+    e = 0.45, a mallet moving back at 0.31 times the puck's speed stops it; the lag of the arm asks
+    for more). ``done`` as SPEC section 11: on a hit, when the puck moves away, or when it is slower
+    than ``done_speed``.
     """
 
     def __init__(self, kind: str, control_period: float, config: DefendConfig = DefendConfig(), *,
@@ -33,8 +34,9 @@ class DefendSkill(PolicySkill):
         self._table = table
 
     def fallback(self, memory, steps, s):
-        target = intercept_target(self.view, s, self.config.intercept, self.kinematics.spec.mallet_radius, self._table)
-        return memory, steps + 1, self.ee_action(s, target)
+        target, velocity = intercept_target(self.view, s, self.config.intercept, self.kinematics.spec.mallet_radius,
+                                            self._table)
+        return memory, steps + 1, self.ee_action(s, target, velocity)
 
     def finished(self, memory, steps, s):
         return fast_skill_done(s, self.view, self.config.done_speed)

@@ -66,15 +66,17 @@ class PolicySkill(SkillController):
     def joint_action(self, s, u_desired) -> np.ndarray:
         return self._layer.action_for(self.view.q(s), self.view.dq(s), u_desired)
 
-    def ee_action(self, s, ee_target_xy) -> np.ndarray:
-        """The action of the ee PD toward ``ee_target_xy`` (at the desired height), null space to home."""
+    def ee_action(self, s, ee_target_xy, ee_velocity_xy=(0.0, 0.0)) -> np.ndarray:
+        """The action of the ee PD toward ``ee_target_xy`` moving at ``ee_velocity_xy`` (at the
+        desired height, at rest vertically), with the null space pulled toward home."""
         k, g = self.kinematics, self.gains
         q, dq = self.view.q(s), self.view.dq(s)
         p, J, b, *_ = k.task_kinematics(q, dq)
         rows = 3 if k.n == 7 else 2
         target = np.array([ee_target_xy[0], ee_target_xy[1], k.spec.ee_height])[:rows]
         J, p, b = J[:rows], p[:rows], b[:rows]
-        a_task = g.kp * (target - p) - g.kd * (J @ dq)
+        v_target = np.array([ee_velocity_xy[0], ee_velocity_xy[1], 0.0])[:rows]
+        a_task = g.kp * (target - p) + g.kd * (v_target - J @ dq)
         J_pinv = np.linalg.pinv(J)
         null = np.eye(k.n) - J_pinv @ J
         u = J_pinv @ (a_task - b) + null @ (g.null_kp * (k.spec.q_home - q) - g.null_kd * dq)
@@ -85,10 +87,13 @@ class PolicySkill(SkillController):
 class InterceptConfig:
     """The intercept fallback of defend and counter-attack (robot frame R, metres, seconds)."""
 
-    line_x: float = 0.85  # the mallet waits on this line
+    line_x: float = 0.85  # [m, R] the mallet waits on this line
     max_y: float = 0.40  # and covers |y| up to this
-    meet_time: float = 0.14  # [s] when the puck is this close in time, the mallet moves along x ...
-    meet_offset: float = -0.10  # ... by this much: negative backs off (a soft catch), positive strikes
+    meet_time: float = 0.15  # [s] when the puck is this close in time, the mallet moves along x ...
+    meet_speed: float = -0.35  # ... at this fraction of the puck's speed: negative backs off (a soft
+    # catch: with e = 0.45 a mallet moving back at about 0.3 times the puck's speed stops it),
+    # positive strikes
+    meet_min_speed: float = 0.0  # [m/s] the strike's least speed
 
 
 def predict_crossing_y(puck, velocity, line_x: float, table: TableGeometry = TableGeometry()):
@@ -107,16 +112,25 @@ def predict_crossing_y(puck, velocity, line_x: float, table: TableGeometry = Tab
 
 
 def intercept_target(view, s, config: InterceptConfig, mallet_radius: float, table: TableGeometry = TableGeometry()):
-    """Where the intercepting mallet should be now (R)."""
+    """Where the intercepting mallet should be now and how fast it should move: ((x, y), (vx, vy)) in R.
+
+    Before the meeting: on the line at the predicted crossing, at rest. Within ``meet_time`` of it:
+    the same y, and along x the speed ``meet_speed`` times the puck's (at least
+    ``meet_min_speed``), with the x target moving along (no pull back to the line).
+    """
     puck, v = view.puck(s), view.puck_velocity(s)
     line = config.line_x
     crossing = predict_crossing_y(puck, v, line + table.puck_radius + mallet_radius, table)
     if crossing is None or v[0] >= 0.0:
         y = float(np.clip(puck[1], -config.max_y, config.max_y))
-        return np.array([line, y])
+        return np.array([line, y]), np.zeros(2)
     y, t = crossing
-    x = line + (config.meet_offset if t < config.meet_time else 0.0)
-    return np.array([x, float(np.clip(y, -config.max_y, config.max_y))])
+    y = float(np.clip(y, -config.max_y, config.max_y))
+    if t >= config.meet_time:
+        return np.array([line, y]), np.zeros(2)
+    speed = config.meet_speed * math.hypot(v[0], v[1])
+    speed = math.copysign(max(abs(speed), config.meet_min_speed), speed)
+    return np.array([view.ee(s)[0], y]), np.array([speed, 0.0])
 
 
 def fast_skill_done(s, view, done_speed: float) -> bool:

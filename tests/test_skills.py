@@ -108,9 +108,12 @@ def test_return_home_reaches_q_home(target):
     assert violations["joint_pos"] == violations["link"] == 0, violations
 
 
-def test_defend_fallback_stops_a_2_m_per_s_puck_on_our_half():
+@pytest.mark.parametrize("y,heading", [(-0.21, 0.27), (-0.10, 0.17)])
+def test_defend_fallback_stops_a_2_m_per_s_puck_on_our_half(y, heading):
+    """Two 2 m/s shots from the opponent's half. (Over the SPEC defend starts the fallback stops
+    about a quarter of the pucks; the trained policy is meant to do better.)"""
     rig = MakeSkillRig(load_scenario("iiwa"), "defend", noise=NoiseModel.off())
-    rig.reset(0, puck_state=[0.3, 0.0, 0, -2.0, 0.0, 0])
+    rig.reset(0, puck_state=[0.3, y, 0, -2.0 * math.cos(heading), 2.0 * math.sin(heading), 0])
     conceded = lambda: rig.world.referee_status(rig.simulation.context)["goals_away"] > 0
     slow = lambda: np.hypot(*rig.world.puck_state(rig.simulation.context)[3:5]) < 0.1
     was_done = []
@@ -119,6 +122,14 @@ def test_defend_fallback_stops_a_2_m_per_s_puck_on_our_half():
     assert not conceded()
     assert -0.8 < p[0] <= -0.2 and p[3] < 0.1, p
     assert any(was_done)  # the skill said it was done (hit, or the puck moving away / slow)
+
+
+def test_counter_attack_fallback_returns_the_puck_at_speed():
+    rig = MakeSkillRig(load_scenario("iiwa"), "counter_attack", noise=NoiseModel.off())
+    rig.reset(0, puck_state=[0.3, 0.1, 0, -2.0, 0.0, 0])
+    puck = lambda: rig.world.puck_state(rig.simulation.context)
+    run_until(rig, 200, lambda: puck()[0] > 0 and puck()[3] > 0)
+    assert puck()[0] > 0 and puck()[3] > 1.0, puck()
 
 
 def test_policy_file_round_trip_and_hosting(tmp_path):

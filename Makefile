@@ -24,11 +24,12 @@ $(STAMP): pyproject.toml
 	  else echo "graphviz is missing and there is no root or sudo to install it" >&2; exit 1; fi; \
 	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq graphviz >/dev/null; }
 
-# The main job on embedded defaults.
+# The main job on embedded defaults: a 3000-step match, hierarchical agent vs baseline, noise on.
 run: setup
-	$(BIN)/airhockey simulate --html replay.html --summary summary.json
+	$(BIN)/airhockey play --html replay.html --json summary.json
 
-simulate: run
+simulate: setup
+	$(BIN)/airhockey simulate --html replay.html --summary summary.json
 
 test: setup
 	$(BIN)/python -m pytest -q
@@ -37,7 +38,7 @@ bench: setup
 	$(BIN)/airhockey bench --json bench.json
 
 graph: setup
-	$(BIN)/airhockey graph --out graph.svg
+	$(BIN)/airhockey graph --agents --out graph.svg
 
 clean:
 	rm -rf $(VENV) *.egg-info replay.html summary.json bench.json graph.svg

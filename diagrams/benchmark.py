@@ -116,3 +116,18 @@ def BenchmarkLayers(kind: str = "iiwa", calls: int = 500, seed: int = 0) -> dict
 
     results["puck_kalman_filter"] = _timed(kf_step, calls)
     return results
+
+
+def BenchmarkMatch(steps: int = 1500, seed: int = 0) -> dict:
+    """The agents' step cost measured inside a match (``airhockey play``'s loop): hierarchical
+    (home) against baseline (away) in iiwa_vs_iiwa, noise on."""
+    from .match import RunMatch
+
+    if steps < 1:
+        raise ValueError(f"match benchmark needs steps >= 1, got {steps}")
+    summary = RunMatch(load_scenario("iiwa_vs_iiwa"), {"home": "hierarchical", "away": "baseline"},
+                       steps=steps, seed=seed, show_progress=False)
+    per_side = summary["agent_step_ms"]["per_side"]
+    return {"steps": steps, "control_steps_per_s": summary["control_steps_per_s"],
+            "hierarchical_step_ms": per_side["home"], "baseline_step_ms": per_side["away"],
+            "targets": {"hierarchical_median_ms": 1.0, "hierarchical_max_ms": 5.0}}

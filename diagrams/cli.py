@@ -38,11 +38,50 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+def cmd_play(args) -> int:
+    from ..systems.noise_injector import NoiseModel
+    from .match import RunMatch
+    from .simulate import WriteJson
+
+    scenario = load_scenario(args.scenario, args.override)
+    sides = [robot.side for robot in scenario.robots]
+    chosen = {"home": args.home, "away": args.away}
+    agents = {side: chosen[side] for side in sides}
+    summary = RunMatch(scenario, agents, steps=args.steps, seed=args.seed,
+                       noise=NoiseModel() if args.noise == "on" else NoiseModel.off(),
+                       html=Path(args.html) if args.html else None)
+    if args.json:
+        WriteJson(summary, Path(args.json))
+    score, pen = summary["score"], summary["penalty_points"]
+    line = " vs ".join(f"{side} ({summary['agents'][side]}) {score[side]}" for side in sides)
+    print(f"{summary['scenario']}, {summary['steps']} steps, noise {args.noise}: {line}; winner: {summary['winner']}")
+    print("penalty points: " + ", ".join(f"{side} {pen[side]:.1f}" for side in sides)
+          + f" (limit {summary['penalty_limit']:.1f}); faults: "
+          + ", ".join(f"{side} {summary['faults'][side]}" for side in sides))
+    for side in sides:
+        steps = summary["skill_steps"][side]
+        print(f"{side} skill steps: " + ", ".join(f"{k.lower()} {v}" for k, v in sorted(steps.items(), key=lambda kv: -kv[1])))
+    t = summary["agent_step_ms"]
+    print(f"agent step: median {t['median']:.2f} ms, max {t['max']:.2f} ms; "
+          f"{summary['control_steps_per_s']:.0f} control steps/s")
+    for path, what in ((args.html, "replay"), (args.json, "summary")):
+        if path:
+            print(f"wrote {what}: {path}")
+    return 0
+
+
 def cmd_graph(args) -> int:
     from .graph import GraphvizMissing, RenderDiagram
     from .world import MakeWorld
 
-    world = MakeWorld(load_scenario(args.scenario, args.override))
+    scenario = load_scenario(args.scenario, args.override)
+    if args.agents:
+        from .match import MakeMatchDiagram
+
+        names = {"home": "hierarchical", "away": "baseline"}
+        world, _ = MakeMatchDiagram(scenario, {r.side: names[r.side] for r in scenario.robots})
+    else:
+        world = MakeWorld(scenario)
     try:
         out = RenderDiagram(world.diagram, Path(args.out), max_depth=args.depth)
     except GraphvizMissing as e:
@@ -53,19 +92,22 @@ def cmd_graph(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .benchmark import BenchmarkLayers, BenchmarkScenario
+    from .benchmark import BenchmarkLayers, BenchmarkMatch, BenchmarkScenario
 
     names = args.scenarios or scenario_names()
     results = {}
     for name in names:
         results[name] = BenchmarkScenario(name, steps=args.steps, repeats=args.repeats)
     layers = BenchmarkLayers("iiwa", calls=args.layer_calls)
+    match = BenchmarkMatch(steps=args.match_steps) if args.match_steps > 0 else None
     report = {
         "benchmark": "world control steps per second, hold-home agents in the loop, puck served at 1-3 m/s",
         "machine": {"python": platform.python_version(), "processor": platform.processor() or platform.machine()},
         "scenarios": results,
         "layers_iiwa": layers,
     }
+    if match is not None:
+        report["match_agents"] = match
     print(f"{'scenario':<18} {'steps/s (median)':>17} {'real-time':>10} {'challenge ref':>14} {'ratio':>7}")
     for name, r in results.items():
         ref = r.get("challenge_reference", {}).get("control_steps_per_s")
@@ -75,6 +117,13 @@ def cmd_bench(args) -> int:
     print(f"\n{'layer (iiwa, one 50 Hz step)':<38} {'median ms':>10} {'p99 ms':>8} {'max ms':>8}")
     for name, r in layers.items():
         print(f"{name:<38} {r['median_ms']:>10.3f} {r['p99_ms']:>8.3f} {r['max_ms']:>8.3f}")
+    if match is not None:
+        print(f"\n{'agent step inside a match (iiwa)':<38} {'median ms':>10} {'p99 ms':>8} {'max ms':>8}")
+        for name in ("hierarchical", "baseline"):
+            r = match[f"{name}_step_ms"]
+            print(f"{name:<38} {r['median']:>10.3f} {r['p99']:>8.3f} {r['max']:>8.3f}")
+        print(f"(targets for the hierarchical agent: median < 1 ms, max < 5 ms; match loop "
+              f"{match['control_steps_per_s']:.0f} control steps/s)")
     text = json.dumps(report, indent=2)
     if args.json:
         Path(args.json).write_text(text + "\n")
@@ -105,8 +154,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--summary", default=None, help="write the JSON summary here")
     p.set_defaults(func=cmd_simulate)
 
+    p = sub.add_parser("play", help="the main job: our hierarchical agent against the baseline, noise on",
+                       description="Plays a match under the tournament rules (SPEC section 8): by default "
+                                   "our hierarchical agent (home) against the BaselineAgent (away) in "
+                                   "iiwa_vs_iiwa with the evaluation noise on. Prints the score, winner, "
+                                   "penalty points, skill usage and agent step times.")
+    _scenario_arg(p)
+    p.add_argument("--steps", type=int, default=3000, help="control steps (default 3000, 60 s of play)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the serves and the noise (default 0)")
+    p.add_argument("--home", default="hierarchical", choices=["hierarchical", "baseline", "hold"],
+                   help="the home side's agent (default hierarchical)")
+    p.add_argument("--away", default="baseline", choices=["hierarchical", "baseline", "hold"],
+                   help="the away side's agent (default baseline)")
+    p.add_argument("--noise", default="on", choices=["on", "off"], help="evaluation noise (default on)")
+    p.add_argument("--html", default=None, help="write a self-contained Meshcat replay here")
+    p.add_argument("--json", default=None, help="write the JSON summary here")
+    p.set_defaults(func=cmd_play)
+
     p = sub.add_parser("graph", help="render the world's system graph (svg, png, pdf or dot)")
     _scenario_arg(p)
+    p.add_argument("--agents", action="store_true",
+                   help="include the agents (hierarchical at home, baseline away) in the diagram")
     p.add_argument("--out", default="graph.svg", help="output file; the suffix picks the format")
     p.add_argument("--depth", type=int, default=1, help="graphviz max_depth (default 1)")
     p.set_defaults(func=cmd_graph)
@@ -118,6 +186,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repeats", type=int, default=5, help="repeats; the median is reported (default 5)")
     p.add_argument("--layer-calls", type=int, default=1000,
                    help="calls per perception/safety layer in the per-step cost table (default 1000)")
+    p.add_argument("--match-steps", type=int, default=1500,
+                   help="control steps of the match that times both agents (default 1500; 0 skips it)")
     p.set_defaults(func=cmd_bench)
     return parser
 

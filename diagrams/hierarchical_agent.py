@@ -113,6 +113,8 @@ def AddHierarchicalAgent(builder: DiagramBuilder, kind: str, control_period: flo
     builder.Connect(selector.GetOutputPort("action"), atacom.GetInputPort("action"))
     builder.Connect(diff_ik.GetOutputPort("command"), selector.GetInputPort("diff_ik_command"))
     builder.Connect(atacom.GetOutputPort("command"), selector.GetInputPort("atacom_command"))
+    builder.Connect(selector.GetOutputPort("diff_ik_enabled"), diff_ik.GetInputPort("enabled"))
+    builder.Connect(selector.GetOutputPort("atacom_enabled"), atacom.GetInputPort("enabled"))
     previous = selector.GetOutputPort("previous_command")
     for system in (diff_ik, atacom, observation):
         builder.Connect(previous, system.GetInputPort("previous_command"))

@@ -16,7 +16,9 @@ class JointCommandLayer(LeafSystem):
 
     An optional input ``previous_command`` (``[q; dq]``) replaces the integrated joint state when
     it is connected: an agent that switches between layers feeds each layer the command that was
-    actually sent, so the layer it switches to continues from there without a jump.
+    actually sent, so the layer it switches to continues from there without a jump. An optional
+    input ``enabled`` (1 or 0) skips the work while the layer is not the one in use: a disabled
+    layer outputs that previous command unchanged.
     """
 
     def __init__(self, *, name: str, input_name: str, input_size: int, q_initial, num_status: int,
@@ -27,6 +29,7 @@ class JointCommandLayer(LeafSystem):
         self._num_status = num_status
         self._input_port = self.DeclareVectorInputPort(input_name, input_size)
         self._previous_port = self.DeclareVectorInputPort("previous_command", 2 * n)
+        self._enabled_port = self.DeclareVectorInputPort("enabled", 1)
         self._index = self.DeclareDiscreteState(self.initial_state(q_initial))
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
         # The next state is computed once per step: the outputs and the update read this port, whose
@@ -52,6 +55,8 @@ class JointCommandLayer(LeafSystem):
         if self._previous_port.HasValue(context):
             state = state.copy()
             state[:2 * self._n] = self._previous_port.Eval(context)
+        if self._enabled_port.HasValue(context) and self._enabled_port.Eval(context)[0] < 0.5:
+            return state
         return self.step(state, self._input_port.Eval(context))
 
     def _CalcNext(self, context, output: BasicVector):

@@ -17,7 +17,8 @@ class SkillSelector(LeafSystem):
     Outputs: ``ee_target`` (the active target skill's, or hit's idle output, the ee, while an
     action skill is active), ``action`` (likewise), ``command`` (the active layer's) and
     ``previous_command`` (the command sent at the previous step, from state: both layers continue
-    from it, so a switch between them is seamless). ``Reset(q)`` holds q at rest.
+    from it, so a switch between them is seamless), and ``diff_ik_enabled`` / ``atacom_enabled``
+    (only the layer in use computes). ``Reset(q)`` holds q at rest.
     """
 
     def __init__(self, num_joints: int, control_period: float, q_initial, name: str = "skill_selector"):
@@ -40,6 +41,8 @@ class SkillSelector(LeafSystem):
                                      prerequisites_of_calc={active, self._diff_ik.ticket(), self._atacom.ticket()})
         self.DeclareVectorOutputPort("previous_command", 2 * n, self._CalcPrevious,
                                      prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareVectorOutputPort("diff_ik_enabled", 1, self._CalcDiffIkEnabled, prerequisites_of_calc={active})
+        self.DeclareVectorOutputPort("atacom_enabled", 1, self._CalcAtacomEnabled, prerequisites_of_calc={active})
 
     def Reset(self, context, q) -> None:
         context.SetDiscreteState(self._index, np.concatenate([np.asarray(q, float), np.zeros(self._n)]))
@@ -64,6 +67,12 @@ class SkillSelector(LeafSystem):
 
     def _CalcCommand(self, context, output: BasicVector):
         output.SetFromVector(self._command(context))
+
+    def _CalcDiffIkEnabled(self, context, output: BasicVector):
+        output.SetFromVector([float(self.active(context) in TARGET_SKILLS)])
+
+    def _CalcAtacomEnabled(self, context, output: BasicVector):
+        output.SetFromVector([float(self.active(context) in ACTION_SKILLS)])
 
     def _CalcPrevious(self, context, output: BasicVector):
         output.SetFromVector(context.get_discrete_state(self._index).get_value())

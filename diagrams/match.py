@@ -1,0 +1,254 @@
+"""A match: two agents (plain objects) play in the noisy world under the tournament rules (SPEC section 8).
+
+``RunMatch`` steps the world one control period at a time. Each side's agent reads its noisy
+observation (the NoiseInjector's, in the challenge layout of its own frame) and returns
+``[q_des; dq_des]``; its step is timed, and a step slower than ``step_deadline`` makes the world
+reuse the previous command with its velocity zeroed (SPEC section 8). The ConstraintMonitor scores
+every 500-step block; a side's penalty is the sum over blocks. The winner has the higher score,
+but only if its penalty sum is at most 1.5 per block; otherwise the match is a draw.
+
+``MakeMatchDiagram`` builds the same match with both agents embedded in one diagram, for
+``airhockey graph --agents``.
+"""
+
+import dataclasses
+import time
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.framework import DiagramBuilder
+
+from ..systems.constraint_monitor import VIOLATION_TYPES
+from ..systems.noise_injector import NoiseModel
+from ..systems.skill import Skill
+from .agent_chain import MakeNoisyWorld
+from .baseline_agent import AddBaselineAgent, BaselineAgent
+from .hierarchical_agent import AddHierarchicalAgent, HierarchicalAgent
+from .scenario import Scenario
+from .simulate import HoldHomeAgent, progress
+from .world import WorldSimulation
+
+AGENTS = ("hierarchical", "baseline", "hold")
+BLOCK_STEPS = 500
+PENALTY_PER_BLOCK = 1.5
+# Colours of the skill marker in the replay (r, g, b).
+SKILL_COLOURS = {"HOME": (0.6, 0.6, 0.6), "HIT": (0.9, 0.1, 0.1), "PREPARE": (0.95, 0.6, 0.1),
+                 "DEFEND": (0.1, 0.3, 0.9), "COUNTER_ATTACK": (0.6, 0.1, 0.8),
+                 "INIT": (0.6, 0.6, 0.6), "READY": (0.6, 0.6, 0.6), "SMASH": (0.9, 0.1, 0.1)}
+
+
+def MakeAgent(name: str, kind: str, control_period: float, hold_command=None):
+    """A plain-object agent by name: ``hierarchical``, ``baseline`` or ``hold`` (holds home)."""
+    if name == "hierarchical":
+        return HierarchicalAgent(kind, control_period)
+    if name == "baseline":
+        return BaselineAgent(kind, control_period)
+    if name == "hold":
+        return HoldHomeAgent(hold_command)
+    raise ValueError(f"unknown agent {name!r}; expected one of {list(AGENTS)}")
+
+
+def agent_mode(agent) -> str:
+    """What the agent is doing now: its skill or tactic name."""
+    if isinstance(agent, HierarchicalAgent):
+        return agent.active_skill.name
+    if isinstance(agent, BaselineAgent):
+        return agent.active_tactic.name
+    return "HOLD"
+
+
+def winner(score: dict, penalty: dict, blocks: int) -> str:
+    """SPEC section 8: the higher score wins if its penalty sum is within 1.5 per block; else a draw."""
+    if score["home"] == score["away"]:
+        return "draw"
+    leader = "home" if score["home"] > score["away"] else "away"
+    return leader if penalty[leader] <= PENALTY_PER_BLOCK * blocks else "draw"
+
+
+class SkillMarkers:
+    """A sphere per side beside the table whose colour shows the active skill in the replay."""
+
+    def __init__(self, meshcat, sides):
+        from pydrake.geometry import Rgba, Sphere
+
+        self._meshcat = meshcat
+        self._last = {}
+        for side in sides:
+            x = -1.2 if side == "home" else 1.2
+            for mode, rgb in SKILL_COLOURS.items():
+                path = f"/skills/{side}/{mode}"
+                meshcat.SetObject(path, Sphere(0.06), Rgba(*rgb, 1.0))
+                from pydrake.math import RigidTransform
+
+                meshcat.SetTransform(path, RigidTransform([x, -0.75, 0.15]))
+                meshcat.SetProperty(path, "visible", False, 0.0)
+
+    def show(self, side: str, mode: str, t: float) -> None:
+        if self._last.get(side) == mode or mode not in SKILL_COLOURS:
+            return
+        if side in self._last:
+            self._meshcat.SetProperty(f"/skills/{side}/{self._last[side]}", "visible", False, t)
+        self._meshcat.SetProperty(f"/skills/{side}/{mode}", "visible", True, t)
+        self._last[side] = mode
+
+
+def RunMatch(scenario: Scenario, agents: dict, *, steps: int = 3000, seed: int = 0,
+             noise: NoiseModel = NoiseModel(), html: Path | None = None, step_deadline: float = 0.02,
+             show_progress: bool = True) -> dict:
+    """Plays ``steps`` control steps; ``agents`` maps each side to an agent name (see MakeAgent)
+    or a plain object with ``reset()`` and ``draw_action(observation)``. Returns the summary."""
+    if not isinstance(steps, int) or steps < 1:
+        raise ValueError(f"steps must be a positive integer, got {steps!r}")
+    meshcat = None
+    if html is not None:
+        from pydrake.geometry import Meshcat
+
+        meshcat = Meshcat()
+        meshcat.SetCameraPose([-1.6, -1.9, 1.6], [0.0, 0.0, 0.0])
+        meshcat.SetProperty("/Grid", "visible", False)
+        meshcat.SetProperty("/Axes", "visible", False)
+    world, chains = MakeNoisyWorld(scenario, noise, meshcat=meshcat)
+    missing = set(world.sides) - set(agents)
+    if missing or set(agents) - set(world.sides):
+        raise ValueError(f"agents must name exactly the sides {world.sides}, got {sorted(agents)}")
+    T = world.control_period
+    players = {}
+    names = {}
+    for side, agent in agents.items():
+        robot = world.robot(side)
+        if isinstance(agent, str):
+            names[side] = agent
+            agent = MakeAgent(agent, robot.spec.kind, T, robot.hold_home_command)
+        else:
+            names[side] = type(agent).__name__
+        players[side] = agent
+    sim = WorldSimulation(world, seed=seed)
+    for agent in players.values():
+        agent.reset()
+    observation_ports = {side: world.diagram.GetOutputPort(f"{side}_noisy_observation") for side in world.sides}
+    time_ports = {side: world.diagram.GetInputPort(f"{side}_agent_step_time") for side in world.sides}
+    markers = SkillMarkers(meshcat, world.sides) if meshcat is not None else None
+    if world.visualizer is not None:
+        world.visualizer.StartRecording()
+    step_times = {side: [] for side in world.sides}
+    modes = {side: Counter() for side in world.sides}
+    transitions = {side: Counter() for side in world.sides}
+    last_mode = {side: None for side in world.sides}
+    late = {side: 0 for side in world.sides}
+    previous = {side: world.robot(side).hold_home_command.copy() for side in world.sides}
+    penalty = {side: 0.0 for side in world.sides}
+    violations = {side: {name: 0 for name in VIOLATION_TYPES} for side in world.sides}
+    block_violations = {side: {name: 0 for name in VIOLATION_TYPES} for side in world.sides}
+    blocks = 0
+    start = time.perf_counter()
+    for k in range(steps):
+        commands = {}
+        for side, agent in players.items():
+            observation = observation_ports[side].Eval(sim.context)
+            t0 = time.perf_counter()
+            command = np.asarray(agent.draw_action(observation), float).reshape(-1)
+            elapsed = time.perf_counter() - t0
+            step_times[side].append(elapsed)
+            if elapsed > step_deadline:  # too slow: the previous command, at rest
+                late[side] += 1
+                n = len(command) // 2
+                command = np.concatenate([previous[side][:n], np.zeros(n)])
+            previous[side] = command
+            commands[side] = command
+            time_ports[side].FixValue(sim.context, [elapsed])
+            mode = agent_mode(agent)
+            modes[side][mode] += 1
+            if last_mode[side] is not None and mode != last_mode[side]:
+                transitions[side][f"{last_mode[side]}->{mode}"] += 1
+            last_mode[side] = mode
+            if markers is not None:
+                markers.show(side, mode, sim.time)
+        _, serve = sim.step(commands)
+        if serve is not None:  # the robots went home with the serve: the agents start over
+            for agent in players.values():
+                agent.reset()
+        if (k + 1) % BLOCK_STEPS == 0 or k + 1 == steps:
+            blocks += 1
+            for side, chain in chains.items():
+                report = chain.constraint_report(sim.context)
+                penalty[side] += report.penalty_points
+                for name in VIOLATION_TYPES:
+                    violations[side][name] += report.violation_steps[name]
+                    block_violations[side][name] += report.violated[name]
+                chain.monitor.Reset(chain.monitor.GetMyMutableContextFromRoot(sim.context))
+        if show_progress and (k + 1) % max(1, steps // 50) == 0:
+            progress((k + 1) / steps, "play")
+    wall = time.perf_counter() - start
+    if world.visualizer is not None:
+        world.visualizer.StopRecording()
+        world.visualizer.PublishRecording()
+        Path(html).write_text(meshcat.StaticHtml())
+    status = world.referee_status(sim.context)
+    score = {"home": int(status["score_home"]), "away": int(status["score_away"])}
+    ms = {side: np.asarray(t) * 1e3 for side, t in step_times.items()}
+    counts = world.contact_counts(sim.context)
+    summary = {
+        "scenario": scenario.name,
+        "seed": seed,
+        "steps": steps,
+        "agents": names,
+        "noise": noise.enabled,
+        "score": score,
+        "goals": {"home": int(status["goals_home"]), "away": int(status["goals_away"])},
+        "faults": {"home": int(status["faults_home"]), "away": int(status["faults_away"])},
+        "winner": winner(score, penalty, blocks),
+        "penalty_points": {side: float(p) for side, p in penalty.items()},
+        "penalty_blocks": blocks,
+        "penalty_limit": PENALTY_PER_BLOCK * blocks,
+        "violation_steps": violations,
+        "blocks_with_violation": block_violations,
+        "skill_steps": {side: dict(modes[side]) for side in world.sides},
+        "skill_transitions": {side: dict(transitions[side]) for side in world.sides},
+        "agent_step_ms": {"median": float(np.median(np.concatenate(list(ms.values())))),
+                          "max": float(max(t.max() for t in ms.values())),
+                          "per_side": {side: {"median": float(np.median(t)), "p99": float(np.percentile(t, 99)),
+                                              "max": float(t.max())} for side, t in ms.items()}},
+        "late_steps": late,
+        "serves": int(status["serves"]),
+        "stalls": int(status["stalls"]),
+        "out_of_table": int(status["out_of_table"]),
+        "bounces": {"rim": counts["rim_bounces"], "mallet": counts["mallet_hits"]},
+        "wall_time_s": wall,
+        "control_steps_per_s": steps / wall,
+    }
+    if html is not None:
+        summary["html"] = str(html)
+    return summary
+
+
+def MakeMatchDiagram(scenario: Scenario, agents: dict, noise: NoiseModel = NoiseModel()):
+    """The world with both agents embedded in one diagram (for rendering the full system graph).
+
+    ``agents`` maps sides to ``hierarchical`` or ``baseline``. Returns (world, {side: systems}).
+    """
+    embedded = {}
+
+    def connect(builder: DiagramBuilder, world, chains):
+        for side, name in agents.items():
+            robot = world.robot(side)
+            chain = chains[side]
+            if name == "hierarchical":
+                systems = AddHierarchicalAgent(builder, robot.spec.kind, world.control_period, prefix=f"{side}_agent_")
+                command = systems.selector.GetOutputPort("command")
+            elif name == "baseline":
+                systems = AddBaselineAgent(builder, robot.spec.kind, world.control_period, prefix=f"{side}_agent_")
+                command = systems.command_port()
+            else:
+                raise ValueError(f"cannot embed agent {name!r}; expected 'hierarchical' or 'baseline'")
+            for port in systems.observation_inputs:
+                builder.Connect(chain.noise.GetOutputPort("noisy_observation"), port)
+            builder.Connect(command, chain.noise.GetInputPort("command"))
+            embedded[side] = systems
+        return list(agents)
+
+    world, _ = MakeNoisyWorld(scenario, noise, connect=connect)
+    return world, embedded
+
+
+__all__ = ["RunMatch", "MakeMatchDiagram", "MakeAgent", "winner", "AGENTS", "Skill"]

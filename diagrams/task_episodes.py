@@ -1,0 +1,138 @@
+"""The tasks of SPEC section 7: seeded initial states, end conditions and success, for one robot.
+
+``TaskEpisodes(task)`` gives, for each episode index, the initial puck state (table frame T) and,
+for the home task, the robot's start configuration; ``status(puck, ...)`` tells whether the
+episode has ended and whether it succeeded. ``RunSkillEpisodes`` drives a skill alone in the noisy
+world (``SkillRig``) through them. The same generator serves every agent being compared: the
+initial state of episode k depends only on (seed, k).
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ..systems.diff_ik_constraint_layer import DiffIkConstraintLayer
+from ..systems.noise_injector import NoiseModel
+from ..systems.seeding import check_seed
+from .robots import robot_spec
+
+TASKS = ("hit", "defend", "prepare", "counter_attack", "home")
+HIT_WIDTH = 0.519 - 0.03165 - 2 * 0.04815  # 0.39105
+HORIZON = 500  # control steps per episode (10 s)
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskStart:
+    puck: np.ndarray  # [x, y, yaw, x_dot, y_dot, yaw_rate] in T
+    q: np.ndarray | None = None  # robot start (home task), else None (q_home)
+    v: np.ndarray | None = None
+
+
+class TaskEpisodes:
+    """Seeded starts and the end / success rules of one task (frames: T for the puck)."""
+
+    def __init__(self, task: str, kind: str = "iiwa", seed: int = 0):
+        if task not in TASKS:
+            raise ValueError(f"unknown task {task!r}; expected one of {list(TASKS)}")
+        self.task, self.kind, self.seed = task, kind, check_seed(seed)
+        self._ik = DiffIkConstraintLayer(kind, 0.02) if task == "home" else None
+
+    def start(self, episode: int) -> TaskStart:
+        rng = np.random.default_rng([self.seed, 7, int(episode)])
+        t = self.task
+        if t == "hit":
+            x, y = rng.uniform(-0.7, -0.2), rng.uniform(-HIT_WIDTH, HIT_WIDTH)
+            puck = [x, y, 0.0, 0.0, 0.0, 0.0]
+            if self.kind == "iiwa":  # the 7-DoF hit adds a slow initial motion
+                speed, a = rng.uniform(0.0, 0.5), rng.uniform(-math.pi / 2 - 0.1, math.pi / 2 + 0.1)
+                puck = [x, y, 0.0, -speed * math.cos(a), speed * math.sin(a), rng.uniform(-2, 2)]
+            return TaskStart(np.array(puck))
+        if t in ("defend", "counter_attack"):
+            x, y = rng.uniform(0.29, 0.65), rng.uniform(-0.4, 0.4)
+            speed, a = rng.uniform(1.0, 3.0), rng.uniform(-0.5, 0.5)
+            return TaskStart(np.array([x, y, 0.0, -speed * math.cos(a), speed * math.sin(a), rng.uniform(-10, 10)]))
+        if t == "prepare":
+            side_area = 0.6 * (0.48535 - HIT_WIDTH)
+            back_area = 0.14 * (0.48535 - 0.125)
+            if rng.uniform() < side_area / (side_area + back_area):
+                x, y = rng.uniform(-0.8, -0.2), rng.uniform(HIT_WIDTH, 0.48535)
+            else:
+                x, y = rng.uniform(-0.94, -0.8), rng.uniform(0.125, 0.48535)
+            y *= rng.choice([-1.0, 1.0])
+            return TaskStart(np.array([x, y, 0.0, 0.0, 0.0, 0.0]))
+        # home: a configuration the arm reaches through the DiffIkConstraintLayer from home (the
+        # seed harvests them from other tasks' simulations; this draws them directly), at rest.
+        target = np.array([rng.uniform(0.62, 1.25), rng.uniform(-0.45, 0.45)])
+        state = self._ik.initial_state(robot_spec(self.kind).q_home)
+        for _ in range(int(rng.integers(15, 60))):
+            state = self._ik.step(state, target)
+        n = robot_spec(self.kind).num_joints
+        # The puck waits on the opponent's half, out of the way.
+        return TaskStart(np.array([0.6, 0.0, 0.0, 0.0, 0.0, 0.0]), q=state[:n], v=np.zeros(n))
+
+    def status(self, puck, *, goals_for: int, goals_against: int, reset: bool, q=None, steps: int = 0):
+        """(ended, success) after a step. ``puck`` is in T; ``reset``: the referee re-served."""
+        x, y, vx, vy = puck[0], puck[1], puck[3], puck[4]
+        speed = math.hypot(vx, vy)
+        t = self.task
+        if t == "hit":
+            if goals_for:
+                return True, True
+            return bool(reset or goals_against or (x > 0 and vx < 0) or steps >= HORIZON), False
+        in_region = -0.8 < x <= -0.2 and vx < 0.1
+        if t == "defend":
+            ended = bool(reset or goals_against or (x > 0 and vx > 0) or speed < 0.1 or steps >= HORIZON)
+            return ended, bool(ended and not goals_against and not reset and in_region)
+        if t == "prepare":
+            if reset or goals_against or x > 0 or abs(y) < 0.01:
+                return True, False
+            ended = steps >= HORIZON
+            return ended, bool(ended and in_region and abs(y) < HIT_WIDTH)
+        if t == "counter_attack":
+            if goals_for:
+                return True, True
+            if reset or goals_against:
+                return True, False
+            if x > 0 and vx > 0:  # returned to the opponent's half: success at speed
+                return True, speed >= 1.0
+            return bool(speed < 0.1 or steps >= HORIZON), False
+        # home: reach q_home and stay; judged at the horizon
+        ended = steps >= HORIZON // 2
+        q_home = robot_spec(self.kind).q_home
+        return ended, bool(ended and q is not None and np.max(np.abs(np.asarray(q) - q_home)) < 0.05)
+
+
+def RunSkillEpisodes(task: str, *, episodes: int, seed: int = 0, kind: str = "iiwa",
+                     noise: NoiseModel = NoiseModel(), configs=None) -> dict:
+    """The task's skill alone (rule-based or shipped policy) over seeded episodes; returns rates."""
+    from .scenario import load_scenario
+    from .skill_rig import MakeSkillRig
+    from .skills import SkillConfigs
+
+    gen = TaskEpisodes(task, kind, seed)
+    rig = MakeSkillRig(load_scenario(kind), task, noise=noise, configs=configs or SkillConfigs())
+    world, sim = rig.world, rig.simulation
+    successes, lengths = 0, []
+    violated = {"joint_pos": 0, "joint_vel": 0, "ee": 0, "link": 0}
+    for k in range(episodes):
+        start = gen.start(k)
+        rig.reset(seed * 100_003 + k, puck_state=start.puck, q=start.q, v=start.v)
+        serves = world.referee_status(sim.context)["serves"]
+        for step in range(1, HORIZON + 1):
+            sim.step()
+            status = world.referee_status(sim.context)
+            q = world.robot_state(sim.context, "home")[:robot_spec(kind).num_joints]
+            ended, success = gen.status(world.puck_state(sim.context), goals_for=status["goals_home"],
+                                        goals_against=status["goals_away"], reset=status["serves"] > serves,
+                                        q=q, steps=step)
+            if ended:
+                break
+        successes += success
+        lengths.append(step)
+        report = rig.chain.constraint_report(sim.context)
+        for name in violated:
+            violated[name] += bool(report.violated[name])
+    return {"task": task, "episodes": episodes, "success_rate": successes / episodes,
+            "successes": successes, "episodes_with_violation": violated,
+            "mean_length": float(np.mean(lengths)), "noise": noise.enabled}

@@ -1,0 +1,115 @@
+"""The hierarchical agent and the baseline as plain objects, in a match, and the match rules."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from airhockey.diagrams.baseline_agent import BaselineAgent
+from airhockey.diagrams.hierarchical_agent import HierarchicalAgent
+from airhockey.diagrams.match import MakeMatchDiagram, RunMatch, winner
+from airhockey.diagrams.scenario import load_scenario
+from airhockey.systems.baseline_tactics import BaselineTactics, Tactic
+from airhockey.systems.observation_builder import agent_state_layout
+
+Q_HOME = np.array([0.0, -0.19607, 0.0, -1.84364, 0.0, 0.97042, 0.0])
+
+
+def observation(puck_xy=(1.0, 0.1), puck_v=(0.0, 0.0), q=Q_HOME):
+    return np.concatenate([[puck_xy[0], puck_xy[1], 0.0, puck_v[0], puck_v[1], 0.0], q, np.zeros(7)])
+
+
+@pytest.mark.parametrize("make", [HierarchicalAgent, BaselineAgent])
+def test_plain_object_agents_speak_the_challenge_layout(make):
+    agent = make("iiwa")
+    command = agent.draw_action(observation())
+    assert command.shape == (14,) and np.all(np.isfinite(command))
+    with pytest.raises(ValueError, match="SPEC section 5"):
+        agent.draw_action(np.zeros(12))
+
+
+def test_hierarchical_agent_is_deterministic_and_resets():
+    rng = np.random.default_rng(0)
+    observations = [observation((rng.uniform(0.8, 1.3), rng.uniform(-0.3, 0.3)), (-0.5, 0.0)) for _ in range(30)]
+    a, b = HierarchicalAgent("iiwa"), HierarchicalAgent("iiwa")
+    first = [a.draw_action(o) for o in observations]
+    assert all(np.array_equal(x, b.draw_action(o)) for x, o in zip(first, observations))
+    a.reset()
+    assert all(np.array_equal(x, a.draw_action(o)) for x, o in zip(first, observations))
+
+
+def test_hierarchical_agent_hits_a_resting_puck():
+    agent = HierarchicalAgent("iiwa")
+    agent.draw_action(observation((1.0, 0.1)))
+    agent.draw_action(observation((1.0, 0.1)))  # home is done at home: the switcher proposes hit
+    assert agent.active_skill.name == "HIT"
+
+
+def test_baseline_tactics_rules():
+    tactics = BaselineTactics(7, 0.04815, 0.02)
+    n = len(agent_state_layout(7))
+
+    def state(p, v):
+        s = np.zeros(n)
+        s[0:2], s[2:4] = p, v
+        return s
+
+    assert tactics.choose(state((1.0, 0.1), (0, 0)), 5, 0) == Tactic.SMASH
+    assert tactics.choose(state((1.0, 0.1), (0, 0)), 2, 0) == Tactic.READY  # not static long enough
+    assert tactics.choose(state((1.2, 0.0), (-2.0, 0.0)), 0, 5) == Tactic.DEFEND
+    assert tactics.choose(state((0.7, 0.3), (0, 0)), 5, 0) == Tactic.PREPARE  # by our short wall
+    assert tactics.choose(state((1.1, 0.45), (0, 0)), 5, 0) == Tactic.PREPARE  # at a long wall
+    assert tactics.choose(state((1.8, 0.0), (0, 0)), 5, 0) == Tactic.READY  # the opponent's half
+
+
+@pytest.mark.parametrize("score,penalty,blocks,expected", [
+    ({"home": 2, "away": 1}, {"home": 3.0, "away": 0.0}, 6, "home"),
+    ({"home": 2, "away": 1}, {"home": 9.5, "away": 0.0}, 6, "draw"),  # the leader is over 1.5 per block
+    ({"home": 2, "away": 1}, {"home": 9.0, "away": 20.0}, 6, "home"),  # exactly at the limit
+    ({"home": 0, "away": 3}, {"home": 0.0, "away": 1.0}, 6, "away"),
+    ({"home": 1, "away": 1}, {"home": 0.0, "away": 0.0}, 6, "draw"),
+])
+def test_winner_rule(score, penalty, blocks, expected):
+    assert winner(score, penalty, blocks) == expected
+
+
+@pytest.mark.slow
+def test_a_3000_step_match_with_noise_keeps_the_hard_constraints():
+    summary = RunMatch(load_scenario("iiwa_vs_iiwa"), {"home": "hierarchical", "away": "baseline"},
+                       steps=3000, seed=0, show_progress=False)
+    for side in ("home", "away"):
+        v = summary["violation_steps"][side]
+        assert v["joint_pos"] == v["ee"] == v["link"] == 0, (side, v)
+    # The FSM passes through Home between two skills.
+    for transition in summary["skill_transitions"]["home"]:
+        before, after = transition.split("->")
+        assert "HOME" in (before, after), transition
+    assert sum(summary["skill_steps"]["home"].values()) == 3000
+    assert summary["agent_step_ms"]["per_side"]["home"]["max"] < 20.0
+    assert set(summary) >= {"score", "faults", "winner", "penalty_points", "skill_steps", "agent_step_ms"}
+
+
+def test_match_diagram_embeds_both_agents():
+    world, systems = MakeMatchDiagram(load_scenario("iiwa_vs_iiwa"), {"home": "hierarchical", "away": "baseline"})
+    text = world.diagram.GetGraphvizString(max_depth=1)
+    for name in ("home_agent_skill_fsm", "home_agent_hit_skill", "away_agent_baseline_tactics", "away_noise"):
+        assert name in text, name
+    with pytest.raises(ValueError, match="agents must name exactly the sides"):
+        RunMatch(load_scenario("iiwa"), {"home": "hold", "away": "hold"}, steps=10, show_progress=False)
+    with pytest.raises(ValueError, match="unknown agent"):
+        RunMatch(load_scenario("iiwa"), {"home": "random"}, steps=10, show_progress=False)
+
+
+def test_play_cli_writes_the_summary(tmp_path):
+    out = tmp_path / "summary.json"
+    html = tmp_path / "replay.html"
+    result = subprocess.run([sys.executable, "-m", "airhockey.diagrams.cli", "play", "--steps", "60",
+                             "--json", str(out), "--html", str(html)], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    data = json.loads(out.read_text())
+    assert isinstance(data["score"]["home"], int) and data["winner"] in ("home", "away", "draw")
+    assert set(data["agent_step_ms"]) >= {"median", "max"}
+    assert html.stat().st_size > 100_000
+    assert "winner" in result.stdout

@@ -70,6 +70,59 @@ def cmd_play(args) -> int:
     return 0
 
 
+def _noise_flag(value: str) -> bool:
+    return value == "on"
+
+
+def cmd_evaluate(args) -> int:
+    from .evaluation import Evaluate
+    from .simulate import WriteJson
+
+    result = Evaluate(args.task, agent=args.agent, kind=args.robot, episodes=args.episodes, seed=args.seed,
+                      noise=_noise_flag(args.noise), workers=args.workers)
+    lo, hi = result["success_ci95"]
+    v = result["violations"]
+    t = result["agent_step_ms"]
+    print(f"{result['task']} ({result['robot']}, {result['agent']}, noise {args.noise}, {result['episodes']} episodes): "
+          f"success {result['success_rate']:.3f} [{lo:.3f}, {hi:.3f}]; penalty {result['penalty_points']:.1f} "
+          f"({result['penalty_points_per_1000']:.0f} per 1000 episodes: {result['deployability']}); "
+          f"episodes with joint_pos {v['joint_pos']}, joint_vel {v['joint_vel']}, ee {v['ee']}, link {v['link']}, "
+          f"computation_time {v['computation_time']}; agent step mean {t['mean']:.2f} ms, p99 {t['p99']:.2f}, "
+          f"max {t['max']:.2f}; {result['episodes_per_s']:.2f} episodes/s")
+    if args.json:
+        WriteJson(result, Path(args.json))
+        print(f"wrote {args.json}")
+    return 0
+
+
+def cmd_tournament(args) -> int:
+    from .evaluation import Tournament
+    from .simulate import WriteJson
+
+    result = Tournament(games=args.games, steps=args.steps, ours=args.agent, opponent=args.opponent,
+                        seed=args.seed, noise=_noise_flag(args.noise), workers=args.workers)
+    for g in result["games"]:
+        print(f"game {g['game']}: {args.agent} at {g['our_side']}, score home {g['score']['home']} - away "
+              f"{g['score']['away']}, penalty home {g['penalty_points']['home']:.1f} away "
+              f"{g['penalty_points']['away']:.1f} (limit {g['penalty_limit']:.1f}): {g['result']}")
+    tot = result["totals"]
+    print(f"{args.agent} vs {args.opponent}: {tot['wins']} wins, {tot['draws']} draws, {tot['losses']} losses; "
+          f"win rate {tot['win_rate']:.2f}")
+    if args.json:
+        WriteJson(result, Path(args.json))
+        print(f"wrote {args.json}")
+    return 0
+
+
+def cmd_report(args) -> int:
+    from .report import WriteReport
+
+    out = WriteReport(Path(args.out), quick=args.quick, episodes=args.episodes, games=args.games,
+                      game_steps=args.game_steps, workers=args.workers, seed=args.seed)
+    print(f"wrote {out}")
+    return 0
+
+
 def cmd_graph(args) -> int:
     from .graph import GraphvizMissing, RenderDiagram
     from .world import MakeWorld
@@ -170,6 +223,39 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--html", default=None, help="write a self-contained Meshcat replay here")
     p.add_argument("--json", default=None, help="write the JSON summary here")
     p.set_defaults(func=cmd_play)
+
+    p = sub.add_parser("evaluate", help="score an agent on a task of SPEC section 7 (success, penalty, violations)")
+    p.add_argument("--task", required=True, choices=["hit", "defend", "prepare", "counter_attack", "home"])
+    p.add_argument("--robot", default="iiwa", choices=["iiwa", "planar"])
+    p.add_argument("--agent", default="hierarchical",
+                   help="hierarchical, baseline, hold, or FILE.py / package.module[:factory] (default hierarchical)")
+    p.add_argument("--episodes", type=int, default=100, help="episodes (default 100)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the initial states and the noise (default 0)")
+    p.add_argument("--noise", default="on", choices=["on", "off"], help="evaluation noise (default on)")
+    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--json", default=None, help="write the JSON result here")
+    p.set_defaults(func=cmd_evaluate)
+
+    p = sub.add_parser("tournament", help="games under SPEC section 8 between two agents, sides alternating")
+    p.add_argument("--games", type=int, default=10, help="games (default 10)")
+    p.add_argument("--steps", type=int, default=45_000, help="control steps per game (default 45000)")
+    p.add_argument("--agent", default="hierarchical", choices=["hierarchical", "baseline", "hold"])
+    p.add_argument("--opponent", default="baseline", choices=["hierarchical", "baseline", "hold"])
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--noise", default="on", choices=["on", "off"])
+    p.add_argument("--workers", type=int, default=1, help="games in parallel (default 1)")
+    p.add_argument("--json", default=None, help="write the JSON result here")
+    p.set_defaults(func=cmd_tournament)
+
+    p = sub.add_parser("report", help="run the standard evaluation and write report/README.md, plots and replays")
+    p.add_argument("--out", default="report", help="output folder (default report/)")
+    p.add_argument("--quick", action="store_true", help="a small version (a few episodes, one short game)")
+    p.add_argument("--episodes", type=int, default=1000, help="episodes per task and agent (default 1000)")
+    p.add_argument("--games", type=int, default=4, help="tournament games (default 4)")
+    p.add_argument("--game-steps", type=int, default=15_000, help="control steps per game (default 15000)")
+    p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("graph", help="render the world's system graph (svg, png, pdf or dot)")
     _scenario_arg(p)

@@ -32,6 +32,11 @@ class HitConfig:
     circle_clearance: float = 0.03  # [m] while adjusting, the ee circles at least this far off the puck
     follow_through: float = 0.25  # [m] the aim point runs at most this far past the puck centre
     final_steps: int = 5  # follow-through steps after contact, then done
+    # A moving puck is aimed at where it will be when the mallet arrives: the distance to it over
+    # ``lead_speed`` [m/s], at most ``max_lead`` [s], along its damped straight path.
+    lead_speed: float = 1.0
+    max_lead: float = 0.5
+    puck_damping_rate: float = 0.5  # [1/s] the free slide's decay (SPEC section 2)
     adjust_timeout_steps: int = 75  # [control steps]  # adjustment longer than this: accelerate anyway
     accelerate_timeout_steps: int = 75  # no contact within this: give up (done)
 
@@ -87,6 +92,14 @@ class HitSkill(SkillController):
     def idle_output(self, s):
         return self.view.ee(s).copy()
 
+    def predicted_puck(self, s) -> np.ndarray:
+        """Where the puck will be when the mallet gets there (its current place when at rest)."""
+        c = self.config
+        puck, v = self.view.puck(s), self.view.puck_velocity(s)
+        lead = min(np.linalg.norm(self.view.ee(s) - puck) / c.lead_speed, c.max_lead)
+        k = c.puck_damping_rate
+        return puck + v * ((1.0 - math.exp(-k * lead)) / k if k > 0 else lead)
+
     def correction(self, puck, phi: float):
         """(correction in degrees, direction of phi that reduces it)."""
         g = self._goal - puck
@@ -97,7 +110,7 @@ class HitSkill(SkillController):
         c, T = self.config, self.control_period
         th0, th1, th2, th3 = c.theta
         phase, r, phi, ds, t = memory[0], memory[1], memory[2], memory[3], int(memory[4])
-        puck = self.view.puck(s)
+        puck = self.predicted_puck(s)
         if phase != FINAL and self.view.contact(s):
             # Follow through: keep striking at the aim point past the puck (the flag is raised a
             # little before the touch, and the puck leaves about 5 ms after it).

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 
+from .robot_frame import BASE_X
 from .skill import Skill
 from .skill_controller import SkillController
 from .table_geometry import TableGeometry
@@ -26,13 +27,22 @@ class PrepareConfig:
     tilt_deg: float = 10.0
     back_tilt_deg: float = 45.0
     back_band_x: float = 0.71  # [m, R] pucks below this x are in the back band (SPEC section 7: x_T < -0.8)
+    # A puck this close [m] to a long rim (centre to rim line, minus its radius) cannot be pushed
+    # off it from the centre side without pinching it: it is pushed along the wall instead.
+    hug_distance: float = 0.035
+    hug_tilt_deg: float = 60.0
     circle_clearance: float = 0.02  # [m] while adjusting, the ee keeps at least this far off the puck
     push_through: float = 0.01  # [m] the aim point runs at most this far past the puck centre
     retreat: float = 0.12  # [m] after contact the mallet backs off this far, away from the puck
     final_steps: int = 8  # retreat steps after contact, then done
-    # Contact, for this skill, is the puck moving faster than this [m/s]: the agent state's flag
-    # has a 2 cm margin and would end the push before it starts.
-    moved_speed: float = 0.15
+    # Contact, for this skill, is the (filtered) puck having moved this far [m] from where it was
+    # when the skill started: the agent state's flag has a 2 cm margin and would end the push
+    # before it starts, and a filtered velocity is too noisy at rest.
+    moved_distance: float = 0.025
+    # The target stays this far [m] beyond a puck's diameter plus the mallet radius from the rims:
+    # the mallet never pins the puck against a rim (the pushed puck runs ahead of the mallet and
+    # bounces off the rim on its own).
+    rim_clearance: float = 0.005
     adjust_timeout_steps: int = 100
     accelerate_timeout_steps: int = 75
 
@@ -63,15 +73,20 @@ class PrepareSkill(SkillController):
     def __init__(self, num_joints: int, mallet_radius: float, control_period: float,
                  config: PrepareConfig = PrepareConfig(), table: TableGeometry = TableGeometry(),
                  name: str = "prepare_skill"):
-        # memory: [phase, r, phi, retreat_x, retreat_y]
+        # memory: [phase, r, phi, retreat_x, retreat_y, puck_start_x, puck_start_y]
         super().__init__(Skill.PREPARE, num_joints=num_joints, output_name="ee_target", output_size=2,
-                         memory_size=5, control_period=control_period, name=name)
+                         memory_size=7, control_period=control_period, name=name)
         self.config = config
         self._contact = table.puck_radius + mallet_radius
+        gap = 2 * table.puck_radius + mallet_radius + config.rim_clearance
+        self._y_max = table.half_width - gap
+        self._x_min = BASE_X - table.half_length + gap
+        self._half_width, self._puck_radius = table.half_width, table.puck_radius
 
     def start(self, s):
         d = self.view.ee(s) - self.view.puck(s)
-        return np.array([ADJUST, math.hypot(d[0], d[1]), math.atan2(d[1], d[0]), 0.0, 0.0])
+        p = self.view.puck(s)
+        return np.array([ADJUST, math.hypot(d[0], d[1]), math.atan2(d[1], d[0]), 0.0, 0.0, p[0], p[1]])
 
     def idle_output(self, s):
         return self.view.ee(s).copy()
@@ -79,7 +94,12 @@ class PrepareSkill(SkillController):
     def correction(self, puck, phi: float) -> float:
         """beta - beta*, in (-180, 180] (positive: phi must decrease)."""
         c = self.config
-        tilt = c.back_tilt_deg if puck[0] < c.back_band_x else c.tilt_deg
+        if puck[0] < c.back_band_x:
+            tilt = c.back_tilt_deg
+        elif self._half_width - abs(puck[1]) - self._puck_radius < c.hug_distance:
+            tilt = c.hug_tilt_deg
+        else:
+            tilt = c.tilt_deg
         aim = 90.0 + tilt if puck[1] <= 0.0 else 270.0 - tilt
         return (math.degrees(phi) - aim + 180.0) % 360.0 - 180.0
 
@@ -88,11 +108,11 @@ class PrepareSkill(SkillController):
         a, b, ds_adjust, ds_push = c.theta
         phase, r, phi = memory[0], memory[1], memory[2]
         puck, ee = self.view.puck(s), self.view.ee(s)
-        if phase != FINAL and np.linalg.norm(self.view.puck_velocity(s)) > c.moved_speed:
+        if phase != FINAL and np.linalg.norm(puck - memory[5:7]) > c.moved_distance:
             away = ee - puck
             away /= max(np.linalg.norm(away), 1e-9)
             point = ee + c.retreat * away
-            phase, steps, memory = FINAL, 0, np.array([FINAL, r, phi, point[0], point[1]])
+            phase, steps, memory = FINAL, 0, np.array([FINAL, r, phi, point[0], point[1], *memory[5:7]])
         if phase == FINAL:
             return memory, steps + 1, memory[3:5].copy()
         correction = self.correction(puck, phi)
@@ -107,7 +127,9 @@ class PrepareSkill(SkillController):
                 phi -= math.radians(correction)
             r = max(r - ds_push, -c.push_through)
         target = puck + r * np.array([math.cos(phi), math.sin(phi)])
-        return np.array([phase, r, phi, 0.0, 0.0]), steps + 1, target
+        if phase == ACCELERATE:
+            target = np.array([max(target[0], self._x_min), np.clip(target[1], -self._y_max, self._y_max)])
+        return np.array([phase, r, phi, 0.0, 0.0, *memory[5:7]]), steps + 1, target
 
     def finished(self, memory, steps, s):
         phase = memory[0]

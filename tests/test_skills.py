@@ -64,7 +64,7 @@ def test_hit_theta_is_validated():
         PrepareConfig(tilt_deg=95.0)
 
 
-@pytest.mark.parametrize("start", [(-0.84, -0.19), (-0.69, 0.42), (-0.87, -0.37)])
+@pytest.mark.parametrize("start", [(-0.84, -0.19), (-0.64, -0.45), (-0.49, -0.45), (-0.82, 0.36)])
 def test_prepare_moves_a_wall_puck_into_the_success_region(start):
     """SPEC section 7: -0.8 < x <= -0.2, |y| < 0.39105, x_dot < 0.1, without crossing the midline."""
     rig = MakeSkillRig(load_scenario("iiwa"), "prepare", noise=NoiseModel.off())

@@ -1,0 +1,294 @@
+"""The evaluation harness: an agent on the tasks of SPEC section 7, scored like the challenge (section 6).
+
+``Evaluate(task, agent=..., episodes=N)`` plays N seeded episodes of one task with a whole agent
+(a plain object with ``reset()`` and ``draw_action(observation)``) in the noisy single-robot world:
+the same initial states for every agent (``TaskEpisodes``), the ConstraintMonitor's violations and
+penalty points per episode (with the computation-time rule on the measured agent step), success
+with a Wilson 95 % interval, penalty scaled to 1000 episodes and its deployability class. Episodes
+run in worker processes when asked; each builds its own world and agent from picklable arguments,
+and the result does not depend on the number of workers.
+"""
+
+import importlib
+import importlib.util
+import math
+import multiprocessing
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..systems.constraint_monitor import VIOLATION_TYPES
+from ..systems.noise_injector import NoiseModel
+from .agent_chain import MakeNoisyWorld
+from .robots import robot_spec
+from .scenario import load_scenario
+from .simulate import HoldHomeAgent, progress
+from .task_episodes import HORIZON, TASKS, TaskEpisodes
+from .world import WorldSimulation
+
+BUILTIN_AGENTS = ("hierarchical", "baseline", "hold")
+STEP_DEADLINE = 0.02  # [s] a slower agent step: the previous command, at rest (SPEC section 8)
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """The Wilson score interval of a success rate (95 % by default)."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def deployability(points_per_1000: float) -> str:
+    """SPEC section 6: <= 500 deployable, <= 1500 improvable, else not deployable."""
+    if points_per_1000 <= 500:
+        return "deployable"
+    if points_per_1000 <= 1500:
+        return "improvable"
+    return "not deployable"
+
+
+def load_agent(spec: str, kind: str, control_period: float = 0.02):
+    """An agent by name (``hierarchical``, ``baseline``, ``hold``) or by path.
+
+    A path is ``FILE.py`` or ``package.module``, optionally ``:callable``; the callable (default
+    ``make_agent``) is called with the robot kind and returns an object with ``reset()`` and
+    ``draw_action(observation)``.
+    """
+    if callable(spec):
+        return spec(kind)
+    if spec == "hierarchical":
+        from .hierarchical_agent import HierarchicalAgent
+
+        return HierarchicalAgent(kind, control_period)
+    if spec == "baseline":
+        from .baseline_agent import BaselineAgent
+
+        return BaselineAgent(kind, control_period)
+    if spec == "hold":
+        spec_ = robot_spec(kind)
+        return HoldHomeAgent(np.concatenate([spec_.q_home, np.zeros(spec_.num_joints)]))
+    target, _, attr = spec.partition(":")
+    attr = attr or "make_agent"
+    if target.endswith(".py"):
+        path = Path(target)
+        if not path.is_file():
+            raise ValueError(f"agent file {target!r} does not exist")
+        module_spec = importlib.util.spec_from_file_location(path.stem, path)
+        module = importlib.util.module_from_spec(module_spec)
+        module_spec.loader.exec_module(module)
+    else:
+        try:
+            module = importlib.import_module(target)
+        except ImportError as e:
+            raise ValueError(f"agent {spec!r} is neither {list(BUILTIN_AGENTS)} nor an importable module: {e}") from None
+    factory = getattr(module, attr, None)
+    if not callable(factory):
+        raise ValueError(f"agent {spec!r}: {target} has no callable {attr!r}")
+    agent = factory(kind)
+    for method in ("reset", "draw_action"):
+        if not callable(getattr(agent, method, None)):
+            raise ValueError(f"agent {spec!r} has no {method}() method")
+    return agent
+
+
+def _run_episodes(args) -> list[dict]:
+    """Worker: episodes ``indices`` of one task; returns one record per episode."""
+    task, kind, agent_spec, indices, seed, noise_on, show, episodes = args
+    scenario = load_scenario(kind)
+    world, chains = MakeNoisyWorld(scenario, NoiseModel() if noise_on else NoiseModel.off())
+    chain = chains["home"]
+    sim = WorldSimulation(world, seed=seed)
+    agent = load_agent(agent_spec, kind, world.control_period)
+    episodes = episodes or TaskEpisodes(task, kind, seed)
+    observation = world.diagram.GetOutputPort("home_noisy_observation")
+    step_time = world.diagram.GetInputPort("home_agent_step_time")
+    n = robot_spec(kind).num_joints
+    records = []
+    for count, k in enumerate(indices):
+        start = episodes.start(k)
+        sim.reset(seed * 100_003 + k)
+        context = sim.context
+        if start.q is not None:
+            world.SetRobotState(context, "home", start.q, start.v)
+        world.SetPuckState(context, start.puck)
+        chain.filter.Reset(chain.filter.GetMyMutableContextFromRoot(context))
+        agent.reset()
+        serves = world.referee_status(context)["serves"]
+        previous = None
+        times = []
+        success = False
+        for step in range(1, HORIZON + 1):
+            t0 = time.perf_counter()
+            command = np.asarray(agent.draw_action(observation.Eval(context)), float).reshape(-1)
+            elapsed = time.perf_counter() - t0
+            times.append(elapsed)
+            if elapsed > STEP_DEADLINE and previous is not None:
+                command = np.concatenate([previous[:n], np.zeros(n)])
+            previous = command
+            step_time.FixValue(context, [elapsed])
+            sim.step({"home": command})
+            status = world.referee_status(context)
+            ended, success = episodes.status(
+                world.puck_state(context), goals_for=status["goals_home"], goals_against=status["goals_away"],
+                reset=status["serves"] > serves, q=world.robot_state(context, "home")[:n], steps=step)
+            if ended:
+                break
+        report = chain.constraint_report(context)
+        records.append({"episode": int(k), "success": bool(success), "length": step,
+                        "penalty_points": float(report.penalty_points),
+                        "violated": {name: bool(report.violated[name]) for name in VIOLATION_TYPES},
+                        "computation_penalty": float(report.computation_penalty),
+                        "step_times": times})
+        if show:
+            progress((count + 1) / len(indices), f"evaluate {task}")
+    return records
+
+
+def Evaluate(task: str, *, agent: str = "hierarchical", kind: str = "iiwa", episodes: int = 100, seed: int = 0,
+             noise: bool = True, workers: int = 1, show_progress: bool = True, task_episodes=None) -> dict:
+    """Scores ``agent`` on ``task`` over ``episodes`` seeded episodes; returns the JSON-ready result.
+
+    ``agent`` is a name or path (see ``load_agent``) or a picklable factory ``kind -> agent``.
+    ``task_episodes`` replaces the task's start generator (an object like ``TaskEpisodes``; tests
+    use it for controlled cases).
+    """
+    if task not in TASKS:
+        raise ValueError(f"unknown task {task!r}; expected one of {list(TASKS)}")
+    if kind not in ("iiwa", "planar"):
+        raise ValueError(f"unknown robot {kind!r}; expected 'iiwa' or 'planar'")
+    if task == "prepare" and kind != "iiwa":
+        raise ValueError("the prepare task is 7-DoF only (SPEC section 7)")
+    if not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
+    if not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    load_agent(agent, kind)  # fail early on a bad agent, in this process
+    start = time.perf_counter()
+    indices = list(range(episodes))
+    if workers == 1:
+        records = _run_episodes((task, kind, agent, indices, seed, noise, show_progress, task_episodes))
+    else:
+        chunks = [indices[i::workers] for i in range(workers)]
+        jobs = [(task, kind, agent, chunk, seed, noise, False, task_episodes) for chunk in chunks if chunk]
+        with multiprocessing.get_context("spawn").Pool(len(jobs)) as pool:
+            records = [r for part in pool.map(_run_episodes, jobs) for r in part]
+        records.sort(key=lambda r: r["episode"])
+    wall = time.perf_counter() - start
+    successes = sum(r["success"] for r in records)
+    points = sum(r["penalty_points"] for r in records)
+    per_1000 = points * 1000.0 / episodes
+    ms = 1e3 * np.concatenate([r["step_times"] for r in records])
+    return {
+        "task": task,
+        "robot": kind,
+        "agent": agent if isinstance(agent, str) else getattr(agent, "__name__", repr(agent)),
+        "episodes": episodes,
+        "seed": seed,
+        "noise": noise,
+        "success_rate": successes / episodes,
+        "success_ci95": list(wilson_interval(successes, episodes)),
+        "penalty_points": points,
+        "penalty_points_per_1000": per_1000,
+        "deployability": deployability(per_1000),
+        "violations": {name: sum(r["violated"][name] for r in records) for name in VIOLATION_TYPES}
+        | {"computation_time": sum(r["computation_penalty"] > 0 for r in records)},
+        "agent_step_ms": {"mean": float(ms.mean()), "p99": float(np.percentile(ms, 99)), "max": float(ms.max())},
+        "agent_step_ms_histogram": _histogram(ms),
+        "episode_length": {"mean": float(np.mean([r["length"] for r in records])),
+                           "max": int(max(r["length"] for r in records))},
+        "workers": workers,
+        "wall_time_s": wall,
+        "episodes_per_s": episodes / wall,
+        "successes": [r["episode"] for r in records if r["success"]],
+    }
+
+
+def _histogram(ms: np.ndarray) -> dict:
+    edges = np.concatenate([np.arange(0.0, 5.0001, 0.1), [np.inf]])
+    counts, _ = np.histogram(ms, bins=edges)
+    return {"edges_ms": [float(e) for e in edges[:-1]] + ["inf"], "counts": [int(c) for c in counts]}
+
+
+def ReplayEpisode(task: str, html: Path, *, agent: str = "hierarchical", kind: str = "iiwa", episode: int = 0,
+                  seed: int = 0, noise: bool = True) -> Path:
+    """One episode of ``task`` recorded as a self-contained Meshcat replay."""
+    from pydrake.geometry import Meshcat
+
+    meshcat = Meshcat()
+    meshcat.SetCameraPose([-1.6, -1.9, 1.6], [0.0, 0.0, 0.0])
+    meshcat.SetProperty("/Grid", "visible", False)
+    meshcat.SetProperty("/Axes", "visible", False)
+    world, chains = MakeNoisyWorld(load_scenario(kind), NoiseModel() if noise else NoiseModel.off(), meshcat=meshcat)
+    sim = WorldSimulation(world, seed=seed)
+    player = load_agent(agent, kind, world.control_period)
+    episodes = TaskEpisodes(task, kind, seed)
+    start = episodes.start(episode)
+    sim.reset(seed * 100_003 + episode)
+    if start.q is not None:
+        world.SetRobotState(sim.context, "home", start.q, start.v)
+    world.SetPuckState(sim.context, start.puck)
+    chains["home"].filter.Reset(chains["home"].filter.GetMyMutableContextFromRoot(sim.context))
+    player.reset()
+    observation = world.diagram.GetOutputPort("home_noisy_observation")
+    n = robot_spec(kind).num_joints
+    serves = world.referee_status(sim.context)["serves"]
+    world.visualizer.StartRecording()
+    for step in range(1, HORIZON + 1):
+        sim.step({"home": player.draw_action(observation.Eval(sim.context))})
+        status = world.referee_status(sim.context)
+        ended, _ = episodes.status(world.puck_state(sim.context), goals_for=status["goals_home"],
+                                   goals_against=status["goals_away"], reset=status["serves"] > serves,
+                                   q=world.robot_state(sim.context, "home")[:n], steps=step)
+        if ended:
+            break
+    world.visualizer.StopRecording()
+    world.visualizer.PublishRecording()
+    html = Path(html)
+    html.write_text(meshcat.StaticHtml())
+    return html
+
+
+def Tournament(*, games: int, steps: int = 45_000, ours: str = "hierarchical", opponent: str = "baseline",
+               seed: int = 0, noise: bool = True, workers: int = 1, show_progress: bool = True) -> dict:
+    """Games under SPEC section 8, ``ours`` against ``opponent``, sides alternating (ours at home
+    in even games). Totals are from ``ours``' point of view."""
+    if not isinstance(games, int) or games < 1:
+        raise ValueError(f"games must be a positive integer, got {games!r}")
+    jobs = [(g, steps, ours, opponent, seed, noise) for g in range(games)]
+    start = time.perf_counter()
+    if workers == 1:
+        results = []
+        for i, job in enumerate(jobs):
+            results.append(_play_game(job))
+            if show_progress:
+                progress((i + 1) / games, "tournament")
+    else:
+        with multiprocessing.get_context("spawn").Pool(min(workers, games)) as pool:
+            results = pool.map(_play_game, jobs)
+    wins = sum(r["result"] == "win" for r in results)
+    draws = sum(r["result"] == "draw" for r in results)
+    losses = sum(r["result"] == "loss" for r in results)
+    return {"ours": ours, "opponent": opponent, "games": results, "steps_per_game": steps, "seed": seed,
+            "noise": noise, "totals": {"wins": wins, "draws": draws, "losses": losses, "win_rate": wins / games},
+            "wall_time_s": time.perf_counter() - start}
+
+
+def _play_game(job) -> dict:
+    from .match import RunMatch
+
+    g, steps, ours, opponent, seed, noise = job
+    our_side = "home" if g % 2 == 0 else "away"
+    other = "away" if our_side == "home" else "home"
+    summary = RunMatch(load_scenario("iiwa_vs_iiwa"), {our_side: ours, other: opponent}, steps=steps,
+                       seed=seed * 1000 + g, noise=NoiseModel() if noise else NoiseModel.off(), show_progress=False)
+    result = "draw" if summary["winner"] == "draw" else ("win" if summary["winner"] == our_side else "loss")
+    keep = ("score", "goals", "faults", "winner", "penalty_points", "penalty_limit", "agent_step_ms", "skill_steps")
+    return {"game": g, "our_side": our_side, "result": result} | {key: summary[key] for key in keep}
+
+
+if __name__ == "__main__":  # pragma: no cover - used by spawn workers only through imports
+    sys.exit(0)

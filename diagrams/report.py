@@ -1,0 +1,136 @@
+"""``airhockey report``: the standard evaluation, side by side with the challenge's figures (SPEC section 12)."""
+
+import json
+import time
+from pathlib import Path
+
+from .evaluation import Evaluate, ReplayEpisode, Tournament
+
+REPORT_TASKS = ("hit", "defend", "prepare")
+AGENTS = ("hierarchical", "baseline")
+# SPEC section 12: the challenge's baseline agent, official evaluator, 100 episodes per task
+# (7-DoF; penalty points over those 100 episodes). Quoted, not measured here.
+CHALLENGE_BASELINE = {"hit": (0.40, 21.0), "defend": (0.71, 10.5), "prepare": (0.77, 7.5)}
+CHALLENGE_THROUGHPUT = {"7dof-hit (two iiwas), hold home": 88, "7dof-defend, hold home": 189,
+                        "tournament, baseline agents": 71}
+
+
+def _plots(out: Path, results: dict, tournament: dict) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    written = []
+    x = np.arange(len(REPORT_TASKS))
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for i, agent in enumerate(AGENTS):
+        rates = [results[agent][t]["success_rate"] for t in REPORT_TASKS]
+        lo = [r - results[agent][t]["success_ci95"][0] for r, t in zip(rates, REPORT_TASKS)]
+        hi = [results[agent][t]["success_ci95"][1] - r for r, t in zip(rates, REPORT_TASKS)]
+        ax.bar(x + (i - 1) * 0.27, rates, 0.27, yerr=[lo, hi], capsize=3, label=f"ours: {agent}")
+    ax.bar(x + 0.27, [CHALLENGE_BASELINE[t][0] for t in REPORT_TASKS], 0.27, label="challenge baseline (SPEC 12)",
+           color="lightgrey")
+    ax.set_xticks(x, REPORT_TASKS)
+    ax.set_ylim(0, 1)
+    ax.set_ylabel("success rate (95 % CI)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "success.png", dpi=120)
+    written.append("success.png")
+    plt.close(fig)
+
+    kinds = ("joint_pos", "joint_vel", "ee", "link", "computation_time")
+    fig, ax = plt.subplots(figsize=(8, 4))
+    labels, bottom = [], None
+    bars = [f"{agent}\n{t}" for agent in AGENTS for t in REPORT_TASKS]
+    bottom = np.zeros(len(bars))
+    for kind in kinds:
+        values = np.array([results[agent][t]["violations"][kind] for agent in AGENTS for t in REPORT_TASKS], float)
+        ax.bar(bars, values, bottom=bottom, label=kind)
+        bottom += values
+    ax.set_ylabel("episodes with the violation")
+    ax.legend(fontsize=8)
+    ax.tick_params(axis="x", labelsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "violations.png", dpi=120)
+    written.append("violations.png")
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for agent in AGENTS:
+        counts = np.sum([results[agent][t]["agent_step_ms_histogram"]["counts"] for t in REPORT_TASKS], axis=0)
+        edges = results[agent][REPORT_TASKS[0]]["agent_step_ms_histogram"]["edges_ms"][:-1] + [5.1]
+        ax.stairs(counts, edges, label=agent)
+    ax.set_xlabel("agent step [ms] (last bin: over 5 ms)")
+    ax.set_ylabel("steps")
+    ax.set_yscale("log")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "step_time.png", dpi=120)
+    written.append("step_time.png")
+    plt.close(fig)
+    return written
+
+
+def _markdown(results: dict, tournament: dict, settings: dict, plots: list[str], replays: list[str]) -> str:
+    lines = ["# Evaluation report", "",
+             f"Settings: {settings['episodes']} episodes per task and agent, noise on, seed {settings['seed']}, "
+             f"iiwa; tournament {settings['games']} games of {settings['game_steps']} steps, sides alternating. "
+             f"Wall time {settings['wall_time_s']:.0f} s. Regenerate with `{settings['command']}`.", "",
+             "| task | agent | success (95 % CI) | penalty points per 1000 episodes | class | episodes with joint_pos / joint_vel / ee / link / time | step ms mean / p99 / max | challenge baseline (SPEC 12): success, penalty per 100 episodes |",
+             "|---|---|---|---|---|---|---|---|"]
+    for task in REPORT_TASKS:
+        for agent in AGENTS:
+            r = results[agent][task]
+            v = r["violations"]
+            t = r["agent_step_ms"]
+            ref = CHALLENGE_BASELINE[task]
+            lines.append(
+                f"| {task} | {agent} | {r['success_rate']:.3f} ({r['success_ci95'][0]:.3f}-{r['success_ci95'][1]:.3f}) "
+                f"| {r['penalty_points_per_1000']:.0f} | {r['deployability']} | {v['joint_pos']} / {v['joint_vel']} / "
+                f"{v['ee']} / {v['link']} / {v['computation_time']} | {t['mean']:.2f} / {t['p99']:.2f} / {t['max']:.2f} "
+                f"| {ref[0]:.2f}, {ref[1]:.1f} |")
+    tot = tournament["totals"]
+    lines += ["", "## Tournament", "",
+              f"hierarchical vs baseline: {tot['wins']} wins, {tot['draws']} draws, {tot['losses']} losses "
+              f"(win rate {tot['win_rate']:.2f}) over {len(tournament['games'])} games of "
+              f"{tournament['steps_per_game']} steps. RL3 Polimi reported a 50 % win rate in the final phase "
+              "(SPEC section 12).", "",
+              "| game | ours at | score home - away | penalty home / away (limit) | result |", "|---|---|---|---|---|"]
+    for g in tournament["games"]:
+        lines.append(f"| {g['game']} | {g['our_side']} | {g['score']['home']} - {g['score']['away']} | "
+                     f"{g['penalty_points']['home']:.1f} / {g['penalty_points']['away']:.1f} ({g['penalty_limit']:.1f}) | {g['result']} |")
+    lines += ["", "Targets: each skill >= 0.90 success with 0 joint_pos, ee and link violations; win rate >= 0.70.", ""]
+    lines += ["## Plots", ""] + [f"![{p}]({p})" for p in plots]
+    lines += ["", "## Replays", ""] + [f"- [{r}]({r})" for r in replays] + [""]
+    return "\n".join(lines)
+
+
+def WriteReport(out: Path, *, quick: bool = False, episodes: int = 1000, games: int = 4, game_steps: int = 15_000,
+                workers: int = 2, seed: int = 0) -> Path:
+    """Runs the evaluation and writes ``out/README.md``, ``results.json``, plots and replays."""
+    if quick:
+        episodes, games, game_steps = 3, 1, 300
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    results = {agent: {task: Evaluate(task, agent=agent, episodes=episodes, seed=seed, workers=workers,
+                                      show_progress=False) for task in REPORT_TASKS} for agent in AGENTS}
+    tournament = Tournament(games=games, steps=game_steps, seed=seed, workers=min(workers, games), show_progress=False)
+    replays = []
+    for task in REPORT_TASKS:
+        name = f"replay_{task}.html"
+        ReplayEpisode(task, out / name, seed=seed)
+        replays.append(name)
+    plots = _plots(out, results, tournament)
+    command = "airhockey report --quick" if quick else (
+        f"airhockey report --episodes {episodes} --games {games} --game-steps {game_steps} --workers {workers}")
+    settings = {"episodes": episodes, "games": games, "game_steps": game_steps, "seed": seed,
+                "wall_time_s": time.perf_counter() - start, "command": command}
+    (out / "results.json").write_text(json.dumps({"settings": settings, "tasks": results, "tournament": tournament},
+                                                 indent=1) + "\n")
+    readme = out / "README.md"
+    readme.write_text(_markdown(results, tournament, settings, plots, replays))
+    return readme

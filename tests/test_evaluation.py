@@ -1,0 +1,125 @@
+"""The evaluation harness on controlled cases, the tournament bookkeeping, and the report."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from airhockey.diagrams.evaluation import Evaluate, Tournament, deployability, load_agent, wilson_interval
+from airhockey.diagrams.robots import robot_spec
+from airhockey.diagrams.task_episodes import TaskEpisodes, TaskStart
+
+
+class WristTwister:
+    """Turns joint 7 (which moves neither the ee nor the links) slowly to 97 % of its limit."""
+
+    def __init__(self, kind):
+        self.spec = robot_spec(kind)
+        self.reset()
+
+    def reset(self):
+        self.q = self.spec.q_home.copy()
+
+    def draw_action(self, observation):
+        target = 0.97 * 3.05433
+        self.q[6] = min(self.q[6] + 0.02, target)
+        return np.concatenate([self.q, np.zeros(7)])
+
+
+class RestingPuck(TaskEpisodes):
+    """Defend episodes whose puck starts at rest at a given place (a defence already made)."""
+
+    def __init__(self, x, y):
+        super().__init__("defend", "iiwa", 0)
+        self.place = (x, y)
+
+    def start(self, episode):
+        return TaskStart(np.array([self.place[0], self.place[1], 0, 0, 0, 0.0]))
+
+
+def test_an_agent_that_never_moves_scores_no_hit():
+    result = Evaluate("hit", agent="hold", episodes=4, noise=True, show_progress=False)
+    assert result["success_rate"] == 0.0
+    assert result["penalty_points"] == 0.0 and result["deployability"] == "deployable"
+    assert set(result) >= {"task", "agent", "episodes", "success_rate", "success_ci95", "penalty_points",
+                           "violations", "agent_step_ms"}
+    assert set(result["violations"]) == {"joint_pos", "joint_vel", "ee", "link", "computation_time"}
+
+
+def test_a_controlled_defence_counts_as_success_and_a_lost_one_does_not():
+    won = Evaluate("defend", agent="hold", episodes=2, noise=False, show_progress=False,
+                   task_episodes=RestingPuck(-0.5, 0.2))
+    assert won["success_rate"] == 1.0
+    lost = Evaluate("defend", agent="hold", episodes=2, noise=False, show_progress=False,
+                    task_episodes=RestingPuck(0.3, 0.2))
+    assert lost["success_rate"] == 0.0
+
+
+def test_a_forced_joint_limit_excursion_costs_two_points_once_per_episode():
+    result = Evaluate("hit", agent=WristTwister, episodes=2, noise=False, show_progress=False)
+    assert result["violations"]["joint_pos"] == 2
+    assert result["violations"]["ee"] == result["violations"]["link"] == result["violations"]["joint_vel"] == 0
+    assert result["penalty_points"] == pytest.approx(4.0)
+    assert result["penalty_points_per_1000"] == pytest.approx(2000.0)
+    assert result["deployability"] == "not deployable"
+
+
+def test_parallel_workers_give_the_same_result():
+    one = Evaluate("hit", agent="baseline", episodes=4, noise=True, workers=1, show_progress=False)
+    two = Evaluate("hit", agent="baseline", episodes=4, noise=True, workers=2, show_progress=False)
+    assert one["successes"] == two["successes"]
+    assert one["episode_length"] == two["episode_length"]
+
+
+def test_statistics_and_bad_input():
+    lo, hi = wilson_interval(80, 100)
+    assert 0.70 < lo < 0.80 < hi < 0.87
+    assert wilson_interval(0, 10)[0] == 0.0
+    assert deployability(500) == "deployable" and deployability(1500) == "improvable"
+    assert deployability(1501) == "not deployable"
+    with pytest.raises(ValueError, match="unknown task"):
+        Evaluate("juggle", episodes=1)
+    with pytest.raises(ValueError, match="7-DoF only"):
+        Evaluate("prepare", kind="planar", episodes=1)
+    with pytest.raises(ValueError, match="positive integer"):
+        Evaluate("hit", episodes=0)
+    with pytest.raises(ValueError, match="neither"):
+        load_agent("no_such_module_xyz", "iiwa")
+
+
+def test_task_starts_are_seeded_and_follow_spec_section_7():
+    a, b = TaskEpisodes("defend", seed=3), TaskEpisodes("defend", seed=3)
+    assert np.array_equal(a.start(5).puck, b.start(5).puck)
+    assert not np.array_equal(a.start(5).puck, a.start(6).puck)
+    for k in range(50):
+        p = a.start(k).puck
+        assert 0.29 <= p[0] <= 0.65 and abs(p[1]) <= 0.4 and 1.0 <= np.hypot(p[3], p[4]) <= 3.0
+        q = TaskEpisodes("prepare").start(k).puck
+        side = -0.8 <= q[0] <= -0.2 and 0.39105 <= abs(q[1]) <= 0.48535
+        back = -0.94 <= q[0] <= -0.8 and 0.125 <= abs(q[1]) <= 0.48535
+        assert side or back
+
+
+@pytest.mark.slow
+def test_tournament_alternates_sides_and_counts():
+    result = Tournament(games=2, steps=200, ours="hold", opponent="hold", show_progress=False)
+    assert [g["our_side"] for g in result["games"]] == ["home", "away"]
+    tot = result["totals"]
+    assert tot["wins"] + tot["draws"] + tot["losses"] == 2
+    assert tot["win_rate"] == tot["wins"] / 2
+
+
+@pytest.mark.slow
+def test_quick_report_is_written(tmp_path):
+    result = subprocess.run([sys.executable, "-m", "airhockey.diagrams.cli", "report", "--quick", "--out",
+                             str(tmp_path / "report"), "--workers", "1"], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr[-2000:]
+    folder = tmp_path / "report"
+    text = (folder / "README.md").read_text()
+    assert "| hit | hierarchical |" in text and "challenge baseline" in text
+    for name in ("success.png", "violations.png", "step_time.png", "replay_hit.html", "results.json"):
+        assert (folder / name).stat().st_size > 1000, name
+    data = json.loads((folder / "results.json").read_text())
+    assert set(data["tasks"]) == {"hierarchical", "baseline"}

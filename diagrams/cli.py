@@ -123,6 +123,58 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_train(args) -> int:
+    if args.algorithm == "sac":
+        from ..training.sac import PlotRun, SacConfig, TrainSac
+
+        if args.smoke:
+            config = SacConfig.smoke(args.task, args.robot)
+        elif args.config:
+            config = SacConfig.from_yaml(args.config)
+        else:
+            config = SacConfig(task=args.task, robot=args.robot)
+        run_dir = Path(args.run_dir or f"runs/sac_{config.task}_{config.robot}")
+        summary = TrainSac(config, run_dir, resume=args.resume)
+        PlotRun(run_dir)
+        print(f"sac {config.task} ({config.robot}): {summary['env_steps']} env steps, {summary['episodes']} episodes "
+              f"in {summary['wall_time_s']:.0f} s ({summary['env_steps_per_s']:.0f} env steps/s); success over the "
+              f"last 100 episodes {summary['success_rate_last_100']:.2f}; run in {run_dir}")
+        return 0
+    from ..training.pgpe import LocalBackend, PgpeConfig, PlotPgpe, RayBackend, TrainPgpe
+
+    if args.smoke:
+        config = PgpeConfig.smoke(args.skill)
+    elif args.config:
+        config = PgpeConfig.from_yaml(args.config)
+    else:
+        config = PgpeConfig(skill=args.skill, robot=args.robot)
+    if args.ray or args.ray_address:
+        backend = RayBackend(address=args.ray_address)
+    else:
+        backend = LocalBackend(args.workers)
+    run_dir = Path(args.run_dir or f"runs/pgpe_{config.skill}_{config.robot}")
+    result = TrainPgpe(config, run_dir, backend=backend)
+    PlotPgpe(run_dir)
+    print(f"pgpe {config.skill}: {result['generations']} generations, {result['evaluations']} evaluations in "
+          f"{result['wall_time_s']:.0f} s; fitness of mu {result['fitness_mu_first']:.2f} -> "
+          f"{result['fitness_mu_last']:.2f}; theta {result['theta']}; run in {run_dir}")
+    return 0
+
+
+def cmd_plot(args) -> int:
+    run_dir = Path(args.run_dir)
+    if (run_dir / "theta.json").is_file():
+        from ..training.pgpe import PlotPgpe
+
+        out = PlotPgpe(run_dir, args.out)
+    else:
+        from ..training.sac import PlotRun
+
+        out = PlotRun(run_dir, args.out)
+    print(f"wrote {out}")
+    return 0
+
+
 def cmd_graph(args) -> int:
     from .graph import GraphvizMissing, RenderDiagram
     from .world import MakeWorld
@@ -256,6 +308,32 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("train", help="train a skill: sac (defend, counter_attack, home) or pgpe (hit, prepare theta)")
+    train = p.add_subparsers(dest="algorithm", required=True, metavar="ALGORITHM")
+    q = train.add_parser("sac", help="SAC through the gym env of a joint-acceleration skill")
+    q.add_argument("--task", default="defend", choices=["defend", "counter_attack", "home"])
+    q.add_argument("--robot", default="iiwa", choices=["iiwa", "planar"])
+    q.add_argument("--config", default=None, help="a YAML file of SacConfig fields (training/sac.py)")
+    q.add_argument("--run-dir", default=None, help="output folder (default runs/sac_TASK_ROBOT)")
+    q.add_argument("--resume", action="store_true", help="continue the run in --run-dir from its checkpoint")
+    q.add_argument("--smoke", action="store_true", help="a few seconds: tiny network, 300 steps")
+    q.set_defaults(func=cmd_train)
+    q = train.add_parser("pgpe", help="PGPE on the theta of a rule-based skill")
+    q.add_argument("--skill", default="hit", choices=["hit", "prepare"])
+    q.add_argument("--robot", default="iiwa", choices=["iiwa", "planar"])
+    q.add_argument("--config", default=None, help="a YAML file of PgpeConfig fields (training/pgpe.py)")
+    q.add_argument("--run-dir", default=None, help="output folder (default runs/pgpe_SKILL_ROBOT)")
+    q.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
+    q.add_argument("--ray", action="store_true", help="evaluate populations on a local Ray instance")
+    q.add_argument("--ray-address", default=None, help="evaluate on the Ray cluster at this address")
+    q.add_argument("--smoke", action="store_true", help="a few seconds: one generation of one pair")
+    q.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("plot", help="write the learning curve PNG of a training run")
+    p.add_argument("run_dir", help="a run folder of airhockey train")
+    p.add_argument("--out", default=None, help="PNG path (default RUN_DIR/learning_curve.png)")
+    p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("graph", help="render the world's system graph (svg, png, pdf or dot)")
     _scenario_arg(p)

@@ -1,1 +1,5 @@
-"""Gymnasium environments and training entry points."""
+"""Gym environments and training entry points (SAC through stable-baselines3, PGPE)."""
+
+from .envs import register_envs
+
+register_envs()

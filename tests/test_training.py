@@ -1,0 +1,174 @@
+"""Gym envs over the diagram, the curriculum, SAC (smoke, checkpoint and resume), PGPE."""
+
+import dataclasses
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import airhockey.training  # noqa: F401  (registers the envs)
+from airhockey.training.curriculum import CurriculumConfig, level_at, level_start
+from airhockey.training.envs import AirHockeySkillEnv, EnvConfig, hit_triangle_reward
+
+ENVS = ["AirHockeyDefend-v0", "AirHockeyCounterAttack-v0", "AirHockeyHome-v0", "AirHockeyHit-v0",
+        "AirHockeyPrepare-v0"]
+
+
+@pytest.mark.parametrize("name", ENVS)
+def test_envs_pass_the_gymnasium_and_sb3_checkers(name):
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make(name, robot="iiwa")
+    check_env(env.unwrapped, skip_render_check=True)
+    sb3_check_env(env.unwrapped)
+    obs, info = env.reset(seed=0)
+    assert env.observation_space.contains(obs)
+    assert set(info) >= {"success", "violations", "curriculum_level"}
+
+
+def test_reset_is_reproducible_and_cheap():
+    env = AirHockeySkillEnv(EnvConfig(task="defend"))
+    actions = [env.action_space.sample() for _ in range(20)]
+
+    def rollout(seed):
+        obs, _ = env.reset(seed=seed)
+        out = [obs]
+        for a in actions:
+            obs, *_ = env.step(a)
+            out.append(obs)
+        return np.array(out)
+
+    first = rollout(5)
+    assert np.array_equal(first, rollout(5))
+    assert not np.array_equal(first, rollout(6))
+
+
+def test_a_goal_against_terminates_with_the_penalty():
+    env = AirHockeySkillEnv(EnvConfig(task="defend", noise=False))
+    env.reset(seed=0)
+    # A puck straight into our goal, far from the mallet's reach along y = 0.1 ... move the arm away.
+    env._world.SetPuckState(env._sim.context, [-0.6, 0.0, 0, -3.0, 0.0, 0])
+    total, terminated = 0.0, False
+    for _ in range(30):
+        _, r, terminated, truncated, info = env.step(np.zeros(7))
+        total += r
+        if terminated or truncated:
+            break
+    status = env._world.referee_status(env._sim.context)
+    if status["goals_away"] > 0:
+        assert terminated and total <= -100 + 1e-9 + 10.0 and not info["success"]
+
+
+def test_curriculum_schedule_has_the_seed_shape_at_any_length():
+    for total in (8000, 80):
+        c = CurriculumConfig(total_epochs=total)
+        f = lambda frac: level_at(c, frac * total)
+        assert f(0.0) == 0.0 and f(0.3) == 0.0
+        assert f(3500 / 8000) == pytest.approx(0.5)
+        assert f(5000 / 8000) == 1.0
+        assert f(6500 / 8000) == pytest.approx(1.5)
+        assert f(1.0) == 2.0
+    rng = np.random.default_rng(0)
+    easy = np.array([level_start(CurriculumConfig(), 0.0, rng) for _ in range(200)])
+    hard = np.array([level_start(CurriculumConfig(), 2.0, rng) for _ in range(200)])
+    assert easy[:, 0].min() >= 0.7 and np.hypot(easy[:, 3], easy[:, 4]).max() <= 3.0
+    assert hard[:, 0].min() < 0.7 and np.hypot(hard[:, 3], hard[:, 4]).max() > 3.0
+    with pytest.raises(ValueError):
+        CurriculumConfig(total_epochs=0)
+
+
+def test_hit_triangle_reward():
+    puck = np.array([1.2, 0.0])
+    assert hit_triangle_reward(puck, np.array([1.0, 0.0]), 10.0) == pytest.approx(11.0)
+    assert hit_triangle_reward(puck, np.array([0.0, 1.0]), 10.0) < 0
+
+
+def test_bad_env_config_is_rejected():
+    with pytest.raises(ValueError, match="unknown task"):
+        EnvConfig(task="juggle")
+    with pytest.raises(ValueError, match="curriculum_level"):
+        EnvConfig(curriculum_level=3.0)
+    env = AirHockeySkillEnv(EnvConfig(task="hit"))
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(7))
+
+
+def test_sac_smoke_checkpoint_and_resume(tmp_path):
+    from airhockey.training.sac import SacConfig, TrainSac, load_checkpoint, next_update_checksum, PlotRun
+
+    config = SacConfig.smoke("defend")
+    summary = TrainSac(config, tmp_path / "run", show_progress=False)
+    assert summary["env_steps"] == config.total_steps
+    for name in ("checkpoint.zip", "replay_buffer.pkl", "progress.csv", "config.yaml", "policy.pt"):
+        assert (tmp_path / "run" / name).is_file(), name
+    # A resume from the checkpoint reproduces the update the uninterrupted model made next.
+    expected = json.loads((tmp_path / "run" / "next_update.json").read_text())["checksum"]
+    model, trainer = load_checkpoint(tmp_path / "run")
+    assert model.replay_buffer.size() == config.total_steps
+    assert next_update_checksum(model) == expected
+    # ... and continuing the run adds the remaining steps.
+    longer = dataclasses.replace(config, total_steps=config.total_steps + 100)
+    resumed = TrainSac(longer, tmp_path / "run", resume=True, show_progress=False)
+    assert resumed["env_steps"] == longer.total_steps
+    assert PlotRun(tmp_path / "run").stat().st_size > 1000
+    from airhockey.systems.policy_network import PolicyNetwork
+
+    policy = PolicyNetwork.load(tmp_path / "run" / "policy.pt")
+    assert policy.obs_dim == 23 and policy.act_dim == 7
+
+
+def test_sac_config_yaml_rejects_unknown_keys(tmp_path):
+    from airhockey.training.sac import SacConfig
+
+    path = tmp_path / "c.yaml"
+    path.write_text("task: defend\nlearnig_rate: 0.1\n")
+    with pytest.raises(ValueError, match="unknown keys"):
+        SacConfig.from_yaml(path)
+    with pytest.raises(ValueError, match="SAC task"):
+        SacConfig(task="hit")
+
+
+def test_pgpe_step_moves_mu_toward_the_better_side_and_adapts_sigma():
+    from airhockey.training.pgpe import PgpeConfig, pgpe_step
+
+    config = PgpeConfig(lr_mu=0.5, lr_sigma=0.5)
+    mu, sigma = np.ones(4), np.full(4, 0.3)
+    eps = np.array([[0.3, 0.0, 0.0, 0.0], [0.0, -0.3, 0.0, 0.0]])
+    # f = theta0 - theta1: + along axis 0 and - along axis 1 are better
+    r_plus = np.array([1.3, 1.3]) - 1.0
+    r_minus = np.array([0.7, 0.7]) - 1.0
+    new_mu, new_sigma = pgpe_step(mu, sigma, eps, r_plus, r_minus, baseline=0.0, config=config)
+    assert new_mu[0] > 1.0 and new_mu[1] < 1.0 and new_mu[2] == new_mu[3] == 1.0
+    assert np.all(new_sigma >= config.sigma_min) and np.all(new_sigma <= config.sigma_max)
+    with pytest.raises(ValueError, match="PGPE skill"):
+        PgpeConfig(skill="defend")
+
+
+@pytest.mark.slow
+def test_pgpe_generation_on_local_ray_matches_the_process_pool(tmp_path):
+    from airhockey.training.pgpe import LocalBackend, PgpeConfig, RayBackend, TrainPgpe
+
+    config = dataclasses.replace(PgpeConfig.smoke("hit"), pairs=2, episodes=1, horizon=40)
+    local = TrainPgpe(config, tmp_path / "local", backend=LocalBackend(1), show_progress=False)
+    ray_result = TrainPgpe(config, tmp_path / "ray", backend=RayBackend(num_cpus=2), show_progress=False)
+    assert ray_result["theta"] == local["theta"]  # the seed fixes the generation
+    assert (tmp_path / "ray" / "progress.csv").read_text() .splitlines()[1].split(",")[1:4] == \
+        (tmp_path / "local" / "progress.csv").read_text().splitlines()[1].split(",")[1:4]
+
+
+@pytest.mark.parametrize("argv", [["train", "sac", "--smoke"], ["train", "pgpe", "--smoke"]])
+def test_training_entry_points_run_in_smoke_mode(tmp_path, argv):
+    import subprocess
+    import sys
+
+    run_dir = tmp_path / "run"
+    result = subprocess.run([sys.executable, "-m", "airhockey.diagrams.cli", *argv, "--run-dir", str(run_dir)],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert (run_dir / "learning_curve.png").is_file() and (run_dir / "config.yaml").is_file()
+    plot = subprocess.run([sys.executable, "-m", "airhockey.diagrams.cli", "plot", str(run_dir)],
+                          capture_output=True, text=True)
+    assert plot.returncode == 0 and "wrote" in plot.stdout

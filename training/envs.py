@@ -1,0 +1,264 @@
+"""Gymnasium environments over the world diagram, one per skill (SPEC sections 7 and 11).
+
+Each env is a thin adapter over ``MakeNoisyWorld``: the world, the noise, the filter and the
+safety layer are the diagram's; the env places the task's initial state, feeds the action to the
+layer's input, and computes the seed's reward from the diagram's outputs.
+
+- ``AirHockeyDefend-v0``, ``AirHockeyCounterAttack-v0``, ``AirHockeyHome-v0``: actions in
+  [-1, 1]^n, joint accelerations through the AtacomLayer (double integrator).
+- ``AirHockeyHit-v0``, ``AirHockeyPrepare-v0``: actions in [-1, 1]^2, an ee target over the table
+  (mapped onto x in R [0.58, 1.51 + 0.974], |y| <= 0.47) through the DiffIkConstraintLayer. PGPE
+  tunes the rule-based skills' theta with whole episodes instead (``training/pgpe.py``).
+
+Observation: the ObservationBuilder's scaled agent state. ``terminated`` is a real terminal event
+of the task (SPEC section 7: goal, the puck returning, stopping, leaving ...); the time limit is
+``truncated``. ``info``: ``success``, ``violations`` (steps so far per type), ``curriculum_level``.
+``reset(seed=...)`` re-seeds the world, the noise and the initial state; it does not rebuild the
+diagram. Configs are picklable dataclasses, so vectorised training builds one diagram per worker.
+"""
+
+import dataclasses
+import math
+
+import gymnasium as gym
+import numpy as np
+
+from ..diagrams.agent_chain import MakeNoisyWorld
+from ..diagrams.robots import robot_spec
+from ..diagrams.scenario import load_scenario
+from ..diagrams.task_episodes import HORIZON, TaskEpisodes
+from ..diagrams.world import WorldSimulation
+from ..systems.noise_injector import NoiseModel
+from ..systems.robot_frame import BASE_X
+from .curriculum import CurriculumConfig, level_start
+
+LAYER = {"defend": "atacom_double", "counter_attack": "atacom_double", "home": "atacom_double",
+         "hit": "diff_ik", "prepare": "diff_ik"}
+VIOLATIONS = ("joint_pos", "joint_vel", "ee", "link")
+
+
+@dataclasses.dataclass(frozen=True)
+class RewardConfig:
+    """The seed's reward terms (SPEC section 11); every weight is a parameter."""
+
+    goal_against: float = -100.0  # the puck enters our goal
+    interaction: float = 10.0  # first touch of the puck in the episode
+    puck_speed: float = 1.0  # defend: -w |v_puck| per step after the touch; counter-attack: +w |v_puck| once moving away
+    goal_for: float = 1000.0  # counter-attack: a goal scored
+    home_distance: float = 1.0  # home: -w ||q - q_home|| per step
+    constraint: float = 1.0  # r_c = -w * (number of constraint types violated this step)
+    success_bonus: float = 0.0  # added at the end of a successful episode
+    # hit (ee-target env): the seed's hit reward
+    hit_a: float = 100.0
+    hit_b: float = 10.0
+    hit_gamma: float = 0.99
+
+
+@dataclasses.dataclass(frozen=True)
+class EnvConfig:
+    """Everything an env needs, picklable."""
+
+    task: str = "defend"
+    robot: str = "iiwa"
+    noise: bool = True
+    horizon: int = HORIZON
+    rewards: RewardConfig = RewardConfig()
+    curriculum: CurriculumConfig = CurriculumConfig()
+    curriculum_level: float = 2.0  # 0 easy, 1 medium, 2 hard (fractions blend); defend / counter-attack only
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.task not in LAYER:
+            raise ValueError(f"unknown task {self.task!r}; expected one of {sorted(LAYER)}")
+        if self.robot not in ("iiwa", "planar"):
+            raise ValueError(f"unknown robot {self.robot!r}; expected 'iiwa' or 'planar'")
+        if self.horizon < 1:
+            raise ValueError(f"horizon must be >= 1, got {self.horizon}")
+        if not 0.0 <= self.curriculum_level <= 2.0:
+            raise ValueError(f"curriculum_level must be in [0, 2], got {self.curriculum_level}")
+
+
+class AirHockeySkillEnv(gym.Env):
+    metadata = {"render_modes": []}
+
+    def __init__(self, config: EnvConfig | None = None, **overrides):
+        config = dataclasses.replace(config or EnvConfig(), **overrides)
+        self.config = config
+        spec = robot_spec(config.robot)
+        self._n = spec.num_joints
+        self._q_home = spec.q_home
+        layer = LAYER[config.task]
+        self._world, chains = MakeNoisyWorld(load_scenario(config.robot),
+                                             NoiseModel() if config.noise else NoiseModel.off(),
+                                             layers={"home": layer})
+        self._chain = chains["home"]
+        self._sim = WorldSimulation(self._world, seed=config.seed)
+        self._episodes = TaskEpisodes(config.task, config.robot, config.seed)
+        diagram = self._world.diagram
+        self._state_port = diagram.GetOutputPort("home_agent_state")
+        self._raw_port = diagram.GetOutputPort("home_agent_state_raw")
+        self._violations_port = diagram.GetOutputPort("home_violations")
+        self._input = self._chain.input_name
+        size = self._state_port.size()
+        self.observation_space = gym.spaces.Box(-1.0, 1.0, shape=(size,), dtype=np.float32)
+        action_size = 2 if layer == "diff_ik" else self._n
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(action_size,), dtype=np.float32)
+        self._level = config.curriculum_level
+        self._episode = 0
+        self._rng = np.random.default_rng(config.seed)
+        self._x_range = (0.58415, BASE_X + 0.974)
+        self._y_max = 0.47085
+
+    # ---------------------------------------------------------------- curriculum
+
+    @property
+    def curriculum_level(self) -> float:
+        return self._level
+
+    def set_curriculum_level(self, level: float) -> None:
+        if not 0.0 <= level <= 2.0:
+            raise ValueError(f"curriculum level must be in [0, 2], got {level}")
+        self._level = float(level)
+
+    # ---------------------------------------------------------------- gym API
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+            self._episode = 0
+        episode_seed = int(self._rng.integers(0, 2**31 - 1))
+        self._episode += 1
+        task = self.config.task
+        if task in ("defend", "counter_attack"):
+            puck, q, v = level_start(self.config.curriculum, self._level, np.random.default_rng(episode_seed)), None, None
+        else:
+            start = TaskEpisodes(task, self.config.robot, episode_seed).start(0)
+            puck, q, v = start.puck, start.q, start.v
+        sim, world = self._sim, self._world
+        sim.reset(episode_seed)
+        if q is not None:
+            world.SetRobotState(sim.context, "home", q, v)
+        world.SetPuckState(sim.context, puck)
+        self._chain.filter.Reset(self._chain.filter.GetMyMutableContextFromRoot(sim.context))
+        self._serves = world.referee_status(sim.context)["serves"]
+        self._steps = 0
+        self._touched = False
+        self._hit = False
+        self._last_violations = np.zeros(4)
+        return self._observation(), self._info(False)
+
+    def step(self, action):
+        action = np.asarray(action, float).reshape(-1)
+        if action.shape != self.action_space.shape:
+            raise ValueError(f"action must have shape {self.action_space.shape}, got {action.shape}")
+        value = self._map_action(np.clip(action, -1.0, 1.0))
+        self._sim.step(inputs={self._input: value})
+        self._steps += 1
+        world, context = self._world, self._sim.context
+        status = world.referee_status(context)
+        puck = world.puck_state(context)
+        raw = self._raw_port.Eval(context)
+        q = raw[4:4 + self._n]
+        ended, success = self._episodes.status(puck, goals_for=status["goals_home"], goals_against=status["goals_away"],
+                                               reset=status["serves"] > self._serves, q=world.robot_state(context, "home")[:self._n],
+                                               steps=self._steps)
+        counts = self._violations_port.Eval(context)[:4]
+        violated_now = float(np.sum(counts > self._last_violations))
+        self._last_violations = counts.copy()
+        reward = self._reward(puck, raw, q, status, violated_now)
+        truncated = self._steps >= self.config.horizon and not ended
+        terminated = bool(ended and self._steps < self.config.horizon) if self.config.task != "home" else False
+        if self.config.task == "home":
+            truncated = self._steps >= self.config.horizon
+            success = bool(np.max(np.abs(world.robot_state(context, "home")[:self._n] - self._q_home)) < 0.05)
+        done = terminated or truncated
+        if done and success:
+            reward += self.config.rewards.success_bonus
+        return self._observation(), float(reward), terminated, truncated, self._info(success if done else False)
+
+    # ---------------------------------------------------------------- pieces
+
+    def _map_action(self, action):
+        if self.action_space.shape[0] == 2:  # an ee target over the table box
+            lo, hi = self._x_range
+            return np.array([lo + 0.5 * (action[0] + 1.0) * (hi - lo), action[1] * self._y_max])
+        return action
+
+    def _observation(self):
+        return np.asarray(self._state_port.Eval(self._sim.context), np.float32)
+
+    def _info(self, success: bool) -> dict:
+        counts = self._violations_port.Eval(self._sim.context)
+        return {"success": bool(success), "violations": {name: int(counts[i]) for i, name in enumerate(VIOLATIONS)},
+                "curriculum_level": self._level, "steps": self._steps}
+
+    def _reward(self, puck, raw, q, status, violated_now) -> float:
+        w = self.config.rewards
+        task = self.config.task
+        r = -w.constraint * violated_now
+        contact = raw[-1] > 0.5
+        first_touch = contact and not self._touched
+        self._touched = self._touched or contact
+        speed = math.hypot(puck[3], puck[4])
+        if task in ("defend", "counter_attack"):
+            if status["goals_away"] > 0:
+                r += w.goal_against
+            if first_touch:
+                r += w.interaction
+            if task == "defend" and self._touched:
+                r -= w.puck_speed * speed
+            if task == "counter_attack":
+                if puck[3] > 0:
+                    r += w.puck_speed * speed
+                if status["goals_home"] > 0:
+                    r += w.goal_for
+            return r
+        if task == "home":
+            return r - w.home_distance * float(np.linalg.norm(q - self._q_home))
+        if task == "hit":
+            return r + self._hit_reward(puck, raw, status)
+        # prepare: toward the success region, never across the midline
+        x, y = puck[0], puck[1]
+        if abs(y) < 0.01 or x > 0:
+            return r - 10.0
+        inside = -0.8 < x <= -0.2 and abs(y) < 0.39105
+        return r + (1.0 if inside else -0.01 * (abs(y) - 0.39105 if abs(y) > 0.39105 else 0.0))
+
+    def _hit_reward(self, puck, raw, status) -> float:
+        """SPEC section 11's hit reward (robot frame R)."""
+        w = self.config.rewards
+        n = self._n
+        ee, v_ee = raw[4 + 2 * n:6 + 2 * n], raw[6 + 2 * n:8 + 2 * n]
+        p = raw[0:2]
+        if status["goals_home"] > 0:
+            return 1.0 / (1.0 - w.hit_gamma)
+        if not self._hit:
+            if raw[-1] > 0.5:
+                self._hit = True
+                alpha = math.atan2(v_ee[1], v_ee[0])
+                return w.hit_a + w.hit_b * (1 - (2 * alpha / math.pi) ** 2) * np.linalg.norm(v_ee) / 1.5
+            return -np.linalg.norm(ee - p) / (0.5 * math.hypot(1.948, 1.038))
+        return hit_triangle_reward(p, raw[2:4], w.hit_b)
+
+
+def hit_triangle_reward(puck, v, b: float) -> float:
+    """After the hit: b + |v| inside the triangle (puck, goal posts), else minus the angle between
+    the puck's velocity and the nearest border of that triangle (robot frame R)."""
+    goal_x = BASE_X + 0.974
+    left, right = np.array([goal_x, 0.125]), np.array([goal_x, -0.125])
+    heading = math.atan2(v[1], v[0])
+    a_left = math.atan2(left[1] - puck[1], left[0] - puck[0])
+    a_right = math.atan2(right[1] - puck[1], right[0] - puck[0])
+    if a_right <= heading <= a_left and np.linalg.norm(v) > 1e-6:
+        return b + float(np.linalg.norm(v))
+    return -min(abs(heading - a_left), abs(heading - a_right))
+
+
+def register_envs() -> None:
+    """Registers the five envs with gymnasium (idempotent)."""
+    for name, task in (("AirHockeyDefend-v0", "defend"), ("AirHockeyCounterAttack-v0", "counter_attack"),
+                       ("AirHockeyHome-v0", "home"), ("AirHockeyHit-v0", "hit"), ("AirHockeyPrepare-v0", "prepare")):
+        if name not in gym.registry:
+            gym.register(id=name, entry_point="airhockey.training.envs:AirHockeySkillEnv",
+                         kwargs={"task": task}, max_episode_steps=None)

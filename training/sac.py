@@ -1,0 +1,268 @@
+"""SAC (stable-baselines3) for the joint-acceleration skills: defend, counter-attack, home.
+
+``TrainSac(config, run_dir)`` trains through the Gymnasium envs of ``training/envs.py`` in
+subprocess workers (each builds its own diagram from the picklable EnvConfig), follows the
+curriculum schedule by epoch (``episodes_per_epoch`` finished episodes make one), logs to CSV
+(and TensorBoard when installed), shows a progress bar, and checkpoints the policy, the optimisers
+and the replay buffer. ``resume=True`` continues a run from its checkpoint. The trained actor is
+exported as a ``PolicyNetwork`` file (``policy.pt``) that the skills load.
+"""
+
+import dataclasses
+import json
+import pickle
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .curriculum import CurriculumConfig, level_at
+from .envs import EnvConfig, RewardConfig
+
+SAC_TASKS = ("defend", "counter_attack", "home")
+
+
+@dataclasses.dataclass
+class SacConfig:
+    """A SAC run. Every field is documented; YAML keys must match (unknown keys are rejected)."""
+
+    task: str = "defend"  # defend | counter_attack | home
+    robot: str = "iiwa"  # iiwa | planar
+    total_steps: int = 200_000  # environment steps over all workers
+    n_envs: int = 2  # subprocess workers
+    learning_rate: float = 3e-4
+    buffer_size: int = 200_000
+    batch_size: int = 256
+    gamma: float = 0.99
+    tau: float = 0.005
+    learning_starts: int = 2_000
+    train_freq: int = 1  # gradient steps happen every this many env steps (per worker)
+    gradient_steps: int = 1
+    hidden: list = dataclasses.field(default_factory=lambda: [128, 128])
+    ent_coef: str = "auto"
+    episodes_per_epoch: int = 30  # the seed's epoch: this many finished episodes
+    curriculum_epochs: int = 200  # the schedule's length in epochs (the seed's 8000, scaled down)
+    noise: bool = True
+    horizon: int = 500
+    rewards: dict = dataclasses.field(default_factory=dict)  # RewardConfig fields to override
+    checkpoint_every: int = 20_000  # env steps
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.task not in SAC_TASKS:
+            raise ValueError(f"SAC task must be one of {list(SAC_TASKS)}, got {self.task!r}")
+        if self.robot not in ("iiwa", "planar"):
+            raise ValueError(f"robot must be 'iiwa' or 'planar', got {self.robot!r}")
+        for name in ("total_steps", "n_envs", "buffer_size", "batch_size", "episodes_per_epoch", "curriculum_epochs"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        unknown = set(self.rewards) - {f.name for f in dataclasses.fields(RewardConfig)}
+        if unknown:
+            raise ValueError(f"rewards: unknown terms {sorted(unknown)}")
+
+    def env_config(self) -> EnvConfig:
+        curriculum = CurriculumConfig(total_epochs=self.curriculum_epochs)
+        level = 0.0 if self.task in ("defend", "counter_attack") else 2.0
+        return EnvConfig(task=self.task, robot=self.robot, noise=self.noise, horizon=self.horizon,
+                         rewards=RewardConfig(**self.rewards), curriculum=curriculum, curriculum_level=level,
+                         seed=self.seed)
+
+    @classmethod
+    def from_yaml(cls, path) -> "SacConfig":
+        data = yaml.safe_load(Path(path).read_text()) or {}
+        if not isinstance(data, dict):
+            raise ValueError(f"{path}: expected a mapping of SacConfig fields")
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(data) - known
+        if unknown:
+            raise ValueError(f"{path}: unknown keys {sorted(unknown)}; known: {sorted(known)}")
+        return cls(**data)
+
+    @classmethod
+    def smoke(cls, task: str = "defend", robot: str = "iiwa") -> "SacConfig":
+        return cls(task=task, robot=robot, total_steps=300, n_envs=1, learning_starts=100, batch_size=32,
+                   buffer_size=1000, hidden=[16, 16], horizon=50, episodes_per_epoch=2, curriculum_epochs=4,
+                   checkpoint_every=200)
+
+
+def _make_env(config: EnvConfig, rank: int):
+    def build():
+        from stable_baselines3.common.monitor import Monitor
+
+        from .envs import AirHockeySkillEnv
+
+        env = AirHockeySkillEnv(dataclasses.replace(config, seed=config.seed * 1000 + rank))
+        return Monitor(env, info_keywords=("success",))
+    return build
+
+
+def next_update_checksum(model) -> float:
+    """Runs one gradient step and returns the sum of the policy's parameters after it."""
+    model.train(gradient_steps=1, batch_size=model.batch_size)
+    return float(sum(p.detach().double().sum().item() for p in model.policy.parameters()))
+
+
+def load_checkpoint(run_dir: Path, env=None):
+    """The SAC model of a run's checkpoint with its replay buffer and random state restored."""
+    import torch
+    from stable_baselines3 import SAC
+
+    run_dir = Path(run_dir)
+    from stable_baselines3.common.logger import configure
+
+    model = SAC.load(run_dir / "checkpoint.zip", env=env, device="cpu")
+    model.set_logger(configure(None, []))
+    model.load_replay_buffer(run_dir / "replay_buffer.pkl")
+    with (run_dir / "trainer_state.pkl").open("rb") as f:
+        saved = pickle.load(f)
+    torch.set_rng_state(saved["torch_rng"])
+    np.random.set_state(saved["numpy_rng"])
+    return model, saved["trainer"]
+
+
+def export_policy(model, path: Path, config: dict) -> Path:
+    """Writes the SAC actor's deterministic policy as a PolicyNetwork file."""
+    import torch
+
+    from ..systems.policy_network import PolicyNetwork
+
+    actor = model.policy.actor
+    linears = [m for m in actor.latent_pi if isinstance(m, torch.nn.Linear)] + [actor.mu]
+    weights = [m.weight.detach().cpu().numpy() for m in linears]
+    biases = [m.bias.detach().cpu().numpy() for m in linears]
+    PolicyNetwork(weights, biases, "relu", config).save(path)
+    return path
+
+
+def TrainSac(config: SacConfig, run_dir: Path, *, resume: bool = False, show_progress: bool = True) -> dict:
+    import torch
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    checkpoint = run_dir / "checkpoint.zip"
+    buffer_file = run_dir / "replay_buffer.pkl"
+    state_file = run_dir / "trainer_state.pkl"
+    if resume and not checkpoint.is_file():
+        raise ValueError(f"--resume: no checkpoint in {run_dir}")
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(dataclasses.asdict(config), sort_keys=False))
+    env_config = config.env_config()
+    makers = [_make_env(env_config, rank) for rank in range(config.n_envs)]
+    venv = SubprocVecEnv(makers, start_method="spawn") if config.n_envs > 1 else DummyVecEnv(makers)
+    formats = ["csv"]
+    try:
+        import tensorboard  # noqa: F401
+
+        formats.append("tensorboard")
+    except ImportError:
+        pass
+    logger = configure(str(run_dir), formats)
+    trainer = {"episodes": 0, "successes": [], "start_wall": time.time(), "wall_before": 0.0}
+    if resume:
+        model, saved = load_checkpoint(run_dir, venv)
+        trainer.update(saved)
+        trainer["start_wall"] = time.time()
+    else:
+        model = SAC("MlpPolicy", venv, learning_rate=config.learning_rate, buffer_size=config.buffer_size,
+                    batch_size=config.batch_size, gamma=config.gamma, tau=config.tau,
+                    learning_starts=config.learning_starts, train_freq=config.train_freq,
+                    gradient_steps=config.gradient_steps, ent_coef=config.ent_coef,
+                    policy_kwargs={"net_arch": list(config.hidden)}, seed=config.seed, device="cpu", verbose=0)
+    model.set_logger(logger)
+
+    def save():
+        model.save(checkpoint)
+        model.save_replay_buffer(buffer_file)
+        trainer_now = dict(trainer)
+        trainer_now["wall_before"] = trainer["wall_before"] + time.time() - trainer["start_wall"]
+        with state_file.open("wb") as f:
+            pickle.dump({"trainer": trainer_now, "torch_rng": torch.get_rng_state(),
+                         "numpy_rng": np.random.get_state()}, f)
+
+    class Progress(BaseCallback):
+        def _on_step(self) -> bool:
+            for info in self.locals.get("infos", []):
+                if "episode" in info:
+                    trainer["episodes"] += 1
+                    trainer["successes"].append(bool(info.get("success", False)))
+            epoch = trainer["episodes"] / config.episodes_per_epoch
+            level = level_at(env_config.curriculum, epoch)
+            if config.task in ("defend", "counter_attack"):
+                self.training_env.env_method("set_curriculum_level", level)
+            recent = trainer["successes"][-100:]
+            self.logger.record("curriculum/epoch", epoch)
+            self.logger.record("curriculum/level", level)
+            self.logger.record("rollout/success_rate_100", float(np.mean(recent)) if recent else 0.0)
+            steps = self.model.num_timesteps
+            if steps % config.checkpoint_every < venv.num_envs:
+                save()
+            if show_progress and sys.stderr.isatty() and steps % 100 < venv.num_envs:
+                frac = min(1.0, steps / config.total_steps)
+                sys.stderr.write(f"\rsac {config.task} [{'#' * int(30 * frac):<30}] {steps}/{config.total_steps} "
+                                 f"episodes {trainer['episodes']} level {level:.2f} success {np.mean(recent) if recent else 0:.2f}")
+                sys.stderr.flush()
+            return True
+
+    start = time.time()
+    remaining = max(0, config.total_steps - model.num_timesteps)
+    model.learn(total_timesteps=remaining, callback=Progress(), reset_num_timesteps=not resume, log_interval=1)
+    wall = time.time() - start
+    save()
+    export_policy(model, run_dir / "policy.pt", {"task": config.task, "robot": config.robot,
+                                                 "total_steps": int(model.num_timesteps)})
+    # The update that would come next, done on the uninterrupted model: a resume from the
+    # checkpoint must reproduce it exactly (tests/test_training.py).
+    (run_dir / "next_update.json").write_text(json.dumps({"checksum": next_update_checksum(model)}) + "\n")
+    if show_progress and sys.stderr.isatty():
+        sys.stderr.write("\n")
+    venv.close()
+    summary = {"task": config.task, "robot": config.robot, "env_steps": int(model.num_timesteps),
+               "episodes": trainer["episodes"], "wall_time_s": wall, "env_steps_per_s": remaining / wall if wall else 0.0,
+               "success_rate_last_100": float(np.mean(trainer["successes"][-100:])) if trainer["successes"] else 0.0,
+               "run_dir": str(run_dir)}
+    (run_dir / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    return summary
+
+
+def PlotRun(run_dir: Path, out: Path | None = None) -> Path:
+    """A PNG learning curve from a run's ``progress.csv`` (episode reward and success)."""
+    import csv
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    run_dir = Path(run_dir)
+    csv_path = run_dir / "progress.csv"
+    if not csv_path.is_file():
+        raise ValueError(f"no progress.csv in {run_dir}")
+    rows = list(csv.DictReader(csv_path.open()))
+    if not rows:
+        raise ValueError(f"{csv_path} has no rows yet")
+
+    def column(name):
+        xs, ys = [], []
+        for row in rows:
+            if row.get(name) not in (None, "") and row.get("time/total_timesteps") not in (None, ""):
+                xs.append(float(row["time/total_timesteps"]))
+                ys.append(float(row[name]))
+        return xs, ys
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.5))
+    for ax, name, label in ((axes[0], "rollout/ep_rew_mean", "mean episode reward"),
+                            (axes[1], "rollout/success_rate_100", "success (last 100 episodes)")):
+        xs, ys = column(name)
+        ax.plot(xs, ys)
+        ax.set_xlabel("env steps")
+        ax.set_ylabel(label)
+    fig.tight_layout()
+    out = Path(out) if out else run_dir / "learning_curve.png"
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out

@@ -161,6 +161,15 @@ def cmd_train(args) -> int:
     return 0
 
 
+def cmd_harvest(args) -> int:
+    from .harvest import HarvestConfigurations, WriteHarvest
+
+    data = HarvestConfigurations(episodes=args.episodes, kind=args.robot, seed=args.seed, every=args.every)
+    out = WriteHarvest(data, Path(args.out))
+    print(f"harvested {len(data['q'])} configurations from {', '.join(data['tasks'])}: wrote {out}")
+    return 0
+
+
 def cmd_plot(args) -> int:
     run_dir = Path(args.run_dir)
     if (run_dir / "theta.json").is_file():
@@ -329,6 +338,14 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--ray-address", default=None, help="evaluate on the Ray cluster at this address")
     q.add_argument("--smoke", action="store_true", help="a few seconds: one generation of one pair")
     q.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("harvest", help="collect home-task start configurations from the other skills' episodes")
+    p.add_argument("--robot", default="iiwa", choices=["iiwa", "planar"])
+    p.add_argument("--episodes", type=int, default=20, help="episodes per source task (default 20)")
+    p.add_argument("--every", type=int, default=10, help="keep a configuration every this many steps (default 10)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default="runs/home_starts.npz", help="output .npz (default runs/home_starts.npz)")
+    p.set_defaults(func=cmd_harvest)
 
     p = sub.add_parser("plot", help="write the learning curve PNG of a training run")
     p.add_argument("run_dir", help="a run folder of airhockey train")

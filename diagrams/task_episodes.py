@@ -32,11 +32,18 @@ class TaskStart:
 class TaskEpisodes:
     """Seeded starts and the end / success rules of one task (frames: T for the puck)."""
 
-    def __init__(self, task: str, kind: str = "iiwa", seed: int = 0):
+    def __init__(self, task: str, kind: str = "iiwa", seed: int = 0, home_starts=None):
+        """``home_starts``: an ``airhockey harvest`` file; the home task then draws its start
+        configurations from it (else it makes them with the DiffIkConstraintLayer)."""
         if task not in TASKS:
             raise ValueError(f"unknown task {task!r}; expected one of {list(TASKS)}")
         self.task, self.kind, self.seed = task, kind, check_seed(seed)
         self._ik = DiffIkConstraintLayer(kind, 0.02) if task == "home" else None
+        self._harvest = None
+        if home_starts is not None:
+            from .harvest import LoadHarvest
+
+            self._harvest = LoadHarvest(home_starts)
 
     def start(self, episode: int) -> TaskStart:
         rng = np.random.default_rng([self.seed, 7, int(episode)])
@@ -61,8 +68,12 @@ class TaskEpisodes:
                 x, y = rng.uniform(-0.94, -0.8), rng.uniform(0.125, 0.48535)
             y *= rng.choice([-1.0, 1.0])
             return TaskStart(np.array([x, y, 0.0, 0.0, 0.0, 0.0]))
-        # home: a configuration the arm reaches through the DiffIkConstraintLayer from home (the
-        # seed harvests them from other tasks' simulations; this draws them directly), at rest.
+        if self._harvest is not None:  # a configuration harvested from the other tasks
+            i = int(rng.integers(len(self._harvest[0])))
+            return TaskStart(np.array([0.6, 0.0, 0.0, 0.0, 0.0, 0.0]), q=self._harvest[0][i].copy(),
+                             v=self._harvest[1][i].copy())
+        # home without a harvest: a configuration the arm reaches through the DiffIkConstraintLayer
+        # from home, at rest.
         target = np.array([rng.uniform(0.62, 1.25), rng.uniform(-0.45, 0.45)])
         state = self._ik.initial_state(robot_spec(self.kind).q_home)
         for _ in range(int(rng.integers(15, 60))):

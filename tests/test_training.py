@@ -172,3 +172,19 @@ def test_training_entry_points_run_in_smoke_mode(tmp_path, argv):
     plot = subprocess.run([sys.executable, "-m", "airhockey.diagrams.cli", "plot", str(run_dir)],
                           capture_output=True, text=True)
     assert plot.returncode == 0 and "wrote" in plot.stdout
+
+
+def test_harvested_configurations_feed_the_home_task(tmp_path):
+    from airhockey.diagrams.harvest import HarvestConfigurations, LoadHarvest, WriteHarvest
+    from airhockey.diagrams.task_episodes import TaskEpisodes
+
+    data = HarvestConfigurations(episodes=1, steps=40, every=20, show_progress=False)
+    assert data["q"].shape == (8, 7) and set(data["task"]) == {0, 1, 2, 3}
+    path = WriteHarvest(data, tmp_path / "starts.npz")
+    q, v = LoadHarvest(path)
+    start = TaskEpisodes("home", home_starts=path).start(3)
+    assert any(np.array_equal(start.q, row) for row in q)
+    env = AirHockeySkillEnv(EnvConfig(task="home", home_starts=str(path)))
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="no harvested"):
+        LoadHarvest(tmp_path / "missing.npz")

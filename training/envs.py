@@ -65,6 +65,7 @@ class EnvConfig:
     rewards: RewardConfig = RewardConfig()
     curriculum: CurriculumConfig = CurriculumConfig()
     curriculum_level: float = 2.0  # 0 easy, 1 medium, 2 hard (fractions blend); defend / counter-attack only
+    home_starts: str | None = None  # home task: an `airhockey harvest` file of start configurations
     seed: int = 0
 
     def __post_init__(self):
@@ -104,6 +105,7 @@ class AirHockeySkillEnv(gym.Env):
         action_size = 2 if layer == "diff_ik" else self._n
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(action_size,), dtype=np.float32)
         self._level = config.curriculum_level
+        self._home_starts = config.home_starts
         self._episode = 0
         self._rng = np.random.default_rng(config.seed)
         self._x_range = (0.58415, BASE_X + 0.974)
@@ -133,7 +135,7 @@ class AirHockeySkillEnv(gym.Env):
         if task in ("defend", "counter_attack"):
             puck, q, v = level_start(self.config.curriculum, self._level, np.random.default_rng(episode_seed)), None, None
         else:
-            start = TaskEpisodes(task, self.config.robot, episode_seed).start(0)
+            start = TaskEpisodes(task, self.config.robot, episode_seed, self._home_starts).start(0)
             puck, q, v = start.puck, start.q, start.v
         sim, world = self._sim, self._world
         sim.reset(episode_seed)

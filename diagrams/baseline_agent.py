@@ -12,7 +12,7 @@ from ..systems.baseline_tactics import BaselineConfig, BaselineTactics, Tactic
 from ..systems.diff_ik_constraint_layer import DiffIkConfig, DiffIkConstraintLayer
 from ..systems.observation_builder import ObservationBuilder
 from ..systems.puck_kalman_filter import KalmanConfig, PuckKalmanFilter
-from .hierarchical_agent import DiagramAgent
+from .hierarchical_agent import BuildAgentDiagram, DiagramAgent
 from .robots import robot_spec
 
 BASELINE_DIFF_IK = DiffIkConfig(position_limit_fraction=0.92, velocity_limit_fraction=0.9)
@@ -68,12 +68,7 @@ class BaselineAgent(DiagramAgent):
                  config: BaselineAgentConfig = BaselineAgentConfig()):
         builder = DiagramBuilder()
         systems = AddBaselineAgent(builder, kind, control_period, config)
-        builder.ExportInput(systems.observation_inputs[0], "observation")
-        for port in systems.observation_inputs[1:]:
-            builder.ConnectInput("observation", port)
-        builder.ExportOutput(systems.command_port(), "command")
-        diagram = builder.Build()
-        diagram.set_name(f"baseline_agent_{kind}")
+        diagram = BuildAgentDiagram(builder, systems.observation_inputs, systems.command_port(), f"baseline_agent_{kind}")
         self.systems = systems
         super().__init__(diagram, kind, control_period, lambda context: systems.Reset(context))
 

@@ -216,12 +216,9 @@ def _histogram(ms: np.ndarray) -> dict:
 def ReplayEpisode(task: str, html: Path, *, agent: str = "hierarchical", kind: str = "iiwa", episode: int = 0,
                   seed: int = 0, noise: bool = True) -> Path:
     """One episode of ``task`` recorded as a self-contained Meshcat replay."""
-    from pydrake.geometry import Meshcat
+    from .simulate import MakeReplayMeshcat, WriteReplay
 
-    meshcat = Meshcat()
-    meshcat.SetCameraPose([-1.6, -1.9, 1.6], [0.0, 0.0, 0.0])
-    meshcat.SetProperty("/Grid", "visible", False)
-    meshcat.SetProperty("/Axes", "visible", False)
+    meshcat = MakeReplayMeshcat()
     world, chains = MakeNoisyWorld(load_scenario(kind), NoiseModel() if noise else NoiseModel.off(), meshcat=meshcat)
     sim = WorldSimulation(world, seed=seed)
     player = load_agent(agent, kind, world.control_period)
@@ -245,11 +242,7 @@ def ReplayEpisode(task: str, html: Path, *, agent: str = "hierarchical", kind: s
                                    q=world.robot_state(sim.context, "home")[:n], steps=step)
         if ended:
             break
-    world.visualizer.StopRecording()
-    world.visualizer.PublishRecording()
-    html = Path(html)
-    html.write_text(meshcat.StaticHtml())
-    return html
+    return WriteReplay(world, meshcat, html)
 
 
 def Tournament(*, games: int, steps: int = 45_000, ours: str = "hierarchical", opponent: str = "baseline",

@@ -124,6 +124,19 @@ def AddHierarchicalAgent(builder: DiagramBuilder, kind: str, control_period: flo
                                             observation.GetInputPort("observation")])
 
 
+def BuildAgentDiagram(builder: DiagramBuilder, observation_inputs, command_port, name: str, extra_outputs=()):
+    """Exports ``observation`` (feeding every port of ``observation_inputs``) and ``command``."""
+    builder.ExportInput(observation_inputs[0], "observation")
+    for port in observation_inputs[1:]:
+        builder.ConnectInput("observation", port)
+    builder.ExportOutput(command_port, "command")
+    for port, port_name in extra_outputs:
+        builder.ExportOutput(port, port_name)
+    diagram = builder.Build()
+    diagram.set_name(name)
+    return diagram
+
+
 class DiagramAgent:
     """A plain-object agent: a small diagram with input ``observation`` and output ``command``,
     stepped by hand once per ``draw_action``. Records its step times."""
@@ -171,14 +184,9 @@ class HierarchicalAgent(DiagramAgent):
                  config: HierarchicalAgentConfig = HierarchicalAgentConfig()):
         builder = DiagramBuilder()
         systems = AddHierarchicalAgent(builder, kind, control_period, config)
-        first = systems.observation_inputs[0]
-        builder.ExportInput(first, "observation")
-        for port in systems.observation_inputs[1:]:
-            builder.ConnectInput("observation", port)
-        builder.ExportOutput(systems.selector.GetOutputPort("command"), "command")
-        builder.ExportOutput(systems.fsm.GetOutputPort("active_skill"), "active_skill")
-        diagram = builder.Build()
-        diagram.set_name(f"hierarchical_agent_{kind}")
+        diagram = BuildAgentDiagram(builder, systems.observation_inputs, systems.selector.GetOutputPort("command"),
+                                    f"hierarchical_agent_{kind}",
+                                    [(systems.fsm.GetOutputPort("active_skill"), "active_skill")])
         self.systems = systems
         super().__init__(diagram, kind, control_period, lambda context: systems.Reset(context))
 

@@ -26,7 +26,7 @@ from .agent_chain import MakeNoisyWorld
 from .baseline_agent import AddBaselineAgent, BaselineAgent
 from .hierarchical_agent import AddHierarchicalAgent, HierarchicalAgent
 from .scenario import Scenario
-from .simulate import HoldHomeAgent, progress
+from .simulate import HoldHomeAgent, MakeReplayMeshcat, WriteReplay, progress
 from .world import WorldSimulation
 
 AGENTS = ("hierarchical", "baseline", "hold")
@@ -100,14 +100,7 @@ def RunMatch(scenario: Scenario, agents: dict, *, steps: int = 3000, seed: int =
     or a plain object with ``reset()`` and ``draw_action(observation)``. Returns the summary."""
     if not isinstance(steps, int) or steps < 1:
         raise ValueError(f"steps must be a positive integer, got {steps!r}")
-    meshcat = None
-    if html is not None:
-        from pydrake.geometry import Meshcat
-
-        meshcat = Meshcat()
-        meshcat.SetCameraPose([-1.6, -1.9, 1.6], [0.0, 0.0, 0.0])
-        meshcat.SetProperty("/Grid", "visible", False)
-        meshcat.SetProperty("/Axes", "visible", False)
+    meshcat = MakeReplayMeshcat() if html is not None else None
     world, chains = MakeNoisyWorld(scenario, noise, meshcat=meshcat)
     missing = set(world.sides) - set(agents)
     if missing or set(agents) - set(world.sides):
@@ -181,9 +174,7 @@ def RunMatch(scenario: Scenario, agents: dict, *, steps: int = 3000, seed: int =
             progress((k + 1) / steps, "play")
     wall = time.perf_counter() - start
     if world.visualizer is not None:
-        world.visualizer.StopRecording()
-        world.visualizer.PublishRecording()
-        Path(html).write_text(meshcat.StaticHtml())
+        WriteReplay(world, meshcat, html)
     status = world.referee_status(sim.context)
     score = {"home": int(status["score_home"]), "away": int(status["score_away"])}
     ms = {side: np.asarray(t) * 1e3 for side, t in step_times.items()}

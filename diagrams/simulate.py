@@ -43,6 +43,26 @@ def progress(fraction: float, label: str, stream=sys.stderr) -> None:
     stream.flush()
 
 
+def MakeReplayMeshcat():
+    """A Meshcat for a recorded replay, looking at the table from above the home side's right corner."""
+    from pydrake.geometry import Meshcat
+
+    meshcat = Meshcat()
+    meshcat.SetCameraPose([-1.6, -1.9, 1.6], [0.0, 0.0, 0.0])
+    meshcat.SetProperty("/Grid", "visible", False)
+    meshcat.SetProperty("/Axes", "visible", False)
+    return meshcat
+
+
+def WriteReplay(world, meshcat, html) -> Path:
+    """Ends the world's recording and writes it as a self-contained HTML replay."""
+    world.visualizer.StopRecording()
+    world.visualizer.PublishRecording()
+    html = Path(html)
+    html.write_text(meshcat.StaticHtml())
+    return html
+
+
 def RunSimulation(scenario: Scenario, *, duration: float, seed: int, html: Path | None = None,
                   show_progress: bool = True) -> dict:
     """Simulates ``duration`` seconds and returns the JSON-ready summary.
@@ -55,14 +75,7 @@ def RunSimulation(scenario: Scenario, *, duration: float, seed: int, html: Path 
         raise ValueError(f"duration must be a positive number of seconds, got {duration!r}")
     if duration < scenario.control_period:
         raise ValueError(f"duration must be at least one control period ({scenario.control_period} s), got {duration!r}")
-    meshcat = None
-    if html is not None:
-        from pydrake.geometry import Meshcat
-        meshcat = Meshcat()
-        # Look at the table from above the home side's right corner.
-        meshcat.SetCameraPose([-1.6, -1.9, 1.6], [0.0, 0.0, 0.0])
-        meshcat.SetProperty("/Grid", "visible", False)
-        meshcat.SetProperty("/Axes", "visible", False)
+    meshcat = MakeReplayMeshcat() if html is not None else None
     world = MakeWorld(scenario, meshcat=meshcat)
     sim = WorldSimulation(world, seed=seed)
     agents = {side: HoldHomeAgent(robot.hold_home_command) for side, robot in world.robots.items()}
@@ -84,9 +97,7 @@ def RunSimulation(scenario: Scenario, *, duration: float, seed: int, html: Path 
             progress((k + 1) / steps, "simulate")
     wall = time.perf_counter() - start
     if world.visualizer is not None:
-        world.visualizer.StopRecording()
-        world.visualizer.PublishRecording()
-        Path(html).write_text(meshcat.StaticHtml())
+        WriteReplay(world, meshcat, html)
 
     status = world.referee_status(sim.context)
     counts = world.contact_counts(sim.context)

@@ -4,7 +4,7 @@ import dataclasses
 
 from .atacom_layer import AtacomConfig
 from .policy_network import PolicyNetwork
-from .policy_skill import InterceptConfig, PolicySkill, fast_skill_done, intercept_target
+from .policy_skill import InterceptConfig, InterceptSkill
 from .skill import Skill
 from .table_geometry import TableGeometry
 
@@ -15,7 +15,7 @@ class DefendConfig:
     done_speed: float = 0.2  # [m/s] done below this puck speed (SPEC section 11)
 
 
-class DefendSkill(PolicySkill):
+class DefendSkill(InterceptSkill):
     """Joint-acceleration action for the AtacomLayer.
 
     Fallback: the mallet waits on the defence line x = ``line_x`` (R) at the predicted crossing
@@ -29,14 +29,5 @@ class DefendSkill(PolicySkill):
     def __init__(self, kind: str, control_period: float, config: DefendConfig = DefendConfig(), *,
                  policy: PolicyNetwork | None = None, atacom: AtacomConfig = AtacomConfig(),
                  table: TableGeometry = TableGeometry(), name: str = "defend_skill"):
-        super().__init__(Skill.DEFEND, kind, control_period, policy=policy, atacom=atacom, name=name)
-        self.config = config
-        self._table = table
-
-    def fallback(self, memory, steps, s):
-        target, velocity = intercept_target(self.view, s, self.config.intercept, self.kinematics.spec.mallet_radius,
-                                            self._table)
-        return memory, steps + 1, self.ee_action(s, target, velocity)
-
-    def finished(self, memory, steps, s):
-        return fast_skill_done(s, self.view, self.config.done_speed)
+        super().__init__(Skill.DEFEND, kind, control_period, config, policy=policy, atacom=atacom, table=table,
+                         name=name)

@@ -133,6 +133,26 @@ def intercept_target(view, s, config: InterceptConfig, mallet_radius: float, tab
     return np.array([view.ee(s)[0], y]), np.array([speed, 0.0])
 
 
+class InterceptSkill(PolicySkill):
+    """Base of defend and counter-attack: the intercept fallback and SPEC section 11's done rule.
+
+    Subclasses give a config with ``intercept`` (an InterceptConfig) and ``done_speed``.
+    """
+
+    def __init__(self, skill: Skill, kind: str, control_period: float, config, *, policy, atacom, table, name):
+        super().__init__(skill, kind, control_period, policy=policy, atacom=atacom, name=name)
+        self.config = config
+        self._table = table
+
+    def fallback(self, memory, steps, s):
+        target, velocity = intercept_target(self.view, s, self.config.intercept, self.kinematics.spec.mallet_radius,
+                                            self._table)
+        return memory, steps + 1, self.ee_action(s, target, velocity)
+
+    def finished(self, memory, steps, s):
+        return fast_skill_done(s, self.view, self.config.done_speed)
+
+
 def fast_skill_done(s, view, done_speed: float) -> bool:
     """SPEC section 11: defend and counter-attack end on a hit, when the puck moves away, or below a speed."""
     v = view.puck_velocity(s)

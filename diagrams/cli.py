@@ -206,7 +206,8 @@ def cmd_graph(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .benchmark import BenchmarkLayers, BenchmarkMatch, BenchmarkScenario
+    from .benchmark import (BenchmarkEnvs, BenchmarkEvaluationScaling, BenchmarkLayers, BenchmarkMatch,
+                            BenchmarkScenario)
 
     names = args.scenarios or scenario_names()
     results = {}
@@ -214,6 +215,8 @@ def cmd_bench(args) -> int:
         results[name] = BenchmarkScenario(name, steps=args.steps, repeats=args.repeats)
     layers = BenchmarkLayers("iiwa", calls=args.layer_calls)
     match = BenchmarkMatch(steps=args.match_steps) if args.match_steps > 0 else None
+    envs = BenchmarkEnvs(steps=args.env_steps) if args.env_steps > 0 else None
+    scaling = BenchmarkEvaluationScaling(episodes=args.scaling_episodes) if args.scaling_episodes > 0 else None
     report = {
         "benchmark": "world control steps per second, hold-home agents in the loop, puck served at 1-3 m/s",
         "machine": {"python": platform.python_version(), "processor": platform.processor() or platform.machine()},
@@ -222,6 +225,10 @@ def cmd_bench(args) -> int:
     }
     if match is not None:
         report["match_agents"] = match
+    if envs is not None:
+        report["gym_envs"] = envs
+    if scaling is not None:
+        report["evaluation_scaling"] = scaling
     print(f"{'scenario':<18} {'steps/s (median)':>17} {'real-time':>10} {'challenge ref':>14} {'ratio':>7}")
     for name, r in results.items():
         ref = r.get("challenge_reference", {}).get("control_steps_per_s")
@@ -238,6 +245,14 @@ def cmd_bench(args) -> int:
             print(f"{name:<38} {r['median']:>10.3f} {r['p99']:>8.3f} {r['max']:>8.3f}")
         print(f"(targets for the hierarchical agent: median < 1 ms, max < 5 ms; match loop "
               f"{match['control_steps_per_s']:.0f} control steps/s)")
+    if envs is not None:
+        print(f"\n{'gym env (its skill in the loop)':<38} {'env steps/s':>12}")
+        for name, r in envs.items():
+            print(f"{name:<38} {r['env_steps_per_s']:>12.0f}")
+    if scaling is not None:
+        print(f"\n{'evaluate hit, hierarchical: workers':<38} {'episodes/s':>10} {'speedup':>8}")
+        for w, r in scaling["workers"].items():
+            print(f"{w:<38} {r['episodes_per_s']:>10.2f} {r['speedup']:>7.2f}x")
     text = json.dumps(report, indent=2)
     if args.json:
         Path(args.json).write_text(text + "\n")
@@ -367,6 +382,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repeats", type=int, default=5, help="repeats; the median is reported (default 5)")
     p.add_argument("--layer-calls", type=int, default=1000,
                    help="calls per perception/safety layer in the per-step cost table (default 1000)")
+    p.add_argument("--env-steps", type=int, default=300,
+                   help="steps per gym env in the env throughput table (default 300; 0 skips it)")
+    p.add_argument("--scaling-episodes", type=int, default=8,
+                   help="hit episodes per worker count in the parallel-evaluation table (default 8; 0 skips it)")
     p.add_argument("--match-steps", type=int, default=1500,
                    help="control steps of the match that times both agents (default 1500; 0 skips it)")
     p.set_defaults(func=cmd_bench)

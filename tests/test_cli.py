@@ -53,7 +53,7 @@ def test_graph_writes_dot_source(tmp_path):
 def test_bench_reports_the_documented_keys(tmp_path, capsys):
     out = tmp_path / "bench.json"
     assert main(["bench", "--scenarios", "planar", "iiwa", "--steps", "40", "--repeats", "2", "--layer-calls", "50",
-                 "--json", str(out)]) == 0
+                 "--match-steps", "60", "--env-steps", "20", "--scaling-episodes", "2", "--json", str(out)]) == 0
     data = json.loads(out.read_text())
     for name in ("planar", "iiwa"):
         entry = data["scenarios"][name]
@@ -62,6 +62,10 @@ def test_bench_reports_the_documented_keys(tmp_path, capsys):
     assert "steps/s (median)" in capsys.readouterr().out
     for layer in ("diff_ik_constraint_layer", "atacom_layer_double_integrator", "atacom_layer_single_integrator"):
         assert data["layers_iiwa"][layer]["median_ms"] > 0
+    assert data["match_agents"]["hierarchical_step_ms"]["median"] > 0
+    assert set(data["gym_envs"]) == {"AirHockeyDefend-v0", "AirHockeyCounterAttack-v0", "AirHockeyHome-v0",
+                                     "AirHockeyHit-v0", "AirHockeyPrepare-v0"}
+    assert data["evaluation_scaling"]["workers"]["1"]["speedup"] == pytest.approx(1.0)
 
 
 def test_help_lists_the_subcommands(capsys):
@@ -69,5 +73,5 @@ def test_help_lists_the_subcommands(capsys):
         main(["--help"])
     assert exit_info.value.code == 0
     text = capsys.readouterr().out
-    for command in ("simulate", "graph", "bench"):
+    for command in ("play", "simulate", "graph", "bench", "evaluate", "tournament", "report", "train", "harvest", "plot"):
         assert command in text

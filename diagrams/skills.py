@@ -1,6 +1,7 @@
 """The skills of the hierarchical agent: which layer each drives, their configs, and a factory."""
 
 import dataclasses
+import json
 from pathlib import Path
 
 from ..systems.counter_attack_skill import CounterAttackConfig, CounterAttackSkill
@@ -18,11 +19,29 @@ SKILL_LAYER = {Skill.HOME: "atacom_double", Skill.HIT: "diff_ik", Skill.PREPARE:
                Skill.DEFEND: "atacom_double", Skill.COUNTER_ATTACK: "atacom_double"}
 POLICY_SKILLS = (Skill.HOME, Skill.DEFEND, Skill.COUNTER_ATTACK)
 POLICY_DIR = MODELS_DIR / "policies"
+THETA_DIR = MODELS_DIR / "theta"
 
 
 def default_policy_path(kind: str, skill: Skill) -> Path:
     """Where a shipped policy of ``skill`` for ``kind`` lives: models/policies/<kind>/<skill>.pt."""
     return POLICY_DIR / kind / f"{skill.name.lower()}.pt"
+
+
+def default_theta_path(kind: str, skill: Skill) -> Path:
+    """Where a shipped tuned theta of hit or prepare lives: models/theta/<kind>/<skill>.json."""
+    return THETA_DIR / kind / f"{skill.name.lower()}.json"
+
+
+def shipped_theta(kind: str, skill: Skill):
+    """The tuned theta shipped for ``skill`` (a PGPE result file), or None."""
+    path = default_theta_path(kind, skill)
+    if not path.is_file():
+        return None
+    data = json.loads(path.read_text())
+    theta = data.get("theta")
+    if not (isinstance(theta, list) and len(theta) == 4):
+        raise ValueError(f"{path}: expected a 'theta' list of 4 numbers")
+    return tuple(float(v) for v in theta)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -37,6 +56,9 @@ class SkillConfigs:
     defend: DefendConfig = DefendConfig()
     counter_attack: CounterAttackConfig = CounterAttackConfig()
     policies: dict = dataclasses.field(default_factory=lambda: {s.name.lower(): "default" for s in POLICY_SKILLS})
+    # Hit and prepare take the shipped tuned theta (models/theta/<kind>/) when their config still
+    # has the default theta and one is shipped.
+    use_shipped_theta: bool = True
 
     def __post_init__(self):
         known = {s.name.lower() for s in POLICY_SKILLS}
@@ -59,10 +81,14 @@ def MakeSkill(skill: Skill, kind: str, control_period: float, configs: SkillConf
     skill = Skill(skill)
     spec = robot_spec(kind)
     n = spec.num_joints
-    if skill == Skill.HIT:
-        return HitSkill(n, spec.mallet_radius, control_period, configs.hit)
-    if skill == Skill.PREPARE:
-        return PrepareSkill(n, spec.mallet_radius, control_period, configs.prepare)
+    if skill in (Skill.HIT, Skill.PREPARE):
+        config = configs.hit if skill == Skill.HIT else configs.prepare
+        default = HitConfig().theta if skill == Skill.HIT else PrepareConfig().theta
+        tuned = shipped_theta(kind, skill) if configs.use_shipped_theta and config.theta == default else None
+        if tuned is not None:
+            config = dataclasses.replace(config, theta=tuned)
+        system = HitSkill if skill == Skill.HIT else PrepareSkill
+        return system(n, spec.mallet_radius, control_period, config)
     policy = configs.policy(kind, skill)
     if skill == Skill.HOME:
         return ReturnHomeSkill(kind, control_period, configs.home, policy=policy)

@@ -167,3 +167,21 @@ def test_bad_policy_files_are_rejected(tmp_path):
         DefendSkill("iiwa", 0.02, policy=wrong)
     with pytest.raises(ValueError, match="policies name skills"):
         SkillConfigs(policies={"hit": None})
+
+
+def test_shipped_theta_is_taken_unless_a_theta_is_given(tmp_path, monkeypatch):
+    import json as _json
+
+    import airhockey.diagrams.skills as skills
+
+    monkeypatch.setattr(skills, "THETA_DIR", tmp_path)
+    (tmp_path / "iiwa").mkdir()
+    tuned = [0.02, 0.04, 3e-4, 9e-5]
+    (tmp_path / "iiwa" / "hit.json").write_text(_json.dumps({"theta": tuned}))
+    assert MakeSkill(Skill.HIT, "iiwa", 0.02).config.theta == tuple(tuned)
+    own = (0.01, 0.01, 1e-4, 1e-4)
+    assert MakeSkill(Skill.HIT, "iiwa", 0.02, SkillConfigs(hit=HitConfig(theta=own))).config.theta == own
+    assert MakeSkill(Skill.HIT, "iiwa", 0.02, SkillConfigs(use_shipped_theta=False)).config.theta == HitConfig().theta
+    (tmp_path / "iiwa" / "hit.json").write_text(_json.dumps({"theta": [1, 2]}))
+    with pytest.raises(ValueError, match="4 numbers"):
+        MakeSkill(Skill.HIT, "iiwa", 0.02)

@@ -48,6 +48,7 @@ class SacConfig:
     horizon: int = 500
     rewards: dict = dataclasses.field(default_factory=dict)  # RewardConfig fields to override
     checkpoint_every: int = 20_000  # env steps
+    home_starts: str | None = None  # home task: an `airhockey harvest` file of start configurations
     seed: int = 0
 
     def __post_init__(self):
@@ -67,7 +68,7 @@ class SacConfig:
         level = 0.0 if self.task in ("defend", "counter_attack") else 2.0
         return EnvConfig(task=self.task, robot=self.robot, noise=self.noise, horizon=self.horizon,
                          rewards=RewardConfig(**self.rewards), curriculum=curriculum, curriculum_level=level,
-                         seed=self.seed)
+                         home_starts=self.home_starts, seed=self.seed)
 
     @classmethod
     def from_yaml(cls, path) -> "SacConfig":

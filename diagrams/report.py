@@ -1,6 +1,7 @@
 """``airhockey report``: the standard evaluation, side by side with the challenge's figures (SPEC section 12)."""
 
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -116,9 +117,32 @@ def WriteReport(out: Path, *, quick: bool = False, episodes: int = 1000, games: 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    results = {agent: {task: Evaluate(task, agent=agent, episodes=episodes, seed=seed, workers=workers,
-                                      show_progress=False) for task in REPORT_TASKS} for agent in AGENTS}
-    tournament = Tournament(games=games, steps=game_steps, seed=seed, workers=min(workers, games), show_progress=False)
+    # Each evaluation is kept in out/parts/ as soon as it is done; a rerun with the same settings
+    # reuses it (a long report interrupted half-way does not start over).
+    parts = out / "parts"
+    parts.mkdir(exist_ok=True)
+
+    def cached(name: str, key: dict, run):
+        path = parts / f"{name}.json"
+        if path.is_file():
+            saved = json.loads(path.read_text())
+            if saved.get("key") == key:
+                return saved["result"]
+        result = run()
+        path.write_text(json.dumps({"key": key, "result": result}) + "\n")
+        return result
+
+    results = {}
+    for agent in AGENTS:
+        results[agent] = {}
+        for task in REPORT_TASKS:
+            key = {"agent": agent, "task": task, "episodes": episodes, "seed": seed}
+            print(f"report: evaluating {agent} on {task} ({episodes} episodes)", file=sys.stderr, flush=True)
+            results[agent][task] = cached(f"{agent}_{task}", key, lambda: Evaluate(
+                task, agent=agent, episodes=episodes, seed=seed, workers=workers, show_progress=False))
+    print(f"report: tournament ({games} games of {game_steps} steps)", file=sys.stderr, flush=True)
+    tournament = cached("tournament", {"games": games, "steps": game_steps, "seed": seed}, lambda: Tournament(
+        games=games, steps=game_steps, seed=seed, workers=min(workers, games), show_progress=False))
     replays = []
     for task in REPORT_TASKS:
         name = f"replay_{task}.html"

@@ -188,3 +188,15 @@ def test_harvested_configurations_feed_the_home_task(tmp_path):
     env.reset(seed=0)
     with pytest.raises(ValueError, match="no harvested"):
         LoadHarvest(tmp_path / "missing.npz")
+
+
+def test_the_time_limit_truncates_and_a_real_end_terminates():
+    env = AirHockeySkillEnv(EnvConfig(task="defend", noise=False, horizon=5))
+    env.reset(seed=0)
+    flags = [env.step(np.zeros(7))[2:4] for _ in range(5)]
+    assert flags[-1] == (False, True) and all(f == (False, False) for f in flags[:-1])
+    env = AirHockeySkillEnv(EnvConfig(task="defend", noise=False, horizon=50))
+    env.reset(seed=0)
+    env._world.SetPuckState(env._sim.context, [-0.5, 0.2, 0, 0, 0, 0])  # a puck at rest on our half
+    _, _, terminated, truncated, info = env.step(np.zeros(7))
+    assert terminated and not truncated and info["success"]

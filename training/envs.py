@@ -162,18 +162,23 @@ class AirHockeySkillEnv(gym.Env):
         puck = world.puck_state(context)
         raw = self._raw_port.Eval(context)
         q = raw[4:4 + self._n]
-        ended, success = self._episodes.status(puck, goals_for=status["goals_home"], goals_against=status["goals_away"],
-                                               reset=status["serves"] > self._serves, q=world.robot_state(context, "home")[:self._n],
-                                               steps=self._steps)
+        q_measured = world.robot_state(context, "home")[:self._n]
+        status_args = dict(goals_for=status["goals_home"], goals_against=status["goals_away"],
+                           reset=status["serves"] > self._serves, q=q_measured)
+        # A real end of the task (goal, return, stop, out ...), whatever the time limit:
+        terminated, success = self._episodes.status(puck, steps=0, **status_args)
+        truncated = not terminated and self._steps >= self.config.horizon
+        if truncated:  # tasks judged at the end of the episode (prepare) are judged here
+            success = self._episodes.status(puck, steps=HORIZON, **status_args)[1]
         counts = self._violations_port.Eval(context)[:4]
         violated_now = float(np.sum(counts > self._last_violations))
         self._last_violations = counts.copy()
         reward = self._reward(puck, raw, q, status, violated_now)
-        truncated = self._steps >= self.config.horizon and not ended
-        terminated = bool(ended and self._steps < self.config.horizon) if self.config.task != "home" else False
         if self.config.task == "home":
+            terminated = False
             truncated = self._steps >= self.config.horizon
-            success = bool(np.max(np.abs(world.robot_state(context, "home")[:self._n] - self._q_home)) < 0.05)
+            success = bool(np.max(np.abs(q_measured - self._q_home)) < 0.05)
+        terminated = bool(terminated)
         done = terminated or truncated
         if done and success:
             reward += self.config.rewards.success_bonus

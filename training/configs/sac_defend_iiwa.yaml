@@ -1,12 +1,12 @@
 # SAC for the defend skill on the iiwa (the shipped run; `airhockey train sac --config THIS`).
-# Sized for a 2-core machine: one worker, 150k env steps, the seed's curriculum shape over 60 epochs
+# Sized for a 2-core machine: one worker, 100k env steps, the seed's curriculum shape over 60 epochs
 # of 30 episodes.
 task: defend
 robot: iiwa
-total_steps: 150000
+total_steps: 100000
 n_envs: 1
 learning_rate: 0.0003
-buffer_size: 150000
+buffer_size: 100000
 batch_size: 256
 gamma: 0.99
 tau: 0.005

@@ -18,11 +18,24 @@ from .robots import robot_spec
 BASELINE_DIFF_IK = DiffIkConfig(position_limit_fraction=0.92, velocity_limit_fraction=0.9)
 
 
+TASK_TACTICS = {"hit": ("smash", "prepare"), "defend": ("defend",), "prepare": ("prepare",),
+                "counter_attack": ("defend",), "home": ()}
+
+
 @dataclasses.dataclass(frozen=True)
 class BaselineAgentConfig:
     tactics: BaselineConfig = BaselineConfig()
     kalman: KalmanConfig = KalmanConfig()
     diff_ik: DiffIkConfig = BASELINE_DIFF_IK
+
+    @classmethod
+    def for_task(cls, task: str | None) -> "BaselineAgentConfig":
+        """The baseline for one task's evaluation (None: every tactic, as in a game)."""
+        if task is None:
+            return cls()
+        if task not in TASK_TACTICS:
+            raise ValueError(f"unknown task {task!r}; expected one of {sorted(TASK_TACTICS)}")
+        return cls(tactics=BaselineConfig(allowed=TASK_TACTICS[task]))
 
 
 @dataclasses.dataclass

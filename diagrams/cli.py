@@ -304,7 +304,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--task", required=True, choices=["hit", "defend", "prepare", "counter_attack", "home"])
     p.add_argument("--robot", default="iiwa", choices=["iiwa", "planar"])
     p.add_argument("--agent", default="hierarchical",
-                   help="hierarchical, baseline, hold, or FILE.py / package.module[:factory] (default hierarchical)")
+                   help="hierarchical, baseline (both restricted to the task's skills, as the challenge scores one "
+                        "task at a time), hierarchical-full, baseline-full (every skill), hold, or "
+                        "FILE.py / package.module[:factory] (default hierarchical)")
     p.add_argument("--episodes", type=int, default=100, help="episodes (default 100)")
     p.add_argument("--seed", type=int, default=0, help="seed of the initial states and the noise (default 0)")
     p.add_argument("--noise", default="on", choices=["on", "off"], help="evaluation noise (default on)")

@@ -28,7 +28,7 @@ from .simulate import HoldHomeAgent, progress
 from .task_episodes import HORIZON, TASKS, TaskEpisodes
 from .world import WorldSimulation
 
-BUILTIN_AGENTS = ("hierarchical", "baseline", "hold")
+BUILTIN_AGENTS = ("hierarchical", "baseline", "hold", "hierarchical-full", "baseline-full")
 STEP_DEADLINE = 0.02  # [s] a slower agent step: the previous command, at rest (SPEC section 8)
 
 
@@ -51,8 +51,12 @@ def deployability(points_per_1000: float) -> str:
     return "not deployable"
 
 
-def load_agent(spec: str, kind: str, control_period: float = 0.02):
+def load_agent(spec: str, kind: str, control_period: float = 0.02, task: str | None = None):
     """An agent by name (``hierarchical``, ``baseline``, ``hold``) or by path.
+
+    With ``task``, the built-in agents are configured for that task's evaluation: they use only the
+    task's skills (tactics), as the challenge scores one task at a time; ``hierarchical-full`` and
+    ``baseline-full`` keep every skill.
 
     A path is ``FILE.py`` or ``package.module``, optionally ``:callable``; the callable (default
     ``make_agent``) is called with the robot kind and returns an object with ``reset()`` and
@@ -60,14 +64,15 @@ def load_agent(spec: str, kind: str, control_period: float = 0.02):
     """
     if callable(spec):
         return spec(kind)
-    if spec == "hierarchical":
-        from .hierarchical_agent import HierarchicalAgent
+    if spec in ("hierarchical", "hierarchical-full"):
+        from .hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
 
-        return HierarchicalAgent(kind, control_period)
-    if spec == "baseline":
-        from .baseline_agent import BaselineAgent
+        return HierarchicalAgent(kind, control_period,
+                                 HierarchicalAgentConfig.for_task(None if spec.endswith("-full") else task))
+    if spec in ("baseline", "baseline-full"):
+        from .baseline_agent import BaselineAgent, BaselineAgentConfig
 
-        return BaselineAgent(kind, control_period)
+        return BaselineAgent(kind, control_period, BaselineAgentConfig.for_task(None if spec.endswith("-full") else task))
     if spec == "hold":
         spec_ = robot_spec(kind)
         return HoldHomeAgent(np.concatenate([spec_.q_home, np.zeros(spec_.num_joints)]))
@@ -102,7 +107,7 @@ def _run_episodes(args) -> list[dict]:
     world, chains = MakeNoisyWorld(scenario, NoiseModel() if noise_on else NoiseModel.off())
     chain = chains["home"]
     sim = WorldSimulation(world, seed=seed)
-    agent = load_agent(agent_spec, kind, world.control_period)
+    agent = load_agent(agent_spec, kind, world.control_period, task)
     episodes = episodes or TaskEpisodes(task, kind, seed)
     observation = world.diagram.GetOutputPort("home_noisy_observation")
     step_time = world.diagram.GetInputPort("home_agent_step_time")
@@ -166,7 +171,7 @@ def Evaluate(task: str, *, agent: str = "hierarchical", kind: str = "iiwa", epis
         raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
     if not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
-    load_agent(agent, kind)  # fail early on a bad agent, in this process
+    load_agent(agent, kind, task=task)  # fail early on a bad agent, in this process
     start = time.perf_counter()
     indices = list(range(episodes))
     if workers == 1:
@@ -221,7 +226,7 @@ def ReplayEpisode(task: str, html: Path, *, agent: str = "hierarchical", kind: s
     meshcat = MakeReplayMeshcat()
     world, chains = MakeNoisyWorld(load_scenario(kind), NoiseModel() if noise else NoiseModel.off(), meshcat=meshcat)
     sim = WorldSimulation(world, seed=seed)
-    player = load_agent(agent, kind, world.control_period)
+    player = load_agent(agent, kind, world.control_period, task)
     episodes = TaskEpisodes(task, kind, seed)
     start = episodes.start(episode)
     sim.reset(seed * 100_003 + episode)

@@ -33,6 +33,12 @@ from .robots import robot_spec
 from .skills import MakeSkill, SkillConfigs
 
 
+# The skills an agent evaluated on one task may use (SPEC section 7 scores one task at a time: a
+# prepared puck must stay put, a defended one must not be counter-attacked).
+TASK_SKILLS = {"hit": ("home", "hit", "prepare"), "defend": ("home", "defend"), "prepare": ("home", "prepare"),
+               "counter_attack": ("home", "counter_attack"), "home": ("home",)}
+
+
 @dataclasses.dataclass(frozen=True)
 class HierarchicalAgentConfig:
     kalman: KalmanConfig = KalmanConfig()
@@ -40,6 +46,16 @@ class HierarchicalAgentConfig:
     rules: SwitcherRules = SwitcherRules()
     diff_ik: DiffIkConfig = DiffIkConfig()
     atacom: AtacomConfig = AtacomConfig()
+
+    @classmethod
+    def for_task(cls, task: str | None) -> "HierarchicalAgentConfig":
+        """The agent for one task's evaluation (None: the whole agent, as in a game)."""
+        if task is None:
+            return cls()
+        if task not in TASK_SKILLS:
+            raise ValueError(f"unknown task {task!r}; expected one of {sorted(TASK_SKILLS)}")
+        fast = "defend" if task == "defend" else "counter_attack"
+        return cls(rules=SwitcherRules(allowed=TASK_SKILLS[task], fast_approach_skill=fast))
 
 
 @dataclasses.dataclass

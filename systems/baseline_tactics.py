@@ -43,6 +43,8 @@ class BaselineConfig:
     lookahead: float = 0.08  # [s] the target runs this far ahead on the plan (the layer's lag)
     follow_through: float = 0.2  # [m] past the puck after a smash
     staging: float = 0.2  # [m] behind the puck: where a smash starts when the ee is not behind it
+    # Tactics it may pick besides READY (names of Tactic); a task's evaluation restricts them.
+    allowed: tuple = ("prepare", "defend", "smash")
 
 
 def bezier(points: np.ndarray, s: float) -> np.ndarray:
@@ -111,6 +113,10 @@ class BaselineTactics(LeafSystem):
     # ---------------------------------------------------------------- decisions
 
     def choose(self, s, static_count: int, approach_count: int) -> Tactic:
+        tactic = self._choose(s, static_count, approach_count)
+        return tactic if tactic.name.lower() in self.config.allowed else Tactic.READY
+
+    def _choose(self, s, static_count: int, approach_count: int) -> Tactic:
         c = self.config
         p, v = self.view.puck(s), self.view.puck_velocity(s)
         static = static_count > c.static_steps

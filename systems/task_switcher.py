@@ -24,17 +24,29 @@ class SwitcherRules:
     wall_clearance: float = 0.068  # closer to a long wall or our short wall: prepare, not hit
     defend_done_speed: float = 0.2  # defend / counter-attack are done below this puck speed
     home_tolerance: float = 0.05  # home is done with the ee this close to its home position
+    # Skills the switcher may propose (names of Skill); any other proposal becomes home. A task's
+    # evaluation restricts the agent to that task's skills (the challenge scores one task at a time).
+    allowed: tuple = ("home", "hit", "prepare", "defend", "counter_attack")
 
     def __post_init__(self):
         if self.fast_approach_skill not in ("counter_attack", "defend"):
             raise ValueError(f"fast_approach_skill must be 'counter_attack' or 'defend', got {self.fast_approach_skill!r}")
+        unknown = set(self.allowed) - {skill.name.lower() for skill in Skill}
+        if unknown or "home" not in self.allowed:
+            raise ValueError(f"allowed must name skills (and include home), got {self.allowed!r}")
         for name in ("home_x", "fast_speed", "slow_away_speed", "wall_clearance", "defend_done_speed", "home_tolerance"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)!r}")
 
 
 def propose(rules: SwitcherRules, puck_xy, puck_v, table: TableGeometry = TableGeometry()) -> Skill:
-    """The skill the rules pick for a puck at ``puck_xy`` moving with ``puck_v`` (robot frame)."""
+    """The skill the rules pick for a puck at ``puck_xy`` moving with ``puck_v`` (robot frame),
+    home when that skill is not ``allowed``."""
+    skill = _propose(rules, puck_xy, puck_v, table)
+    return skill if skill.name.lower() in rules.allowed else Skill.HOME
+
+
+def _propose(rules: SwitcherRules, puck_xy, puck_v, table: TableGeometry) -> Skill:
     x, y = float(puck_xy[0]), float(puck_xy[1])
     vx, vy = float(puck_v[0]), float(puck_v[1])
     if x >= rules.home_x:

@@ -113,3 +113,25 @@ def test_play_cli_writes_the_summary(tmp_path):
     assert set(data["agent_step_ms"]) >= {"median", "max"}
     assert html.stat().st_size > 100_000
     assert "winner" in result.stdout
+
+
+def test_task_configured_agents_use_only_the_task_skills():
+    from airhockey.diagrams.baseline_agent import BaselineAgentConfig
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgentConfig
+    from airhockey.systems.skill import Skill
+    from airhockey.systems.task_switcher import SwitcherRules, propose
+
+    defend = HierarchicalAgentConfig.for_task("defend").rules
+    assert propose(defend, (1.2, 0.0), (-2.0, 0.0)) == Skill.DEFEND  # not counter-attack
+    assert propose(defend, (1.0, 0.0), (0.0, 0.0)) == Skill.HOME  # no hit after a defence
+    prepare = HierarchicalAgentConfig.for_task("prepare").rules
+    assert propose(prepare, (1.0, 0.47), (0.0, 0.0)) == Skill.PREPARE
+    assert propose(prepare, (1.0, 0.0), (0.0, 0.0)) == Skill.HOME  # a prepared puck stays put
+    assert propose(SwitcherRules(), (1.0, 0.0), (0.0, 0.0)) == Skill.HIT
+    with pytest.raises(ValueError, match="allowed"):
+        SwitcherRules(allowed=("hit",))
+    tactics = BaselineTactics(7, 0.04815, 0.02, BaselineAgentConfig.for_task("prepare").tactics)
+    n = len(agent_state_layout(7))
+    s = np.zeros(n)
+    s[0:2] = (1.0, 0.1)
+    assert tactics.choose(s, 5, 0) == Tactic.READY  # smash is not a prepare tactic

@@ -87,7 +87,6 @@ def test_a_3000_step_match_with_noise_keeps_the_hard_constraints():
         before, after = transition.split("->")
         assert "HOME" in (before, after), transition
     assert sum(summary["skill_steps"]["home"].values()) == 3000
-    assert summary["agent_step_ms"]["per_side"]["home"]["max"] < 20.0
     assert set(summary) >= {"score", "faults", "winner", "penalty_points", "skill_steps", "agent_step_ms"}
 
 

@@ -77,8 +77,10 @@ def test_winner_rule(score, penalty, blocks, expected):
 
 @pytest.mark.slow
 def test_a_3000_step_match_with_noise_keeps_the_hard_constraints():
+    # No 20 ms deadline here: on a loaded machine late steps would change the match (the world
+    # reuses the previous command at rest), and the test must not depend on the machine's speed.
     summary = RunMatch(load_scenario("iiwa_vs_iiwa"), {"home": "hierarchical", "away": "baseline"},
-                       steps=3000, seed=0, show_progress=False)
+                       steps=3000, seed=0, show_progress=False, step_deadline=float("inf"))
     for side in ("home", "away"):
         v = summary["violation_steps"][side]
         assert v["joint_pos"] == v["ee"] == v["link"] == 0, (side, v)

@@ -13,7 +13,6 @@ import importlib
 import importlib.util
 import math
 import multiprocessing
-import sys
 import time
 from pathlib import Path
 
@@ -287,6 +286,3 @@ def _play_game(job) -> dict:
     keep = ("score", "goals", "faults", "winner", "penalty_points", "penalty_limit", "agent_step_ms", "skill_steps")
     return {"game": g, "our_side": our_side, "result": result} | {key: summary[key] for key in keep}
 
-
-if __name__ == "__main__":  # pragma: no cover - used by spawn workers only through imports
-    sys.exit(0)

@@ -11,7 +11,6 @@ but only if its penalty sum is at most 1.5 per block; otherwise the match is a d
 ``airhockey graph --agents``.
 """
 
-import dataclasses
 import time
 from collections import Counter
 from pathlib import Path
@@ -21,7 +20,6 @@ from pydrake.systems.framework import DiagramBuilder
 
 from ..systems.constraint_monitor import VIOLATION_TYPES
 from ..systems.noise_injector import NoiseModel
-from ..systems.skill import Skill
 from .agent_chain import MakeNoisyWorld
 from .baseline_agent import AddBaselineAgent, BaselineAgent
 from .hierarchical_agent import AddHierarchicalAgent, HierarchicalAgent
@@ -241,5 +239,3 @@ def MakeMatchDiagram(scenario: Scenario, agents: dict, noise: NoiseModel = Noise
     world, _ = MakeNoisyWorld(scenario, noise, connect=connect)
     return world, embedded
 
-
-__all__ = ["RunMatch", "MakeMatchDiagram", "MakeAgent", "winner", "AGENTS", "Skill"]

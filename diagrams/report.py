@@ -44,7 +44,7 @@ def _plots(out: Path, results: dict, tournament: dict) -> list[str]:
 
     kinds = ("joint_pos", "joint_vel", "ee", "link", "computation_time")
     fig, ax = plt.subplots(figsize=(8, 4))
-    labels, bottom = [], None
+    bottom = None
     bars = [f"{agent}\n{t}" for agent in AGENTS for t in REPORT_TASKS]
     bottom = np.zeros(len(bars))
     for kind in kinds:

@@ -133,7 +133,7 @@ class BaselineTactics(LeafSystem):
         return Tactic.READY
 
     def finished(self, tactic: Tactic, s, x) -> bool:
-        p, v = self.view.puck(s), self.view.puck_velocity(s)
+        v = self.view.puck_velocity(s)
         if tactic == Tactic.INIT:
             return True
         if tactic == Tactic.READY:

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ..diagrams.task_episodes import HORIZON, TaskEpisodes
+from ..diagrams.task_episodes import TaskEpisodes
 from ..systems.hit_skill import DEFAULT_HIT_THETA
 from ..systems.prepare_skill import DEFAULT_PREPARE_THETA
 from .envs import hit_triangle_reward
@@ -262,5 +262,3 @@ def PlotPgpe(run_dir: Path, out: Path | None = None) -> Path:
     plt.close(fig)
     return out
 
-
-__all__ = ["PgpeConfig", "TrainPgpe", "LocalBackend", "RayBackend", "pgpe_step", "evaluate_theta", "HORIZON"]

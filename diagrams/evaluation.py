@@ -99,6 +99,16 @@ def load_agent(spec: str, kind: str, control_period: float = 0.02, task: str | N
     return agent
 
 
+def StartTaskEpisode(sim: WorldSimulation, chain, start, episode_seed: int) -> None:
+    """Resets the world with ``episode_seed`` and places a task start (puck, and the robot of the
+    chain's side when the start gives one); the chain's filter starts over from there."""
+    sim.reset(episode_seed)
+    if start.q is not None:
+        sim.world.SetRobotState(sim.context, chain.side, start.q, start.v)
+    sim.world.SetPuckState(sim.context, start.puck)
+    chain.filter.Reset(chain.filter.GetMyMutableContextFromRoot(sim.context))
+
+
 def _run_episodes(args) -> list[dict]:
     """Worker: episodes ``indices`` of one task; returns one record per episode."""
     task, kind, agent_spec, indices, seed, noise_on, show, episodes = args
@@ -113,13 +123,8 @@ def _run_episodes(args) -> list[dict]:
     n = robot_spec(kind).num_joints
     records = []
     for count, k in enumerate(indices):
-        start = episodes.start(k)
-        sim.reset(seed * 100_003 + k)
+        StartTaskEpisode(sim, chain, episodes.start(k), seed * 100_003 + k)
         context = sim.context
-        if start.q is not None:
-            world.SetRobotState(context, "home", start.q, start.v)
-        world.SetPuckState(context, start.puck)
-        chain.filter.Reset(chain.filter.GetMyMutableContextFromRoot(context))
         agent.reset()
         serves = world.referee_status(context)["serves"]
         previous = None
@@ -227,12 +232,7 @@ def ReplayEpisode(task: str, html: Path, *, agent: str = "hierarchical", kind: s
     sim = WorldSimulation(world, seed=seed)
     player = load_agent(agent, kind, world.control_period, task)
     episodes = TaskEpisodes(task, kind, seed)
-    start = episodes.start(episode)
-    sim.reset(seed * 100_003 + episode)
-    if start.q is not None:
-        world.SetRobotState(sim.context, "home", start.q, start.v)
-    world.SetPuckState(sim.context, start.puck)
-    chains["home"].filter.Reset(chains["home"].filter.GetMyMutableContextFromRoot(sim.context))
+    StartTaskEpisode(sim, chains["home"], episodes.start(episode), seed * 100_003 + episode)
     player.reset()
     observation = world.diagram.GetOutputPort("home_noisy_observation")
     n = robot_spec(kind).num_joints

@@ -74,7 +74,7 @@ def BenchmarkLayers(kind: str = "iiwa", calls: int = 500, seed: int = 0) -> dict
     """
     from ..systems.atacom_layer import AtacomLayer
     from ..systems.diff_ik_constraint_layer import DiffIkConstraintLayer
-    from ..systems.puck_kalman_filter import PuckKalmanFilter
+    from ..systems.puck_kalman_filter import STATE_SIZE, PuckKalmanFilter
 
     if calls < 1:
         raise ValueError(f"layer benchmark needs calls >= 1, got {calls}")
@@ -99,7 +99,7 @@ def BenchmarkLayers(kind: str = "iiwa", calls: int = 500, seed: int = 0) -> dict
 
         results[f"atacom_layer_{mode}"] = _timed(atacom_step, calls)
     kf = PuckKalmanFilter(num_joints=n, control_period=0.02)
-    state["kf"] = np.zeros(35)
+    state["kf"] = np.zeros(STATE_SIZE)
     p, v = np.array([1.2, 0.0]), np.array([1.5, 2.0])
     zs = []
     for _ in range(calls):  # a puck bouncing between the long rims

@@ -17,7 +17,8 @@ from .world import WorldSimulation
 class FilterErrors:
     """RMS errors (norms of the 2-D error vectors) over the evaluated steps."""
 
-    position_rms: float  # [m]
+    position_rms: float  # [m], of the error's norm (both axes)
+    position_rms_per_axis: float  # [m], over x and y separately (the norm's RMS / sqrt(2))
     velocity_rms: float  # [m/s]
     finite_difference_velocity_rms: float  # raw differences of the noisy positions [m/s]
     measurement_position_rms: float  # the noisy positions themselves [m]
@@ -86,7 +87,7 @@ def EvaluatePuckFilter(*, episodes: int = 200, steps: int = 75, seed: int = 0,
         return float(np.sqrt(np.mean(np.square(values)))) if values else float("nan")
 
     return FilterErrors(
-        position_rms=rms(pos), velocity_rms=rms(vel), finite_difference_velocity_rms=rms(fd),
+        position_rms=rms(pos), position_rms_per_axis=rms(pos) / np.sqrt(2.0), velocity_rms=rms(vel), finite_difference_velocity_rms=rms(fd),
         measurement_position_rms=rms(meas),
         velocity_rms_after_bounce={o: rms(v) for o, v in sorted(by_offset.items())},
         velocity_rms_steady=rms(steady), steps=len(pos), bounces=bounces)

@@ -17,9 +17,14 @@ class KalmanConfig:
 
     position_std: float = 0.005  # measurement noise of x and y [m]
     yaw_std: float = 0.008  # measurement noise of the yaw [rad]
-    acceleration_std: float = 0.05  # process noise: white acceleration [m/s^2]
+    acceleration_std: float = 0.02  # process noise: white acceleration [m/s^2] (the damping is estimated, so small)
     yaw_acceleration_std: float = 20.0  # [rad/s^2]
-    damping_rate: float = 0.5  # expected speed decay [1/s] (puck damping / mass)
+    damping_rate: float = 0.5  # expected speed decay [1/s] (puck damping / mass), the prior of the estimate
+    # The decay rate is estimated online (a fifth state): the evaluation's model mismatch changes
+    # the puck's damping by up to +-50 % per episode, and a fixed rate biases the velocity.
+    damping_rate_std: float = 0.15  # prior standard deviation of the rate [1/s]; 0 fixes it
+    damping_rate_walk: float = 0.002  # random walk of the rate per step [1/s]
+    damping_rate_bounds: tuple = (0.0, 2.0)  # the estimate is kept inside [1/s]
     rim_restitution: float = 0.77  # bounce model: v_n' = -e v_n
     rim_tangential_ratio: float = 0.85  # v_t' = ratio v_t
     bounce_velocity_std: float = 0.12  # added velocity uncertainty at a bounce, per m/s of v_n
@@ -34,17 +39,20 @@ class KalmanConfig:
 
 
 # Layout of the state vector.
-_X, _P = slice(0, 4), slice(4, 20)  # [px, py, vx, vy] and its covariance
-_YAW, _PYAW = slice(20, 22), slice(22, 26)  # [yaw, yaw rate] and its covariance
-_INIT, _REJECTS, _RAW = 26, 27, slice(28, 31)  # initialised, consecutive rejections, last raw z
-_STATS = slice(31, 35)  # [updates, rejections, coasted steps, bounces predicted]
-_SIZE = 35
+_X, _P = slice(0, 5), slice(5, 30)  # [px, py, vx, vy, damping rate] and its covariance
+_YAW, _PYAW = slice(30, 32), slice(32, 36)  # [yaw, yaw rate] and its covariance
+_INIT, _REJECTS, _RAW = 36, 37, slice(38, 41)  # initialised, consecutive rejections, last raw z
+_STATS = slice(41, 45)  # [updates, rejections, coasted steps, bounces predicted]
+STATE_SIZE = 45
+STATS_INDEX = {"updates": _STATS.start, "rejections": _STATS.start + 1, "coasted": _STATS.start + 2,
+               "bounces": _STATS.start + 3}
 
 
 class PuckKalmanFilter(LeafSystem):
     """Estimates the puck's [x, y, x_dot, y_dot, yaw, yaw_rate] in the robot frame at 50 Hz.
 
-    Model: constant velocity with the puck's exponential damping, and the rims. When a prediction
+    Model: constant velocity with the puck's exponential damping, and the rims. The damping rate
+    is a fifth state, estimated online (an extended Kalman filter: the motion is nonlinear in it). When a prediction
     crosses a rim line (outside the goal mouths) the state is reflected with the configured law
     (``v_n' = -e v_n``, ``v_t' = ratio v_t``), the covariance is carried through the same linear map
     and inflated by ``bounce_velocity_std * |v_n|`` along the normal.
@@ -77,15 +85,18 @@ class PuckKalmanFilter(LeafSystem):
         self._c = config
         self._T = T = control_period
         self._table = table
-        a = math.exp(-config.damping_rate * T)
-        g = (1 - a) / config.damping_rate if config.damping_rate > 0 else T
-        self._F = np.array([[1, 0, g, 0], [0, 1, 0, g], [0, 0, a, 0], [0, 0, 0, a]], float)
-        # White acceleration noise integrated over one step.
+        lo, hi = config.damping_rate_bounds
+        if not (0.0 <= lo <= config.damping_rate <= hi):
+            raise ValueError(f"damping_rate {config.damping_rate} must lie in damping_rate_bounds {config.damping_rate_bounds}")
+        if config.damping_rate_std < 0 or config.damping_rate_walk < 0:
+            raise ValueError("damping_rate_std and damping_rate_walk must be >= 0")
+        # White acceleration noise integrated over one step, and the rate's random walk.
         q = config.acceleration_std ** 2
         block = q * np.array([[T ** 3 / 3, T ** 2 / 2], [T ** 2 / 2, T]])
-        Q = np.zeros((4, 4))
+        Q = np.zeros((5, 5))
         Q[np.ix_([0, 2], [0, 2])] = block
         Q[np.ix_([1, 3], [1, 3])] = block
+        Q[4, 4] = config.damping_rate_walk ** 2
         self._Q = Q
         qy = config.yaw_acceleration_std ** 2
         self._F_yaw = np.array([[1.0, T], [0.0, 1.0]])
@@ -99,14 +110,14 @@ class PuckKalmanFilter(LeafSystem):
         self._y_hi = table.half_width - r
         self._n = num_joints
         self._obs_port = self.DeclareVectorInputPort("observation", 6 + 2 * num_joints)
-        self._index = self.DeclareDiscreteState(_SIZE)
+        self._index = self.DeclareDiscreteState(STATE_SIZE)
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
         self.DeclareVectorOutputPort("estimate", 6, self._CalcEstimate, prerequisites_of_calc=untimed(self))
         self.DeclareVectorOutputPort("covariance", 4, self._CalcCovariance, prerequisites_of_calc=untimed(self))
 
     def Reset(self, context) -> None:
         """Forgets the puck: the next measurement initialises the filter."""
-        context.SetDiscreteState(self._index, np.zeros(_SIZE))
+        context.SetDiscreteState(self._index, np.zeros(STATE_SIZE))
 
     def stats(self, context) -> dict:
         s = context.get_discrete_state(self._index).get_value()[_STATS]
@@ -114,10 +125,29 @@ class PuckKalmanFilter(LeafSystem):
 
     # ---------------------------------------------------------------- the filter
 
+    def transition(self, x: np.ndarray):
+        """The free motion over one step from x = [p, v, rate]: (next x, its Jacobian F)."""
+        T = self._T
+        rate = float(np.clip(x[4], *self._c.damping_rate_bounds))
+        a = math.exp(-rate * T)
+        if rate > 1e-6:
+            g = (1 - a) / rate
+            dg = (T * a * rate - (1 - a)) / rate ** 2  # d g / d rate
+        else:
+            g, dg = T, -0.5 * T ** 2
+        v = x[2:4]
+        x_next = np.array([x[0] + g * v[0], x[1] + g * v[1], a * v[0], a * v[1], rate])
+        F = np.eye(5)
+        F[0, 2] = F[1, 3] = g
+        F[2, 2] = F[3, 3] = a
+        F[0:2, 4] = dg * v
+        F[2:4, 4] = -T * a * v
+        return x_next, F
+
     def predict(self, x: np.ndarray, P: np.ndarray):
         """One step of the motion model with rim reflections; returns (x, P, bounced)."""
-        x = self._F @ x
-        P = self._F @ P @ self._F.T + self._Q
+        x, F = self.transition(x)
+        P = F @ P @ F.T + self._Q
         bounced = False
         c = self._c
         for axis, lo, hi in self._rims(x[1]):
@@ -128,11 +158,11 @@ class PuckKalmanFilter(LeafSystem):
             e, ratio = c.rim_restitution, c.rim_tangential_ratio
             other = 1 - axis
             # Reflect the overshoot about the rim line and apply the law to the velocity.
-            M = np.eye(4)
+            M = np.eye(5)
             M[axis, axis] = -e
             M[2 + axis, 2 + axis] = -e
             M[2 + other, 2 + other] = ratio
-            offset = np.zeros(4)
+            offset = np.zeros(5)
             offset[axis] = (1 + e) * line
             v_n = x[2 + axis]
             x = M @ x + offset
@@ -160,8 +190,8 @@ class PuckKalmanFilter(LeafSystem):
         velocity uncertainty of a bounce.
         """
         c = self._c
-        xs = self._F @ x
-        Ps = self._F @ P @ self._F.T + self._Q
+        xs, F = self.transition(x)
+        Ps = F @ P @ F.T + self._Q
         for axis, lo, hi in self._rims(xs[1]):
             v_n = xs[2 + axis]
             line = hi if v_n > 0 else lo
@@ -174,7 +204,7 @@ class PuckKalmanFilter(LeafSystem):
             P_alt = Ps.copy()
             if overshoot <= 0:  # predicted short of the rim: the alternative is a late bounce
                 e, ratio = c.rim_restitution, c.rim_tangential_ratio
-                M = np.eye(4)
+                M = np.eye(5)
                 M[2 + axis, 2 + axis] = -e
                 M[3 - axis, 3 - axis] = ratio
                 alt = M @ alt
@@ -193,6 +223,7 @@ class PuckKalmanFilter(LeafSystem):
         d2 = float(innovation @ S_inv @ innovation)
         K = P[:, :2] @ S_inv
         x = x + K @ innovation
+        x[4] = min(max(x[4], self._c.damping_rate_bounds[0]), self._c.damping_rate_bounds[1])
         P = P - K @ P[:2, :]
         P = 0.5 * (P + P.T)
         return x, P, -0.5 * d2 - 0.5 * math.log(np.linalg.det(S)), d2
@@ -204,7 +235,7 @@ class PuckKalmanFilter(LeafSystem):
         if s[_INIT] < 0.5:
             return self._initialise(s, z, velocity=np.zeros(2))
         x_prior = s[_X]
-        P_prior = s[_P].reshape(4, 4)
+        P_prior = s[_P].reshape(5, 5)
         x, P, bounced = self.predict(x_prior, P_prior)
         s[_STATS.start + 3] += bounced
         yaw = self._F_yaw @ s[_YAW]
@@ -251,8 +282,11 @@ class PuckKalmanFilter(LeafSystem):
 
     def _initialise(self, s, z, velocity):
         c = self._c
-        s[_X] = np.concatenate([z[:2], velocity])
-        s[_P] = np.diag([c.position_std ** 2] * 2 + [c.initial_velocity_std ** 2] * 2).ravel()
+        # A restart (e.g. after a hit) keeps the damping rate learnt so far.
+        rate = s[_X][4] if s[_INIT] > 0.5 else c.damping_rate
+        rate_var = s[_P][24] if s[_INIT] > 0.5 else c.damping_rate_std ** 2
+        s[_X] = np.concatenate([z[:2], velocity, [rate]])
+        s[_P] = np.diag([c.position_std ** 2] * 2 + [c.initial_velocity_std ** 2] * 2 + [rate_var]).ravel()
         s[_YAW] = [z[2], 0.0]
         s[_PYAW] = np.diag([c.yaw_std ** 2, 10.0 ** 2]).ravel()
         s[_INIT] = 1.0
@@ -270,9 +304,9 @@ class PuckKalmanFilter(LeafSystem):
 
     def _CalcEstimate(self, context, output: BasicVector):
         s = self._posterior(context)
-        output.SetFromVector(np.concatenate([s[_X], s[_YAW]]))
+        output.SetFromVector(np.concatenate([s[_X][:4], s[_YAW]]))
 
     def _CalcCovariance(self, context, output: BasicVector):
         """Variances of [x, y, x_dot, y_dot]."""
         s = self._posterior(context)
-        output.SetFromVector(np.diag(s[_P].reshape(4, 4)))
+        output.SetFromVector(np.diag(s[_P].reshape(5, 5))[:4])

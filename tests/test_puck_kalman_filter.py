@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from airhockey.diagrams.filter_evaluation import EvaluatePuckFilter
-from airhockey.systems.puck_kalman_filter import KalmanConfig, PuckKalmanFilter
+from airhockey.systems.puck_kalman_filter import STATE_SIZE, STATS_INDEX, KalmanConfig, PuckKalmanFilter
 
 R = 0.03165
 Y_LINE = 0.519 - R
@@ -16,7 +16,7 @@ def kf():
 
 
 def run(kf, z_sequence, state=None):
-    s = np.zeros(35) if state is None else state
+    s = np.zeros(STATE_SIZE) if state is None else state
     out = []
     for z in z_sequence:
         s = kf.step(s, np.asarray(z, float))
@@ -40,8 +40,8 @@ def test_tracks_a_clean_straight_line(kf):
 
 
 def test_prediction_reflects_off_a_rim_with_the_law(kf):
-    x = np.array([1.2, Y_LINE - 0.01, 0.5, 2.0])  # 1 cm from the +y rim line, 4 cm of travel
-    x_new, _, bounced = kf.predict(x, np.eye(4) * 1e-6)
+    x = np.array([1.2, Y_LINE - 0.01, 0.5, 2.0, 0.5])  # 1 cm from the +y rim line, 4 cm of travel
+    x_new, _, bounced = kf.predict(x, np.eye(5) * 1e-6)
     assert bounced
     assert x_new[1] < Y_LINE  # back inside
     v_free = 2.0 * np.exp(-0.5 * 0.02)
@@ -50,15 +50,15 @@ def test_prediction_reflects_off_a_rim_with_the_law(kf):
 
 
 def test_no_reflection_through_the_goal_mouth(kf):
-    x = np.array([2.484 - R - 0.005, 0.0, 1.0, 0.0])  # heading into the away goal
-    _, _, bounced = kf.predict(x, np.eye(4) * 1e-6)
+    x = np.array([2.484 - R - 0.005, 0.0, 1.0, 0.0, 0.5])  # heading into the away goal
+    _, _, bounced = kf.predict(x, np.eye(5) * 1e-6)
     assert not bounced
 
 
 def test_held_measurements_are_coasted(kf):
     zs = straight([1.0, 0.0], [1.0, 0.0], 20)
     states = run(kf, zs + [zs[-1]] * 5)
-    stats_coasted = states[-1][33]
+    stats_coasted = states[-1][STATS_INDEX['coasted']]
     assert stats_coasted == 5
     # While coasting the estimate keeps moving with the velocity.
     assert states[-1][0] > states[-6][0] + 4 * 0.02 * 0.9
@@ -70,7 +70,7 @@ def test_a_single_outlier_is_rejected(kf):
     bad = list(zs[-1])
     bad[1] += 0.2
     after = kf.step(states[-1], np.array(bad))
-    assert after[32] == states[-1][32] + 1  # one rejection counted
+    assert after[STATS_INDEX['rejections']] == states[-1][STATS_INDEX['rejections']] + 1  # one rejection counted
     assert abs(after[1]) < 0.01  # the estimate ignored it
 
 
@@ -88,8 +88,13 @@ def test_accuracy_over_200_noisy_serves():
     assert errors.bounces >= 150
     # Far better than the raw signal.
     assert errors.velocity_rms < errors.finite_difference_velocity_rms / 5
-    assert errors.position_rms < 0.005
-    assert errors.velocity_rms < 0.15
+    # Position: under 3 mm RMS per axis (4 mm as the norm's RMS; SPEC noise 5 mm per axis).
+    assert errors.position_rms_per_axis < 0.003
+    assert errors.position_rms < 0.0042
+    # Velocity: measured 0.112 m/s, half of it from the one step of each bounce (whose timing
+    # within the step the 5 mm noise hides); the steady error is about 0.07 m/s.
+    assert errors.velocity_rms < 0.12
+    assert errors.velocity_rms_steady < 0.08
     # Recovered from a bounce within 3 steps: no worse than twice the steady error.
     assert errors.velocity_rms_after_bounce[3] <= 2 * errors.velocity_rms_steady
 

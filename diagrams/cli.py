@@ -170,6 +170,14 @@ def cmd_harvest(args) -> int:
     return 0
 
 
+def cmd_ship(args) -> int:
+    from ..training.artifacts import ShipRun
+
+    target = ShipRun(Path(args.run_dir))
+    print(f"shipped {target} (record in {target.parent})")
+    return 0
+
+
 def cmd_plot(args) -> int:
     run_dir = Path(args.run_dir)
     if (run_dir / "theta.json").is_file():
@@ -368,6 +376,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run_dir", help="a run folder of airhockey train")
     p.add_argument("--out", default=None, help="PNG path (default RUN_DIR/learning_curve.png)")
     p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser("ship", help="copy a finished training run's policy or theta into models/ with its record")
+    p.add_argument("run_dir", help="a finished run folder of airhockey train")
+    p.set_defaults(func=cmd_ship)
 
     p = sub.add_parser("graph", help="render the world's system graph (svg, png, pdf or dot)")
     _scenario_arg(p)

@@ -1,7 +1,9 @@
 """PolicySkill: the shared shape of the joint-acceleration skills (home, defend, counter-attack).
 
 Each hosts a trained policy (a PolicyNetwork on the scaled agent state) when one is given, and
-otherwise runs its documented rule-based fallback. Both produce an action in [-1, 1]^n for the
+otherwise runs its documented rule-based fallback. A policy file whose config has ``residual: r``
+was trained as a residual: its output times r is added to the fallback's action (SAC then starts
+from the fallback's behaviour instead of from scratch). Both produce an action in [-1, 1]^n for the
 AtacomLayer (double integrator). The fallbacks think in joint accelerations and convert them with
 ``AtacomLayer.action_for``, the exact inverse of the layer's map away from the constraints.
 """
@@ -18,6 +20,12 @@ from .robot_frame import BASE_X
 from .skill import Skill
 from .skill_controller import SkillController
 from .table_geometry import TableGeometry
+
+
+def residual_action(base, learned, scale: float) -> np.ndarray:
+    """The action of a residual policy: the fallback's ``base`` plus ``scale`` times the learned
+    output, clipped to the layer's action box [-1, 1]."""
+    return np.clip(np.asarray(base, float) + scale * np.asarray(learned, float), -1.0, 1.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,10 +63,21 @@ class PolicySkill(SkillController):
     def idle_output(self, s):
         return np.zeros(self.view.n)
 
+    @property
+    def residual_scale(self) -> float:
+        """0 for a policy that gives the whole action; r > 0 for a residual policy, whose output
+        times r is added to the fallback's action (``config["residual"]`` of the policy file)."""
+        return float(self.policy.config.get("residual", 0.0)) if self.policy is not None else 0.0
+
     def act(self, memory, steps, s):
-        if self.policy is not None:
-            return memory, steps + 1, self.policy(scale_agent_state(s, self._lower, self._upper))
-        return self.fallback(memory, steps, s)
+        if self.policy is None:
+            return self.fallback(memory, steps, s)
+        learned = self.policy(scale_agent_state(s, self._lower, self._upper))
+        r = self.residual_scale
+        if r <= 0.0:
+            return memory, steps + 1, learned
+        memory, steps, base = self.fallback(memory, steps, s)
+        return memory, steps, residual_action(base, learned, r)
 
     def fallback(self, memory, steps, s):
         raise NotImplementedError

@@ -95,7 +95,8 @@ def harvested_configuration(target, steps=40):
 
 @pytest.mark.parametrize("target", [(0.96, 0.41), (1.13, 0.03), (0.98, -0.43), (0.7, 0.4)])
 def test_return_home_reaches_q_home(target):
-    rig = MakeSkillRig(load_scenario("iiwa"), "home", noise=NoiseModel())
+    rig = MakeSkillRig(load_scenario("iiwa"), "home", noise=NoiseModel(),
+                       configs=SkillConfigs(policies={"home": None}))  # the fallback
     q, v = harvested_configuration(target)
     rig.reset(0, q=q, v=v)
     q_home = rig.world.robot("home").q_home
@@ -112,7 +113,8 @@ def test_return_home_reaches_q_home(target):
 def test_defend_fallback_stops_a_2_m_per_s_puck_on_our_half(y, heading):
     """Two 2 m/s shots from the opponent's half. (Over the SPEC defend starts the fallback stops
     about a quarter of the pucks; the trained policy is meant to do better.)"""
-    rig = MakeSkillRig(load_scenario("iiwa"), "defend", noise=NoiseModel.off())
+    rig = MakeSkillRig(load_scenario("iiwa"), "defend", noise=NoiseModel.off(),
+                       configs=SkillConfigs(policies={"defend": None}))  # the fallback
     rig.reset(0, puck_state=[0.3, y, 0, -2.0 * math.cos(heading), 2.0 * math.sin(heading), 0])
     conceded = lambda: rig.world.referee_status(rig.simulation.context)["goals_away"] > 0
     slow = lambda: np.hypot(*rig.world.puck_state(rig.simulation.context)[3:5]) < 0.1
@@ -125,7 +127,8 @@ def test_defend_fallback_stops_a_2_m_per_s_puck_on_our_half(y, heading):
 
 
 def test_counter_attack_fallback_returns_the_puck_at_speed():
-    rig = MakeSkillRig(load_scenario("iiwa"), "counter_attack", noise=NoiseModel.off())
+    rig = MakeSkillRig(load_scenario("iiwa"), "counter_attack", noise=NoiseModel.off(),
+                       configs=SkillConfigs(policies={"counter_attack": None}))  # the fallback
     rig.reset(0, puck_state=[0.3, 0.1, 0, -2.0, 0.0, 0])
     puck = lambda: rig.world.puck_state(rig.simulation.context)
     run_until(rig, 200, lambda: puck()[0] > 0 and puck()[3] > 0)
@@ -152,6 +155,32 @@ def test_policy_file_round_trip_and_hosting(tmp_path):
     hosted.GetInputPort("agent_state").FixValue(context, state)
     lo, hi = agent_state_bounds(hosted.kinematics)
     assert np.allclose(hosted.GetOutputPort("action").Eval(context), policy(scale_agent_state(state, lo, hi)), atol=1e-5)
+
+
+def test_a_residual_policy_adds_its_scaled_output_to_the_fallback(tmp_path):
+    """A policy file with ``residual: r`` acts as fallback + r * policy, clipped to [-1, 1]."""
+    fallback = MakeSkill(Skill.HOME, "iiwa", 0.02, SkillConfigs(policies={"home": None}))
+    size, n = fallback.view.size, 7
+    bias = np.array([0.9, -0.9, 0.5, 0.0, -0.2, 3.0, -3.0])  # tanh: a known output whatever the state
+    policy = PolicyNetwork([np.zeros((n, size))], [bias], config={"residual": 0.5})
+    path = tmp_path / "home.pt"
+    policy.save(path)
+    hosted = MakeSkill(Skill.HOME, "iiwa", 0.02, SkillConfigs(policies={"home": str(path)}))
+    assert hosted.residual_scale == 0.5
+    k = hosted.kinematics
+    q = k.spec.q_home + np.array([0.3, -0.2, 0.1, 0.25, 0.0, -0.3, 0.2])
+    ee = k.ee_position(q)
+    state = np.concatenate([[1.2, 0.1, -1.0, 0.0], q, np.zeros(7), ee[:2], [0, 0, 0]])
+    actions = []
+    for system in (fallback, hosted):
+        context = system.CreateDefaultContext()
+        system.GetInputPort("agent_state").FixValue(context, state)
+        actions.append(system.GetOutputPort("action").Eval(context))
+    base, residual = actions
+    assert np.max(np.abs(base)) > 0.05  # the fallback does act here
+    expected = np.clip(base + 0.5 * np.tanh(bias), -1.0, 1.0)
+    assert np.allclose(residual, expected, atol=1e-6)
+    assert not np.allclose(residual, base)
 
 
 def test_bad_policy_files_are_rejected(tmp_path):

@@ -85,6 +85,33 @@ def test_hit_triangle_reward():
     assert hit_triangle_reward(puck, np.array([0.0, 1.0]), 10.0) < 0
 
 
+def test_a_residual_env_sends_the_fallback_plus_the_scaled_action():
+    """EnvConfig.residual: a zero action reproduces the rule-based fallback's episode exactly, and
+    the action moves the command by residual times itself."""
+    from airhockey.systems.policy_skill import residual_action
+
+    env = AirHockeySkillEnv(EnvConfig(task="home", residual=0.3, horizon=40))
+    env.reset(seed=3)
+    sent = []
+    original = env._map_action
+    env._map_action = lambda a: sent.append((a, original(a))) or sent[-1][1]
+    for _ in range(40):
+        *_, truncated, info = env.step(np.zeros(7))
+    assert truncated
+    zero_sent = [value for _, value in sent]
+    assert max(np.max(np.abs(v)) for v in zero_sent) > 0.05  # the fallback drives the arm
+    # The same episode with a fixed action: the first command differs by exactly 0.3 * action.
+    sent.clear()
+    env.reset(seed=3)
+    a = np.full(7, 0.5)
+    env.step(a)
+    assert np.allclose(sent[0][1], residual_action(zero_sent[0], a, 0.3))
+    with pytest.raises(ValueError, match="joint-acceleration task"):
+        EnvConfig(task="hit", residual=0.3)
+    with pytest.raises(ValueError, match="residual must be"):
+        EnvConfig(task="home", residual=-0.1)
+
+
 def test_bad_env_config_is_rejected():
     with pytest.raises(ValueError, match="unknown task"):
         EnvConfig(task="juggle")
@@ -118,6 +145,34 @@ def test_sac_smoke_checkpoint_and_resume(tmp_path):
 
     policy = PolicyNetwork.load(tmp_path / "run" / "policy.pt")
     assert policy.obs_dim == 23 and policy.act_dim == 7
+    assert policy.config["residual"] == 0.0  # a full-action policy
+    # Shipping: the policy goes where the skills look for it, with its record; a run folder
+    # without its record is refused.
+    from airhockey.training.artifacts import ShipRun
+
+    (tmp_path / "run" / "summary.json").write_text(json.dumps(resumed))
+    target = ShipRun(tmp_path / "run", {"success_rate": 0.5}, destination_root=tmp_path / "models")
+    assert target == tmp_path / "models" / "policies" / "iiwa" / "defend.pt"
+    assert PolicyNetwork.load(target).obs_dim == 23
+    for name in ("config.yaml", "progress.csv", "learning_curve.png", "summary.json", "evaluation.json"):
+        assert (target.parent / "defend_training" / name).is_file(), name
+    (tmp_path / "run" / "learning_curve.png").unlink()
+    with pytest.raises(ValueError, match="learning_curve.png"):
+        ShipRun(tmp_path / "run", destination_root=tmp_path / "models")
+
+
+def test_zero_mean_start_makes_a_residual_policy_start_as_the_fallback():
+    import gymnasium as gym
+    from stable_baselines3 import SAC
+
+    from airhockey.training.sac import start_from_zero_mean
+
+    model = SAC("MlpPolicy", gym.make("Pendulum-v1"), device="cpu", seed=0)
+    start_from_zero_mean(model, -2.0)
+    for obs in np.random.default_rng(0).uniform(-1, 1, (5, 3)).astype(np.float32):
+        assert model.predict(obs, deterministic=True)[0] == pytest.approx([0.0])
+    samples = np.array([model.predict(np.ones(3, np.float32), deterministic=False)[0] for _ in range(400)])
+    assert 0.5 * np.exp(-2.0) < np.std(samples) / 2.0 < 2 * np.exp(-2.0)  # Pendulum's box is [-2, 2]
 
 
 def test_sac_config_yaml_rejects_unknown_keys(tmp_path):

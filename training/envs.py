@@ -29,6 +29,7 @@ from ..diagrams.scenario import load_scenario
 from ..diagrams.task_episodes import HORIZON, TaskEpisodes
 from ..diagrams.world import WorldSimulation
 from ..systems.noise_injector import NoiseModel
+from ..systems.policy_skill import residual_action
 from ..systems.robot_frame import BASE_X
 from .curriculum import CurriculumConfig, level_start
 
@@ -66,6 +67,9 @@ class EnvConfig:
     curriculum: CurriculumConfig = CurriculumConfig()
     curriculum_level: float = 2.0  # 0 easy, 1 medium, 2 hard (fractions blend); defend / counter-attack only
     home_starts: str | None = None  # home task: an `airhockey harvest` file of start configurations
+    # > 0: residual actions (defend / counter-attack / home): the action sent to the layer is the
+    # skill's rule-based fallback plus this times the agent's action, clipped to [-1, 1]
+    residual: float = 0.0
     seed: int = 0
 
     def __post_init__(self):
@@ -77,6 +81,10 @@ class EnvConfig:
             raise ValueError(f"horizon must be >= 1, got {self.horizon}")
         if not 0.0 <= self.curriculum_level <= 2.0:
             raise ValueError(f"curriculum_level must be in [0, 2], got {self.curriculum_level}")
+        if not (self.residual >= 0.0 and math.isfinite(self.residual)):
+            raise ValueError(f"residual must be a finite number >= 0, got {self.residual}")
+        if self.residual > 0.0 and LAYER[self.task] != "atacom_double":
+            raise ValueError(f"residual actions need a joint-acceleration task, not {self.task!r}")
 
 
 class AirHockeySkillEnv(gym.Env):
@@ -108,6 +116,7 @@ class AirHockeySkillEnv(gym.Env):
         self._home_starts = config.home_starts
         self._episode = 0
         self._rng = np.random.default_rng(config.seed)
+        self._fallback = _fallback_skill(config.task, config.robot, self._world.control_period) if config.residual > 0.0 else None
         self._x_range = (0.58415, BASE_X + 0.974)
         self._y_max = 0.47085
 
@@ -148,6 +157,8 @@ class AirHockeySkillEnv(gym.Env):
         self._touched = False
         self._hit = False
         self._last_violations = np.zeros(4)
+        if self._fallback is not None:
+            self._fallback_memory = self._fallback.start(self._raw_port.Eval(sim.context))
         return self._observation(), self._info(False)
 
     def step(self, action):
@@ -186,10 +197,20 @@ class AirHockeySkillEnv(gym.Env):
 
     # ---------------------------------------------------------------- pieces
 
+    def fallback_action(self) -> np.ndarray:
+        """The rule-based fallback's action in the current state (residual envs only)."""
+        if self._fallback is None:
+            raise ValueError("fallback_action: this env has no residual fallback (EnvConfig.residual = 0)")
+        s = self._raw_port.Eval(self._sim.context)
+        self._fallback_memory, _, action = self._fallback.fallback(self._fallback_memory, self._steps, s)
+        return action
+
     def _map_action(self, action):
         if self.action_space.shape[0] == 2:  # an ee target over the table box
             lo, hi = self._x_range
             return np.array([lo + 0.5 * (action[0] + 1.0) * (hi - lo), action[1] * self._y_max])
+        if self._fallback is not None:
+            return residual_action(self.fallback_action(), action, self.config.residual)
         return action
 
     def _observation(self):
@@ -260,6 +281,17 @@ def hit_triangle_reward(puck, v, b: float) -> float:
     if a_right <= heading <= a_left and np.linalg.norm(v) > 1e-6:
         return b + float(np.linalg.norm(v))
     return -min(abs(heading - a_left), abs(heading - a_right))
+
+
+def _fallback_skill(task: str, robot: str, control_period: float):
+    """The skill whose rule-based fallback a residual env adds the agent's action to; the same
+    class and defaults as the agent's (the skill's ``act`` does the same sum with a residual policy)."""
+    from ..systems.counter_attack_skill import CounterAttackSkill
+    from ..systems.defend_skill import DefendSkill
+    from ..systems.return_home_skill import ReturnHomeSkill
+
+    system = {"defend": DefendSkill, "counter_attack": CounterAttackSkill, "home": ReturnHomeSkill}[task]
+    return system(robot, control_period, policy=None)
 
 
 def register_envs() -> None:

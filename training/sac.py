@@ -49,6 +49,14 @@ class SacConfig:
     rewards: dict = dataclasses.field(default_factory=dict)  # RewardConfig fields to override
     checkpoint_every: int = 20_000  # env steps
     home_starts: str | None = None  # home task: an `airhockey harvest` file of start configurations
+    # > 0: a residual policy: the env adds this times the action to the skill's rule-based fallback
+    # (EnvConfig.residual); the exported policy file records it and the skill applies the same sum
+    residual: float = 0.0
+    torch_threads: int = 1  # torch's intra-op threads for the updates (small nets: 1 is fastest)
+    # Residual runs start from the fallback: the actor's mean layer starts at zero and its log-std
+    # bias at this value (exp(-2) = 0.14 of the action box before the residual scale); None keeps
+    # SB3's initialisation.
+    init_log_std: float | None = None
     seed: int = 0
 
     def __post_init__(self):
@@ -56,7 +64,8 @@ class SacConfig:
             raise ValueError(f"SAC task must be one of {list(SAC_TASKS)}, got {self.task!r}")
         if self.robot not in ("iiwa", "planar"):
             raise ValueError(f"robot must be 'iiwa' or 'planar', got {self.robot!r}")
-        for name in ("total_steps", "n_envs", "buffer_size", "batch_size", "episodes_per_epoch", "curriculum_epochs"):
+        for name in ("total_steps", "n_envs", "buffer_size", "batch_size", "episodes_per_epoch", "curriculum_epochs",
+                     "torch_threads"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         unknown = set(self.rewards) - {f.name for f in dataclasses.fields(RewardConfig)}
@@ -68,7 +77,7 @@ class SacConfig:
         level = 0.0 if self.task in ("defend", "counter_attack") else 2.0
         return EnvConfig(task=self.task, robot=self.robot, noise=self.noise, horizon=self.horizon,
                          rewards=RewardConfig(**self.rewards), curriculum=curriculum, curriculum_level=level,
-                         home_starts=self.home_starts, seed=self.seed)
+                         home_starts=self.home_starts, residual=self.residual, seed=self.seed)
 
     @classmethod
     def from_yaml(cls, path) -> "SacConfig":
@@ -97,6 +106,19 @@ def _make_env(config: EnvConfig, rank: int):
         env = AirHockeySkillEnv(dataclasses.replace(config, seed=config.seed * 1000 + rank))
         return Monitor(env, info_keywords=("success",))
     return build
+
+
+def start_from_zero_mean(model, log_std: float) -> None:
+    """The actor's deterministic action starts at 0 everywhere (a residual policy then starts as
+    the fallback) with exploration noise exp(log_std) before the tanh."""
+    import torch
+
+    actor = model.policy.actor
+    with torch.no_grad():
+        actor.mu.weight.zero_()
+        actor.mu.bias.zero_()
+        actor.log_std.weight.zero_()
+        actor.log_std.bias.fill_(float(log_std))
 
 
 def next_update_checksum(model) -> float:
@@ -144,6 +166,7 @@ def TrainSac(config: SacConfig, run_dir: Path, *, resume: bool = False, show_pro
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
+    torch.set_num_threads(config.torch_threads)
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     checkpoint = run_dir / "checkpoint.zip"
@@ -174,6 +197,8 @@ def TrainSac(config: SacConfig, run_dir: Path, *, resume: bool = False, show_pro
                     learning_starts=config.learning_starts, train_freq=config.train_freq,
                     gradient_steps=config.gradient_steps, ent_coef=config.ent_coef,
                     policy_kwargs={"net_arch": list(config.hidden)}, seed=config.seed, device="cpu", verbose=0)
+        if config.init_log_std is not None:
+            start_from_zero_mean(model, config.init_log_std)
     model.set_logger(logger)
 
     def save():
@@ -215,7 +240,8 @@ def TrainSac(config: SacConfig, run_dir: Path, *, resume: bool = False, show_pro
     wall = time.time() - start
     save()
     export_policy(model, run_dir / "policy.pt", {"task": config.task, "robot": config.robot,
-                                                 "total_steps": int(model.num_timesteps)})
+                                                 "total_steps": int(model.num_timesteps),
+                                                 "residual": float(config.residual)})
     # The update that would come next, done on the uninterrupted model: a resume from the
     # checkpoint must reproduce it exactly (tests/test_training.py).
     (run_dir / "next_update.json").write_text(json.dumps({"checksum": next_update_checksum(model)}) + "\n")

@@ -1,12 +1,13 @@
 # SAC for the defend skill on the iiwa (the shipped run; `airhockey train sac --config THIS`).
-# Sized for a 2-core machine: one worker, 100k env steps, the seed's curriculum shape over 60 epochs
-# of 30 episodes.
+# Sized for a 2-core machine: one worker, a residual policy on top of the intercept fallback
+# (residual 0.4 of the action box), the seed's curriculum shape over 80 epochs of 30 episodes,
+# and a bonus for the SPEC section 7 success (puck stopped or controlled on our half).
 task: defend
 robot: iiwa
-total_steps: 100000
+total_steps: 300000
 n_envs: 1
 learning_rate: 0.0003
-buffer_size: 100000
+buffer_size: 300000
 batch_size: 256
 gamma: 0.99
 tau: 0.005
@@ -14,10 +15,14 @@ learning_starts: 5000
 train_freq: 1
 gradient_steps: 1
 hidden: [128, 128]
-ent_coef: auto
+ent_coef: auto_0.1
 episodes_per_epoch: 30
-curriculum_epochs: 60
+curriculum_epochs: 80
 noise: true
 horizon: 150
+rewards: {success_bonus: 50.0}
 checkpoint_every: 25000
+residual: 0.4
+torch_threads: 1
+init_log_std: -1.5
 seed: 0

@@ -184,6 +184,22 @@ def test_sac_config_yaml_rejects_unknown_keys(tmp_path):
         SacConfig.from_yaml(path)
     with pytest.raises(ValueError, match="SAC task"):
         SacConfig(task="hit")
+    with pytest.raises(ValueError, match="curriculum_levels.hard: unknown fields"):
+        SacConfig(curriculum_levels={"hard": {"sped": [1.0, 5.0]}})
+    with pytest.raises(ValueError, match="only 'easy' and 'hard'"):
+        SacConfig(curriculum_levels={"medium": {}})
+
+
+def test_curriculum_level_overrides_reach_the_env_starts(tmp_path):
+    from airhockey.training.sac import SacConfig
+
+    path = tmp_path / "c.yaml"
+    path.write_text("task: defend\ncurriculum_levels: {hard: {speed: [1.0, 1.5]}}\n")
+    curriculum = SacConfig.from_yaml(path).env_config().curriculum
+    assert curriculum.hard.speed == (1.0, 1.5) and curriculum.easy == CurriculumConfig().easy
+    rng = np.random.default_rng(0)
+    speeds = [np.hypot(*level_start(curriculum, 2.0, rng)[3:5]) for _ in range(200)]
+    assert 1.0 <= min(speeds) and max(speeds) <= 1.5
 
 
 def test_pgpe_step_moves_mu_toward_the_better_side_and_adapts_sigma():

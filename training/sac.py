@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .curriculum import CurriculumConfig, level_at
+from .curriculum import CurriculumConfig, LevelConfig, level_at
 from .envs import EnvConfig, RewardConfig
 
 SAC_TASKS = ("defend", "counter_attack", "home")
@@ -44,6 +44,9 @@ class SacConfig:
     ent_coef: str = "auto"
     episodes_per_epoch: int = 30  # the seed's epoch: this many finished episodes
     curriculum_epochs: int = 200  # the schedule's length in epochs (the seed's 8000, scaled down)
+    # Overrides of the easy / hard start levels (LevelConfig fields: x, y, speed, heading), e.g.
+    # {hard: {speed: [1.0, 5.0]}}; medium stays halfway. Empty: the seed's levels.
+    curriculum_levels: dict = dataclasses.field(default_factory=dict)
     noise: bool = True
     horizon: int = 500
     rewards: dict = dataclasses.field(default_factory=dict)  # RewardConfig fields to override
@@ -71,9 +74,19 @@ class SacConfig:
         unknown = set(self.rewards) - {f.name for f in dataclasses.fields(RewardConfig)}
         if unknown:
             raise ValueError(f"rewards: unknown terms {sorted(unknown)}")
+        if set(self.curriculum_levels) - {"easy", "hard"}:
+            raise ValueError(f"curriculum_levels: only 'easy' and 'hard' can be set, got {sorted(self.curriculum_levels)}")
+        for name, fields in self.curriculum_levels.items():
+            unknown = set(fields) - {f.name for f in dataclasses.fields(LevelConfig)}
+            if unknown:
+                raise ValueError(f"curriculum_levels.{name}: unknown fields {sorted(unknown)}")
 
     def env_config(self) -> EnvConfig:
-        curriculum = CurriculumConfig(total_epochs=self.curriculum_epochs)
+        levels = {}
+        for name, fields in self.curriculum_levels.items():
+            fields = {k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()}
+            levels[name] = dataclasses.replace(getattr(CurriculumConfig(), name), **fields)
+        curriculum = CurriculumConfig(total_epochs=self.curriculum_epochs, **levels)
         level = 0.0 if self.task in ("defend", "counter_attack") else 2.0
         return EnvConfig(task=self.task, robot=self.robot, noise=self.noise, horizon=self.horizon,
                          rewards=RewardConfig(**self.rewards), curriculum=curriculum, curriculum_level=level,

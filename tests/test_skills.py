@@ -214,3 +214,28 @@ def test_shipped_theta_is_taken_unless_a_theta_is_given(tmp_path, monkeypatch):
     (tmp_path / "iiwa" / "hit.json").write_text(_json.dumps({"theta": [1, 2]}))
     with pytest.raises(ValueError, match="4 numbers"):
         MakeSkill(Skill.HIT, "iiwa", 0.02)
+
+
+def test_the_shipped_defend_policy_is_loaded_by_default():
+    from airhockey.diagrams.skills import default_policy_path
+
+    path = default_policy_path("iiwa", Skill.DEFEND)
+    assert path.is_file()
+    skill = MakeSkill(Skill.DEFEND, "iiwa", 0.02)
+    assert skill.uses_policy and skill.residual_scale == 0.4
+    record = path.parent / "defend_training"
+    for name in ("config.yaml", "progress.csv", "learning_curve.png", "summary.json", "evaluation.json"):
+        assert (record / name).is_file(), name
+
+
+@pytest.mark.slow
+def test_the_shipped_defend_policy_stops_more_pucks_than_the_fallback():
+    """SPEC section 7 defend starts, noise on, 60 seeded episodes (seed 1; the shipped record's
+    figures use seed 0): the residual SAC policy beats the intercept fallback it was trained on."""
+    from airhockey.diagrams.task_episodes import RunSkillEpisodes
+
+    trained = RunSkillEpisodes("defend", episodes=60, seed=1, noise=NoiseModel())
+    fallback = RunSkillEpisodes("defend", episodes=60, seed=1, noise=NoiseModel(),
+                                configs=SkillConfigs(policies={"defend": None}))
+    assert trained["successes"] >= fallback["successes"] + 3, (trained["successes"], fallback["successes"])
+    assert trained["episodes_with_violation"] == {"joint_pos": 0, "joint_vel": 0, "ee": 0, "link": 0}

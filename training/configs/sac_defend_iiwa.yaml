@@ -1,13 +1,17 @@
-# SAC for the defend skill on the iiwa (the shipped run; `airhockey train sac --config THIS`).
-# Sized for a 2-core machine: one worker, a residual policy on top of the intercept fallback
-# (residual 0.4 of the action box), the seed's curriculum shape over 80 epochs of 30 episodes,
-# and a bonus for the SPEC section 7 success (puck stopped or controlled on our half).
+# SAC for the defend skill on the iiwa: the shipped run (`airhockey train sac --config THIS`,
+# models/policies/iiwa/defend.pt and its record in models/policies/iiwa/defend_training/).
+# Sized for a 2-core machine: one worker, 200k env steps; a residual policy on top of the intercept
+# fallback (0.4 of the action box, starting from a zero mean); the seed's curriculum shape over 50
+# epochs of 30 episodes, with the hard level's speeds widened to 1-5 m/s so that it covers the SPEC
+# section 7 defend starts (1-3 m/s; the seed's hard level is 2-5 m/s, and a run trained on it
+# scored worse on the SPEC starts the longer it stayed there); a bonus for the SPEC success
+# (the puck stopped or controlled on our half).
 task: defend
 robot: iiwa
-total_steps: 300000
+total_steps: 200000
 n_envs: 1
 learning_rate: 0.0003
-buffer_size: 300000
+buffer_size: 200000
 batch_size: 256
 gamma: 0.99
 tau: 0.005
@@ -17,7 +21,8 @@ gradient_steps: 1
 hidden: [128, 128]
 ent_coef: auto_0.1
 episodes_per_epoch: 30
-curriculum_epochs: 80
+curriculum_epochs: 50
+curriculum_levels: {hard: {speed: [1.0, 5.0]}}
 noise: true
 horizon: 150
 rewards: {success_bonus: 50.0}

@@ -294,9 +294,11 @@ def PlotRun(run_dir: Path, out: Path | None = None) -> Path:
                 ys.append(float(row[name]))
         return xs, ys
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.5))
+    # The curriculum level is drawn too: training success falls as the starts get harder.
+    fig, axes = plt.subplots(1, 3, figsize=(14, 3.5))
     for ax, name, label in ((axes[0], "rollout/ep_rew_mean", "mean episode reward"),
-                            (axes[1], "rollout/success_rate_100", "success (last 100 episodes)")):
+                            (axes[1], "rollout/success_rate_100", "success (last 100 episodes)"),
+                            (axes[2], "curriculum/level", "curriculum level (0 easy, 2 hard)")):
         xs, ys = column(name)
         ax.plot(xs, ys)
         ax.set_xlabel("env steps")

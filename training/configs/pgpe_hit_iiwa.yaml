@@ -1,4 +1,4 @@
-# PGPE on the hit theta (the shipped run; `airhockey train pgpe --config THIS --workers 1`).
+# PGPE on the hit theta (not shipped, see the issue notes; `airhockey train pgpe --config THIS --workers 1`).
 skill: hit
 robot: iiwa
 generations: 25

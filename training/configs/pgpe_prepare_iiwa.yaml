@@ -1,4 +1,4 @@
-# PGPE on the prepare theta (the shipped run; `airhockey train pgpe --config THIS --workers 1`).
+# PGPE on the prepare theta (not shipped, see the issue notes; `airhockey train pgpe --config THIS --workers 1`).
 skill: prepare
 robot: iiwa
 generations: 25

@@ -1,12 +1,14 @@
-# SAC for the counter-attack skill on the iiwa (the shipped run; `airhockey train sac --config THIS`).
-# Sized for a 2-core machine: one worker, a residual policy on top of the strike fallback (residual
-# 0.4 of the action box), the seed's curriculum shape over 60 epochs of 30 episodes.
+# SAC for the counter-attack skill on the iiwa (`airhockey train sac --config THIS`). Not shipped:
+# this run (150k env steps) measured 71 / 100 against the fallback's 73 / 100 on the SPEC starts.
+# One worker; a residual policy on top of the strike fallback (0.4 of the action box, starting
+# from a zero mean); the seed's curriculum shape over 40 epochs of 30 episodes with the hard
+# level's speeds widened to 1-5 m/s (the SPEC starts' 1-3 m/s included).
 task: counter_attack
 robot: iiwa
-total_steps: 250000
+total_steps: 150000
 n_envs: 1
 learning_rate: 0.0003
-buffer_size: 250000
+buffer_size: 150000
 batch_size: 256
 gamma: 0.99
 tau: 0.005
@@ -16,7 +18,8 @@ gradient_steps: 1
 hidden: [128, 128]
 ent_coef: auto_0.1
 episodes_per_epoch: 30
-curriculum_epochs: 60
+curriculum_epochs: 40
+curriculum_levels: {hard: {speed: [1.0, 5.0]}}
 noise: true
 horizon: 150
 checkpoint_every: 25000

@@ -1,4 +1,5 @@
-# SAC for the home skill on the iiwa (the shipped run; `airhockey train sac --config THIS`), from
+# SAC for the home skill on the iiwa (`airhockey train sac --config THIS`; not shipped: the policy
+# reached home in 30 / 30 episodes but more slowly than the rule-based fallback), from
 # configurations harvested from the other skills' episodes (`airhockey harvest --episodes 10
 # --out training/data/home_starts_iiwa.npz`). A residual policy on top of the ee-PD fallback
 # (residual 0.3 of the action box).

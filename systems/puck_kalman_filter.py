@@ -146,11 +146,12 @@ class PuckKalmanFilter(LeafSystem):
 
     def predict(self, x: np.ndarray, P: np.ndarray):
         """One step of the motion model with rim reflections; returns (x, P, bounced)."""
+        x_from = x
         x, F = self.transition(x)
         P = F @ P @ F.T + self._Q
         bounced = False
         c = self._c
-        for axis, lo, hi in self._rims(x[1]):
+        for axis, lo, hi in self._rims(x_from, x):
             line = hi if x[axis] > hi else (lo if x[axis] < lo else None)
             if line is None:
                 continue
@@ -170,11 +171,22 @@ class PuckKalmanFilter(LeafSystem):
             P[2 + axis, 2 + axis] += (c.bounce_velocity_std * v_n) ** 2
         return x, P, bounced
 
-    def _rims(self, y: float):
-        """(axis, low line, high line) of the rims that apply at lateral position ``y``."""
+    def _rims(self, x_from: np.ndarray, x_to: np.ndarray):
+        """(axis, low line, high line) of the rims that apply to the step from ``x_from`` to ``x_to``.
+
+        The side rims always do. An end rim does unless the path crosses its line through the goal
+        mouth: the lateral position is taken where the path crosses the line, not at the step's end
+        (a puck entering the goal near a post ends the step beside the post, inside the goal).
+        """
         # A puck whose centre is within a radius of a goal post hits the post: treated as the rim.
         mouth = self._table.goal_half_width - self._table.puck_radius
         rims = [(1, -self._y_hi, self._y_hi)]
+        if not self._x_lo <= x_from[0] <= self._x_hi:
+            return rims  # already past an end line: inside a goal, no end rim to bounce off
+        y = x_to[1]
+        for line in (self._x_lo, self._x_hi):
+            if (x_from[0] - line) * (x_to[0] - line) < 0.0:
+                y = x_from[1] + (line - x_from[0]) / (x_to[0] - x_from[0]) * (x_to[1] - x_from[1])
         if abs(y) >= mouth:
             rims.append((0, self._x_lo, self._x_hi))
         return rims
@@ -192,7 +204,7 @@ class PuckKalmanFilter(LeafSystem):
         c = self._c
         xs, F = self.transition(x)
         Ps = F @ P @ F.T + self._Q
-        for axis, lo, hi in self._rims(xs[1]):
+        for axis, lo, hi in self._rims(x, xs):
             v_n = xs[2 + axis]
             line = hi if v_n > 0 else lo
             overshoot = (xs[axis] - line) * np.sign(v_n)  # > 0: the straight path crossed

@@ -55,6 +55,27 @@ def test_no_reflection_through_the_goal_mouth(kf):
     assert not bounced
 
 
+def test_a_puck_entering_the_goal_beside_a_post_is_not_reflected(kf):
+    """Whether the end rim applies is decided where the path crosses the end line: a puck that
+    crosses inside the mouth and ends the step beside the post is in the goal, and a puck already
+    past the line never bounces back off it."""
+    mouth = 0.125 - R
+    line = 2.484 - R
+    # Crosses the line at |y| just inside the mouth, ends the step just outside it.
+    x = np.array([line - 0.02, mouth - 0.02, 2.0, 1.2, 0.5])
+    x_new, _, bounced = kf.predict(x, np.eye(5) * 1e-6)
+    assert abs(x_new[1]) > mouth and x_new[0] > line
+    assert not bounced and x_new[2] > 0
+    # Already inside the goal.
+    x = np.array([line + 0.01, mouth + 0.002, 2.0, 1.2, 0.5])
+    _, _, bounced = kf.predict(x, np.eye(5) * 1e-6)
+    assert not bounced
+    # Crossing the end line beside the goal is still a rim bounce.
+    x = np.array([line - 0.02, mouth + 0.05, 2.0, 0.0, 0.5])
+    _, _, bounced = kf.predict(x, np.eye(5) * 1e-6)
+    assert bounced
+
+
 def test_held_measurements_are_coasted(kf):
     zs = straight([1.0, 0.0], [1.0, 0.0], 20)
     states = run(kf, zs + [zs[-1]] * 5)
@@ -91,7 +112,7 @@ def test_accuracy_over_200_noisy_serves():
     # Position: under 3 mm RMS per axis (4 mm as the norm's RMS; SPEC noise 5 mm per axis).
     assert errors.position_rms_per_axis < 0.003
     assert errors.position_rms < 0.0042
-    # Velocity: measured 0.112 m/s, half of it from the one step of each bounce (whose timing
+    # Velocity: measured 0.111 m/s, a third of it from the one step of each bounce (whose timing
     # within the step the 5 mm noise hides); the steady error is about 0.07 m/s.
     assert errors.velocity_rms < 0.12
     assert errors.velocity_rms_steady < 0.08

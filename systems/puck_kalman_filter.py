@@ -296,7 +296,7 @@ class PuckKalmanFilter(LeafSystem):
         c = self._c
         # A restart (e.g. after a hit) keeps the damping rate learnt so far.
         rate = s[_X][4] if s[_INIT] > 0.5 else c.damping_rate
-        rate_var = s[_P][24] if s[_INIT] > 0.5 else c.damping_rate_std ** 2
+        rate_var = s[_P].reshape(5, 5)[4, 4] if s[_INIT] > 0.5 else c.damping_rate_std ** 2
         s[_X] = np.concatenate([z[:2], velocity, [rate]])
         s[_P] = np.diag([c.position_std ** 2] * 2 + [c.initial_velocity_std ** 2] * 2 + [rate_var]).ravel()
         s[_YAW] = [z[2], 0.0]

@@ -88,6 +88,8 @@ def MakeSkill(skill: Skill, kind: str, control_period: float, configs: SkillConf
         if tuned is not None:
             config = dataclasses.replace(config, theta=tuned)
         system = HitSkill if skill == Skill.HIT else PrepareSkill
+        if skill == Skill.HIT:
+            return system(n, spec.mallet_radius, control_period, config, mallet_friction=spec.mallet_friction)
         return system(n, spec.mallet_radius, control_period, config)
     policy = configs.policy(kind, skill)
     if skill == Skill.HOME:

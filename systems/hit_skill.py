@@ -37,6 +37,12 @@ class HitConfig:
     lead_speed: float = 1.0
     max_lead: float = 0.5
     puck_damping_rate: float = 0.5  # [1/s] the free slide's decay (SPEC section 2)
+    # The strike's friction: with a sticking contact (the iiwa's mallet, mu = 1) the puck leaves
+    # the mallet turned from the contact normal toward the mallet's motion (a solid disc takes a
+    # third of the tangential relative velocity). The aim solves for the normal that sends the
+    # puck at the goal (``HitSkill.strike_normal``), with the mallet's restitution.
+    aim_for_friction: bool = True
+    mallet_restitution: float = 0.45
     adjust_timeout_steps: int = 75  # [control steps]  # adjustment longer than this: accelerate anyway
     accelerate_timeout_steps: int = 75  # no contact within this: give up (done)
 
@@ -71,18 +77,25 @@ class HitSkill(SkillController):
       direction for ``final_steps`` (the follow-through), then ``done`` (the next skill slows the
       arm down).
 
+    The contact point is set by ``strike_normal``: with the iiwa's sticking mallet the puck leaves
+    turned toward the mallet's motion, so the normal is turned the other way to send it at the goal.
+
     ``done`` also when the acceleration times out or the puck leaves our half without a hit.
     r_puck + r_mallet normalises the acceleration term (the reference gives "r + r_mallet").
     """
 
     def __init__(self, num_joints: int, mallet_radius: float, control_period: float,
-                 config: HitConfig = HitConfig(), table: TableGeometry = TableGeometry(), name: str = "hit_skill"):
+                 config: HitConfig = HitConfig(), table: TableGeometry = TableGeometry(), name: str = "hit_skill",
+                 *, mallet_friction: float = 0.0):
         # memory: [phase, r, phi, ds, ticks in phase, target_x, target_y]
         super().__init__(Skill.HIT, num_joints=num_joints, output_name="ee_target", output_size=2,
                          memory_size=7, control_period=control_period, name=name)
         self.config = config
         self._contact = table.puck_radius + mallet_radius
         self._goal = np.asarray(config.goal, float)
+        if not (math.isfinite(mallet_friction) and mallet_friction >= 0):
+            raise ValueError(f"mallet_friction must be finite and >= 0, got {mallet_friction!r}")
+        self._friction = mallet_friction
 
     def start(self, s):
         d = self.view.ee(s) - self.view.puck(s)
@@ -147,13 +160,46 @@ class HitSkill(SkillController):
             # step; its limit is the line from the ee through the contact point C behind the puck,
             # so that the mallet meets the puck there whatever its lateral offset. Inside 3 cm of C
             # the direction is frozen.
-            g = self._goal - puck
-            contact_point = puck - self._contact * g / max(np.linalg.norm(g), 1e-9)
+            approach = np.array([math.cos(phi), math.sin(phi)])
+            contact_point = puck - self._contact * self.strike_normal(puck, ee, approach)
             w = contact_point - ee
             if np.linalg.norm(w) > 0.03:
                 phi = math.atan2(w[1], w[0])
             target = contact_point + (self._contact - r) * np.array([math.cos(phi), math.sin(phi)])
         return np.array([phase, r, phi, ds, t, *target]), steps, target
+
+    def strike_normal(self, puck, ee, approach) -> np.ndarray:
+        """The contact normal (unit, from the mallet to the puck) that sends the puck at the goal.
+
+        Without friction that is the direction to the goal. With a sticking contact the puck also
+        takes a third of the contact's tangential relative velocity (capped by mu times the normal
+        impulse), so the normal is turned against that: a few fixed-point steps on the outgoing
+        heading's error, for a puck at rest and the mallet moving from ``ee`` to the contact point
+        (``approach`` once within 3 cm of it). The puck's own velocity is left out: accounting for
+        it (with the estimated or the ee's measured velocities) lowered the success on moving pucks.
+        """
+        g = self._goal - puck
+        goal_dir = g / max(np.linalg.norm(g), 1e-9)
+        c = self.config
+        if not c.aim_for_friction or self._friction == 0.0:
+            return goal_dir
+        goal_angle = math.atan2(goal_dir[1], goal_dir[0])
+        n = goal_dir
+        for _ in range(4):
+            to_contact = puck - self._contact * n - ee
+            distance = np.linalg.norm(to_contact)
+            w = to_contact / distance if distance > 0.03 else approach  # the mallet's direction
+            t = np.array([-n[1], n[0]])
+            w_n, w_t = float(w @ n), float(w @ t)
+            if w_n <= 0.0:
+                break
+            normal = (1.0 + c.mallet_restitution) * w_n
+            tangential = min(max(w_t / 3.0, -self._friction * normal), self._friction * normal)
+            error = math.atan2(tangential, normal)  # the outgoing heading, from n
+            heading_error = math.remainder(math.atan2(n[1], n[0]) + error - goal_angle, 2 * math.pi)
+            angle = math.atan2(n[1], n[0]) - heading_error
+            n = np.array([math.cos(angle), math.sin(angle)])
+        return n
 
     def finished(self, memory, steps, s):
         phase = memory[0]

@@ -57,6 +57,46 @@ def test_hit_correction_is_zero_behind_the_puck_on_the_goal_line():
     assert correction == pytest.approx(30.0) and direction == -1.0
 
 
+@pytest.mark.parametrize("approach_deg", [-25.0, -10.0, 0.0, 15.0, 30.0])
+def test_hit_aim_sends_a_resting_puck_at_the_goal_through_the_world_impact_law(approach_deg):
+    """With the iiwa's sticking mallet (mu = 1) a strike off the goal line turns the puck toward the
+    mallet's motion; the aimed contact normal cancels that. Checked with the world's own impact law
+    (PuckImpacts.resolve) for a mallet moving at 1 m/s from ``approach_deg`` off the goal line."""
+    from airhockey.diagrams.world import MakeWorld
+    from airhockey.systems.robot_frame import BASE_X
+
+    world = MakeWorld(load_scenario("iiwa"))
+    impacts = world.puck_impacts
+    mallet = impacts._mallets[0]
+    assert mallet.friction == 1.0
+    skill = HitSkill(7, mallet.radius, 0.02, mallet_friction=mallet.friction)
+    puck_R = np.array([BASE_X - 0.5, 0.25])
+    goal_dir = np.asarray(HitConfig().goal) - puck_R
+    goal_angle = math.atan2(goal_dir[1], goal_dir[0])
+    a = goal_angle + math.radians(approach_deg)
+    approach = np.array([math.cos(a), math.sin(a)])
+    contact = 0.03165 + mallet.radius
+
+    def outgoing_heading(n):
+        # The mallet touching the puck along n, moving at 1 m/s along ``approach`` (T = R - BASE_X).
+        puck_T = puck_R - np.array([BASE_X, 0.0])
+        state = np.array([puck_T[0], puck_T[1], 0.0, 0.0, 0.0, 0.0])
+        v, _, hit = impacts.resolve(state, [(mallet, puck_T - n * (contact - 1e-4), approach)],
+                                    np.array([0.77, 0.85, 0.3, 0.45, 0.005, 2e-6]))
+        assert hit
+        return math.degrees(math.remainder(math.atan2(v[1], v[0]) - goal_angle, 2 * math.pi))
+
+    ee = puck_R - contact * goal_dir / np.linalg.norm(goal_dir) - 0.3 * approach
+    n = skill.strike_normal(puck_R, ee, approach)
+    plain = goal_dir / np.linalg.norm(goal_dir)
+    aimed, unaimed = outgoing_heading(n), outgoing_heading(plain)
+    # Measured: 0.59 / 0.19 / 0.0 / -0.30 / -0.77 deg aimed against -6.1 / -2.3 / 0.0 / 3.5 / 7.6 deg.
+    assert abs(aimed) < 1.0
+    assert abs(aimed) <= 0.15 * abs(unaimed) + 1e-9
+    if abs(approach_deg) >= 10:  # without the aim the puck would leave degrees off
+        assert abs(unaimed) > 2.0
+
+
 def test_hit_theta_is_validated():
     with pytest.raises(ValueError, match="4 finite numbers"):
         HitConfig(theta=(1.0, 2.0, 3.0))

@@ -11,7 +11,11 @@ from .table_geometry import TableGeometry
 
 @dataclasses.dataclass(frozen=True)
 class DefendConfig:
-    intercept: InterceptConfig = InterceptConfig(meet_speed=-0.55, meet_time=0.15)  # back off: a soft catch
+    # Back off: a soft catch. The line sits 0.72 m in front of the base (T x = -0.25), so a puck
+    # stopped at the mallet lies inside the success region (T x in (-0.8, -0.2]); over 300
+    # noise-on SPEC starts (seed 0) this fallback stops 156 pucks there, the previous one (line
+    # 0.85, meet speed -0.55, which the shipped policy was trained on) 82.
+    intercept: InterceptConfig = InterceptConfig(line_x=0.72, meet_speed=-0.4, meet_time=0.15)
     done_speed: float = 0.2  # [m/s] done below this puck speed (SPEC section 11)
 
 

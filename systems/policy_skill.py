@@ -162,9 +162,19 @@ class InterceptSkill(PolicySkill):
         super().__init__(skill, kind, control_period, policy=policy, atacom=atacom, name=name)
         self.config = config
         self._table = table
+        # A residual policy was trained on top of one fallback: its file names that fallback's
+        # intercept (``config["intercept"]``), and the policy keeps it when the defaults move on.
+        self.base_intercept = config.intercept
+        pinned = policy.config.get("intercept") if policy is not None else None
+        if pinned is not None:
+            try:
+                self.base_intercept = InterceptConfig(**pinned)
+            except TypeError as error:
+                raise ValueError(f"{name}: the policy's intercept config {pinned!r} is not an InterceptConfig: {error}") from None
 
     def fallback(self, memory, steps, s):
-        target, velocity = intercept_target(self.view, s, self.config.intercept, self.kinematics.spec.mallet_radius,
+        intercept = self.base_intercept if self.policy is not None else self.config.intercept
+        target, velocity = intercept_target(self.view, s, intercept, self.kinematics.spec.mallet_radius,
                                             self._table)
         return memory, steps + 1, self.ee_action(s, target, velocity)
 

@@ -151,8 +151,8 @@ def test_return_home_reaches_q_home(target):
 
 @pytest.mark.parametrize("y,heading", [(-0.21, 0.27), (-0.10, 0.17)])
 def test_defend_fallback_stops_a_2_m_per_s_puck_on_our_half(y, heading):
-    """Two 2 m/s shots from the opponent's half. (Over the SPEC defend starts the fallback stops
-    about a quarter of the pucks; the trained policy is meant to do better.)"""
+    """Two 2 m/s shots from the opponent's half. (Over the SPEC defend starts, noise on, the
+    fallback stops about half of the pucks.)"""
     rig = MakeSkillRig(load_scenario("iiwa"), "defend", noise=NoiseModel.off(),
                        configs=SkillConfigs(policies={"defend": None}))  # the fallback
     rig.reset(0, puck_state=[0.3, y, 0, -2.0 * math.cos(heading), 2.0 * math.sin(heading), 0])
@@ -256,6 +256,40 @@ def test_shipped_theta_is_taken_unless_a_theta_is_given(tmp_path, monkeypatch):
         MakeSkill(Skill.HIT, "iiwa", 0.02)
 
 
+def test_a_residual_policy_keeps_the_intercept_it_was_trained_on(tmp_path):
+    """The policy file names the fallback under it; the skill's default intercept may move on."""
+    from airhockey.systems.defend_skill import DefendConfig
+    from airhockey.systems.policy_skill import InterceptConfig
+
+    skill = MakeSkill(Skill.DEFEND, "iiwa", 0.02, SkillConfigs(policies={"defend": None}))
+    size = skill.view.size
+    trained_on = {"line_x": 0.85, "max_y": 0.4, "meet_time": 0.15, "meet_speed": -0.55, "meet_min_speed": 0.0}
+    zero = PolicyNetwork([np.zeros((8, size)), np.zeros((7, 8))], [np.zeros(8), np.zeros(7)],
+                         config={"residual": 0.4, "intercept": trained_on})
+    path = tmp_path / "defend.pt"
+    zero.save(path)
+    hosted = MakeSkill(Skill.DEFEND, "iiwa", 0.02, SkillConfigs(policies={"defend": str(path)}))
+    assert hosted.base_intercept == InterceptConfig(**trained_on) != hosted.config.intercept
+    # A zero residual gives exactly the action of the fallback it was trained on.
+    old = MakeSkill(Skill.DEFEND, "iiwa", 0.02, SkillConfigs(
+        defend=DefendConfig(intercept=InterceptConfig(**trained_on)), policies={"defend": None}))
+    raw = hosted.kinematics.ee_position(hosted.kinematics.spec.q_home)
+    state = np.concatenate([[1.2, 0.1, -2.0, 0.3], hosted.kinematics.spec.q_home, np.zeros(7), raw[:2], [0, 0, 0]])
+    actions = []
+    for system in (hosted, old, skill):
+        context = system.CreateDefaultContext()
+        system.GetInputPort("agent_state").FixValue(context, state)
+        system.GetInputPort("active_skill").FixValue(context, [float(Skill.DEFEND)])
+        actions.append(system.GetOutputPort("action").Eval(context))
+    assert np.allclose(actions[0], actions[1])
+    assert not np.allclose(actions[0], actions[2])  # the new default fallback differs
+    bad = PolicyNetwork([np.zeros((8, size)), np.zeros((7, 8))], [np.zeros(8), np.zeros(7)],
+                        config={"residual": 0.4, "intercept": {"line": 0.8}})
+    bad.save(tmp_path / "bad.pt")
+    with pytest.raises(ValueError, match="not an InterceptConfig"):
+        MakeSkill(Skill.DEFEND, "iiwa", 0.02, SkillConfigs(policies={"defend": str(tmp_path / "bad.pt")}))
+
+
 def test_the_shipped_defend_policy_is_loaded_by_default():
     from airhockey.diagrams.skills import default_policy_path
 
@@ -274,8 +308,13 @@ def test_the_shipped_defend_policy_stops_more_pucks_than_the_fallback():
     figures use seed 0): the residual SAC policy beats the intercept fallback it was trained on."""
     from airhockey.diagrams.task_episodes import RunSkillEpisodes
 
+    from airhockey.diagrams.skills import default_policy_path
+    from airhockey.systems.defend_skill import DefendConfig
+    from airhockey.systems.policy_skill import InterceptConfig
+
+    pinned = PolicyNetwork.load(default_policy_path("iiwa", Skill.DEFEND)).config["intercept"]
     trained = RunSkillEpisodes("defend", episodes=60, seed=1, noise=NoiseModel())
-    fallback = RunSkillEpisodes("defend", episodes=60, seed=1, noise=NoiseModel(),
-                                configs=SkillConfigs(policies={"defend": None}))
+    fallback = RunSkillEpisodes("defend", episodes=60, seed=1, noise=NoiseModel(), configs=SkillConfigs(
+        defend=DefendConfig(intercept=InterceptConfig(**pinned)), policies={"defend": None}))
     assert trained["successes"] >= fallback["successes"] + 3, (trained["successes"], fallback["successes"])
     assert trained["episodes_with_violation"] == {"joint_pos": 0, "joint_vel": 0, "ee": 0, "link": 0}

@@ -271,3 +271,16 @@ def test_the_time_limit_truncates_and_a_real_end_terminates():
     env._world.SetPuckState(env._sim.context, [-0.5, 0.2, 0, 0, 0, 0])  # a puck at rest on our half
     _, _, terminated, truncated, info = env.step(np.zeros(7))
     assert terminated and not truncated and info["success"]
+
+
+def test_an_exported_residual_policy_names_the_fallback_it_was_trained_on():
+    import dataclasses as dc
+
+    from airhockey.systems.defend_skill import DefendConfig
+    from airhockey.training.sac import SacConfig, policy_file_config
+
+    residual = dc.replace(SacConfig.smoke("defend"), residual=0.3)
+    config = policy_file_config(residual, 1000)
+    assert config["residual"] == 0.3 and config["total_steps"] == 1000
+    assert config["intercept"] == dc.asdict(DefendConfig().intercept)
+    assert "intercept" not in policy_file_config(SacConfig.smoke("defend"), 1000)

@@ -121,6 +121,17 @@ def _make_env(config: EnvConfig, rank: int):
     return build
 
 
+def policy_file_config(config, total_steps: int) -> dict:
+    """What an exported policy file records: its task, robot and steps, and for a residual policy
+    its scale and the intercept fallback it was trained on (the skill keeps that one)."""
+    out = {"task": config.task, "robot": config.robot, "total_steps": int(total_steps),
+           "residual": float(config.residual)}
+    if config.residual > 0.0 and config.task in ("defend", "counter_attack"):
+        from .envs import _fallback_skill
+        out["intercept"] = dataclasses.asdict(_fallback_skill(config.task, config.robot, 0.02).config.intercept)
+    return out
+
+
 def start_from_zero_mean(model, log_std: float) -> None:
     """The actor's deterministic action starts at 0 everywhere (a residual policy then starts as
     the fallback) with exploration noise exp(log_std) before the tanh."""
@@ -252,9 +263,7 @@ def TrainSac(config: SacConfig, run_dir: Path, *, resume: bool = False, show_pro
     model.learn(total_timesteps=remaining, callback=Progress(), reset_num_timesteps=not resume, log_interval=1)
     wall = time.time() - start
     save()
-    export_policy(model, run_dir / "policy.pt", {"task": config.task, "robot": config.robot,
-                                                 "total_steps": int(model.num_timesteps),
-                                                 "residual": float(config.residual)})
+    export_policy(model, run_dir / "policy.pt", policy_file_config(config, int(model.num_timesteps)))
     # The update that would come next, done on the uninterrupted model: a resume from the
     # checkpoint must reproduce it exactly (tests/test_training.py).
     (run_dir / "next_update.json").write_text(json.dumps({"checksum": next_update_checksum(model)}) + "\n")

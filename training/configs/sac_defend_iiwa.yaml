@@ -1,11 +1,11 @@
 # SAC for the defend skill on the iiwa: the shipped run (`airhockey train sac --config THIS`,
 # models/policies/iiwa/defend.pt and its record in models/policies/iiwa/defend_training/).
-# Sized for a 2-core machine: one worker, 200k env steps; a residual policy on top of the intercept
-# fallback (0.4 of the action box, starting from a zero mean); the seed's curriculum shape over 50
-# epochs of 30 episodes, with the hard level's speeds widened to 1-5 m/s so that it covers the SPEC
-# section 7 defend starts (1-3 m/s; the seed's hard level is 2-5 m/s, and a run trained on it
-# scored worse on the SPEC starts the longer it stayed there); a bonus for the SPEC success
-# (the puck stopped or controlled on our half).
+# Sized for a 2-core machine: one worker, 200k env steps (1 908 s at 105 env steps/s); a residual
+# policy on top of the intercept fallback of DefendConfig (line R x 0.72, meet speed -0.4; the
+# policy file names it), 0.4 of the action box, starting from a zero mean; the seed's curriculum
+# shape over 50 epochs of 30 episodes, with the hard level's speeds widened to 1-5 m/s so that it
+# covers the SPEC section 7 defend starts (1-3 m/s); a bonus for the SPEC success (the puck stopped
+# or controlled on our half). The shipped policy is the run's 175k checkpoint (see summary.json).
 task: defend
 robot: iiwa
 total_steps: 200000

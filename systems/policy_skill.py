@@ -173,8 +173,7 @@ class InterceptSkill(PolicySkill):
                 raise ValueError(f"{name}: the policy's intercept config {pinned!r} is not an InterceptConfig: {error}") from None
 
     def fallback(self, memory, steps, s):
-        intercept = self.base_intercept if self.policy is not None else self.config.intercept
-        target, velocity = intercept_target(self.view, s, intercept, self.kinematics.spec.mallet_radius,
+        target, velocity = intercept_target(self.view, s, self.base_intercept, self.kinematics.spec.mallet_radius,
                                             self._table)
         return memory, steps + 1, self.ee_action(s, target, velocity)
 

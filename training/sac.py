@@ -127,8 +127,11 @@ def policy_file_config(config, total_steps: int) -> dict:
     out = {"task": config.task, "robot": config.robot, "total_steps": int(total_steps),
            "residual": float(config.residual)}
     if config.residual > 0.0 and config.task in ("defend", "counter_attack"):
-        from .envs import _fallback_skill
-        out["intercept"] = dataclasses.asdict(_fallback_skill(config.task, config.robot, 0.02).config.intercept)
+        from ..systems.counter_attack_skill import CounterAttackConfig
+        from ..systems.defend_skill import DefendConfig
+
+        skill_config = DefendConfig() if config.task == "defend" else CounterAttackConfig()
+        out["intercept"] = dataclasses.asdict(skill_config.intercept)
     return out
 
 

@@ -87,10 +87,9 @@ def MakeSkill(skill: Skill, kind: str, control_period: float, configs: SkillConf
         tuned = shipped_theta(kind, skill) if configs.use_shipped_theta and config.theta == default else None
         if tuned is not None:
             config = dataclasses.replace(config, theta=tuned)
-        system = HitSkill if skill == Skill.HIT else PrepareSkill
         if skill == Skill.HIT:
-            return system(n, spec.mallet_radius, control_period, config, mallet_friction=spec.mallet_friction)
-        return system(n, spec.mallet_radius, control_period, config)
+            return HitSkill(n, spec.mallet_radius, control_period, config, mallet_friction=spec.mallet_friction)
+        return PrepareSkill(n, spec.mallet_radius, control_period, config)
     policy = configs.policy(kind, skill)
     if skill == Skill.HOME:
         return ReturnHomeSkill(kind, control_period, configs.home, policy=policy)

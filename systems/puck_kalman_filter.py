@@ -133,6 +133,7 @@ class PuckKalmanFilter(LeafSystem):
         self._x_hi = BASE_X + table.half_length - r
         self._y_hi = table.half_width - r
         self._posts = [np.array([BASE_X + px, py]) for px, py in table.posts]
+        self._spin_gain = config.rim_spin_ratio / table.puck_radius  # omega' per m/s of v_t at a bounce
         self._n = num_joints
         self._obs_port = self.DeclareVectorInputPort("observation", 6 + 2 * num_joints)
         self._index = self.DeclareDiscreteState(STATE_SIZE)
@@ -337,8 +338,9 @@ class PuckKalmanFilter(LeafSystem):
         speed = max(math.hypot(x[2], x[3]), 1e-3)
         u = x[2:4] / speed
         var_t_after = float(u @ P[:2, :2] @ u) / speed ** 2
-        k = self._c.rim_spin_ratio / self._table.puck_radius
-        var_v_t = float(np.array([-n[1], n[0]]) @ P[2:4, 2:4] @ np.array([-n[1], n[0]]))
+        k = self._spin_gain
+        tangent = np.array([-n[1], n[0]])
+        var_v_t = float(tangent @ P[2:4, 2:4] @ tangent)
         return x_after, 0.5 * (P_after + P_after.T), (t_after, var_t_after, k * v_t, k * k * var_v_t)
 
     def _reflect(self, x, P, axis, line):
@@ -362,7 +364,7 @@ class PuckKalmanFilter(LeafSystem):
             v_t, var_v_t = sign * x[2], P[2, 2]
         else:
             v_t, var_v_t = -sign * x[3], P[3, 3]
-        k = c.rim_spin_ratio / self._table.puck_radius
+        k = self._spin_gain
         bounce = (t_after, var_t_after, k * v_t, k * k * var_v_t)
         e, ratio = c.rim_restitution, c.rim_tangential_ratio
         M = np.eye(5)
@@ -371,7 +373,6 @@ class PuckKalmanFilter(LeafSystem):
         M[3 - axis, 3 - axis] = ratio
         offset = np.zeros(5)
         offset[axis] = (1 + e) * line
-        v_n = x[2 + axis]
         x = M @ x + offset
         P = M @ P @ M.T
         P[2 + axis, 2 + axis] += (c.bounce_velocity_std * v_n) ** 2
@@ -516,22 +517,25 @@ class PuckKalmanFilter(LeafSystem):
                     if best is None or cost < best[0]:
                         best = (cost, i, j)
             _, i, j = best
-            a, b = components[i], components[j]
-            x, P = self.merge([(a[0], a[1], a[2]), (b[0], b[1], b[2])])
-            yaw, P_yaw = self._merge_yaw([(a[0], a[3], a[4]), (b[0], b[3], b[4])])
+            merged = self._merge_components([components[i], components[j]])
             components = [comp for k, comp in enumerate(components) if k not in (i, j)]
-            components.append((a[0] + b[0], x, P, yaw, P_yaw))
+            components.append(merged)
         total = sum(comp[0] for comp in components)
         s[_COMPONENTS_START:] = 0.0
         for i, (w, x, P, yaw, P_yaw) in enumerate(components):
             yaw = np.array([math.remainder(yaw[0], 2 * math.pi), yaw[1]])
             start = _COMPONENTS_START + i * _COMPONENT_SIZE
             s[start:start + _COMPONENT_SIZE] = np.concatenate([[w / total], x, np.ravel(P), yaw, np.ravel(P_yaw)])
-        x, P = self.merge([(comp[0], comp[1], comp[2]) for comp in components])
-        yaw, P_yaw = self._merge_yaw([(comp[0], comp[3], comp[4]) for comp in components])
+        _, x, P, yaw, P_yaw = self._merge_components(components)
         yaw[0] = math.remainder(yaw[0], 2 * math.pi)
         s[_X], s[_P], s[_YAW], s[_PYAW] = x, P.ravel(), yaw, P_yaw.ravel()
         return s
+
+    def _merge_components(self, components) -> tuple:
+        """One (weight, x, P, yaw, P_yaw) with the moments of weighted full components."""
+        x, P = self.merge([(comp[0], comp[1], comp[2]) for comp in components])
+        yaw, P_yaw = self._merge_yaw([(comp[0], comp[3], comp[4]) for comp in components])
+        return sum(comp[0] for comp in components), x, P, yaw, P_yaw
 
     def _yaw_prediction(self, yaw, P_yaw, bounce):
         """[yaw, yaw rate] and covariance one step on; a bounce ``t_after`` before the step's end sets

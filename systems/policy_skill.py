@@ -28,6 +28,16 @@ def residual_action(base, learned, scale: float) -> np.ndarray:
     return np.clip(np.asarray(base, float) + scale * np.asarray(learned, float), -1.0, 1.0)
 
 
+def residual_fade(q, q_home, fade: float) -> float:
+    """The factor (0..1) on a residual policy's part that fades it out near q_home: 1 while some
+    joint is ``fade`` rad or more from home, falling linearly to 0 at home; 1 when ``fade`` is 0.
+    With it the fallback alone settles the arm at home, so the policy can shape the way there but
+    cannot leave a steady offset (a small non-zero output at home would)."""
+    if fade <= 0.0:
+        return 1.0
+    return float(min(1.0, np.max(np.abs(np.asarray(q, float) - q_home)) / fade))
+
+
 @dataclasses.dataclass(frozen=True)
 class TaskSpaceGains:
     """The fallbacks' ee PD (per axis) and the null-space pull toward q_home."""
@@ -69,6 +79,12 @@ class PolicySkill(SkillController):
         times r is added to the fallback's action (``config["residual"]`` of the policy file)."""
         return float(self.policy.config.get("residual", 0.0)) if self.policy is not None else 0.0
 
+    @property
+    def residual_fade(self) -> float:
+        """[rad] a residual policy's part fades out within this of q_home (``config["residual_fade"]``
+        of the policy file; 0: never)."""
+        return float(self.policy.config.get("residual_fade", 0.0)) if self.policy is not None else 0.0
+
     def act(self, memory, steps, s):
         if self.policy is None:
             return self.fallback(memory, steps, s)
@@ -77,6 +93,7 @@ class PolicySkill(SkillController):
         if r <= 0.0:
             return memory, steps + 1, learned
         memory, steps, base = self.fallback(memory, steps, s)
+        r *= residual_fade(self.view.q(s), self.kinematics.spec.q_home, self.residual_fade)
         return memory, steps, residual_action(base, learned, r)
 
     def fallback(self, memory, steps, s):

@@ -133,10 +133,12 @@ def harvested_configuration(target, steps=40):
     return state[:7], state[7:14]
 
 
+@pytest.mark.parametrize("policy", [None, "default"])  # the fallback, the shipped residual policy
 @pytest.mark.parametrize("target", [(0.96, 0.41), (1.13, 0.03), (0.98, -0.43), (0.7, 0.4)])
-def test_return_home_reaches_q_home(target):
+def test_return_home_reaches_q_home(target, policy):
     rig = MakeSkillRig(load_scenario("iiwa"), "home", noise=NoiseModel(),
-                       configs=SkillConfigs(policies={"home": None}))  # the fallback
+                       configs=SkillConfigs(policies={"home": policy}))
+    assert rig.skill.uses_policy == (policy is not None)
     q, v = harvested_configuration(target)
     rig.reset(0, q=q, v=v)
     q_home = rig.world.robot("home").q_home
@@ -223,6 +225,33 @@ def test_a_residual_policy_adds_its_scaled_output_to_the_fallback(tmp_path):
     assert not np.allclose(residual, base)
 
 
+def test_a_fading_residual_policy_leaves_the_last_stretch_home_to_the_fallback(tmp_path):
+    """``residual_fade: f`` in the policy file: near q_home the policy's part shrinks linearly to
+    nothing (the arm settles where the fallback puts it), and from f rad away it acts in full."""
+    from airhockey.systems.policy_skill import residual_fade
+
+    fallback = MakeSkill(Skill.HOME, "iiwa", 0.02, SkillConfigs(policies={"home": None}))
+    size, n = fallback.view.size, 7
+    bias = np.full(n, 0.8)
+    path = tmp_path / "home.pt"
+    PolicyNetwork([np.zeros((n, size))], [bias], config={"residual": 0.5, "residual_fade": 0.2}).save(path)
+    hosted = MakeSkill(Skill.HOME, "iiwa", 0.02, SkillConfigs(policies={"home": str(path)}))
+    assert hosted.residual_fade == 0.2
+    k = hosted.kinematics
+    for offset, factor in ((0.0, 0.0), (0.05, 0.25), (0.1, 0.5), (0.2, 1.0), (0.4, 1.0)):
+        q = k.spec.q_home + offset * np.array([1.0, -0.5, 0.2, 0.3, 0.0, -0.4, 0.1])
+        assert residual_fade(q, k.spec.q_home, 0.2) == pytest.approx(factor)
+        state = np.concatenate([[1.2, 0.1, 0.0, 0.0], q, np.zeros(7), k.ee_position(q)[:2], [0, 0, 0]])
+        actions = []
+        for system in (fallback, hosted):
+            context = system.CreateDefaultContext()
+            system.GetInputPort("agent_state").FixValue(context, state)
+            actions.append(system.GetOutputPort("action").Eval(context))
+        expected = np.clip(actions[0] + 0.5 * factor * np.tanh(bias), -1.0, 1.0)
+        assert np.allclose(actions[1], expected, atol=1e-6), offset
+    assert residual_fade(k.spec.q_home, k.spec.q_home, 0.0) == 1.0  # no fade
+
+
 def test_bad_policy_files_are_rejected(tmp_path):
     with pytest.raises(FileNotFoundError):
         PolicyNetwork.load(tmp_path / "missing.pt")
@@ -290,14 +319,15 @@ def test_a_residual_policy_keeps_the_intercept_it_was_trained_on(tmp_path):
         MakeSkill(Skill.DEFEND, "iiwa", 0.02, SkillConfigs(policies={"defend": str(tmp_path / "bad.pt")}))
 
 
-def test_the_shipped_defend_policy_is_loaded_by_default():
+@pytest.mark.parametrize("skill,residual", [(Skill.DEFEND, 0.4), (Skill.HOME, 0.3)])
+def test_the_shipped_policies_are_loaded_by_default(skill, residual):
     from airhockey.diagrams.skills import default_policy_path
 
-    path = default_policy_path("iiwa", Skill.DEFEND)
+    path = default_policy_path("iiwa", skill)
     assert path.is_file()
-    skill = MakeSkill(Skill.DEFEND, "iiwa", 0.02)
-    assert skill.uses_policy and skill.residual_scale == 0.4
-    record = path.parent / "defend_training"
+    system = MakeSkill(skill, "iiwa", 0.02)
+    assert system.uses_policy and system.residual_scale == residual
+    record = path.parent / f"{skill.name.lower()}_training"
     for name in ("config.yaml", "progress.csv", "learning_curve.png", "summary.json", "evaluation.json"):
         assert (record / name).is_file(), name
 
@@ -318,3 +348,35 @@ def test_the_shipped_defend_policy_stops_more_pucks_than_the_fallback():
         defend=DefendConfig(intercept=InterceptConfig(**pinned)), policies={"defend": None}))
     assert trained["successes"] >= fallback["successes"] + 3, (trained["successes"], fallback["successes"])
     assert trained["episodes_with_violation"] == {"joint_pos": 0, "joint_vel": 0, "ee": 0, "link": 0}
+
+
+@pytest.mark.slow
+def test_the_shipped_home_policy_reaches_home_wherever_the_puck_is():
+    """20 seeded SPEC home starts (noise on) with the puck anywhere on the table (the training
+    env's starts): the shipped residual policy settles within 0.05 rad of q_home every time, with
+    no joint_pos or ee violation, and reaches the skill's end (ee within 5 cm) no later on average
+    than the fallback (the record's 100-episode figures: 26.5 against 29.0 steps)."""
+    from airhockey.diagrams.task_episodes import HORIZON, TaskEpisodes
+    from airhockey.training.envs import random_resting_or_slow_puck
+
+    gen = TaskEpisodes("home", "iiwa", seed=1)
+    done_steps = {}
+    for policy in ("default", None):
+        rig = MakeSkillRig(load_scenario("iiwa"), "home", noise=NoiseModel(), configs=SkillConfigs(policies={"home": policy}))
+        assert rig.skill.uses_policy == (policy is not None)
+        done_steps[policy] = []
+        for k in range(20):
+            start = gen.start(k)
+            rig.reset(100 + k, puck_state=random_resting_or_slow_puck(np.random.default_rng([1, k])), q=start.q, v=start.v)
+            done = None
+            for step in range(1, HORIZON // 2 + 1):
+                rig.simulation.step()
+                if done is None and rig.done():
+                    done = step
+            q = rig.world.robot_state(rig.simulation.context, "home")[:7]
+            assert np.max(np.abs(q - rig.world.robot("home").q_home)) < 0.05, (policy, k)
+            assert done is not None, (policy, k)
+            done_steps[policy].append(done)
+            violations = rig.chain.constraint_report(rig.simulation.context).violated
+            assert not violations["joint_pos"] and not violations["ee"], (policy, k, violations)
+    assert np.mean(done_steps["default"]) <= np.mean(done_steps[None]), done_steps

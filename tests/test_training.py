@@ -112,6 +112,46 @@ def test_a_residual_env_sends_the_fallback_plus_the_scaled_action():
         EnvConfig(task="home", residual=-0.1)
 
 
+def test_a_fading_residual_env_scales_the_action_by_the_distance_from_home():
+    """EnvConfig.residual_fade: the action's part is residual * min(1, max|q - q_home| / fade),
+    with q the agent's joint state, as the skill does."""
+    from airhockey.systems.policy_skill import residual_action, residual_fade
+
+    env = AirHockeySkillEnv(EnvConfig(task="home", residual=0.3, residual_fade=3.0, horizon=10))
+    env.reset(seed=3)
+    q = env._raw_port.Eval(env._sim.context)[4:11]
+    factor = residual_fade(q, env._q_home, 3.0)
+    assert 0.0 < factor < 1.0  # the start lies inside the fade
+    sent = []
+    original = env._map_action
+    env._map_action = lambda a: sent.append(original(a)) or sent[-1]
+    env.step(np.zeros(7))
+    env.reset(seed=3)
+    env.step(np.full(7, 0.5))
+    assert np.allclose(sent[1], residual_action(sent[0], np.full(7, 0.5), 0.3 * factor))
+    with pytest.raises(ValueError, match="residual_fade must be"):
+        EnvConfig(task="home", residual=0.3, residual_fade=float("nan"))
+
+
+def test_the_home_env_puts_the_puck_anywhere_unless_asked_not_to():
+    """EnvConfig.home_random_puck (default): seeded puck starts over both halves, clear of the
+    centre line, at most 0.5 m/s; off, the puck waits on the opponent's half (the SPEC task)."""
+    env = AirHockeySkillEnv(EnvConfig(task="home", horizon=5))
+    starts = []
+    for seed in range(12):
+        env.reset(seed=seed)
+        starts.append(env._world.puck_state(env._sim.context).copy())
+    starts = np.array(starts)
+    assert np.all(np.abs(starts[:, 0]) >= 0.2) and np.all(np.abs(starts[:, 0]) <= 0.9)
+    assert np.any(starts[:, 0] < 0) and np.any(starts[:, 0] > 0)
+    assert np.all(np.hypot(starts[:, 3], starts[:, 4]) <= 0.5 + 1e-9)
+    env.reset(seed=4)
+    assert np.allclose(env._world.puck_state(env._sim.context), starts[4])  # seeded
+    waiting = AirHockeySkillEnv(EnvConfig(task="home", horizon=5, home_random_puck=False))
+    waiting.reset(seed=4)
+    assert np.allclose(waiting._world.puck_state(waiting._sim.context)[[0, 1, 3, 4]], [0.6, 0.0, 0.0, 0.0])
+
+
 def test_bad_env_config_is_rejected():
     with pytest.raises(ValueError, match="unknown task"):
         EnvConfig(task="juggle")

@@ -29,7 +29,7 @@ from ..diagrams.scenario import load_scenario
 from ..diagrams.task_episodes import HORIZON, TaskEpisodes
 from ..diagrams.world import WorldSimulation
 from ..systems.noise_injector import NoiseModel
-from ..systems.policy_skill import residual_action
+from ..systems.policy_skill import residual_action, residual_fade
 from ..systems.robot_frame import BASE_X
 from .curriculum import CurriculumConfig, level_start
 
@@ -67,9 +67,16 @@ class EnvConfig:
     curriculum: CurriculumConfig = CurriculumConfig()
     curriculum_level: float = 2.0  # 0 easy, 1 medium, 2 hard (fractions blend); defend / counter-attack only
     home_starts: str | None = None  # home task: an `airhockey harvest` file of start configurations
+    # Home task: the puck starts anywhere on the table away from the centre line (at rest or
+    # sliding at up to 0.5 m/s) rather than waiting on the opponent's half, so that a home policy
+    # learns to ignore it (inside the agent, home runs wherever the puck is).
+    home_random_puck: bool = True
     # > 0: residual actions (defend / counter-attack / home): the action sent to the layer is the
     # skill's rule-based fallback plus this times the agent's action, clipped to [-1, 1]
     residual: float = 0.0
+    # [rad] > 0: the residual part fades out within this of q_home (``residual_fade``); the skill
+    # applies the same factor (the policy file records it)
+    residual_fade: float = 0.0
     seed: int = 0
 
     def __post_init__(self):
@@ -85,6 +92,8 @@ class EnvConfig:
             raise ValueError(f"residual must be a finite number >= 0, got {self.residual}")
         if self.residual > 0.0 and LAYER[self.task] != "atacom_double":
             raise ValueError(f"residual actions need a joint-acceleration task, not {self.task!r}")
+        if not (self.residual_fade >= 0.0 and math.isfinite(self.residual_fade)):
+            raise ValueError(f"residual_fade must be a finite number >= 0, got {self.residual_fade}")
 
 
 class AirHockeySkillEnv(gym.Env):
@@ -146,6 +155,8 @@ class AirHockeySkillEnv(gym.Env):
         else:
             start = TaskEpisodes(task, self.config.robot, episode_seed, self._home_starts).start(0)
             puck, q, v = start.puck, start.q, start.v
+            if task == "home" and self.config.home_random_puck:
+                puck = random_resting_or_slow_puck(np.random.default_rng([episode_seed, 1]))
         sim, world = self._sim, self._world
         sim.reset(episode_seed)
         if q is not None:
@@ -210,7 +221,9 @@ class AirHockeySkillEnv(gym.Env):
             lo, hi = self._x_range
             return np.array([lo + 0.5 * (action[0] + 1.0) * (hi - lo), action[1] * self._y_max])
         if self._fallback is not None:
-            return residual_action(self.fallback_action(), action, self.config.residual)
+            q = self._raw_port.Eval(self._sim.context)[4:4 + self._n]
+            scale = self.config.residual * residual_fade(q, self._q_home, self.config.residual_fade)
+            return residual_action(self.fallback_action(), action, scale)
         return action
 
     def _observation(self):
@@ -281,6 +294,16 @@ def hit_triangle_reward(puck, v, b: float) -> float:
     if a_right <= heading <= a_left and np.linalg.norm(v) > 1e-6:
         return b + float(np.linalg.norm(v))
     return -min(abs(heading - a_left), abs(heading - a_right))
+
+
+def random_resting_or_slow_puck(rng) -> np.ndarray:
+    """A puck state in T: |x| in [0.2, 0.9] on either half (clear of the referee's stall zone),
+    |y| <= 0.45, speed U[0, 0.5] in a uniform direction (too slow to reach a goal within a home
+    episode unless struck), yaw rate U[-2, 2]."""
+    x = rng.uniform(0.2, 0.9) * rng.choice([-1.0, 1.0])
+    y = rng.uniform(-0.45, 0.45)
+    speed, heading = rng.uniform(0.0, 0.5), rng.uniform(-math.pi, math.pi)
+    return np.array([x, y, 0.0, speed * math.cos(heading), speed * math.sin(heading), rng.uniform(-2.0, 2.0)])
 
 
 def _fallback_skill(task: str, robot: str, control_period: float):

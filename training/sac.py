@@ -52,9 +52,11 @@ class SacConfig:
     rewards: dict = dataclasses.field(default_factory=dict)  # RewardConfig fields to override
     checkpoint_every: int = 20_000  # env steps
     home_starts: str | None = None  # home task: an `airhockey harvest` file of start configurations
+    home_random_puck: bool = True  # home task: the puck starts anywhere (EnvConfig.home_random_puck)
     # > 0: a residual policy: the env adds this times the action to the skill's rule-based fallback
     # (EnvConfig.residual); the exported policy file records it and the skill applies the same sum
     residual: float = 0.0
+    residual_fade: float = 0.0  # [rad] the residual part fades out within this of q_home (EnvConfig.residual_fade)
     torch_threads: int = 1  # torch's intra-op threads for the updates (small nets: 1 is fastest)
     # Residual runs start from the fallback: the actor's mean layer starts at zero and its log-std
     # bias at this value (exp(-2) = 0.14 of the action box before the residual scale); None keeps
@@ -90,7 +92,8 @@ class SacConfig:
         level = 0.0 if self.task in ("defend", "counter_attack") else 2.0
         return EnvConfig(task=self.task, robot=self.robot, noise=self.noise, horizon=self.horizon,
                          rewards=RewardConfig(**self.rewards), curriculum=curriculum, curriculum_level=level,
-                         home_starts=self.home_starts, residual=self.residual, seed=self.seed)
+                         home_starts=self.home_starts, home_random_puck=self.home_random_puck,
+                         residual=self.residual, residual_fade=self.residual_fade, seed=self.seed)
 
     @classmethod
     def from_yaml(cls, path) -> "SacConfig":
@@ -126,6 +129,8 @@ def policy_file_config(config, total_steps: int) -> dict:
     its scale and the intercept fallback it was trained on (the skill keeps that one)."""
     out = {"task": config.task, "robot": config.robot, "total_steps": int(total_steps),
            "residual": float(config.residual)}
+    if getattr(config, "residual_fade", 0.0) > 0.0:
+        out["residual_fade"] = float(config.residual_fade)
     if config.residual > 0.0 and config.task in ("defend", "counter_attack"):
         from ..systems.counter_attack_skill import CounterAttackConfig
         from ..systems.defend_skill import DefendConfig

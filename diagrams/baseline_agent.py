@@ -83,7 +83,7 @@ class BaselineAgent(DiagramAgent):
         systems = AddBaselineAgent(builder, kind, control_period, config)
         diagram = BuildAgentDiagram(builder, systems.observation_inputs, systems.command_port(), f"baseline_agent_{kind}")
         self.systems = systems
-        super().__init__(diagram, kind, control_period, lambda context: systems.Reset(context))
+        super().__init__(diagram, kind, control_period, lambda context, q=None: systems.Reset(context, q))
 
     @property
     def active_tactic(self) -> Tactic:

@@ -155,7 +155,12 @@ def BuildAgentDiagram(builder: DiagramBuilder, observation_inputs, command_port,
 
 class DiagramAgent:
     """A plain-object agent: a small diagram with input ``observation`` and output ``command``,
-    stepped by hand once per ``draw_action``. Records its step times."""
+    stepped by hand once per ``draw_action``. Records its step times.
+
+    ``reset(context, q)`` puts the agent's systems back at their start, with the layers holding
+    ``q``. The first ``draw_action`` after ``reset()`` takes q from that observation (the robot
+    need not start at q_home: the home task starts it elsewhere), so the first command continues
+    from where the arm is rather than from q_home."""
 
     def __init__(self, diagram, kind: str, control_period: float, reset):
         self.kind = kind
@@ -186,6 +191,10 @@ class DiagramAgent:
             raise ValueError(f"{self.kind} agent expects an observation of {self._size} values "
                              f"(SPEC section 5 layout), got shape {observation.shape}")
         self._observation.FixValue(self.context, observation)
+        if self._steps == 0:
+            n = robot_spec(self.kind).num_joints
+            self._reset(self.context, observation[6:6 + n])
+            self._observation.FixValue(self.context, observation)
         command = self._command.Eval(self.context).copy()
         self._steps += 1
         self._simulator.AdvanceTo(self._steps * self.control_period)
@@ -204,7 +213,7 @@ class HierarchicalAgent(DiagramAgent):
                                     f"hierarchical_agent_{kind}",
                                     [(systems.fsm.GetOutputPort("active_skill"), "active_skill")])
         self.systems = systems
-        super().__init__(diagram, kind, control_period, lambda context: systems.Reset(context))
+        super().__init__(diagram, kind, control_period, lambda context, q=None: systems.Reset(context, q))
 
     @property
     def active_skill(self) -> Skill:

@@ -9,6 +9,7 @@ import pytest
 
 from airhockey.diagrams.baseline_agent import BaselineAgent
 from airhockey.diagrams.hierarchical_agent import HierarchicalAgent
+from airhockey.diagrams.robots import robot_spec
 from airhockey.diagrams.match import MakeMatchDiagram, RunMatch, winner
 from airhockey.diagrams.scenario import load_scenario
 from airhockey.systems.baseline_tactics import BaselineTactics, Tactic
@@ -136,3 +137,17 @@ def test_task_configured_agents_use_only_the_task_skills():
     s = np.zeros(n)
     s[0:2] = (1.0, 0.1)
     assert tactics.choose(s, 5, 0) == Tactic.READY  # smash is not a prepare tactic
+
+
+@pytest.mark.parametrize("make_agent", [HierarchicalAgent, BaselineAgent])
+def test_an_agent_s_first_command_continues_from_the_observed_joints(make_agent):
+    """After reset() the first observation sets where the agent's layers start, so an arm that
+    starts away from q_home is not commanded back to q_home in one step."""
+    agent = make_agent("iiwa")
+    spec = robot_spec("iiwa")
+    q = spec.q_home + np.array([0.3, 0.2, -0.2, 0.25, 0.1, -0.2, 0.1])
+    observation = np.concatenate([[0.6 + 1.51, 0.0, 0.0, 0.0, 0.0, 0.0], q, np.zeros(7)])
+    for _ in range(2):  # a second episode too
+        agent.reset()
+        command = agent.draw_action(observation)
+        assert np.max(np.abs(command[:7] - q)) < 0.05, command[:7] - q

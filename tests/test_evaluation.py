@@ -123,3 +123,12 @@ def test_quick_report_is_written(tmp_path):
         assert (folder / name).stat().st_size > 1000, name
     data = json.loads((folder / "results.json").read_text())
     assert set(data["tasks"]) == {"hierarchical", "baseline"}
+
+
+def test_the_home_task_through_the_harness_starts_the_agent_from_where_the_arm_is():
+    """The home task starts the arm away from q_home; the agent's first command continues from the
+    observed joints (it used to continue from q_home, a jump that cost joint_vel and ee points in
+    almost every episode), and the agent then brings the arm home."""
+    result = Evaluate("home", agent="hierarchical", episodes=4, noise=True, show_progress=False)
+    assert result["success_rate"] == 1.0, result
+    assert all(result["violations"][name] == 0 for name in ("joint_pos", "joint_vel", "ee", "link")), result["violations"]

@@ -1,8 +1,11 @@
 # SAC for the counter-attack skill on the iiwa (`airhockey train sac --config THIS`). Not shipped:
-# this run (150k env steps) measured 71 / 100 against the fallback's 73 / 100 on the SPEC starts.
-# One worker; a residual policy on top of the strike fallback (0.4 of the action box, starting
-# from a zero mean); the seed's curriculum shape over 40 epochs of 30 episodes with the hard
-# level's speeds widened to 1-5 m/s (the SPEC starts' 1-3 m/s included).
+# this run (150k env steps, 1 555 s at 96 env steps/s) gave 60 / 65 / 75 / 68 / 67 successes out
+# of 100 SPEC starts (seed 1, noise on) at its 50k / 75k / 100k / 125k / 150k checkpoints against
+# the fallback's 74, and its 100k checkpoint 197 / 300 (seed 0) against the fallback's 197 / 300.
+# (An earlier run without the success bonus: 71 / 100 against 73 / 100.) One worker; a residual
+# policy on top of the strike fallback (0.4 of the action box, starting from a zero mean); the
+# seed's curriculum shape over 40 epochs of 30 episodes with the hard level's speeds widened to
+# 1-5 m/s (the SPEC starts' 1-3 m/s included); a bonus for the SPEC success.
 task: counter_attack
 robot: iiwa
 total_steps: 150000
@@ -23,6 +26,7 @@ curriculum_levels: {hard: {speed: [1.0, 5.0]}}
 noise: true
 horizon: 150
 checkpoint_every: 25000
+rewards: {success_bonus: 50.0}
 residual: 0.4
 torch_threads: 1
 init_log_std: -1.5

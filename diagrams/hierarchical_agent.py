@@ -55,7 +55,10 @@ class HierarchicalAgentConfig:
         if task not in TASK_SKILLS:
             raise ValueError(f"unknown task {task!r}; expected one of {sorted(TASK_SKILLS)}")
         fast = "defend" if task == "defend" else "counter_attack"
-        return cls(rules=SwitcherRules(allowed=TASK_SKILLS[task], fast_approach_skill=fast))
+        # Without the hit skill, a slow puck the rules would hit (one with room at the wall but
+        # outside the hit region) is prepared instead of left alone.
+        substitutes = (("hit", "prepare"),) if task == "prepare" else ()
+        return cls(rules=SwitcherRules(allowed=TASK_SKILLS[task], fast_approach_skill=fast, substitutes=substitutes))
 
 
 @dataclasses.dataclass

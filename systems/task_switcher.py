@@ -27,13 +27,19 @@ class SwitcherRules:
     # Skills the switcher may propose (names of Skill); any other proposal becomes home. A task's
     # evaluation restricts the agent to that task's skills (the challenge scores one task at a time).
     allowed: tuple = ("home", "hit", "prepare", "defend", "counter_attack")
+    # (proposed, used) pairs applied before ``allowed``: a task's evaluation without the hit skill
+    # uses prepare where the rules would hit (a puck with room but outside the hit region)
+    substitutes: tuple = ()
 
     def __post_init__(self):
         if self.fast_approach_skill not in ("counter_attack", "defend"):
             raise ValueError(f"fast_approach_skill must be 'counter_attack' or 'defend', got {self.fast_approach_skill!r}")
-        unknown = set(self.allowed) - {skill.name.lower() for skill in Skill}
+        names = {skill.name.lower() for skill in Skill}
+        unknown = set(self.allowed) - names
         if unknown or "home" not in self.allowed:
             raise ValueError(f"allowed must name skills (and include home), got {self.allowed!r}")
+        if not all(len(pair) == 2 and set(pair) <= names for pair in self.substitutes):
+            raise ValueError(f"substitutes must be (proposed, used) pairs of skill names, got {self.substitutes!r}")
         for name in ("home_x", "fast_speed", "slow_away_speed", "wall_clearance", "defend_done_speed", "home_tolerance"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)!r}")
@@ -41,8 +47,12 @@ class SwitcherRules:
 
 def propose(rules: SwitcherRules, puck_xy, puck_v, table: TableGeometry = TableGeometry()) -> Skill:
     """The skill the rules pick for a puck at ``puck_xy`` moving with ``puck_v`` (robot frame),
-    home when that skill is not ``allowed``."""
+    after ``substitutes``; home when that skill is not ``allowed``."""
     skill = _propose(rules, puck_xy, puck_v, table)
+    for proposed, used in rules.substitutes:
+        if skill.name.lower() == proposed:
+            skill = Skill[used.upper()]
+            break
     return skill if skill.name.lower() in rules.allowed else Skill.HOME
 
 

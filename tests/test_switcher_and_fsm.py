@@ -63,6 +63,20 @@ DONE = [
 ]
 
 
+def test_a_task_without_the_hit_skill_prepares_the_pucks_the_rules_would_hit():
+    """A resting puck at |y| = 0.42 has room for a hit (6.8 cm from the wall) but lies outside the
+    hit region: the prepare task's agent prepares it instead of waiting at home."""
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgentConfig
+
+    puck, still = [1.0, 0.42], [0.0, 0.0]
+    assert propose(RULES, puck, still) == HIT
+    assert propose(HierarchicalAgentConfig.for_task("prepare").rules, puck, still) == Skill.PREPARE
+    assert propose(HierarchicalAgentConfig.for_task("hit").rules, puck, still) == HIT
+    assert propose(SwitcherRules(allowed=("home", "prepare")), puck, still) == H  # no substitute: home
+    with pytest.raises(ValueError, match="substitutes"):
+        SwitcherRules(substitutes=(("hit", "smash"),))
+
+
 @pytest.mark.parametrize("skill,v,contact,offset,done", DONE)
 def test_done_rules(skill, v, contact, offset, done):
     home = np.array([0.65, 0.0])

@@ -124,14 +124,17 @@ def RunSkillEpisodes(task: str, *, episodes: int, seed: int = 0, kind: str = "ii
     gen = TaskEpisodes(task, kind, seed)
     rig = MakeSkillRig(load_scenario(kind), task, noise=noise, configs=configs or SkillConfigs())
     world, sim = rig.world, rig.simulation
-    successes, lengths = 0, []
+    successes, lengths, done_steps = 0, [], []
     violated = {"joint_pos": 0, "joint_vel": 0, "ee": 0, "link": 0}
     for k in range(episodes):
         start = gen.start(k)
         rig.reset(seed * 100_003 + k, puck_state=start.puck, q=start.q, v=start.v)
         serves = world.referee_status(sim.context)["serves"]
+        done_step = None
         for step in range(1, HORIZON + 1):
             sim.step()
+            if done_step is None and rig.done():
+                done_step = step
             status = world.referee_status(sim.context)
             q = world.robot_state(sim.context, "home")[:robot_spec(kind).num_joints]
             ended, success = gen.status(world.puck_state(sim.context), goals_for=status["goals_home"],
@@ -141,9 +144,13 @@ def RunSkillEpisodes(task: str, *, episodes: int, seed: int = 0, kind: str = "ii
                 break
         successes += success
         lengths.append(step)
+        if done_step is not None:
+            done_steps.append(done_step)
         report = rig.chain.constraint_report(sim.context)
         for name in violated:
             violated[name] += bool(report.violated[name])
     return {"task": task, "episodes": episodes, "success_rate": successes / episodes,
             "successes": successes, "episodes_with_violation": violated,
-            "mean_length": float(np.mean(lengths)), "noise": noise.enabled}
+            "mean_length": float(np.mean(lengths)), "noise": noise.enabled,
+            # control steps until the skill said it was done (episodes where it did)
+            "done_episodes": len(done_steps), "done_step_median": float(np.median(done_steps)) if done_steps else None}

@@ -47,7 +47,6 @@ class RewardConfig:
     puck_speed: float = 1.0  # defend: -w |v_puck| per step after the touch; counter-attack: +w |v_puck| once moving away
     goal_for: float = 1000.0  # counter-attack: a goal scored
     home_distance: float = 1.0  # home: -w ||q - q_home|| per step
-    home_puck_contact: float = 0.0  # home: -w on each step the mallet touches the puck (go around it)
     constraint: float = 1.0  # r_c = -w * (number of constraint types violated this step)
     success_bonus: float = 0.0  # added at the end of a successful episode
     # hit (ee-target env): the seed's hit reward
@@ -257,7 +256,7 @@ class AirHockeySkillEnv(gym.Env):
                     r += w.goal_for
             return r
         if task == "home":
-            return r - w.home_distance * float(np.linalg.norm(q - self._q_home)) - w.home_puck_contact * float(contact)
+            return r - w.home_distance * float(np.linalg.norm(q - self._q_home))
         if task == "hit":
             return r + self._hit_reward(puck, raw, status)
         # prepare: toward the success region, never across the midline

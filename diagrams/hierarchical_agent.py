@@ -25,12 +25,14 @@ from ..systems.atacom_layer import AtacomConfig, AtacomLayer
 from ..systems.diff_ik_constraint_layer import DiffIkConfig, DiffIkConstraintLayer
 from ..systems.observation_builder import ObservationBuilder
 from ..systems.puck_kalman_filter import KalmanConfig, PuckKalmanFilter
+from ..systems.robot_frame import BASE_X
 from ..systems.skill import Skill
 from ..systems.skill_fsm import SkillFsm
 from ..systems.skill_selector import ACTION_SKILLS, TARGET_SKILLS, SkillSelector
 from ..systems.task_switcher import SwitcherRules, TaskSwitcher
 from .robots import robot_spec
 from .skills import MakeSkill, SkillConfigs
+from .task_episodes import HIT_WIDTH
 
 
 # The skills an agent evaluated on one task may use (SPEC section 7 scores one task at a time: a
@@ -55,10 +57,10 @@ class HierarchicalAgentConfig:
         if task not in TASK_SKILLS:
             raise ValueError(f"unknown task {task!r}; expected one of {sorted(TASK_SKILLS)}")
         fast = "defend" if task == "defend" else "counter_attack"
-        # Without the hit skill, a slow puck the rules would hit (one with room at the wall but
-        # outside the hit region) is prepared instead of left alone.
-        substitutes = (("hit", "prepare"),) if task == "prepare" else ()
-        return cls(rules=SwitcherRules(allowed=TASK_SKILLS[task], fast_approach_skill=fast, substitutes=substitutes))
+        # Without the hit skill, a slow puck the rules would hit but which lies outside the hit
+        # region (SPEC section 7's prepare success region, in R) is prepared instead of left alone.
+        region = (BASE_X - 0.8, BASE_X - 0.2, HIT_WIDTH) if task == "prepare" else ()
+        return cls(rules=SwitcherRules(allowed=TASK_SKILLS[task], fast_approach_skill=fast, prepare_outside=region))
 
 
 @dataclasses.dataclass

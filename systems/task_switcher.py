@@ -27,19 +27,23 @@ class SwitcherRules:
     # Skills the switcher may propose (names of Skill); any other proposal becomes home. A task's
     # evaluation restricts the agent to that task's skills (the challenge scores one task at a time).
     allowed: tuple = ("home", "hit", "prepare", "defend", "counter_attack")
-    # (proposed, used) pairs applied before ``allowed``: a task's evaluation without the hit skill
-    # uses prepare where the rules would hit (a puck with room but outside the hit region)
-    substitutes: tuple = ()
+    # (x_min, x_max, half_width) in R, or empty: where the rules would hit a puck lying outside
+    # this region, prepare it instead (the prepare task's agent, which has no hit skill: a wall
+    # puck with room for a hit but outside the hit region is moved in, one inside is left alone)
+    prepare_outside: tuple = ()
 
     def __post_init__(self):
         if self.fast_approach_skill not in ("counter_attack", "defend"):
             raise ValueError(f"fast_approach_skill must be 'counter_attack' or 'defend', got {self.fast_approach_skill!r}")
-        names = {skill.name.lower() for skill in Skill}
-        unknown = set(self.allowed) - names
+        unknown = set(self.allowed) - {skill.name.lower() for skill in Skill}
         if unknown or "home" not in self.allowed:
             raise ValueError(f"allowed must name skills (and include home), got {self.allowed!r}")
-        if not all(len(pair) == 2 and set(pair) <= names for pair in self.substitutes):
-            raise ValueError(f"substitutes must be (proposed, used) pairs of skill names, got {self.substitutes!r}")
+        if self.prepare_outside and not (len(self.prepare_outside) == 3
+                                         and all(math.isfinite(v) for v in self.prepare_outside)
+                                         and self.prepare_outside[0] < self.prepare_outside[1]
+                                         and self.prepare_outside[2] > 0):
+            raise ValueError(f"prepare_outside must be (x_min, x_max, half_width) with x_min < x_max and "
+                             f"half_width > 0, got {self.prepare_outside!r}")
         for name in ("home_x", "fast_speed", "slow_away_speed", "wall_clearance", "defend_done_speed", "home_tolerance"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)!r}")
@@ -47,12 +51,12 @@ class SwitcherRules:
 
 def propose(rules: SwitcherRules, puck_xy, puck_v, table: TableGeometry = TableGeometry()) -> Skill:
     """The skill the rules pick for a puck at ``puck_xy`` moving with ``puck_v`` (robot frame),
-    after ``substitutes``; home when that skill is not ``allowed``."""
+    home when that skill is not ``allowed`` (after ``prepare_outside``)."""
     skill = _propose(rules, puck_xy, puck_v, table)
-    for proposed, used in rules.substitutes:
-        if skill.name.lower() == proposed:
-            skill = Skill[used.upper()]
-            break
+    if skill == Skill.HIT and rules.prepare_outside:
+        x_min, x_max, half_width = rules.prepare_outside
+        if not (x_min < puck_xy[0] <= x_max and abs(puck_xy[1]) < half_width):
+            skill = Skill.PREPARE
     return skill if skill.name.lower() in rules.allowed else Skill.HOME
 
 

@@ -65,16 +65,18 @@ DONE = [
 
 def test_a_task_without_the_hit_skill_prepares_the_pucks_the_rules_would_hit():
     """A resting puck at |y| = 0.42 has room for a hit (6.8 cm from the wall) but lies outside the
-    hit region: the prepare task's agent prepares it instead of waiting at home."""
+    hit region: the prepare task's agent prepares it instead of waiting at home; one inside the
+    region stays put."""
     from airhockey.diagrams.hierarchical_agent import HierarchicalAgentConfig
 
     puck, still = [1.0, 0.42], [0.0, 0.0]
     assert propose(RULES, puck, still) == HIT
     assert propose(HierarchicalAgentConfig.for_task("prepare").rules, puck, still) == Skill.PREPARE
     assert propose(HierarchicalAgentConfig.for_task("hit").rules, puck, still) == HIT
-    assert propose(SwitcherRules(allowed=("home", "prepare")), puck, still) == H  # no substitute: home
-    with pytest.raises(ValueError, match="substitutes"):
-        SwitcherRules(substitutes=(("hit", "smash"),))
+    assert propose(HierarchicalAgentConfig.for_task("prepare").rules, [1.0, 0.2], still) == H
+    assert propose(SwitcherRules(allowed=("home", "prepare")), puck, still) == H  # without the region: home
+    with pytest.raises(ValueError, match="prepare_outside"):
+        SwitcherRules(prepare_outside=(1.3, 0.7, 0.39))
 
 
 @pytest.mark.parametrize("skill,v,contact,offset,done", DONE)

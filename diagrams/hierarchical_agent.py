@@ -199,7 +199,6 @@ class DiagramAgent:
         if self._steps == 0:
             n = robot_spec(self.kind).num_joints
             self._reset(self.context, observation[6:6 + n])
-            self._observation.FixValue(self.context, observation)
         command = self._command.Eval(self.context).copy()
         self._steps += 1
         self._simulator.AdvanceTo(self._steps * self.control_period)

@@ -32,7 +32,7 @@ from ..systems.skill_selector import ACTION_SKILLS, TARGET_SKILLS, SkillSelector
 from ..systems.task_switcher import SwitcherRules, TaskSwitcher
 from .robots import robot_spec
 from .skills import MakeSkill, SkillConfigs
-from .task_episodes import HIT_WIDTH
+from .task_episodes import HIT_REGION_X, HIT_WIDTH
 
 
 # The skills an agent evaluated on one task may use (SPEC section 7 scores one task at a time: a
@@ -59,7 +59,7 @@ class HierarchicalAgentConfig:
         fast = "defend" if task == "defend" else "counter_attack"
         # Without the hit skill, a slow puck the rules would hit but which lies outside the hit
         # region (SPEC section 7's prepare success region, in R) is prepared instead of left alone.
-        region = (BASE_X - 0.8, BASE_X - 0.2, HIT_WIDTH) if task == "prepare" else ()
+        region = (BASE_X + HIT_REGION_X[0], BASE_X + HIT_REGION_X[1], HIT_WIDTH) if task == "prepare" else ()
         return cls(rules=SwitcherRules(allowed=TASK_SKILLS[task], fast_approach_skill=fast, prepare_outside=region))
 
 

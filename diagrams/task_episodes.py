@@ -20,6 +20,8 @@ from .robots import robot_spec
 TASKS = ("hit", "defend", "prepare", "counter_attack", "home")
 HIT_WIDTH = 0.519 - 0.03165 - 2 * 0.04815  # 0.39105
 HORIZON = 500  # control steps per episode (10 s)
+# The hit region (T): where defend and prepare leave the puck, x in (X_MIN, X_MAX], |y| < HIT_WIDTH.
+HIT_REGION_X = (-0.8, -0.2)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -91,7 +93,7 @@ class TaskEpisodes:
             if goals_for:
                 return True, True
             return bool(reset or goals_against or (x > 0 and vx < 0) or steps >= HORIZON), False
-        in_region = -0.8 < x <= -0.2 and vx < 0.1
+        in_region = HIT_REGION_X[0] < x <= HIT_REGION_X[1] and vx < 0.1
         if t == "defend":
             ended = bool(reset or goals_against or (x > 0 and vx > 0) or speed < 0.1 or steps >= HORIZON)
             return ended, bool(ended and not goals_against and not reset and in_region)
@@ -115,13 +117,14 @@ class TaskEpisodes:
 
 
 def RunSkillEpisodes(task: str, *, episodes: int, seed: int = 0, kind: str = "iiwa",
-                     noise: NoiseModel = NoiseModel(), configs=None) -> dict:
-    """The task's skill alone (rule-based or shipped policy) over seeded episodes; returns rates."""
+                     noise: NoiseModel = NoiseModel(), configs=None, task_episodes=None) -> dict:
+    """The task's skill alone (rule-based or shipped policy) over seeded episodes; returns rates.
+    ``task_episodes`` replaces the task's start generator (an object like ``TaskEpisodes``)."""
     from .scenario import load_scenario
     from .skill_rig import MakeSkillRig
     from .skills import SkillConfigs
 
-    gen = TaskEpisodes(task, kind, seed)
+    gen = task_episodes or TaskEpisodes(task, kind, seed)
     rig = MakeSkillRig(load_scenario(kind), task, noise=noise, configs=configs or SkillConfigs())
     world, sim = rig.world, rig.simulation
     successes, lengths, done_steps = 0, [], []
@@ -153,4 +156,5 @@ def RunSkillEpisodes(task: str, *, episodes: int, seed: int = 0, kind: str = "ii
             "successes": successes, "episodes_with_violation": violated,
             "mean_length": float(np.mean(lengths)), "noise": noise.enabled,
             # control steps until the skill said it was done (episodes where it did)
-            "done_episodes": len(done_steps), "done_step_median": float(np.median(done_steps)) if done_steps else None}
+            "done_episodes": len(done_steps), "done_step_median": float(np.median(done_steps)) if done_steps else None,
+            "done_step_mean": float(np.mean(done_steps)) if done_steps else None}

@@ -9,8 +9,8 @@ import pytest
 
 from airhockey.diagrams.baseline_agent import BaselineAgent
 from airhockey.diagrams.hierarchical_agent import HierarchicalAgent
-from airhockey.diagrams.robots import robot_spec
 from airhockey.diagrams.match import MakeMatchDiagram, RunMatch, winner
+from airhockey.diagrams.robots import robot_spec
 from airhockey.diagrams.scenario import load_scenario
 from airhockey.systems.baseline_tactics import BaselineTactics, Tactic
 from airhockey.systems.observation_builder import agent_state_layout

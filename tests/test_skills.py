@@ -356,27 +356,20 @@ def test_the_shipped_home_policy_reaches_home_wherever_the_puck_is():
     env's starts): the shipped residual policy settles within 0.05 rad of q_home every time, with
     no joint_pos or ee violation, and reaches the skill's end (ee within 5 cm) no later on average
     than the fallback (the record's 100-episode figures: 26.5 against 29.0 steps)."""
-    from airhockey.diagrams.task_episodes import HORIZON, TaskEpisodes
+    from airhockey.diagrams.task_episodes import RunSkillEpisodes, TaskEpisodes, TaskStart
     from airhockey.training.envs import random_resting_or_slow_puck
 
-    gen = TaskEpisodes("home", "iiwa", seed=1)
-    done_steps = {}
+    class PuckAnywhere(TaskEpisodes):
+        def start(self, episode):
+            start = super().start(episode)
+            return TaskStart(random_resting_or_slow_puck(np.random.default_rng([1, episode])), q=start.q, v=start.v)
+
+    results = {}
     for policy in ("default", None):
-        rig = MakeSkillRig(load_scenario("iiwa"), "home", noise=NoiseModel(), configs=SkillConfigs(policies={"home": policy}))
-        assert rig.skill.uses_policy == (policy is not None)
-        done_steps[policy] = []
-        for k in range(20):
-            start = gen.start(k)
-            rig.reset(100 + k, puck_state=random_resting_or_slow_puck(np.random.default_rng([1, k])), q=start.q, v=start.v)
-            done = None
-            for step in range(1, HORIZON // 2 + 1):
-                rig.simulation.step()
-                if done is None and rig.done():
-                    done = step
-            q = rig.world.robot_state(rig.simulation.context, "home")[:7]
-            assert np.max(np.abs(q - rig.world.robot("home").q_home)) < 0.05, (policy, k)
-            assert done is not None, (policy, k)
-            done_steps[policy].append(done)
-            violations = rig.chain.constraint_report(rig.simulation.context).violated
-            assert not violations["joint_pos"] and not violations["ee"], (policy, k, violations)
-    assert np.mean(done_steps["default"]) <= np.mean(done_steps[None]), done_steps
+        assert MakeSkill(Skill.HOME, "iiwa", 0.02, SkillConfigs(policies={"home": policy})).uses_policy == (policy is not None)
+        results[policy] = result = RunSkillEpisodes("home", episodes=20, seed=1, noise=NoiseModel(),
+                                                    configs=SkillConfigs(policies={"home": policy}),
+                                                    task_episodes=PuckAnywhere("home", "iiwa", seed=1))
+        assert result["successes"] == 20 and result["done_episodes"] == 20, (policy, result)
+        assert result["episodes_with_violation"]["joint_pos"] == result["episodes_with_violation"]["ee"] == 0, (policy, result)
+    assert results["default"]["done_step_mean"] <= results[None]["done_step_mean"], results

@@ -258,6 +258,21 @@ def test_pgpe_step_moves_mu_toward_the_better_side_and_adapts_sigma():
         PgpeConfig(skill="defend")
 
 
+def test_the_hit_fitness_counts_a_goal_scored_after_the_shot_reading():
+    # A resting puck on the goal line is struck straight in; the goal comes over a second after
+    # the contact, well after the 0.3 s triangle reading, and must still give the goal's 100.
+    from airhockey.diagrams.task_episodes import TaskEpisodes, TaskStart
+    from airhockey.training.pgpe import _rig, episode_fitness
+
+    class StraightShot(TaskEpisodes):
+        def start(self, episode):
+            return TaskStart(np.array([-0.35, 0.0, 0.0, 0.0, 0.0, 0.0]))
+
+    rig = _rig("hit", "iiwa", False)
+    assert episode_fitness("hit", rig, StraightShot("hit", "iiwa", 0), 0, 250, 0) == 100.0
+    assert episode_fitness("hit", rig, StraightShot("hit", "iiwa", 0), 0, 20, 0) == -1.0  # no contact yet
+
+
 @pytest.mark.slow
 def test_pgpe_generation_on_local_ray_matches_the_process_pool(tmp_path):
     from airhockey.training.pgpe import LocalBackend, PgpeConfig, RayBackend, TrainPgpe

@@ -90,13 +90,15 @@ def _rig(skill: str, robot: str, noise: bool):
 def episode_fitness(skill: str, rig, gen: TaskEpisodes, k: int, horizon: int, episode_seed: int) -> float:
     """One episode's fitness. Hit: 100 for a goal, else the seed's after-hit triangle reward
     0.3 s after the contact (10 + |v| on target, minus the angle off it), -1 without contact.
-    Prepare: 10 in the success region at the end, -10 across the midline or out, else minus the
-    distance from the region."""
+    The episode runs on after that reading until the goal, the puck's return (x > 0 moving back),
+    a re-serve or the horizon: a shot takes over a second to reach the goal, so stopping at the
+    reading would leave the goal term out. Prepare: 10 in the success region at the end, -10 across
+    the midline or out, else minus the distance from the region."""
     start = gen.start(k)
     rig.reset(episode_seed, puck_state=start.puck, q=start.q, v=start.v)
     world, sim = rig.world, rig.simulation
     serves = world.referee_status(sim.context)["serves"]
-    contact_step = None
+    contact_step, shot = None, None
     for step in range(1, horizon + 1):
         sim.step()
         status = world.referee_status(sim.context)
@@ -106,16 +108,16 @@ def episode_fitness(skill: str, rig, gen: TaskEpisodes, k: int, horizon: int, ep
                 return 100.0
             if contact_step is None and math.hypot(puck[3], puck[4]) > 0.1 + math.hypot(*start.puck[3:5]):
                 contact_step = step
-            if contact_step is not None and step - contact_step >= 15:
+            if shot is None and contact_step is not None and step - contact_step >= 15:
                 p_r = np.array([puck[0] + 1.51, puck[1]])
-                return float(hit_triangle_reward(p_r, puck[3:5], 10.0))
-            if status["serves"] > serves:
+                shot = float(hit_triangle_reward(p_r, puck[3:5], 10.0))
+            if status["serves"] > serves or (shot is not None and puck[0] > 0 and puck[3] < 0):
                 break
         else:
             if abs(puck[1]) < 0.01 or puck[0] > 0 or status["serves"] > serves:
                 return -10.0
     if skill == "hit":
-        return -1.0
+        return -1.0 if shot is None else shot
     x, y = puck[0], abs(puck[1])
     if -0.8 < x <= -0.2 and y < 0.39105 and puck[3] < 0.1:
         return 10.0

@@ -168,9 +168,11 @@ def test_defend_fallback_stops_a_2_m_per_s_puck_on_our_half(y, heading):
     assert any(was_done)  # the skill said it was done (hit, or the puck moving away / slow)
 
 
-def test_counter_attack_fallback_returns_the_puck_at_speed():
+@pytest.mark.parametrize("policy", [None, "default"])  # the fallback, the shipped residual policy
+def test_counter_attack_returns_the_puck_at_speed(policy):
     rig = MakeSkillRig(load_scenario("iiwa"), "counter_attack", noise=NoiseModel.off(),
-                       configs=SkillConfigs(policies={"counter_attack": None}))  # the fallback
+                       configs=SkillConfigs(policies={"counter_attack": policy}))
+    assert rig.skill.uses_policy == (policy is not None)
     rig.reset(0, puck_state=[0.3, 0.1, 0, -2.0, 0.0, 0])
     puck = lambda: rig.world.puck_state(rig.simulation.context)
     run_until(rig, 200, lambda: puck()[0] > 0 and puck()[3] > 0)
@@ -319,7 +321,7 @@ def test_a_residual_policy_keeps_the_intercept_it_was_trained_on(tmp_path):
         MakeSkill(Skill.DEFEND, "iiwa", 0.02, SkillConfigs(policies={"defend": str(tmp_path / "bad.pt")}))
 
 
-@pytest.mark.parametrize("skill,residual", [(Skill.DEFEND, 0.4), (Skill.HOME, 0.3)])
+@pytest.mark.parametrize("skill,residual", [(Skill.DEFEND, 0.4), (Skill.HOME, 0.3), (Skill.COUNTER_ATTACK, 0.4)])
 def test_the_shipped_policies_are_loaded_by_default(skill, residual):
     from airhockey.diagrams.skills import default_policy_path
 
@@ -347,6 +349,20 @@ def test_the_shipped_defend_policy_stops_more_pucks_than_the_fallback():
     fallback = RunSkillEpisodes("defend", episodes=60, seed=1, noise=NoiseModel(), configs=SkillConfigs(
         defend=DefendConfig(intercept=InterceptConfig(**pinned)), policies={"defend": None}))
     assert trained["successes"] >= fallback["successes"] + 3, (trained["successes"], fallback["successes"])
+    assert trained["episodes_with_violation"] == {"joint_pos": 0, "joint_vel": 0, "ee": 0, "link": 0}
+
+
+@pytest.mark.slow
+def test_the_shipped_counter_attack_policy_does_as_well_as_the_fallback():
+    """SPEC section 7 counter-attack starts, noise on, 60 seeded episodes (seed 1): the residual
+    policy returns as many pucks at speed as the strike fallback it was trained on (the shipped
+    record measures parity over 600 episodes), with no constraint violated."""
+    from airhockey.diagrams.task_episodes import RunSkillEpisodes
+
+    trained = RunSkillEpisodes("counter_attack", episodes=60, seed=1, noise=NoiseModel())
+    fallback = RunSkillEpisodes("counter_attack", episodes=60, seed=1, noise=NoiseModel(),
+                                configs=SkillConfigs(policies={"counter_attack": None}))
+    assert trained["successes"] >= fallback["successes"] - 2, (trained["successes"], fallback["successes"])
     assert trained["episodes_with_violation"] == {"joint_pos": 0, "joint_vel": 0, "ee": 0, "link": 0}
 
 

@@ -1,7 +1,8 @@
-# SAC for the counter-attack skill on the iiwa (`airhockey train sac --config THIS`). Not shipped:
-# this run (150k env steps, 1 555 s at 96 env steps/s) gave 60 / 65 / 75 / 68 / 67 successes out
-# of 100 SPEC starts (seed 1, noise on) at its 50k / 75k / 100k / 125k / 150k checkpoints against
-# the fallback's 74, and its 100k checkpoint 197 / 300 (seed 0) against the fallback's 197 / 300.
+# SAC for the counter-attack skill on the iiwa (`airhockey train sac --config THIS`). Shipped: the
+# 100k checkpoint of this run (150k env steps, 1 555 s at 96 env steps/s), chosen on 100 SPEC
+# starts of seed 1 (50k / 75k / 100k / 125k / 150k: 60 / 65 / 75 / 68 / 67; the fallback 74).
+# On held-out starts it is level with the strike fallback: 197 / 300 against 197 / 300 (seed 0),
+# 207 / 300 against 202 / 300 (seed 2); the record is models/policies/iiwa/counter_attack_training/.
 # (An earlier run without the success bonus: 71 / 100 against 73 / 100.) One worker; a residual
 # policy on top of the strike fallback (0.4 of the action box, starting from a zero mean); the
 # seed's curriculum shape over 40 epochs of 30 episodes with the hard level's speeds widened to

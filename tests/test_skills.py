@@ -10,7 +10,7 @@ from airhockey.diagrams.skill_rig import MakeSkillRig
 from airhockey.diagrams.skills import MakeSkill, SkillConfigs
 from airhockey.systems.defend_skill import DefendSkill
 from airhockey.systems.diff_ik_constraint_layer import DiffIkConstraintLayer
-from airhockey.systems.hit_skill import HitConfig, HitSkill
+from airhockey.systems.hit_skill import STRIKE, WAIT, HitConfig, HitSkill
 from airhockey.systems.noise_injector import NoiseModel
 from airhockey.systems.observation_builder import agent_state_bounds, scale_agent_state
 from airhockey.systems.policy_network import PolicyNetwork
@@ -95,6 +95,57 @@ def test_hit_aim_sends_a_resting_puck_at_the_goal_through_the_world_impact_law(a
     assert abs(aimed) <= 0.15 * abs(unaimed) + 1e-9
     if abs(approach_deg) >= 10:  # without the aim the puck would leave degrees off
         assert abs(unaimed) > 2.0
+
+
+@pytest.mark.parametrize("v_puck", [(-0.4, 0.0), (-0.3, 0.1), (-0.25, -0.12), (0.2, 0.1)])
+def test_hit_meeting_normal_sends_a_moving_puck_at_the_goal_through_the_world_impact_law(v_puck):
+    """The meeting strike's contact normal accounts for the puck's own velocity: with the mallet
+    moving along it at the assumed strike speed, the world's impact law (PuckImpacts.resolve)
+    sends the puck at the goal; the plain goal direction would not for a puck moving across it."""
+    from airhockey.diagrams.world import MakeWorld
+    from airhockey.systems.robot_frame import BASE_X
+
+    world = MakeWorld(load_scenario("iiwa"))
+    impacts = world.puck_impacts
+    mallet = impacts._mallets[0]
+    config = HitConfig(puck_damping_rate=0.0, meet_max_lateral=1.0)
+    skill = HitSkill(7, mallet.radius, 0.02, config, mallet_friction=mallet.friction)
+    puck_R = np.array([BASE_X - 0.5, 0.15])
+    s = np.zeros(skill.view.size)
+    s[0:2], s[2:4] = puck_R, v_puck
+    point, n = skill.meet_plan(s, 0.3)
+    assert np.allclose(point, puck_R + 0.3 * np.asarray(v_puck))
+    goal_dir = np.asarray(config.goal) - point
+    goal_angle = math.atan2(goal_dir[1], goal_dir[0])
+    contact = 0.03165 + mallet.radius
+
+    def outgoing_heading(normal):
+        p_T = point - np.array([BASE_X, 0.0])
+        state = np.array([p_T[0], p_T[1], 0.0, v_puck[0], v_puck[1], 0.0])
+        v, _, hit = impacts.resolve(state, [(mallet, p_T - normal * (contact - 1e-4), config.strike_speed * normal)],
+                                    np.array([0.77, 0.85, 0.3, 0.45, 0.0, 2e-6]))
+        assert hit
+        return math.degrees(math.remainder(math.atan2(v[1], v[0]) - goal_angle, 2 * math.pi))
+
+    aimed, plain = outgoing_heading(n), outgoing_heading(goal_dir / np.linalg.norm(goal_dir))
+    assert abs(aimed) < 0.5, (aimed, plain)
+    if abs(v_puck[1]) >= 0.1:
+        assert abs(plain) > 1.0 and abs(aimed) < 0.3 * abs(plain), (aimed, plain)
+
+
+@pytest.mark.parametrize("puck", [(-0.45, 0.05, -0.35, 0.0), (-0.5, 0.18, -0.34, 0.1), (-0.4, -0.25, -0.3, 0.05)])
+def test_hit_meets_an_approaching_puck_and_scores(puck):
+    """A puck sliding toward our end at 0.3-0.35 m/s (noise off): the skill waits on its path,
+    strikes, and the puck goes into the opponent's goal."""
+    rig = MakeSkillRig(load_scenario("iiwa"), "hit", noise=NoiseModel.off())
+    x, y, vx, vy = puck
+    rig.reset(0, puck_state=[x, y, 0.0, vx, vy, 0.0])
+    phases = []
+    memory = lambda: rig.skill.memory(rig.skill.GetMyContextFromRoot(rig.simulation.context))
+    goal = lambda: rig.world.referee_status(rig.simulation.context)["goals_home"] > 0
+    run_until(rig, 250, lambda: phases.append(int(memory()[0])) or goal())
+    assert WAIT in phases and STRIKE in phases
+    assert goal()
 
 
 def test_hit_theta_is_validated():

@@ -1,13 +1,16 @@
-# PGPE on the prepare theta (not shipped, see the issue notes; `airhockey train pgpe --config THIS --workers 1`).
+# PGPE on the prepare theta (`airhockey train pgpe --config THIS --workers 1`). Not shipped: this
+# run (14 generations, 1 622 s on one worker beside other jobs) moved theta to
+# [0.01079, 0.03054, 0.006009, 0.003312] (from [0.01, 0.03, 0.005, 0.0035]), and on 300 held-out
+# noise-on starts (seed 5) that theta prepared 143 pucks against the default's 146.
 skill: prepare
 robot: iiwa
-generations: 25
-pairs: 6
-episodes: 6
+generations: 14
+pairs: 4
+episodes: 12
 sigma_init: 0.3
 sigma_min: 0.02
 sigma_max: 1.0
-lr_mu: 0.2
+lr_mu: 1.0
 lr_sigma: 0.1
 noise: true
 horizon: 300

@@ -56,7 +56,9 @@ class HierarchicalAgentConfig:
             return cls()
         if task not in TASK_SKILLS:
             raise ValueError(f"unknown task {task!r}; expected one of {sorted(TASK_SKILLS)}")
-        fast = "defend" if task == "defend" else "counter_attack"
+        # The hit task has no counter-attack: its fast approaching pucks are met by the hit skill
+        # (harness, 200 episodes, seed 0: 0.485 against 0.455 with the arm left at home for them).
+        fast = {"defend": "defend", "hit": "hit"}.get(task, "counter_attack")
         # Without the hit skill, a slow puck the rules would hit but which lies outside the hit
         # region (SPEC section 7's prepare success region, in R) is prepared instead of left alone.
         region = (BASE_X + HIT_REGION_X[0], BASE_X + HIT_REGION_X[1], HIT_WIDTH) if task == "prepare" else ()

@@ -19,7 +19,7 @@ class SwitcherRules:
 
     home_x: float = 1.36  # puck at x >= this (the opponent's side, far away): go home
     fast_speed: float = 0.3  # approaching faster than this: the fast-approach skill
-    fast_approach_skill: str = "counter_attack"  # or "defend"
+    fast_approach_skill: str = "counter_attack"  # or "defend", or "hit" (which meets a moving puck)
     slow_away_speed: float = 0.2  # moving away slower than this: hit or prepare
     wall_clearance: float = 0.068  # closer to a long wall or our short wall: prepare, not hit
     defend_done_speed: float = 0.2  # defend / counter-attack are done below this puck speed
@@ -33,8 +33,8 @@ class SwitcherRules:
     prepare_outside: tuple = ()
 
     def __post_init__(self):
-        if self.fast_approach_skill not in ("counter_attack", "defend"):
-            raise ValueError(f"fast_approach_skill must be 'counter_attack' or 'defend', got {self.fast_approach_skill!r}")
+        if self.fast_approach_skill not in ("counter_attack", "defend", "hit"):
+            raise ValueError(f"fast_approach_skill must be 'counter_attack', 'defend' or 'hit', got {self.fast_approach_skill!r}")
         unknown = set(self.allowed) - {skill.name.lower() for skill in Skill}
         if unknown or "home" not in self.allowed:
             raise ValueError(f"allowed must name skills (and include home), got {self.allowed!r}")
@@ -70,7 +70,7 @@ def _propose(rules: SwitcherRules, puck_xy, puck_v, table: TableGeometry) -> Ski
     room = (table.half_width - abs(y) >= rules.wall_clearance
             and x - (BASE_X - table.half_length) >= rules.wall_clearance)
     if approaching and speed > rules.fast_speed:
-        return Skill.COUNTER_ATTACK if rules.fast_approach_skill == "counter_attack" else Skill.DEFEND
+        return Skill[rules.fast_approach_skill.upper()]
     if approaching or speed < rules.slow_away_speed:
         return Skill.HIT if room else Skill.PREPARE
     return Skill.HOME

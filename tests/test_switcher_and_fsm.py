@@ -79,6 +79,19 @@ def test_a_task_without_the_hit_skill_prepares_the_pucks_the_rules_would_hit():
         SwitcherRules(prepare_outside=(1.3, 0.7, 0.39))
 
 
+def test_the_hit_task_meets_a_fast_approaching_puck_with_the_hit_skill():
+    """The hit task's agent has no counter-attack: a puck approaching faster than the switch speed
+    goes to the hit skill (which meets moving pucks) instead of leaving the arm at home; the whole
+    agent keeps counter-attack and the defend task defend."""
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgentConfig
+
+    puck, fast = [1.0, 0.1], [-0.45, 0.1]
+    assert propose(HierarchicalAgentConfig.for_task("hit").rules, puck, fast) == HIT
+    assert propose(HierarchicalAgentConfig.for_task(None).rules, puck, fast) == C
+    assert propose(HierarchicalAgentConfig.for_task("defend").rules, puck, fast) == D
+    assert propose(SwitcherRules(fast_approach_skill="hit"), puck, fast) == HIT
+
+
 @pytest.mark.parametrize("skill,v,contact,offset,done", DONE)
 def test_done_rules(skill, v, contact, offset, done):
     home = np.array([0.65, 0.0])

@@ -1,13 +1,17 @@
-# PGPE on the hit theta (not shipped, see the issue notes; `airhockey train pgpe --config THIS --workers 1`).
+# PGPE on the hit theta (`airhockey train pgpe --config THIS --workers 2`). Not shipped: this run
+# (12 generations, 880 s on 2 workers; the hit skill with the meeting strike, the fitness counting
+# goals after the shot reading) moved theta to [0.01056, 0.03629, 0.0003068, 9.231e-05] (from
+# [0.00982, 0.0301, 0.000296, 8.82e-05]), and on 300 held-out noise-on starts (seed 5) that theta
+# scored 127 goals against the default's 134.
 skill: hit
 robot: iiwa
-generations: 25
+generations: 12
 pairs: 6
-episodes: 6
+episodes: 24
 sigma_init: 0.3
 sigma_min: 0.02
 sigma_max: 1.0
-lr_mu: 0.2
+lr_mu: 1.0
 lr_sigma: 0.1
 noise: true
 horizon: 250

@@ -72,6 +72,17 @@ class HitConfig:
             raise ValueError(f"hit theta must be 4 finite numbers, got {self.theta!r}")
         if self.final_steps < 0 or self.adjust_timeout_steps < 1 or self.accelerate_timeout_steps < 1:
             raise ValueError("hit step counts must be positive")
+        positive = ("strike_lead", "strike_speed", "reposition_speed")
+        non_negative = ("meet_min_speed", "strike_run", "meet_slack", "meet_max_lateral")
+        for name in positive + non_negative:
+            value = getattr(self, name)
+            if not (math.isfinite(value) and (value > 0 if name in positive else value >= 0)):
+                raise ValueError(f"hit {name} must be finite and {'> 0' if name in positive else '>= 0'}, got {value!r}")
+        if not (self.meet_times and all(math.isfinite(t) and t > self.strike_lead for t in self.meet_times)):
+            raise ValueError(f"hit meet_times must be a non-empty list of times after strike_lead "
+                             f"({self.strike_lead} s), got {self.meet_times!r}")
+        if not self.meet_line_x < self.meet_max_x:
+            raise ValueError(f"hit meet_line_x ({self.meet_line_x}) must lie below meet_max_x ({self.meet_max_x})")
 
 
 def wrap_degrees(angle: float) -> float:

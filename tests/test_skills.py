@@ -153,6 +153,14 @@ def test_hit_theta_is_validated():
         HitConfig(theta=(1.0, 2.0, 3.0))
     with pytest.raises(ValueError, match="tilt_deg"):
         PrepareConfig(tilt_deg=95.0)
+    with pytest.raises(ValueError, match="strike_speed"):
+        HitConfig(strike_speed=0.0)
+    with pytest.raises(ValueError, match="meet_max_lateral"):
+        HitConfig(meet_max_lateral=float("nan"))
+    with pytest.raises(ValueError, match="meet_times"):
+        HitConfig(meet_times=(0.1, 0.5))  # 0.1 s is before the strike starts
+    with pytest.raises(ValueError, match="meet_line_x"):
+        HitConfig(meet_line_x=1.6)
 
 
 @pytest.mark.parametrize("start", [(-0.84, -0.19), (-0.64, -0.45), (-0.49, -0.45), (-0.82, 0.36)])

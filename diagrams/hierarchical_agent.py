@@ -31,7 +31,7 @@ from ..systems.skill_fsm import SkillFsm
 from ..systems.skill_selector import ACTION_SKILLS, TARGET_SKILLS, SkillSelector
 from ..systems.task_switcher import SwitcherRules, TaskSwitcher
 from .robots import robot_spec
-from .skills import MakeSkill, SkillConfigs
+from .skills import SKILLS_DIFF_IK, MakeSkill, SkillConfigs
 from .task_episodes import HIT_REGION_X, HIT_WIDTH
 
 
@@ -46,7 +46,7 @@ class HierarchicalAgentConfig:
     kalman: KalmanConfig = KalmanConfig()
     skills: SkillConfigs = SkillConfigs()
     rules: SwitcherRules = SwitcherRules()
-    diff_ik: DiffIkConfig = DiffIkConfig()
+    diff_ik: DiffIkConfig = SKILLS_DIFF_IK
     atacom: AtacomConfig = AtacomConfig()
 
     @classmethod

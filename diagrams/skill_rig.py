@@ -18,7 +18,7 @@ from ..systems.puck_kalman_filter import KalmanConfig
 from ..systems.skill import Skill
 from .agent_chain import MakeNoisyWorld
 from .scenario import Scenario
-from .skills import SKILL_LAYER, MakeSkill, SkillConfigs
+from .skills import SKILL_LAYER, SKILLS_DIFF_IK, MakeSkill, SkillConfigs
 from .world import World, WorldSimulation
 
 
@@ -49,7 +49,7 @@ class SkillRig:
 
 def MakeSkillRig(scenario: Scenario, skill: Skill | str, *, side: str = "home", noise: NoiseModel = NoiseModel.off(),
                  kalman: KalmanConfig = KalmanConfig(), configs: SkillConfigs = SkillConfigs(),
-                 diff_ik: DiffIkConfig = DiffIkConfig(), seed: int = 0, meshcat=None) -> SkillRig:
+                 diff_ik: DiffIkConfig = SKILLS_DIFF_IK, seed: int = 0, meshcat=None) -> SkillRig:
     skill = Skill[skill.upper()] if isinstance(skill, str) else Skill(skill)
     layer = SKILL_LAYER[skill]
     held = {}

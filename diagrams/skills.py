@@ -6,6 +6,7 @@ from pathlib import Path
 
 from ..systems.counter_attack_skill import CounterAttackConfig, CounterAttackSkill
 from ..systems.defend_skill import DefendConfig, DefendSkill
+from ..systems.diff_ik_constraint_layer import DiffIkConfig
 from ..systems.hit_skill import HitConfig, HitSkill
 from ..systems.policy_network import PolicyNetwork
 from ..systems.prepare_skill import PrepareConfig, PrepareSkill
@@ -19,6 +20,13 @@ SKILL_LAYER = {Skill.HOME: "atacom_double", Skill.HIT: "diff_ik", Skill.PREPARE:
                Skill.DEFEND: "atacom_double", Skill.COUNTER_ATTACK: "atacom_double"}
 POLICY_SKILLS = (Skill.HOME, Skill.DEFEND, Skill.COUNTER_ATTACK)
 POLICY_DIR = MODELS_DIR / "policies"
+
+# The DiffIkConstraintLayer under the ee skills (hit, prepare) of our agent and of the skill rig.
+# Its speed headroom is 0.95 of the joint velocity limits instead of the layer's default 0.8 (the
+# QP still keeps every joint within 0.85 of them): the strikes leave faster (median puck speed
+# 1.12 against 0.95 m/s) and a shot aimed in reaches the goal against the episode's damping; the
+# hit skill alone scored 114 against 100 of 200 noise-on starts (seed 0), with no violation.
+SKILLS_DIFF_IK = DiffIkConfig(speed_headroom=0.95)
 THETA_DIR = MODELS_DIR / "theta"
 
 

@@ -148,6 +148,26 @@ def test_hit_meets_an_approaching_puck_and_scores(puck):
     assert goal()
 
 
+def test_the_skills_speed_headroom_strikes_faster_without_violations():
+    """The ee skills' DiffIK (SKILLS_DIFF_IK, the agent's and the rig's) lets a strike on a resting
+    puck leave faster than the layer's default headroom does, with no constraint violated."""
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgentConfig
+    from airhockey.diagrams.skills import SKILLS_DIFF_IK
+    from airhockey.systems.diff_ik_constraint_layer import DiffIkConfig
+
+    assert HierarchicalAgentConfig().diff_ik == SKILLS_DIFF_IK == HierarchicalAgentConfig.for_task("hit").diff_ik
+    shots = {}
+    for name, ik in (("skills", SKILLS_DIFF_IK), ("default", DiffIkConfig())):
+        rig = MakeSkillRig(load_scenario("iiwa"), "hit", noise=NoiseModel.off(), diff_ik=ik)
+        rig.reset(0, puck_state=[-0.45, 0.1, 0.0, 0.0, 0.0, 0.0])
+        speeds = []
+        run_until(rig, 120, lambda: speeds.append(np.hypot(*rig.world.puck_state(rig.simulation.context)[3:5])) or False)
+        shots[name] = max(speeds)
+        report = rig.chain.constraint_report(rig.simulation.context)
+        assert not any(report.violated.values()), (name, report.violated)
+    assert shots["skills"] > shots["default"] + 0.1, shots
+
+
 def test_hit_theta_is_validated():
     with pytest.raises(ValueError, match="4 finite numbers"):
         HitConfig(theta=(1.0, 2.0, 3.0))

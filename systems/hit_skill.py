@@ -59,7 +59,9 @@ class HitConfig:
     meet_max_x: float = BASE_X - 0.10  # [m, R] and its greatest (our half)
     strike_run: float = 0.10  # [m]
     strike_lead: float = 0.2  # [s]
-    strike_speed: float = 1.0  # [m/s]
+    # [m/s] the mallet's assumed speed at contact, for the aim (with the skills' speed headroom
+    # 0.95; noise on: 120 / 200 (seed 0) and 166 / 300 (seed 5) against 114 and 160 for 1.0)
+    strike_speed: float = 1.3
     meet_reach_x: float = 0.60  # [m, R] the wait point lies no nearer our end than this
     reposition_speed: float = 0.8  # [m/s]
     meet_slack: float = 0.1  # [s]
@@ -117,7 +119,8 @@ class HitSkill(SkillController):
     then strike through it (phase STRIKE) and follow through as above. The plan is checked again
     every step; when it fails, the polar law takes over from where the ee is. With the SPEC hit
     starts (puck up to 0.5 m/s), noise on, 200 episodes (seed 0) of the skill alone scored 100
-    with the meeting and 90 without.
+    with the meeting and 90 without (DiffIK speed headroom 0.8, strike_speed 1.0; with the
+    skills' headroom 0.95 and strike_speed 1.3: 120).
 
     ``done`` also when the acceleration or the strike times out, or the puck leaves our half
     without a hit. r_puck + r_mallet normalises the acceleration term (the reference gives "r + r_mallet").

@@ -2,7 +2,8 @@
 # (12 generations, 880 s on 2 workers; the hit skill with the meeting strike, the fitness counting
 # goals after the shot reading) moved theta to [0.01056, 0.03629, 0.0003068, 9.231e-05] (from
 # [0.00982, 0.0301, 0.000296, 8.82e-05]), and on 300 held-out noise-on starts (seed 5) that theta
-# scored 127 goals against the default's 134.
+# scored 127 goals against the default's 134 (DiffIK speed headroom 0.8, strike_speed 1.0), and
+# 165 against 166 on the skill as shipped (headroom 0.95, strike_speed 1.3).
 skill: hit
 robot: iiwa
 generations: 12

@@ -8,7 +8,7 @@ import numpy as np
 from .robot_frame import BASE_X
 from .skill import Skill
 from .skill_controller import SkillController
-from .table_geometry import TableGeometry
+from .table_geometry import TableGeometry, fold_between_rims
 
 # Submitted theta of the reference team (SPEC section 11).
 DEFAULT_HIT_THETA = (9.82e-3, 3.01e-2, 2.96e-4, 8.82e-5)
@@ -261,11 +261,7 @@ class HitSkill(SkillController):
         x = puck[0] + v[0] * travel
         if not c.meet_line_x <= x <= c.meet_max_x:
             return None
-        half = table.half_width - table.puck_radius
-        y_free = puck[1] + v[1] * travel
-        y = (y_free + half) % (4 * half)  # unfold the reflections off y = +-half
-        y = y - half if y <= 2 * half else 3 * half - y
-        reflections = math.floor((y_free + half) / (2 * half))
+        y, reflections = fold_between_rims(puck[1] + v[1] * travel, table.half_width - table.puck_radius)
         v_meet = math.exp(-k * tau) * np.array([v[0], v[1] * (-1.0) ** reflections])
         point = np.array([x, y])
         g = self._goal - point

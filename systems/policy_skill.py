@@ -19,7 +19,7 @@ from .policy_network import PolicyNetwork
 from .robot_frame import BASE_X
 from .skill import Skill
 from .skill_controller import SkillController
-from .table_geometry import TableGeometry
+from .table_geometry import TableGeometry, fold_between_rims
 
 
 def residual_action(base, learned, scale: float) -> np.ndarray:
@@ -141,9 +141,7 @@ def predict_crossing_y(puck, velocity, line_x: float, table: TableGeometry = Tab
     if abs(vx) < 1e-6 or (line_x - puck[0]) / vx <= 0.0:
         return None
     t = (line_x - puck[0]) / vx
-    half = table.half_width - table.puck_radius
-    y = (puck[1] + velocity[1] * t + half) % (4 * half)  # unfold the reflections off y = +-half
-    y = y - half if y <= 2 * half else 3 * half - y
+    y, _ = fold_between_rims(puck[1] + velocity[1] * t, table.half_width - table.puck_radius)
     return y, t
 
 

@@ -1,6 +1,7 @@
 """TableGeometry: the rims, goal mouths and puck size that the impact law and the referee share."""
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -19,3 +20,11 @@ class TableGeometry:
         """The four ends of the short rims at the goal mouths, shape (4, 2)."""
         L, G = self.half_length, self.goal_half_width
         return np.array([[L, G], [L, -G], [-L, G], [-L, -G]])
+
+
+def fold_between_rims(y_free: float, half: float) -> tuple[float, int]:
+    """A straight path's y ``y_free`` folded back between the side rims at +-``half`` (the puck
+    centre's limit): (y, number of reflections on the way); an odd count flips the y velocity."""
+    y = (y_free + half) % (4 * half)
+    y = y - half if y <= 2 * half else 3 * half - y
+    return y, math.floor((y_free + half) / (2 * half))

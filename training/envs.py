@@ -212,7 +212,9 @@ class AirHockeySkillEnv(gym.Env):
         """The rule-based fallback's action in the current state (residual envs only)."""
         if self._fallback is None:
             raise ValueError("fallback_action: this env has no residual fallback (EnvConfig.residual = 0)")
-        s = self._raw_port.Eval(self._sim.context)
+        return self._fallback_action_at(self._raw_port.Eval(self._sim.context))
+
+    def _fallback_action_at(self, s) -> np.ndarray:
         self._fallback_memory, _, action = self._fallback.fallback(self._fallback_memory, self._steps, s)
         return action
 
@@ -221,9 +223,9 @@ class AirHockeySkillEnv(gym.Env):
             lo, hi = self._x_range
             return np.array([lo + 0.5 * (action[0] + 1.0) * (hi - lo), action[1] * self._y_max])
         if self._fallback is not None:
-            q = self._raw_port.Eval(self._sim.context)[4:4 + self._n]
-            scale = self.config.residual * residual_fade(q, self._q_home, self.config.residual_fade)
-            return residual_action(self.fallback_action(), action, scale)
+            s = self._raw_port.Eval(self._sim.context)  # one evaluation for the fallback and the fade
+            scale = self.config.residual * residual_fade(self._fallback.view.q(s), self._q_home, self.config.residual_fade)
+            return residual_action(self._fallback_action_at(s), action, scale)
         return action
 
     def _observation(self):

@@ -4,30 +4,32 @@ import dataclasses
 
 from .atacom_layer import AtacomConfig
 from .policy_network import PolicyNetwork
-from .policy_skill import InterceptConfig, InterceptSkill
+from .policy_skill import InterceptConfig, InterceptSkill, TaskSpaceGains
 from .skill import Skill
 from .table_geometry import TableGeometry
 
 
 @dataclasses.dataclass(frozen=True)
 class DefendConfig:
-    # Back off: a soft catch. The line sits 0.72 m in front of the base (T x = -0.25), so a puck
-    # stopped at the mallet lies inside the success region (T x in (-0.8, -0.2]); over 300
-    # noise-on SPEC starts (seed 0) this fallback stops 156 pucks there, the previous one (line
-    # 0.85, meet speed -0.55, which the shipped policy was trained on) 82.
-    intercept: InterceptConfig = InterceptConfig(line_x=0.72, meet_speed=-0.4, meet_time=0.15)
+    # A soft catch along the puck's path (InterceptConfig.along_path). Harness loop, noise on, 200
+    # SPEC starts (seed 0), this fallback alone: 155 pucks stopped in the success region; waiting
+    # level with the puck's crossing and backing off along x only (line 0.72, meet speed -0.4,
+    # meet time 0.15, which the first shipped policy was trained on): 62 of 100.
+    intercept: InterceptConfig = InterceptConfig(line_x=0.72, slow_line_x=0.80, meet_speed=-0.32, meet_time=0.1,
+                                                 max_y=0.43, along_path=True)
     done_speed: float = 0.2  # [m/s] done below this puck speed (SPEC section 11)
+    gains: TaskSpaceGains = TaskSpaceGains()  # the fallback's ee PD
 
 
 class DefendSkill(InterceptSkill):
     """Joint-acceleration action for the AtacomLayer.
 
-    Fallback: the mallet waits on the defence line x = ``line_x`` (R) at the predicted crossing
-    (rim bounces unfolded) and, ``meet_time`` before the puck arrives, moves back at
-    ``meet_speed`` times the puck's speed, so that the impact takes most of the puck's speed (with
-    e = 0.45, a mallet moving back at 0.31 times the puck's speed stops it; the lag of the arm asks
-    for more). ``done`` as SPEC section 11: on a hit, when the puck moves away, or when it is slower
-    than ``done_speed``.
+    Fallback: the mallet waits on the defence line (R x between ``slow_line_x`` for slow pucks and
+    ``line_x`` for fast ones) with its centre on the puck's predicted path (rim bounces and
+    damping included) and, ``meet_time`` before the contact, moves along the puck's velocity at
+    ``-meet_speed`` times its speed, so that the impact is central and takes most of the puck's
+    speed (with e = 0.45, a mallet giving way at 0.31 times the puck's speed stops it). ``done``
+    as SPEC section 11: on a hit, when the puck moves away, or when it is slower than ``done_speed``.
     """
 
     def __init__(self, kind: str, control_period: float, config: DefendConfig = DefendConfig(), *,

@@ -130,6 +130,22 @@ class InterceptConfig:
     # catch: with e = 0.45 a mallet moving back at about 0.3 times the puck's speed stops it),
     # positive strikes
     meet_min_speed: float = 0.0  # [m/s] the strike's least speed
+    # Catch along the puck's path: wait with the mallet centre on the path (not level with the
+    # puck centre's crossing) and, in the meeting, move along the puck's velocity, so that the
+    # contact normal lies along it and the tangential speed an angled puck keeps is small.
+    along_path: bool = False
+    # [1/s] the puck's speed decay (SPEC section 2: e^(-0.5 t)) for the along-path meeting's timing;
+    # a straight-line time would start the meeting early and the mallet would give way too far
+    damping: float = 0.5
+    # Along the path, by the puck's speed: at or below ``slow_speed`` the line is ``slow_line_x``
+    # and the meeting speed ``meet_speed``; at or above ``fast_speed`` they are ``line_x`` and
+    # ``fast_meet_speed``; linear in between (0: the same as line_x / meet_speed). A slow puck is
+    # stopped nearly dead, so it is met further out, away from the back of the success region; a
+    # fast one needs the time to be met nearer the base, and the arm lags its meeting speed.
+    slow_line_x: float = 0.0
+    fast_meet_speed: float = 0.0
+    slow_speed: float = 1.3  # [m/s]
+    fast_speed: float = 1.8  # [m/s]
 
 
 def predict_crossing_y(puck, velocity, line_x: float, table: TableGeometry = TableGeometry()):
@@ -154,6 +170,8 @@ def intercept_target(view, s, config: InterceptConfig, mallet_radius: float, tab
     """
     puck, v = view.puck(s), view.puck_velocity(s)
     line = config.line_x
+    if config.along_path:
+        return _along_path_target(view, s, puck, v, config, mallet_radius, table)
     crossing = predict_crossing_y(puck, v, line + table.puck_radius + mallet_radius, table)
     if crossing is None or v[0] >= 0.0:
         y = float(np.clip(puck[1], -config.max_y, config.max_y))
@@ -167,6 +185,72 @@ def intercept_target(view, s, config: InterceptConfig, mallet_radius: float, tab
     return np.array([view.ee(s)[0], y]), np.array([speed, 0.0])
 
 
+def predict_path_to_line(puck, velocity, line_x: float, table: TableGeometry = TableGeometry(), *,
+                         damping: float = 0.5, rim_restitution: float = 0.77, rim_tangential: float = 0.85,
+                         max_bounces: int = 4):
+    """Where, when and how a puck reaches the line x = ``line_x``, bouncing off the side rims:
+    ((x, y), time, velocity there), or None when it does not get there.
+
+    Each rim bounce keeps ``rim_tangential`` of the speed along the rim and reverses
+    ``rim_restitution`` of the speed into it (the world's impact law, SPEC section 2). The speed
+    decays as e^(-``damping`` t), which leaves the path's shape alone: along the path the speed
+    falls linearly with the distance (dv/ds = -c), so a leg of length L started at speed u takes
+    -ln(1 - c L / u) / c, and the puck stops after u / c.
+    """
+    x, y = float(puck[0]), float(puck[1])
+    vx, vy = float(velocity[0]), float(velocity[1])
+    if vx >= 0.0 or x <= line_x:
+        return None
+    half = table.half_width - table.puck_radius
+    y = min(max(y, -half), half)
+    c, t = max(damping, 0.0), 0.0
+    for _ in range(max_bounces + 1):
+        u = math.hypot(vx, vy)
+        tau_line = (line_x - x) / vx
+        tau_rim = (half - y) / vy if vy > 1e-9 else ((-half - y) / vy if vy < -1e-9 else math.inf)
+        tau = min(tau_line, tau_rim)
+        length = u * tau
+        if c * length >= u:  # it stops on the way
+            return None
+        t += tau if c == 0.0 else -math.log(1.0 - c * length / u) / c
+        x, y = x + vx * tau, y + vy * tau
+        scale = (u - c * length) / u
+        vx, vy = vx * scale, vy * scale
+        if tau_line <= tau_rim:
+            return np.array([line_x, y]), t, np.array([vx, vy])
+        vx, vy = rim_tangential * vx, -rim_restitution * vy
+    return None
+
+
+def _along_path_target(view, s, puck, v, config: InterceptConfig, mallet_radius: float, table: TableGeometry):
+    """``intercept_target`` with the mallet on the puck's path: it waits where the path crosses
+    the line and, within ``meet_time`` of the contact, moves at ``meet_speed`` times the puck's
+    velocity there (negative: along with it), its target sliding along the path."""
+    reach = table.puck_radius + mallet_radius
+    speed_now = math.hypot(v[0], v[1])
+    fast = min(max((speed_now - config.slow_speed) / max(config.fast_speed - config.slow_speed, 1e-9), 0.0), 1.0)
+    line = config.line_x if config.slow_line_x <= 0.0 else config.slow_line_x + fast * (config.line_x - config.slow_line_x)
+    meet_speed = config.meet_speed if config.fast_meet_speed == 0.0 else config.meet_speed + fast * (config.fast_meet_speed - config.meet_speed)
+    arrival = predict_path_to_line(puck, v, line, table, damping=config.damping) if v[0] < 0.0 else None
+    if arrival is None:
+        y = float(np.clip(puck[1], -config.max_y, config.max_y))
+        return np.array([line, y]), np.zeros(2)
+    point, t, v_line = arrival
+    speed = float(np.linalg.norm(v_line))
+    y_line = float(np.clip(point[1], -config.max_y, config.max_y))
+    if t - reach / speed >= config.meet_time:  # the contact comes a reach before the line
+        return np.array([line, y_line]), np.zeros(2)
+    d = v_line / speed
+    # The path near the line: through ``point`` along d; the target is the ee's foot on it.
+    ee = view.ee(s)[:2]
+    foot = point + d * float(np.dot(ee - point, d))
+    foot[1] = float(np.clip(foot[1], -config.max_y, config.max_y))
+    velocity = -meet_speed * speed * d  # meet_speed < 0: the mallet gives way along the path
+    if config.meet_min_speed > 0.0 and np.linalg.norm(velocity) < config.meet_min_speed:
+        velocity = math.copysign(config.meet_min_speed, -meet_speed) * d
+    return foot, velocity
+
+
 class InterceptSkill(PolicySkill):
     """Base of defend and counter-attack: the intercept fallback and SPEC section 11's done rule.
 
@@ -174,7 +258,8 @@ class InterceptSkill(PolicySkill):
     """
 
     def __init__(self, skill: Skill, kind: str, control_period: float, config, *, policy, atacom, table, name):
-        super().__init__(skill, kind, control_period, policy=policy, atacom=atacom, name=name)
+        super().__init__(skill, kind, control_period, policy=policy, atacom=atacom,
+                         gains=getattr(config, "gains", TaskSpaceGains()), name=name)
         self.config = config
         self._table = table
         # A residual policy was trained on top of one fallback: its file names that fallback's

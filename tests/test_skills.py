@@ -232,8 +232,7 @@ def test_return_home_reaches_q_home(target, policy):
 
 @pytest.mark.parametrize("y,heading", [(-0.21, 0.27), (-0.10, 0.17)])
 def test_defend_fallback_stops_a_2_m_per_s_puck_on_our_half(y, heading):
-    """Two 2 m/s shots from the opponent's half. (Over the SPEC defend starts, noise on, the
-    fallback stops about half of the pucks.)"""
+    """Two 2 m/s shots from the opponent's half, stopped in the success region."""
     rig = MakeSkillRig(load_scenario("iiwa"), "defend", noise=NoiseModel.off(),
                        configs=SkillConfigs(policies={"defend": None}))  # the fallback
     rig.reset(0, puck_state=[0.3, y, 0, -2.0 * math.cos(heading), 2.0 * math.sin(heading), 0])
@@ -245,6 +244,85 @@ def test_defend_fallback_stops_a_2_m_per_s_puck_on_our_half(y, heading):
     assert not conceded()
     assert -0.8 < p[0] <= -0.2 and p[3] < 0.1, p
     assert any(was_done)  # the skill said it was done (hit, or the puck moving away / slow)
+
+
+@pytest.mark.parametrize("puck", [[0.3, 0.2, 0.0, -1.6, 0.9, 0.0],  # one bounce off the +y rim
+                                  [0.5, -0.3, 0.0, -2.2, -0.7, 0.0],  # one off the -y rim
+                                  [0.2, 0.0, 0.0, -1.0, 0.05, 0.0]])  # straight, slow
+def test_the_path_prediction_matches_the_world_puck(puck):
+    """The defend catch's path prediction (rim bounces by the world's impact law, damping) against
+    the simulated puck: where and when it crosses a line on our half (T x = -0.5, clear of the
+    arm at home)."""
+    from airhockey.systems.policy_skill import predict_path_to_line
+
+    rig = MakeSkillRig(load_scenario("iiwa"), "home", noise=NoiseModel.off())
+    rig.reset(0, puck_state=puck)
+    line = -0.5
+    predicted = predict_path_to_line(puck[:2], puck[3:5], line)
+    assert predicted is not None
+    point, t_predicted, v_predicted = predicted
+    previous, t = rig.world.puck_state(rig.simulation.context), 0.0
+    bounces = 0
+    for _ in range(150):
+        rig.simulation.step()
+        t += 0.02
+        p = rig.world.puck_state(rig.simulation.context)
+        bounces += np.sign(p[4]) != np.sign(previous[4])
+        if p[0] <= line:
+            f = (previous[0] - line) / (previous[0] - p[0])  # interpolate within the step
+            y, t_cross = previous[1] + f * (p[1] - previous[1]), t - 0.02 + f * 0.02
+            break
+        previous = p
+    else:
+        raise AssertionError("the puck never crossed the line")
+    assert bounces == (1 if abs(puck[4]) > 0.5 else 0)
+    assert abs(point[1] - y) < 0.01, (point, y)
+    assert abs(t_predicted - t_cross) < 0.02, (t_predicted, t_cross)
+    assert np.allclose(v_predicted, p[3:5], atol=0.05), (v_predicted, p[3:5])
+
+
+def test_the_path_prediction_rejects_a_puck_that_stops_or_moves_away():
+    from airhockey.systems.policy_skill import predict_path_to_line
+
+    assert predict_path_to_line([0.5, 0.0], [0.3, 0.0], -0.5) is None  # moving away
+    assert predict_path_to_line([0.5, 0.0], [-0.3, 0.0], -0.5) is None  # stops after 0.6 m
+    assert predict_path_to_line([0.5, 0.0], [-0.3, 0.0], -0.5, damping=0.0) is not None
+
+
+@pytest.mark.parametrize("heading", [0.3, -0.45])
+def test_the_defend_catch_along_the_path_takes_the_speed_of_an_angled_puck(heading):
+    """An angled 1.8 m/s puck: the mallet meets it on its path moving along with it, so the
+    contact is central and the puck keeps little speed in any direction (the catch along x alone,
+    with the mallet level with the puck's crossing, leaves more)."""
+    import dataclasses
+
+    from airhockey.systems.defend_skill import DefendConfig
+
+    def speed_after_contact(along_path):
+        config = DefendConfig()
+        config = dataclasses.replace(config, intercept=dataclasses.replace(config.intercept, along_path=along_path))
+        rig = MakeSkillRig(load_scenario("iiwa"), "defend", noise=NoiseModel.off(),
+                           configs=SkillConfigs(defend=config, policies={"defend": None}))
+        rig.reset(0, puck_state=[0.2, -0.15 * math.copysign(1, heading), 0, -1.8 * math.cos(heading),
+                                 1.8 * math.sin(heading), 0])
+        from airhockey.systems.robot_frame import BASE_X
+        from airhockey.systems.robot_kinematics import RobotKinematics
+
+        kinematics = RobotKinematics("iiwa")
+
+        def touching():
+            q = rig.world.robot_state(rig.simulation.context, "home")[:7]
+            mallet = kinematics.ee_position(q)[:2] - [BASE_X, 0.0]
+            return np.hypot(*(rig.world.puck_state(rig.simulation.context)[:2] - mallet)) < 0.0798 + 0.01
+
+        assert run_until(rig, 150, touching) < 150
+        for _ in range(4):  # the contact lasts about 15 ms; read the puck once it has left
+            rig.simulation.step()
+        return float(np.hypot(*rig.world.puck_state(rig.simulation.context)[3:5]))
+
+    along, level = speed_after_contact(True), speed_after_contact(False)
+    assert along < 0.3, along
+    assert along < level, (along, level)
 
 
 @pytest.mark.parametrize("policy", [None, "default"])  # the fallback, the shipped residual policy

@@ -48,6 +48,12 @@ class HierarchicalAgentConfig:
     rules: SwitcherRules = SwitcherRules()
     diff_ik: DiffIkConfig = SKILLS_DIFF_IK
     atacom: AtacomConfig = AtacomConfig()
+    # The skills see the agent's own previous command as the joint state instead of the measured
+    # one (ObservationBuilder.use_commanded_joints): free of the joint noise, and the command delay
+    # (0 or 1 step, SPEC section 9) drops out of the skills' feedback loops. The defend task's
+    # agent uses it (harness, 200 episodes, noise on, seeds 0 / 1: 0.810 / 0.850 against 0.775 /
+    # 0.810 with measured joints).
+    commanded_joints: bool = False
 
     @classmethod
     def for_task(cls, task: str | None) -> "HierarchicalAgentConfig":
@@ -62,7 +68,8 @@ class HierarchicalAgentConfig:
         # Without the hit skill, a slow puck the rules would hit but which lies outside the hit
         # region (SPEC section 7's prepare success region, in R) is prepared instead of left alone.
         region = (BASE_X + HIT_REGION_X[0], BASE_X + HIT_REGION_X[1], HIT_WIDTH) if task == "prepare" else ()
-        return cls(rules=SwitcherRules(allowed=TASK_SKILLS[task], fast_approach_skill=fast, prepare_outside=region))
+        return cls(rules=SwitcherRules(allowed=TASK_SKILLS[task], fast_approach_skill=fast, prepare_outside=region),
+                   commanded_joints=task == "defend")
 
 
 @dataclasses.dataclass
@@ -103,7 +110,8 @@ def AddHierarchicalAgent(builder: DiagramBuilder, kind: str, control_period: flo
     n, T = spec.num_joints, control_period
     add = builder.AddSystem
     puck_filter = add(PuckKalmanFilter(config.kalman, num_joints=n, control_period=T, name=f"{prefix}puck_filter"))
-    observation = add(ObservationBuilder(kind, name=f"{prefix}observation_builder"))
+    observation = add(ObservationBuilder(kind, use_commanded_joints=config.commanded_joints,
+                                         name=f"{prefix}observation_builder"))
     builder.Connect(puck_filter.GetOutputPort("estimate"), observation.GetInputPort("puck_estimate"))
     diff_ik = add(DiffIkConstraintLayer(kind, T, config.diff_ik, name=f"{prefix}diff_ik"))
     atacom = add(AtacomLayer(kind, T, "double_integrator", config.atacom, name=f"{prefix}atacom"))

@@ -478,7 +478,7 @@ def test_a_residual_policy_keeps_the_intercept_it_was_trained_on(tmp_path):
         MakeSkill(Skill.DEFEND, "iiwa", 0.02, SkillConfigs(policies={"defend": str(tmp_path / "bad.pt")}))
 
 
-@pytest.mark.parametrize("skill,residual", [(Skill.DEFEND, 0.4), (Skill.HOME, 0.3), (Skill.COUNTER_ATTACK, 0.4)])
+@pytest.mark.parametrize("skill,residual", [(Skill.HOME, 0.3), (Skill.COUNTER_ATTACK, 0.4)])
 def test_the_shipped_policies_are_loaded_by_default(skill, residual):
     from airhockey.diagrams.skills import default_policy_path
 
@@ -491,22 +491,52 @@ def test_the_shipped_policies_are_loaded_by_default(skill, residual):
         assert (record / name).is_file(), name
 
 
-@pytest.mark.slow
-def test_the_shipped_defend_policy_stops_more_pucks_than_the_fallback():
-    """SPEC section 7 defend starts, noise on, 60 seeded episodes (seed 1; the shipped record's
-    figures use seed 0): the residual SAC policy beats the intercept fallback it was trained on."""
-    from airhockey.diagrams.task_episodes import RunSkillEpisodes
-
+def test_defend_runs_its_catch_by_default_and_its_trained_residual_is_on_record():
+    """No defend policy is shipped at the default path (the trained residual stops fewer pucks
+    than the catch it was trained on; see the record), so the skill runs the catch. The record
+    holds the run's config, log, curve, summary, evaluation and policy, and the policy names the
+    catch it was trained on: the current default, so loading it reproduces the run's setting."""
     from airhockey.diagrams.skills import default_policy_path
     from airhockey.systems.defend_skill import DefendConfig
     from airhockey.systems.policy_skill import InterceptConfig
 
-    pinned = PolicyNetwork.load(default_policy_path("iiwa", Skill.DEFEND)).config["intercept"]
-    trained = RunSkillEpisodes("defend", episodes=60, seed=1, noise=NoiseModel())
-    fallback = RunSkillEpisodes("defend", episodes=60, seed=1, noise=NoiseModel(), configs=SkillConfigs(
-        defend=DefendConfig(intercept=InterceptConfig(**pinned)), policies={"defend": None}))
-    assert trained["successes"] >= fallback["successes"] + 3, (trained["successes"], fallback["successes"])
-    assert trained["episodes_with_violation"] == {"joint_pos": 0, "joint_vel": 0, "ee": 0, "link": 0}
+    path = default_policy_path("iiwa", Skill.DEFEND)
+    assert not path.is_file()
+    assert not MakeSkill(Skill.DEFEND, "iiwa", 0.02).uses_policy
+    record = path.parent / "defend_training"
+    for name in ("config.yaml", "progress.csv", "learning_curve.png", "summary.json", "evaluation.json",
+                 "residual_policy_120k.pt"):
+        assert (record / name).is_file(), name
+    hosted = MakeSkill(Skill.DEFEND, "iiwa", 0.02,
+                       SkillConfigs(policies={"defend": str(record / "residual_policy_120k.pt")}))
+    assert hosted.uses_policy and hosted.residual_scale == 0.4
+    assert hosted.base_intercept == DefendConfig().intercept == InterceptConfig(
+        **PolicyNetwork.load(record / "residual_policy_120k.pt").config["intercept"])
+
+
+@pytest.mark.slow
+def test_the_along_path_catch_defends_more_pucks_than_the_catch_along_x():
+    """The evaluation harness on 60 SPEC defend starts (seed 1, noise on): the defend task's agent
+    with the along-path catch against the same agent with the previous catch (level with the
+    puck's crossing, giving way along x at 0.4 of its speed from 0.15 s before), no violation."""
+    import dataclasses
+
+    from airhockey.diagrams.evaluation import Evaluate
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
+    from airhockey.systems.defend_skill import DefendConfig
+    from airhockey.systems.policy_skill import InterceptConfig
+
+    def agent(intercept):
+        config = HierarchicalAgentConfig.for_task("defend")
+        skills = dataclasses.replace(config.skills, defend=DefendConfig(intercept=intercept))
+        return lambda kind: HierarchicalAgent(kind, 0.02, dataclasses.replace(config, skills=skills))
+
+    along = Evaluate("defend", agent=agent(DefendConfig().intercept), episodes=60, seed=1, show_progress=False)
+    along_x = Evaluate("defend", agent=agent(InterceptConfig(line_x=0.72, meet_speed=-0.4, meet_time=0.15)),
+                       episodes=60, seed=1, show_progress=False)
+    assert along["success_rate"] >= along_x["success_rate"] + 0.1, (along["success_rate"], along_x["success_rate"])
+    assert along["success_rate"] >= 0.7, along["success_rate"]
+    assert sum(along["violations"].values()) == 0, along["violations"]
 
 
 @pytest.mark.slow

@@ -1,9 +1,9 @@
 task: defend
 robot: iiwa
-total_steps: 200000
+total_steps: 120000
 n_envs: 1
 learning_rate: 0.0003
-buffer_size: 200000
+buffer_size: 120000
 batch_size: 256
 gamma: 0.99
 tau: 0.005
@@ -25,9 +25,11 @@ noise: true
 horizon: 150
 rewards:
   success_bonus: 50.0
-checkpoint_every: 25000
+checkpoint_every: 20000
 home_starts: null
+home_random_puck: true
 residual: 0.4
+residual_fade: 0.0
 torch_threads: 1
 init_log_std: -1.5
 seed: 0

@@ -26,6 +26,7 @@ class DiffIkConfig:
     # [m/s^2] the commanded ee velocity changes at most this fast (the planar arm's joint
     # acceleration limits are 4-5 times lower than the iiwa's)
     max_ee_acceleration: dict = dataclasses.field(default_factory=lambda: {"iiwa": 8.0, "planar": 2.5})
+    box_braking_fraction: float = 0.5  # of max_ee_acceleration, for the stop at the box faces
     height_gain: float = 0.5  # fraction of the ee height error corrected per step
     nominal_gain: float = 0.5  # [1/s] pull of the null space toward q_home
     link_z_guard: float = 0.32  # [m] below this the elbow / wrist height joins the task ...
@@ -158,8 +159,11 @@ class DiffIkConstraintLayer(JointCommandLayer):
         step = np.linalg.norm(change)
         if step > self._max_ee_acceleration * T:
             V[:2] = v_ee + change * (self._max_ee_acceleration * T / step)
-        # Never toward a face of the box faster than allows stopping at it (nor past it in a step).
-        a = self._max_ee_acceleration
+        # Never toward a face of the box faster than allows stopping at it (nor past it in a step),
+        # braking at a part of the ee acceleration cap: the joints' acceleration limits do not
+        # always deliver the full cap (measured: a hit circling into our end's face at 0.66 m/s
+        # braked at 2.5-6.5 m/s^2 and crossed it by 1.2 cm with the full 8 m/s^2).
+        a = self._max_ee_acceleration * c.box_braking_fraction
         for axis, lo, hi in ((0, self._x_min, self._x_max), (1, -self._y_max, self._y_max)):
             room = (hi - ee[axis]) if V[axis] > 0 else (ee[axis] - lo)
             room = max(room, 0.0)

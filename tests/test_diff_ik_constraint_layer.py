@@ -71,3 +71,23 @@ def test_200_episodes_of_random_targets_keep_every_constraint():
     assert result.episodes_with["ee"] == 0
     assert result.episodes_with["link"] == 0
     assert result.episodes_with["joint_vel"] == 0
+
+
+@pytest.mark.parametrize("start,first,then,switch", [((0.739, 0.043), (0.397, 0.094), (0.568, -0.108), 4),
+                                                     ((0.788, -0.067), (0.52, 0.437), (0.579, -0.125), 7)])
+def test_a_fast_turning_run_at_our_end_s_face_stops_on_it(start, first, then, switch):
+    """The ee driven fast into the face near the base and turned along it on the way (a hit
+    circling a puck in our corner) brakes in time: the commanded ee never crosses the evaluator's
+    bound x = 0.58415. (Braking at the full ee acceleration cap, these runs cross it by 0.6-1.3 cm:
+    turning and braking share the cap, and the joints do not always deliver it.)"""
+    from airhockey.diagrams.skills import SKILLS_DIFF_IK
+
+    layer = DiffIkConstraintLayer("iiwa", 0.02, SKILLS_DIFF_IK)
+    n = layer.kinematics.n
+    state = drive(layer, [start], steps_each=60)
+    xs = []
+    for i in range(40):
+        state = layer.step(state, np.asarray(first if i < switch else then, float))
+        xs.append(layer.kinematics.ee_position(state[:n])[0])
+    assert np.max(np.abs(np.diff(xs))) / 0.02 > 0.5  # it got there fast
+    assert min(xs) >= 0.58415, min(xs)

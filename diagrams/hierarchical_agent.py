@@ -50,9 +50,12 @@ class HierarchicalAgentConfig:
     atacom: AtacomConfig = AtacomConfig()
     # The skills see the agent's own previous command as the joint state instead of the measured
     # one (ObservationBuilder.use_commanded_joints): free of the joint noise, and the command delay
-    # (0 or 1 step, SPEC section 9) drops out of the skills' feedback loops. The defend task's
-    # agent uses it (harness, 200 episodes, noise on, seeds 0 / 1: 0.810 / 0.850 against 0.775 /
-    # 0.810 with measured joints).
+    # (0 or 1 step, SPEC section 9) drops out of the skills' feedback loops. The defend and hit
+    # tasks' agents use it (harness, 200 episodes each, noise on, seeds 0 / 1 / 2: defend 0.810 /
+    # 0.850 / 0.790 against 0.775 / 0.810 / 0.785 with measured joints, hit 0.660 / 0.625 / 0.650
+    # against 0.600 / 0.575 / 0.615; no violation in any). Prepare and counter-attack gained
+    # nothing beyond the noise (0.430 / 0.555 against 0.425 / 0.530, seed 0), and games were not
+    # measured with it, so those agents keep the measured joints.
     commanded_joints: bool = False
 
     @classmethod
@@ -69,7 +72,7 @@ class HierarchicalAgentConfig:
         # region (SPEC section 7's prepare success region, in R) is prepared instead of left alone.
         region = (BASE_X + HIT_REGION_X[0], BASE_X + HIT_REGION_X[1], HIT_WIDTH) if task == "prepare" else ()
         return cls(rules=SwitcherRules(allowed=TASK_SKILLS[task], fast_approach_skill=fast, prepare_outside=region),
-                   commanded_joints=task == "defend")
+                   commanded_joints=task in ("defend", "hit"))
 
 
 @dataclasses.dataclass

@@ -153,18 +153,18 @@ def test_an_agent_s_first_command_continues_from_the_observed_joints(make_agent)
         assert np.max(np.abs(command[:7] - q)) < 0.05, command[:7] - q
 
 
-def test_the_defend_agent_feeds_its_skills_the_commanded_joints():
-    """The defend task's agent gives its skills its own previous command as the joint state (the
-    command delay then stays out of their feedback); the other agents give them the measured one."""
+def test_the_defend_and_hit_agents_feed_their_skills_the_commanded_joints():
+    """The defend and hit tasks' agents give their skills their own previous command as the joint
+    state (the command delay then stays out of their feedback); the others give them the measured one."""
     from airhockey.diagrams.hierarchical_agent import HierarchicalAgentConfig
 
     spec = robot_spec("iiwa")
     q_seen = spec.q_home + 0.02  # a measurement away from what the agent commands
     observation = np.concatenate([[0.6 + 1.51, 0.0, 0.0, 0.0, 0.0, 0.0], q_seen, np.zeros(7)])
     states = {}
-    for task in ("defend", "hit"):
+    for task in ("defend", "hit", "prepare"):
         config = HierarchicalAgentConfig.for_task(task)
-        assert config.commanded_joints == (task == "defend")
+        assert config.commanded_joints == (task in ("defend", "hit"))
         agent = HierarchicalAgent("iiwa", 0.02, config)
         agent.reset()
         for _ in range(2):
@@ -174,7 +174,9 @@ def test_the_defend_agent_feeds_its_skills_the_commanded_joints():
         previous = agent.systems.selector.GetOutputPort("previous_command").Eval(
             agent.systems.selector.GetMyContextFromRoot(agent.context))
         states[task] = (raw[4:11], previous[:7])
-    raw, previous = states["defend"]
-    assert np.allclose(raw, previous) and not np.allclose(raw, q_seen)
-    raw, previous = states["hit"]
+    for task in ("defend", "hit"):
+        raw, previous = states[task]
+        assert np.allclose(raw, previous) and not np.allclose(raw, q_seen)
+    raw, previous = states["prepare"]
     assert np.allclose(raw, q_seen)
+    assert not HierarchicalAgentConfig.for_task(None).commanded_joints

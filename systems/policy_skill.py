@@ -147,6 +147,20 @@ class InterceptConfig:
     slow_speed: float = 1.3  # [m/s]
     fast_speed: float = 1.8  # [m/s]
 
+    def __post_init__(self):
+        for name in ("line_x", "max_y", "meet_time", "meet_min_speed", "damping", "slow_line_x", "slow_speed"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"intercept {name} must be finite and >= 0, got {value!r}")
+        for name in ("meet_speed", "fast_meet_speed"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"intercept {name} must be finite, got {getattr(self, name)!r}")
+        if not (self.line_x > 0.0 and self.max_y > 0.0 and self.meet_time > 0.0):
+            raise ValueError(f"intercept line_x, max_y and meet_time must be > 0, got "
+                             f"{self.line_x!r}, {self.max_y!r}, {self.meet_time!r}")
+        if not self.slow_speed < self.fast_speed:
+            raise ValueError(f"intercept slow_speed ({self.slow_speed}) must lie below fast_speed ({self.fast_speed})")
+
 
 def predict_crossing_y(puck, velocity, line_x: float, table: TableGeometry = TableGeometry()):
     """(y, time) where a puck moving at ``velocity`` crosses x = line_x, with the side rims unfolded.

@@ -281,6 +281,16 @@ def test_the_path_prediction_matches_the_world_puck(puck):
     assert np.allclose(v_predicted, p[3:5], atol=0.05), (v_predicted, p[3:5])
 
 
+@pytest.mark.parametrize("bad,match", [({"damping": -0.1}, "damping"), ({"meet_time": 0.0}, "meet_time"),
+                                       ({"slow_speed": 2.0, "fast_speed": 1.5}, "slow_speed"),
+                                       ({"meet_speed": float("nan")}, "meet_speed")])
+def test_a_bad_intercept_config_is_rejected(bad, match):
+    from airhockey.systems.policy_skill import InterceptConfig
+
+    with pytest.raises(ValueError, match=match):
+        InterceptConfig(**bad)
+
+
 def test_the_path_prediction_rejects_a_puck_that_stops_or_moves_away():
     from airhockey.systems.policy_skill import predict_path_to_line
 

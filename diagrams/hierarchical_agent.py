@@ -53,7 +53,8 @@ class HierarchicalAgentConfig:
     # (0 or 1 step, SPEC section 9) drops out of the skills' feedback loops. The defend and hit
     # tasks' agents use it (harness, 200 episodes each, noise on, seeds 0 / 1 / 2: defend 0.810 /
     # 0.850 / 0.790 against 0.775 / 0.810 / 0.785 with measured joints, hit 0.660 / 0.625 / 0.650
-    # against 0.600 / 0.575 / 0.615; no violation in any). Prepare and counter-attack gained
+    # against 0.600 / 0.575 / 0.615, seed 3 0.620 against 0.605; no violation with it, two with the
+    # measured joints on seed 3). Prepare and counter-attack gained
     # nothing beyond the noise (0.430 / 0.555 against 0.425 / 0.530, seed 0), and games were not
     # measured with it, so those agents keep the measured joints.
     commanded_joints: bool = False

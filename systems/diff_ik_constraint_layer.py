@@ -1,6 +1,7 @@
 """DiffIkConstraintLayer: an ee target in the table plane to safe joint commands, by Drake's diff IK."""
 
 import dataclasses
+import math
 
 import numpy as np
 from pydrake.multibody.inverse_kinematics import (DifferentialInverseKinematicsParameters,
@@ -35,6 +36,10 @@ class DiffIkConfig:
     # Targets are kept within this horizontal distance of the base, inside the arm's comfortable
     # reach (at the border of the workspace the straight-line task becomes infeasible).
     reach: dict = dataclasses.field(default_factory=lambda: {"iiwa": 1.25, "planar": 1.3})
+
+    def __post_init__(self):
+        if not (math.isfinite(self.box_braking_fraction) and 0.0 < self.box_braking_fraction <= 1.0):
+            raise ValueError(f"box_braking_fraction must lie in (0, 1], got {self.box_braking_fraction!r}")
 
 
 class DiffIkConstraintLayer(JointCommandLayer):

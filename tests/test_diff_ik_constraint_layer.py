@@ -91,3 +91,11 @@ def test_a_fast_turning_run_at_our_end_s_face_stops_on_it(start, first, then, sw
         xs.append(layer.kinematics.ee_position(state[:n])[0])
     assert np.max(np.abs(np.diff(xs))) / 0.02 > 0.5  # it got there fast
     assert min(xs) >= 0.58415, min(xs)
+
+
+@pytest.mark.parametrize("fraction", [0.0, 1.5, float("nan")])
+def test_a_bad_box_braking_fraction_is_rejected(fraction):
+    from airhockey.systems.diff_ik_constraint_layer import DiffIkConfig
+
+    with pytest.raises(ValueError, match="box_braking_fraction"):
+        DiffIkConfig(box_braking_fraction=fraction)

@@ -4,7 +4,7 @@ import dataclasses
 
 from .atacom_layer import AtacomConfig
 from .policy_network import PolicyNetwork
-from .policy_skill import InterceptConfig, InterceptSkill
+from .policy_skill import InterceptConfig, InterceptSkill, TaskSpaceGains
 from .skill import Skill
 from .table_geometry import TableGeometry
 
@@ -13,6 +13,7 @@ from .table_geometry import TableGeometry
 class CounterAttackConfig:
     intercept: InterceptConfig = InterceptConfig(meet_speed=0.6, meet_min_speed=0.8)  # strike forward
     done_speed: float = 0.2  # [m/s] done below this puck speed (SPEC section 11)
+    gains: TaskSpaceGains = TaskSpaceGains()  # the fallback's ee PD
 
 
 class CounterAttackSkill(InterceptSkill):

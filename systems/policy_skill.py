@@ -241,10 +241,13 @@ def _along_path_target(view, s, puck, v, config: InterceptConfig, mallet_radius:
     the line and, within ``meet_time`` of the contact, moves at ``meet_speed`` times the puck's
     velocity there (negative: along with it), its target sliding along the path."""
     reach = table.puck_radius + mallet_radius
-    speed_now = math.hypot(v[0], v[1])
-    fast = min(max((speed_now - config.slow_speed) / max(config.fast_speed - config.slow_speed, 1e-9), 0.0), 1.0)
-    line = config.line_x if config.slow_line_x <= 0.0 else config.slow_line_x + fast * (config.line_x - config.slow_line_x)
-    meet_speed = config.meet_speed if config.fast_meet_speed == 0.0 else config.meet_speed + fast * (config.fast_meet_speed - config.meet_speed)
+    fast = min(max((math.hypot(v[0], v[1]) - config.slow_speed) / (config.fast_speed - config.slow_speed), 0.0), 1.0)
+
+    def by_speed(slow_value, fast_value):
+        return slow_value + fast * (fast_value - slow_value)
+
+    line = config.line_x if config.slow_line_x == 0.0 else by_speed(config.slow_line_x, config.line_x)
+    meet_speed = config.meet_speed if config.fast_meet_speed == 0.0 else by_speed(config.meet_speed, config.fast_meet_speed)
     arrival = predict_path_to_line(puck, v, line, table, damping=config.damping) if v[0] < 0.0 else None
     if arrival is None:
         y = float(np.clip(puck[1], -config.max_y, config.max_y))
@@ -268,12 +271,12 @@ def _along_path_target(view, s, puck, v, config: InterceptConfig, mallet_radius:
 class InterceptSkill(PolicySkill):
     """Base of defend and counter-attack: the intercept fallback and SPEC section 11's done rule.
 
-    Subclasses give a config with ``intercept`` (an InterceptConfig) and ``done_speed``.
+    Subclasses give a config with ``intercept`` (an InterceptConfig), ``done_speed`` and ``gains``
+    (the fallback's TaskSpaceGains).
     """
 
     def __init__(self, skill: Skill, kind: str, control_period: float, config, *, policy, atacom, table, name):
-        super().__init__(skill, kind, control_period, policy=policy, atacom=atacom,
-                         gains=getattr(config, "gains", TaskSpaceGains()), name=name)
+        super().__init__(skill, kind, control_period, policy=policy, atacom=atacom, gains=config.gains, name=name)
         self.config = config
         self._table = table
         # A residual policy was trained on top of one fallback: its file names that fallback's

@@ -46,12 +46,13 @@ class HitConfig:
     # A moving puck (faster than ``meet_min_speed``) is met, not chased: the mallet waits
     # ``strike_run`` behind the contact point at the puck's predicted place at a meeting time
     # (damped slide, side rims unfolded) and strikes ``strike_lead`` before it. The meeting time
-    # is the first of ``meet_times`` at which the puck is still on our half, no nearer our end
-    # than ``meet_line_x``, and the wait point lies within reach in time (at
-    # ``reposition_speed``, with ``meet_slack`` to spare); it is then counted down. The contact
-    # normal is solved for the puck's own velocity at the meeting, so that the puck leaves for
-    # the goal (restitution ``mallet_restitution``, the mallet at ``strike_speed``; a sticking
-    # contact keeps two thirds of the puck's tangential velocity).
+    # is one of ``meet_times`` at which the puck is still on our half, no nearer our end than
+    # ``meet_line_x``, and the wait point lies within reach in time (at ``reposition_speed``,
+    # with ``meet_slack`` to spare): of those, the one with the puck nearest
+    # ``meet_preferred_x``; it is then counted down. The contact normal is solved for the puck's
+    # own velocity at the meeting, so that the puck leaves for the goal (restitution
+    # ``mallet_restitution``, the mallet at ``strike_speed``; a sticking contact takes a third of
+    # the tangential relative velocity).
     meet: bool = True
     meet_min_speed: float = 0.1  # [m/s]
     meet_times: tuple = tuple(round(0.3 + 0.1 * i, 1) for i in range(18))  # [s] 0.3 ... 2.0
@@ -66,6 +67,15 @@ class HitConfig:
     reposition_speed: float = 0.8  # [m/s]
     meet_slack: float = 0.1  # [s]
     meet_max_lateral: float = 0.15  # [m/s] the puck's speed across the line to the goal, at most
+    # [m, R] of the feasible meetings, the one whose puck x lies nearest this is taken (None: the
+    # first). A puck sliding toward our end is then met near the middle of our half, where the
+    # arm strikes best, rather than far out. Noise off, seed 0, 200 starts: 159 goals against 145.
+    meet_preferred_x: float | None = 0.95
+    # The strike runs from where the ee is through the contact point, re-aimed each step, and the
+    # contact normal is solved for a mallet coming along that line (``meet_plan(..., ee=)``);
+    # False: along the planned normal from the wait point. Noise on (seed 0 / seed 1, 200 starts
+    # each, with the preferred x): 146 / 136 goals against 131 / 130.
+    strike_through_contact: bool = True
     adjust_timeout_steps: int = 75  # [control steps]  # adjustment longer than this: accelerate anyway
     accelerate_timeout_steps: int = 75  # no contact within this: give up (done)
 
@@ -116,11 +126,12 @@ class HitSkill(SkillController):
 
     A moving puck is met instead, where a meeting can be planned (``HitConfig.meet``; see
     ``meet_plan``): wait (phase WAIT) behind the contact point at the puck's predicted place,
-    then strike through it (phase STRIKE) and follow through as above. The plan is checked again
-    every step; when it fails, the polar law takes over from where the ee is. With the SPEC hit
-    starts (puck up to 0.5 m/s), noise on, 200 episodes (seed 0) of the skill alone scored 100
-    with the meeting and 90 without (DiffIK speed headroom 0.8, strike_speed 1.0; with the
-    skills' headroom 0.95 and strike_speed 1.3: 120).
+    then strike (phase STRIKE) from where the ee is through the contact point, re-aimed each
+    step, and follow through as above. The plan is checked again every step; when it fails, the
+    polar law takes over from where the ee is. With the SPEC hit starts (puck up to 0.5 m/s),
+    noise on, 200 episodes (seed 0) of the skill alone scored 100 with the meeting and 90 without
+    (DiffIK speed headroom 0.8, strike_speed 1.0; with the skills' headroom 0.95 and
+    strike_speed 1.3: 120; both before the preferred meeting x and the strike from the ee).
 
     ``done`` also when the acceleration or the strike times out, or the puck leaves our half
     without a hit. r_puck + r_mallet normalises the acceleration term (the reference gives "r + r_mallet").
@@ -225,6 +236,7 @@ class HitSkill(SkillController):
             times = c.meet_times
         else:
             times = [memory[1] - self.control_period]
+        best = None
         for tau in times:
             plan = self.meet_plan(s, tau)
             if plan is None:
@@ -237,8 +249,24 @@ class HitSkill(SkillController):
                 travel = np.linalg.norm(wait_point - self.view.ee(s)) / c.reposition_speed
                 if not reachable or travel + c.meet_slack > tau - c.strike_lead:
                     continue
+                if c.meet_preferred_x is not None:
+                    if best is None or abs(point[0] - c.meet_preferred_x) < abs(best[1][0] - c.meet_preferred_x):
+                        best = (tau, point, normal, wait_point)
+                    continue
+            best = (tau, point, normal, wait_point)
+            break
+        if best is not None:
+            tau, point, normal, wait_point = best
             if phase == STRIKE or tau <= c.strike_lead:
                 new_phase, target = STRIKE, point + normal * c.follow_through
+                if c.strike_through_contact:
+                    # From where the ee is through the contact point, with the normal solved for
+                    # the mallet coming along that line.
+                    point, normal = self.meet_plan(s, tau, ee=self.view.ee(s)) or (point, normal)
+                    contact_point = point - self._contact * normal
+                    w = contact_point - self.view.ee(s)
+                    d = w / np.linalg.norm(w) if np.linalg.norm(w) > 0.03 else normal
+                    target = contact_point + (self._contact + c.follow_through) * d
             else:
                 new_phase, target = WAIT, wait_point
             steps = steps + 1 if new_phase == phase else 0
@@ -247,7 +275,7 @@ class HitSkill(SkillController):
             return np.array([phase, memory[1] - self.control_period, *memory[2:]]), steps + 1, memory[5:7].copy()
         return None
 
-    def meet_plan(self, s, tau: float):
+    def meet_plan(self, s, tau: float, ee=None):
         """(the puck's place, the contact normal) for a meeting ``tau`` s from now, or None
         when the puck is slow, moving across the strike, or off the meeting region then. It is
         checked again every step while the mallet waits or strikes, and a plan that fails is
@@ -273,9 +301,15 @@ class HitSkill(SkillController):
         for _ in range(5):
             n = np.array([math.cos(angle), math.sin(angle)])
             t = np.array([-n[1], n[0]])
+            d = n
+            if ee is not None:
+                w = point - self._contact * n - np.asarray(ee)
+                if np.linalg.norm(w) > 0.03:
+                    d = w / np.linalg.norm(w)
+            u_n, u_t = c.strike_speed * float(d @ n), c.strike_speed * float(d @ t)
             v_n, v_t = float(v_meet @ n), float(v_meet @ t)
-            out_n = v_n + (1.0 + c.mallet_restitution) * (c.strike_speed - v_n)
-            out_t = v_t * (2.0 / 3.0 if self._friction > 0 else 1.0)
+            out_n = v_n + (1.0 + c.mallet_restitution) * (u_n - v_n)
+            out_t = v_t - (v_t - u_t) / 3.0 if self._friction > 0 else v_t
             angle -= math.remainder(angle + math.atan2(out_t, out_n) - goal_angle, 2 * math.pi)
         return point, np.array([math.cos(angle), math.sin(angle)])
 

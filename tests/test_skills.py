@@ -586,3 +586,102 @@ def test_the_shipped_home_policy_reaches_home_wherever_the_puck_is():
         assert result["successes"] == 20 and result["done_episodes"] == 20, (policy, result)
         assert result["episodes_with_violation"]["joint_pos"] == result["episodes_with_violation"]["ee"] == 0, (policy, result)
     assert results["default"]["done_step_mean"] <= results[None]["done_step_mean"], results
+
+
+def _hit_state(skill, puck, v_puck, ee):
+    """A hit skill's agent state with the puck (R), its velocity and the ee (R) set, the rest zero."""
+    from airhockey.systems.observation_builder import agent_state_layout
+
+    names = agent_state_layout(7)
+    s = np.zeros(skill.view.size)
+    s[0:2], s[2:4] = puck, v_puck
+    s[names.index("ee_x"):names.index("ee_x") + 2] = ee
+    return s
+
+
+def test_hit_meeting_nearest_the_preferred_x_is_taken_instead_of_the_first():
+    """A puck sliding toward our end can be met at several times; with ``meet_preferred_x`` the
+    skill waits for the meeting whose puck lies nearest that x rather than taking the earliest."""
+    from airhockey.systems.hit_skill import ADJUST
+    from airhockey.systems.robot_frame import BASE_X
+
+    first = HitSkill(7, 0.04815, 0.02, HitConfig(meet_preferred_x=None))
+    preferred = HitSkill(7, 0.04815, 0.02, HitConfig(meet_preferred_x=0.95))
+    assert HitConfig().meet_preferred_x == 0.95
+    s = _hit_state(first, [BASE_X - 0.25, 0.05], [-0.4, 0.0], [0.75, 0.0])
+    memory = first.start(s)
+    assert memory[0] == ADJUST
+    plans = {}
+    for name, skill in (("first", first), ("preferred", preferred)):
+        out, _, target = skill.meet(memory, 0, s)
+        assert out[0] == WAIT
+        point, _ = skill.meet_plan(s, out[1])
+        plans[name] = (out[1], point[0])
+    assert plans["preferred"][0] > plans["first"][0]  # a later meeting ...
+    assert abs(plans["preferred"][1] - 0.95) < abs(plans["first"][1] - 0.95)  # ... nearer the preferred x
+    assert abs(plans["preferred"][1] - 0.95) < 0.05
+
+
+def test_hit_strike_through_contact_runs_from_the_ee_through_the_contact_point():
+    """The meeting strike (``strike_through_contact``, the default) aims from where the ee is
+    through the contact point (the mallet centre touching the puck at its meeting place, with the
+    normal solved for a mallet coming from the ee), past it: an ee off the planned normal line is
+    brought onto the puck, not sent along the stale line."""
+    from airhockey.systems.robot_frame import BASE_X
+
+    assert HitConfig().strike_through_contact
+    skill = HitSkill(7, 0.04815, 0.02, HitConfig(meet_preferred_x=None))
+    puck, v = np.array([BASE_X - 0.45, 0.10]), np.array([-0.3, 0.05])
+    tau = 0.16  # inside the strike lead
+    point, normal = skill.meet_plan(_hit_state(skill, puck, v, [0.0, 0.0]), tau)
+    ee = point - (0.03165 + 0.04815 + 0.08) * normal + 0.02 * np.array([-normal[1], normal[0]])  # 2 cm off the line
+    s = _hit_state(skill, puck, v, ee)
+    memory = np.array([STRIKE, tau + 0.02, 0.0, 0.0, 0.0, 0.0, 0.0])
+    out, _, target = skill.meet(memory, 3, s)
+    assert out[0] == STRIKE
+    point_ee, normal_ee = skill.meet_plan(s, tau, ee=ee)
+    contact_point = point_ee - (0.03165 + 0.04815) * normal_ee
+    to_target, to_contact = target - ee, contact_point - ee
+    cross = to_target[0] * to_contact[1] - to_target[1] * to_contact[0]
+    assert abs(cross) / np.linalg.norm(to_target) < 1e-6  # ee, contact point and target on one line
+    assert np.linalg.norm(to_target) > np.linalg.norm(to_contact) + 0.2  # it runs on past the contact
+    along = HitSkill(7, 0.04815, 0.02, HitConfig(meet_preferred_x=None, strike_through_contact=False))
+    assert np.allclose(along.meet(memory, 3, s)[2], point + HitConfig().follow_through * normal)  # along the normal
+
+
+@pytest.mark.parametrize("side", [-1.0, 1.0])
+def test_hit_strike_normal_for_a_mallet_coming_from_the_ee_sends_the_puck_at_the_goal(side):
+    """``meet_plan(..., ee=...)`` solves the contact normal for a mallet moving from the ee to the
+    contact point (not along the normal): through the world's impact law the puck then leaves at
+    the goal, where the normal solved for a strike along itself sends it degrees off."""
+    from airhockey.diagrams.world import MakeWorld
+    from airhockey.systems.robot_frame import BASE_X
+
+    world = MakeWorld(load_scenario("iiwa"))
+    impacts = world.puck_impacts
+    mallet = impacts._mallets[0]
+    config = HitConfig(puck_damping_rate=0.0, meet_max_lateral=1.0)
+    skill = HitSkill(7, mallet.radius, 0.02, config, mallet_friction=mallet.friction)
+    puck, v = np.array([BASE_X - 0.5, 0.15]), np.array([-0.25, 0.05])
+    contact = 0.03165 + mallet.radius
+    tau = 0.2
+    along, n_along = skill.meet_plan(_hit_state(skill, puck, v, [0.0, 0.0]), tau)
+    ee = along - n_along * (contact + 0.1) + side * 0.05 * np.array([-n_along[1], n_along[0]])
+    point, n_ee = skill.meet_plan(_hit_state(skill, puck, v, ee), tau, ee=ee)
+    assert np.allclose(point, along)
+    goal = np.asarray(config.goal) - point
+    goal_angle = math.atan2(goal[1], goal[0])
+
+    def heading(n):
+        w = point - contact * n - ee
+        u = config.strike_speed * w / np.linalg.norm(w)
+        p_T = point - np.array([BASE_X, 0.0])
+        state = np.array([p_T[0], p_T[1], 0.0, v[0], v[1], 0.0])
+        out, _, hit = impacts.resolve(state, [(mallet, p_T - n * (contact - 1e-4), u)],
+                                      np.array([0.77, 0.85, 0.3, 0.45, 0.0, 2e-6]))
+        assert hit
+        return math.degrees(math.remainder(math.atan2(out[1], out[0]) - goal_angle, 2 * math.pi))
+
+    aimed, along_normal = heading(n_ee), heading(n_along)
+    assert abs(aimed) < 0.3, (aimed, along_normal)
+    assert abs(along_normal) > 1.5, (aimed, along_normal)

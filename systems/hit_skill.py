@@ -236,9 +236,13 @@ class HitSkill(SkillController):
             times = c.meet_times
         else:
             times = [memory[1] - self.control_period]
+        ee = self.view.ee(s)
         best = None
         for tau in times:
-            plan = self.meet_plan(s, tau)
+            # A strike from the ee through the contact point has its normal solved for the mallet
+            # coming along that line (the plan's feasibility does not depend on it).
+            striking = c.strike_through_contact and (phase == STRIKE or tau <= c.strike_lead)
+            plan = self.meet_plan(s, tau, ee=ee if striking else None)
             if plan is None:
                 continue
             point, normal = plan
@@ -246,7 +250,7 @@ class HitSkill(SkillController):
             if phase == ADJUST:
                 reachable = (wait_point[0] >= c.meet_reach_x and abs(wait_point[1])
                              <= self._table.half_width - (self._contact - self._table.puck_radius))
-                travel = np.linalg.norm(wait_point - self.view.ee(s)) / c.reposition_speed
+                travel = np.linalg.norm(wait_point - ee) / c.reposition_speed
                 if not reachable or travel + c.meet_slack > tau - c.strike_lead:
                     continue
                 if c.meet_preferred_x is not None:
@@ -259,12 +263,9 @@ class HitSkill(SkillController):
             tau, point, normal, wait_point = best
             if phase == STRIKE or tau <= c.strike_lead:
                 new_phase, target = STRIKE, point + normal * c.follow_through
-                if c.strike_through_contact:
-                    # From where the ee is through the contact point, with the normal solved for
-                    # the mallet coming along that line.
-                    point, normal = self.meet_plan(s, tau, ee=self.view.ee(s)) or (point, normal)
+                if c.strike_through_contact:  # from where the ee is through the contact point, on past it
                     contact_point = point - self._contact * normal
-                    w = contact_point - self.view.ee(s)
+                    w = contact_point - ee
                     d = w / np.linalg.norm(w) if np.linalg.norm(w) > 0.03 else normal
                     target = contact_point + (self._contact + c.follow_through) * d
             else:

@@ -69,12 +69,13 @@ class HitConfig:
     meet_max_lateral: float = 0.15  # [m/s] the puck's speed across the line to the goal, at most
     # [m, R] of the feasible meetings, the one whose puck x lies nearest this is taken (None: the
     # first). A puck sliding toward our end is then met near the middle of our half, where the
-    # arm strikes best, rather than far out. Noise off, seed 0, 200 starts: 159 goals against 145.
+    # arm strikes best, rather than far out.
     meet_preferred_x: float | None = 0.95
     # The strike runs from where the ee is through the contact point, re-aimed each step, and the
     # contact normal is solved for a mallet coming along that line (``meet_plan(..., ee=)``);
-    # False: along the planned normal from the wait point. Noise on (seed 0 / seed 1, 200 starts
-    # each, with the preferred x): 146 / 136 goals against 131 / 130.
+    # False: along the planned normal from the wait point. With both (harness, hit task, 200
+    # episodes, noise on, seeds 0-3): 0.745 / 0.660 / 0.705 / 0.650 against 0.660 / 0.625 /
+    # 0.650 / 0.620 without.
     strike_through_contact: bool = True
     adjust_timeout_steps: int = 75  # [control steps]  # adjustment longer than this: accelerate anyway
     accelerate_timeout_steps: int = 75  # no contact within this: give up (done)

@@ -98,6 +98,17 @@ class HitConfig:
             raise ValueError(f"hit meet_line_x ({self.meet_line_x}) must lie below meet_max_x ({self.meet_max_x})")
 
 
+# [m] nearer than this to the point it aims at, the ee's direction to it is frozen (ill-defined)
+AIM_FREEZE_DISTANCE = 0.03
+
+
+def aim_direction(point, ee, fallback) -> np.ndarray:
+    """The unit direction from ``ee`` to ``point``, or ``fallback`` within AIM_FREEZE_DISTANCE."""
+    w = np.asarray(point) - np.asarray(ee)
+    distance = np.linalg.norm(w)
+    return w / distance if distance > AIM_FREEZE_DISTANCE else fallback
+
+
 def wrap_degrees(angle: float) -> float:
     """An angle in degrees mapped to [0, 360)."""
     return angle % 360.0
@@ -223,7 +234,7 @@ class HitSkill(SkillController):
             approach = np.array([math.cos(phi), math.sin(phi)])
             contact_point = puck - self._contact * self.strike_normal(puck, ee, approach)
             w = contact_point - ee
-            if np.linalg.norm(w) > 0.03:
+            if np.linalg.norm(w) > AIM_FREEZE_DISTANCE:
                 phi = math.atan2(w[1], w[0])
             target = contact_point + (self._contact - r) * np.array([math.cos(phi), math.sin(phi)])
         return np.array([phase, r, phi, ds, t, *target]), steps, target
@@ -263,12 +274,12 @@ class HitSkill(SkillController):
         if best is not None:
             tau, point, normal, wait_point = best
             if phase == STRIKE or tau <= c.strike_lead:
-                new_phase, target = STRIKE, point + normal * c.follow_through
+                new_phase = STRIKE
                 if c.strike_through_contact:  # from where the ee is through the contact point, on past it
                     contact_point = point - self._contact * normal
-                    w = contact_point - ee
-                    d = w / np.linalg.norm(w) if np.linalg.norm(w) > 0.03 else normal
-                    target = contact_point + (self._contact + c.follow_through) * d
+                    target = contact_point + (self._contact + c.follow_through) * aim_direction(contact_point, ee, normal)
+                else:
+                    target = point + normal * c.follow_through
             else:
                 new_phase, target = WAIT, wait_point
             steps = steps + 1 if new_phase == phase else 0
@@ -303,11 +314,7 @@ class HitSkill(SkillController):
         for _ in range(5):
             n = np.array([math.cos(angle), math.sin(angle)])
             t = np.array([-n[1], n[0]])
-            d = n
-            if ee is not None:
-                w = point - self._contact * n - np.asarray(ee)
-                if np.linalg.norm(w) > 0.03:
-                    d = w / np.linalg.norm(w)
+            d = n if ee is None else aim_direction(point - self._contact * n, ee, n)  # the mallet's direction
             u_n, u_t = c.strike_speed * float(d @ n), c.strike_speed * float(d @ t)
             v_n, v_t = float(v_meet @ n), float(v_meet @ t)
             out_n = v_n + (1.0 + c.mallet_restitution) * (u_n - v_n)
@@ -333,9 +340,7 @@ class HitSkill(SkillController):
         goal_angle = math.atan2(goal_dir[1], goal_dir[0])
         n = goal_dir
         for _ in range(4):
-            to_contact = puck - self._contact * n - ee
-            distance = np.linalg.norm(to_contact)
-            w = to_contact / distance if distance > 0.03 else approach  # the mallet's direction
+            w = aim_direction(puck - self._contact * n, ee, approach)  # the mallet's direction
             t = np.array([-n[1], n[0]])
             w_n, w_t = float(w @ n), float(w @ t)
             if w_n <= 0.0:

@@ -36,6 +36,11 @@ class DiffIkConfig:
     # Targets are kept within this horizontal distance of the base, inside the arm's comfortable
     # reach (at the border of the workspace the straight-line task becomes infeasible).
     reach: dict = dataclasses.field(default_factory=lambda: {"iiwa": 1.25, "planar": 1.3})
+    # A target outside that part of the table is moved back along the line from the ee to it
+    # (``clip_target_along``), so that the ee keeps its heading; False: to its nearest allowed
+    # point (``clip_target``), which turns a strike aimed past the reach or a long wall.
+    clip_along_line: bool = True
+    clip_along_min_run: float = 0.05  # [m] a shorter run to the border: the nearest allowed point (slide along it)
 
     def __post_init__(self):
         if not (math.isfinite(self.box_braking_fraction) and 0.0 < self.box_braking_fraction <= 1.0):
@@ -128,6 +133,32 @@ class DiffIkConstraintLayer(JointCommandLayer):
             p[0] = max(p[0], self._x_min)
         return p
 
+    def clip_target_along(self, ee, target) -> np.ndarray:
+        """The point where the line from ``ee`` to ``target`` leaves the allowed part of the table
+        (the target itself when inside): the ee keeps its heading to an outside target instead of
+        turning toward ``clip_target``'s nearest allowed point. Within ``clip_along_min_run`` of
+        that border, or with the ee itself outside it, ``clip_target`` (the ee slides along it)."""
+        target = np.asarray(target, float)
+        ee = np.asarray(ee, float)
+        if np.array_equal(self.clip_target(target), target):
+            return target
+        if not np.allclose(self.clip_target(ee), ee, atol=1e-9, rtol=0.0):
+            return self.clip_target(target)
+        d = target - ee
+        s = 1.0
+        for axis, lo, hi in ((0, self._x_min, self._x_max), (1, -self._y_max, self._y_max)):
+            if d[axis] > 0:
+                s = min(s, (hi - ee[axis]) / d[axis])
+            elif d[axis] < 0:
+                s = min(s, (lo - ee[axis]) / d[axis])
+        a, b, c = d @ d, 2.0 * (ee @ d), ee @ ee - self._reach ** 2  # |ee + s d| = reach
+        if a > 0:
+            s = min(s, (-b + math.sqrt(max(b * b - 4 * a * c, 0.0))) / (2 * a))
+        s = max(s, 0.0)
+        if s * math.sqrt(a) < self._c.clip_along_min_run:  # at the border already: slide along it
+            return self.clip_target(target)
+        return ee + s * d
+
     def brake(self, state: np.ndarray) -> np.ndarray:
         """The fallback: every joint decelerates at its acceleration limit toward rest."""
         n, T = self._n, self._T
@@ -147,8 +178,8 @@ class DiffIkConstraintLayer(JointCommandLayer):
             out[2 * n], out[2 * n + 1] = 3, state[2 * n + 1] + 1
             return out
         out = state.copy()
-        goal = self.clip_target(target)
         ee = k.ee_position(q)
+        goal = self.clip_target_along(ee[:2], target) if c.clip_along_line else self.clip_target(target)
         J_ee = k.ee_jacobian(q)
         rows = 3 if self._spatial else 2
         V = np.empty(rows)

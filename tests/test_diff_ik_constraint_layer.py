@@ -99,3 +99,50 @@ def test_a_bad_box_braking_fraction_is_rejected(fraction):
 
     with pytest.raises(ValueError, match="box_braking_fraction"):
         DiffIkConfig(box_braking_fraction=fraction)
+
+
+def test_targets_outside_are_moved_back_along_the_line_from_the_ee():
+    """``clip_target_along``: an outside target becomes the point where the line from the ee to it
+    leaves the allowed box / reach (so the ee keeps its heading), an inside one is kept, and with
+    the ee within ``clip_along_min_run`` of that border the nearest allowed point is taken."""
+    layer = DiffIkConstraintLayer("iiwa", 0.02)
+    ee = np.array([1.0, 0.25])
+    for target in [(1.6, 0.45), (1.2, 0.9), (0.3, 0.1), (1.0, -0.9)]:
+        goal = layer.clip_target_along(ee, target)
+        w, t = goal - ee, np.asarray(target) - ee
+        assert abs(w[0] * t[1] - w[1] * t[0]) < 1e-9 and 0 < w @ t < t @ t  # on the segment ee -> target
+        assert np.allclose(layer.clip_target(goal), goal, atol=1e-9)  # inside ...
+        beyond = goal + 1e-3 * t / np.linalg.norm(t)
+        assert not np.allclose(layer.clip_target(beyond), beyond, atol=1e-6)  # ... on the border
+    assert np.array_equal(layer.clip_target_along(ee, (1.1, 0.3)), (1.1, 0.3))
+    near_border = np.array([1.0, 0.44])  # 2 cm from the long-wall face
+    assert np.allclose(layer.clip_target_along(near_border, (1.2, 0.9)), layer.clip_target((1.2, 0.9)))
+
+
+@pytest.mark.parametrize("along", [True, False])
+def test_an_outside_target_is_approached_along_the_line_from_the_ee(along):
+    """Driving at a target past the reach or a long wall, the ee runs straight along its line to
+    the target (within 3 mm until 5 cm from the border); the nearest-point clip
+    (``clip_along_line=False``) turns it by 1.5 cm and 10 cm."""
+    from airhockey.systems.diff_ik_constraint_layer import DiffIkConfig
+
+    layer = DiffIkConstraintLayer("iiwa", 0.02, DiffIkConfig(clip_along_line=along))
+    start = drive(layer, [(1.0, 0.25)], steps_each=150)
+    deviations = []
+    for target in [(1.6, 0.45), (1.2, 0.9)]:
+        state = start.copy()
+        ee0 = layer.kinematics.ee_position(state[:7])[:2]
+        line = (np.asarray(target) - ee0) / np.linalg.norm(np.asarray(target) - ee0)
+        border = DiffIkConstraintLayer("iiwa", 0.02, DiffIkConfig(clip_along_min_run=0.0)).clip_target_along(ee0, target)
+        deviation = 0.0
+        for _ in range(40):
+            state = layer.step(state, np.asarray(target, float))
+            e = layer.kinematics.ee_position(state[:7])[:2]
+            if np.linalg.norm(border - e) < 0.05:
+                break
+            deviation = max(deviation, abs((e - ee0) @ np.array([-line[1], line[0]])))
+        deviations.append(deviation)
+    if along:
+        assert max(deviations) < 0.003, deviations
+    else:
+        assert deviations[0] > 0.01 and deviations[1] > 0.05, deviations

@@ -56,10 +56,20 @@ class HitConfig:
     meet: bool = True
     meet_min_speed: float = 0.1  # [m/s]
     meet_times: tuple = tuple(round(0.3 + 0.1 * i, 1) for i in range(18))  # [s] 0.3 ... 2.0
-    meet_line_x: float = 0.80  # [m, R] the puck centre's least x at the meeting
+    meet_line_x: float = 0.74  # [m, R] the puck centre's least x at the meeting
     meet_max_x: float = BASE_X - 0.10  # [m, R] and its greatest (our half)
     strike_run: float = 0.10  # [m]
     strike_lead: float = 0.2  # [s]
+    # A puck coming at the mallet along the strike (its velocity against the normal at the
+    # meeting faster than ``meet_min_speed``) brings its own speed to the contact: the mallet
+    # waits ``head_on_strike_run`` behind the contact point and strikes ``head_on_strike_lead``
+    # before the meeting (None: as any other). With it such pucks are met as deep as
+    # ``meet_line_x`` = 0.74 instead of running into the circling mallet at our end, where shots
+    # of 0.5-0.7 m/s stopped short (with the DiffIK's clipping along the line, harness, hit task,
+    # 200 episodes, noise on, seeds 0-3: 0.800 / 0.735 / 0.770 / 0.770 against 0.745 / 0.660 /
+    # 0.705 / 0.650 with neither and meet_line_x 0.80).
+    head_on_strike_run: float | None = 0.06  # [m]
+    head_on_strike_lead: float = 0.15  # [s]
     # [m/s] the mallet's assumed speed at contact, for the aim (with the skills' speed headroom
     # 0.95; noise on: 120 / 200 (seed 0) and 166 / 300 (seed 5) against 114 and 160 for 1.0)
     strike_speed: float = 1.3
@@ -85,8 +95,10 @@ class HitConfig:
             raise ValueError(f"hit theta must be 4 finite numbers, got {self.theta!r}")
         if self.final_steps < 0 or self.adjust_timeout_steps < 1 or self.accelerate_timeout_steps < 1:
             raise ValueError("hit step counts must be positive")
-        positive = ("strike_lead", "strike_speed", "reposition_speed")
+        positive = ("strike_lead", "head_on_strike_lead", "strike_speed", "reposition_speed")
         non_negative = ("meet_min_speed", "strike_run", "meet_slack", "meet_max_lateral")
+        if self.head_on_strike_run is not None:
+            non_negative += ("head_on_strike_run",)
         for name in positive + non_negative:
             value = getattr(self, name)
             if not (math.isfinite(value) and (value > 0 if name in positive else value >= 0)):
@@ -139,8 +151,10 @@ class HitSkill(SkillController):
     A moving puck is met instead, where a meeting can be planned (``HitConfig.meet``; see
     ``meet_plan``): wait (phase WAIT) behind the contact point at the puck's predicted place,
     then strike (phase STRIKE) from where the ee is through the contact point, re-aimed each
-    step, and follow through as above. The plan is checked again every step; when it fails, the
-    polar law takes over from where the ee is. With the SPEC hit starts (puck up to 0.5 m/s),
+    step, and follow through as above. A puck coming at the mallet along the strike is waited
+    for nearer the contact point and struck later (``strike_profile``): it brings its own speed.
+    The plan is checked again every step; when it fails, the polar law takes over from where the
+    ee is. With the SPEC hit starts (puck up to 0.5 m/s),
     noise on, 200 episodes (seed 0) of the skill alone scored 100 with the meeting and 90 without
     (DiffIK speed headroom 0.8, strike_speed 1.0; with the skills' headroom 0.95 and
     strike_speed 1.3: 120; both before the preferred meeting x and the strike from the ee).
@@ -251,31 +265,31 @@ class HitSkill(SkillController):
         ee = self.view.ee(s)
         best = None
         for tau in times:
-            # A strike from the ee through the contact point has its normal solved for the mallet
-            # coming along that line (the plan's feasibility does not depend on it).
-            striking = c.strike_through_contact and (phase == STRIKE or tau <= c.strike_lead)
-            plan = self.meet_plan(s, tau, ee=ee if striking else None)
+            plan = self._meet_plan(s, tau)
             if plan is None:
                 continue
-            point, normal = plan
-            wait_point = point - normal * (self._contact + c.strike_run)
+            point, normal, v_meet = plan
+            run, lead = self.strike_profile(v_meet, normal)
+            wait_point = point - normal * (self._contact + run)
             if phase == ADJUST:
                 reachable = (wait_point[0] >= c.meet_reach_x and abs(wait_point[1])
                              <= self._table.half_width - (self._contact - self._table.puck_radius))
                 travel = np.linalg.norm(wait_point - ee) / c.reposition_speed
-                if not reachable or travel + c.meet_slack > tau - c.strike_lead:
+                if not reachable or travel + c.meet_slack > tau - lead:
                     continue
                 if c.meet_preferred_x is not None:
                     if best is None or abs(point[0] - c.meet_preferred_x) < abs(best[1][0] - c.meet_preferred_x):
-                        best = (tau, point, normal, wait_point)
+                        best = (tau, point, normal, wait_point, lead)
                     continue
-            best = (tau, point, normal, wait_point)
+            best = (tau, point, normal, wait_point, lead)
             break
         if best is not None:
-            tau, point, normal, wait_point = best
-            if phase == STRIKE or tau <= c.strike_lead:
+            tau, point, normal, wait_point, lead = best
+            if phase == STRIKE or tau <= lead:
                 new_phase = STRIKE
                 if c.strike_through_contact:  # from where the ee is through the contact point, on past it
+                    # the normal solved for the mallet coming along that line (feasibility is the same)
+                    point, normal = self.meet_plan(s, tau, ee=ee)
                     contact_point = point - self._contact * normal
                     target = contact_point + (self._contact + c.follow_through) * aim_direction(contact_point, ee, normal)
                 else:
@@ -288,11 +302,24 @@ class HitSkill(SkillController):
             return np.array([phase, memory[1] - self.control_period, *memory[2:]]), steps + 1, memory[5:7].copy()
         return None
 
+    def strike_profile(self, v_meet, normal) -> tuple:
+        """(run, lead) of a meeting strike: the head-on one for a puck coming at the mallet along
+        the normal faster than ``meet_min_speed``, else ``strike_run`` and ``strike_lead``."""
+        c = self.config
+        if c.head_on_strike_run is not None and float(v_meet @ normal) < -c.meet_min_speed:
+            return c.head_on_strike_run, c.head_on_strike_lead
+        return c.strike_run, c.strike_lead
+
     def meet_plan(self, s, tau: float, ee=None):
         """(the puck's place, the contact normal) for a meeting ``tau`` s from now, or None
         when the puck is slow, moving across the strike, or off the meeting region then. It is
         checked again every step while the mallet waits or strikes, and a plan that fails is
         dropped (keeping a plan through estimate noise scored 88 / 200 against 100 / 200)."""
+        plan = self._meet_plan(s, tau, ee)
+        return None if plan is None else plan[:2]
+
+    def _meet_plan(self, s, tau: float, ee=None):
+        """``meet_plan``'s (place, normal) and the puck's velocity at the meeting."""
         c, table = self.config, self._table
         puck, v = self.view.puck(s), self.view.puck_velocity(s)
         if math.hypot(v[0], v[1]) < c.meet_min_speed or tau <= 0.0:
@@ -320,7 +347,7 @@ class HitSkill(SkillController):
             out_n = v_n + (1.0 + c.mallet_restitution) * (u_n - v_n)
             out_t = v_t - (v_t - u_t) / 3.0 if self._friction > 0 else v_t
             angle -= math.remainder(angle + math.atan2(out_t, out_n) - goal_angle, 2 * math.pi)
-        return point, np.array([math.cos(angle), math.sin(angle)])
+        return point, np.array([math.cos(angle), math.sin(angle)]), v_meet
 
     def strike_normal(self, puck, ee, approach) -> np.ndarray:
         """The contact normal (unit, from the mallet to the puck) that sends the puck at the goal.

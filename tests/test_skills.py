@@ -685,3 +685,54 @@ def test_hit_strike_normal_for_a_mallet_coming_from_the_ee_sends_the_puck_at_the
     aimed, along_normal = heading(n_ee), heading(n_along)
     assert abs(aimed) < 0.3, (aimed, along_normal)
     assert abs(along_normal) > 1.5, (aimed, along_normal)
+
+
+def test_hit_head_on_strike_profile_for_a_puck_coming_at_the_mallet():
+    """A puck sliding at the mallet along the strike is waited for ``head_on_strike_run`` behind
+    the contact point and struck ``head_on_strike_lead`` before the meeting; one moving away along
+    it keeps ``strike_run`` and ``strike_lead``."""
+    from airhockey.systems.robot_frame import BASE_X
+
+    config = HitConfig(meet_preferred_x=None)
+    skill = HitSkill(7, 0.04815, 0.02, config)
+    contact = 0.03165 + 0.04815
+    cases = (([-0.35, 0.0], [0.65, 0.02], config.head_on_strike_run, config.head_on_strike_lead),
+             ([0.35, 0.0], [0.80, 0.02], config.strike_run, config.strike_lead))
+    assert config.head_on_strike_run < config.strike_run and config.head_on_strike_lead < config.strike_lead
+    for v, ee, run, lead in cases:
+        s = _hit_state(skill, [BASE_X - 0.6, 0.0], v, ee)
+        out, _, target = skill.meet(skill.start(s), 0, s)
+        assert out[0] == WAIT, v
+        point, normal = skill.meet_plan(s, out[1])
+        assert np.allclose(target, point - normal * (contact + run)), v
+        for tau, phase in ((lead + 0.005, WAIT), (lead - 0.005, STRIKE)):
+            memory = np.array([WAIT, tau + 0.02, 0.0, 0.0, 0.0, *target])  # the next step's time left: tau
+            assert skill.meet(memory, 1, s)[0][0] == phase, (v, tau)
+
+
+def test_hit_task_pucks_sliding_at_our_end_are_met_head_on_and_scored():
+    """Two hit-task starts (episodes 9 and 131 of seed 0, noise off) slide at our end at 0.32-0.37
+    m/s: met head-on, deeper than the old meeting line, they leave fast enough to score; with the
+    head-on strike off and the old line (0.80 m) the mallet meets them at our end, and the slow
+    shots (0.6 m/s) stop short."""
+    import dataclasses
+
+    from airhockey.diagrams.evaluation import Evaluate
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
+    from airhockey.diagrams.task_episodes import TaskEpisodes
+
+    class SlidingAtUs(TaskEpisodes):
+        def start(self, episode):
+            return super().start((9, 131)[episode])
+
+    def agent(hit):
+        def make(kind):
+            config = HierarchicalAgentConfig.for_task("hit")
+            return HierarchicalAgent(kind, 0.02, dataclasses.replace(config, skills=dataclasses.replace(config.skills, hit=hit)))
+        return make
+
+    scores = {}
+    for name, hit in (("head-on", HitConfig()), ("old", HitConfig(head_on_strike_run=None, meet_line_x=0.80))):
+        scores[name] = Evaluate("hit", agent=agent(hit), episodes=2, noise=False, show_progress=False,
+                                task_episodes=SlidingAtUs("hit", "iiwa", 0))["success_rate"]
+    assert scores == {"head-on": 1.0, "old": 0.0}, scores

@@ -87,16 +87,27 @@ class HitConfig:
     # episodes, noise on, seeds 0-3): 0.745 / 0.660 / 0.705 / 0.650 against 0.660 / 0.625 /
     # 0.650 / 0.620 without.
     strike_through_contact: bool = True
+    # A contact while the mallet still circles or waits (the puck ran into it) starts the
+    # follow-through only with this on; off, the skill plans on from the puck's new motion
+    # (diagnostic loop, 200 episodes, noise on: 162 / 149 against 160 / 147, seeds 0 / 1).
+    unplanned_follow_through: bool = False
+    # A puck slower than ``min_adjust_speed`` [m/s] is struck no earlier than ``min_adjust_steps``
+    # control steps into the adjustment: the filter's estimate of its place has more samples
+    # (with the line above: 166 / 150; 60 steps: 163 / 138, the mallet circling close for longer
+    # starts its strike with a shorter run).
+    min_adjust_speed: float = 0.2
+    min_adjust_steps: int = 40
     adjust_timeout_steps: int = 75  # [control steps]  # adjustment longer than this: accelerate anyway
     accelerate_timeout_steps: int = 75  # no contact within this: give up (done)
 
     def __post_init__(self):
         if len(self.theta) != 4 or not all(math.isfinite(v) for v in self.theta):
             raise ValueError(f"hit theta must be 4 finite numbers, got {self.theta!r}")
-        if self.final_steps < 0 or self.adjust_timeout_steps < 1 or self.accelerate_timeout_steps < 1:
+        if (self.final_steps < 0 or self.min_adjust_steps < 0 or self.adjust_timeout_steps < 1
+                or self.accelerate_timeout_steps < 1):
             raise ValueError("hit step counts must be positive")
         positive = ("strike_lead", "head_on_strike_lead", "strike_speed", "reposition_speed")
-        non_negative = ("meet_min_speed", "strike_run", "meet_slack", "meet_max_lateral")
+        non_negative = ("meet_min_speed", "strike_run", "meet_slack", "meet_max_lateral", "min_adjust_speed")
         if self.head_on_strike_run is not None:
             non_negative += ("head_on_strike_run",)
         for name in positive + non_negative:
@@ -135,13 +146,15 @@ class HitSkill(SkillController):
 
     - adjustment: phi turns toward the alignment by dbeta = (theta0 + theta1 t dt) correction and r
       shrinks by ds = theta2 (never closer than the contact distance plus ``circle_clearance``),
-      until correction <= ``aligned_deg``;
+      until correction <= ``aligned_deg`` (for a puck slower than ``min_adjust_speed``, and no
+      earlier than ``min_adjust_steps`` into the adjustment);
     - acceleration: ds <- ds + theta3 dt t / (r_puck + r_mallet), r <- r - ds, and the point lies at
       distance r - (r_puck + r_mallet) before the contact point C (the mallet centre touching the
       puck on the line to the goal) on the line from the ee through C: dbeta = correction / 2 per
       tick turns the aim onto that line within a step. The point runs through C up to
       ``follow_through`` past the puck;
-    - final: from contact on, the target stays ``follow_through`` past the puck along the strike
+    - final: from a contact while accelerating or striking on (``unplanned_follow_through``: any
+      contact), the target stays ``follow_through`` past the puck along the strike
       direction for ``final_steps`` (the follow-through), then ``done`` (the next skill slows the
       arm down).
 
@@ -204,7 +217,7 @@ class HitSkill(SkillController):
         th0, th1, th2, th3 = c.theta
         phase, r, phi, ds, t = memory[0], memory[1], memory[2], memory[3], int(memory[4])
         puck = self.predicted_puck(s)
-        if phase != FINAL and self.view.contact(s):
+        if self.view.contact(s) and (phase in (ACCELERATE, STRIKE) or (c.unplanned_follow_through and phase != FINAL)):
             # Follow through: keep striking at the aim point past the puck (the flag is raised a
             # little before the touch, and the puck leaves about 5 ms after it).
             target = puck + c.follow_through * (puck - self.view.ee(s)) / max(np.linalg.norm(puck - self.view.ee(s)), 1e-9)
@@ -223,13 +236,15 @@ class HitSkill(SkillController):
         if phase == ADJUST:
             r, phi = math.hypot(d[0], d[1]), math.atan2(d[1], d[0])
         start_phase = phase
+        # a slow puck is struck only once the filter has had min_adjust_steps more samples of it
+        hold = bool(np.linalg.norm(self.view.puck_velocity(s)) < c.min_adjust_speed and steps + 1 < c.min_adjust_steps)
         for _ in range(max(1, int(round(T / c.tick)))):
             if phase == ADJUST:
                 correction, direction = self.correction(puck, phi)
                 dbeta = min((th0 + th1 * t * c.tick) * correction, correction)
                 phi += direction * math.radians(dbeta)
                 r = max(r - th2, self._contact + c.circle_clearance)
-                if correction - dbeta <= c.aligned_deg:
+                if correction - dbeta <= c.aligned_deg and not hold:
                     phase, t, ds = ACCELERATE, -1, th2
             else:
                 ds += th3 * c.tick * t / self._contact

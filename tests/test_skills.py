@@ -736,3 +736,42 @@ def test_hit_task_pucks_sliding_at_our_end_are_met_head_on_and_scored():
         scores[name] = Evaluate("hit", agent=agent(hit), episodes=2, noise=False, show_progress=False,
                                 task_episodes=SlidingAtUs("hit", "iiwa", 0))["success_rate"]
     assert scores == {"head-on": 1.0, "old": 0.0}, scores
+
+
+def test_hit_follows_through_only_after_a_planned_strike():
+    """A contact while accelerating or striking starts the follow-through (FINAL); one while the
+    mallet is still circling or waiting (the puck ran into it) does not, with
+    ``unplanned_follow_through`` off (the default): the skill plans on from the new puck motion."""
+    from airhockey.systems.hit_skill import ACCELERATE, ADJUST, FINAL
+    from airhockey.systems.robot_frame import BASE_X
+
+    assert not HitConfig().unplanned_follow_through
+    puck, ee = [BASE_X - 0.5, 0.0], [BASE_X - 0.5 - 0.09, 0.0]
+    for unplanned in (False, True):
+        skill = HitSkill(7, 0.04815, 0.02, HitConfig(unplanned_follow_through=unplanned))
+        s = _hit_state(skill, puck, [0.0, 0.0], ee)
+        s[skill.view._contact] = 1.0
+        for phase in (ADJUST, WAIT, ACCELERATE, STRIKE):
+            memory = np.array([phase, 0.3, math.pi, 0.0, 0.0, *ee])
+            out, _, _ = skill.act(memory, 2, s)
+            follows = phase in (ACCELERATE, STRIKE) or unplanned
+            assert (out[0] == FINAL) == follows, (unplanned, phase, out[0])
+
+
+def test_hit_waits_before_striking_a_slow_puck_but_not_a_moving_one():
+    """Aligned behind a puck slower than ``min_adjust_speed``, the polar law keeps adjusting until
+    ``min_adjust_steps`` control steps have passed (more filtered samples of the puck's place);
+    one moving faster is struck as soon as it is aligned."""
+    from airhockey.systems.hit_skill import ACCELERATE, ADJUST
+    from airhockey.systems.robot_frame import BASE_X
+
+    config = HitConfig(meet=False)
+    assert config.min_adjust_steps == 40 and config.min_adjust_speed == 0.2
+    skill = HitSkill(7, 0.04815, 0.02, config)
+    puck = np.array([BASE_X - 0.5, 0.0])
+    ee = puck - np.array([0.15, 0.0])  # right behind it on the line to the goal
+    for v, steps, expected in (([0.05, 0.0], 10, ADJUST), ([0.05, 0.0], 39, ACCELERATE),
+                               ([0.3, 0.0], 0, ACCELERATE)):
+        s = _hit_state(skill, puck, v, ee)
+        out, _, _ = skill.act(skill.start(s), steps, s)
+        assert out[0] == expected, (v, steps, out[0])

@@ -45,6 +45,8 @@ class DiffIkConfig:
     def __post_init__(self):
         if not (math.isfinite(self.box_braking_fraction) and 0.0 < self.box_braking_fraction <= 1.0):
             raise ValueError(f"box_braking_fraction must lie in (0, 1], got {self.box_braking_fraction!r}")
+        if not (math.isfinite(self.clip_along_min_run) and self.clip_along_min_run >= 0.0):
+            raise ValueError(f"clip_along_min_run must be finite and >= 0, got {self.clip_along_min_run!r}")
 
 
 class DiffIkConstraintLayer(JointCommandLayer):

@@ -88,8 +88,9 @@ class HitConfig:
     # 0.650 / 0.620 without.
     strike_through_contact: bool = True
     # A contact while the mallet still circles or waits (the puck ran into it) starts the
-    # follow-through only with this on; off, the skill plans on from the puck's new motion
-    # (diagnostic loop, 200 episodes, noise on: 162 / 149 against 160 / 147, seeds 0 / 1).
+    # follow-through only with this on; off, the skill plans on from the puck's new motion (the
+    # harness's hit loop with a fixed 1 ms agent step, 200 episodes, noise on, seeds 0 / 1: 162 /
+    # 149 against 160 / 147).
     unplanned_follow_through: bool = False
     # A puck slower than ``min_adjust_speed`` [m/s] is struck no earlier than ``min_adjust_steps``
     # control steps into the adjustment: the filter's estimate of its place has more samples
@@ -105,7 +106,7 @@ class HitConfig:
             raise ValueError(f"hit theta must be 4 finite numbers, got {self.theta!r}")
         if (self.final_steps < 0 or self.min_adjust_steps < 0 or self.adjust_timeout_steps < 1
                 or self.accelerate_timeout_steps < 1):
-            raise ValueError("hit step counts must be positive")
+            raise ValueError("hit step counts must be non-negative (final_steps, min_adjust_steps) or positive (the timeouts)")
         positive = ("strike_lead", "head_on_strike_lead", "strike_speed", "reposition_speed")
         non_negative = ("meet_min_speed", "strike_run", "meet_slack", "meet_max_lateral", "min_adjust_speed")
         if self.head_on_strike_run is not None:

@@ -146,3 +146,10 @@ def test_an_outside_target_is_approached_along_the_line_from_the_ee(along):
         assert max(deviations) < 0.003, deviations
     else:
         assert deviations[0] > 0.01 and deviations[1] > 0.05, deviations
+
+
+def test_a_bad_clip_run_is_rejected():
+    from airhockey.systems.diff_ik_constraint_layer import DiffIkConfig
+
+    with pytest.raises(ValueError, match="clip_along_min_run"):
+        DiffIkConfig(clip_along_min_run=-0.01)

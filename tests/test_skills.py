@@ -181,6 +181,15 @@ def test_hit_theta_is_validated():
         HitConfig(meet_times=(0.1, 0.5))  # 0.1 s is before the strike starts
     with pytest.raises(ValueError, match="meet_line_x"):
         HitConfig(meet_line_x=1.6)
+    with pytest.raises(ValueError, match="head_on_strike_run"):
+        HitConfig(head_on_strike_run=-0.01)
+    with pytest.raises(ValueError, match="head_on_strike_lead"):
+        HitConfig(head_on_strike_lead=0.0)
+    with pytest.raises(ValueError, match="min_adjust_steps"):
+        HitConfig(min_adjust_steps=-1)
+    with pytest.raises(ValueError, match="min_adjust_speed"):
+        HitConfig(min_adjust_speed=float("inf"))
+    HitConfig(head_on_strike_run=None)  # the head-on strike off
 
 
 @pytest.mark.parametrize("start", [(-0.84, -0.19), (-0.64, -0.45), (-0.49, -0.45), (-0.82, 0.36)])

@@ -142,10 +142,11 @@ class DiffIkConstraintLayer(JointCommandLayer):
         that border, or with the ee itself outside it, ``clip_target`` (the ee slides along it)."""
         target = np.asarray(target, float)
         ee = np.asarray(ee, float)
-        if np.array_equal(self.clip_target(target), target):
+        nearest = self.clip_target(target)
+        if np.array_equal(nearest, target):
             return target
         if not np.allclose(self.clip_target(ee), ee, atol=1e-9, rtol=0.0):
-            return self.clip_target(target)
+            return nearest
         d = target - ee
         s = 1.0
         for axis, lo, hi in ((0, self._x_min, self._x_max), (1, -self._y_max, self._y_max)):
@@ -158,7 +159,7 @@ class DiffIkConstraintLayer(JointCommandLayer):
             s = min(s, (-b + math.sqrt(max(b * b - 4 * a * c, 0.0))) / (2 * a))
         s = max(s, 0.0)
         if s * math.sqrt(a) < self._c.clip_along_min_run:  # at the border already: slide along it
-            return self.clip_target(target)
+            return nearest
         return ee + s * d
 
     def brake(self, state: np.ndarray) -> np.ndarray:

@@ -32,6 +32,12 @@ class HitConfig:
     circle_clearance: float = 0.03  # [m] while adjusting, the ee circles at least this far off the puck
     follow_through: float = 0.25  # [m] the aim point runs at most this far past the puck centre
     final_steps: int = 5  # follow-through steps after contact, then done
+    # After the follow-through the ee is held where it is until it is slower than ``brake_speed``
+    # [m/s] (at most ``brake_max_steps`` control steps; None: done at once). A strike near the
+    # reach leaves the arm stretched and moving out, and the home skill, taking over from there,
+    # swung the ee sideways and up through the ee height limit.
+    brake_speed: float | None = 0.2
+    brake_max_steps: int = 15
     # A moving puck is aimed at where it will be when the mallet arrives: the distance to it over
     # ``lead_speed`` [m/s], at most ``max_lead`` [s], along its damped straight path.
     lead_speed: float = 1.0
@@ -104,13 +110,15 @@ class HitConfig:
     def __post_init__(self):
         if len(self.theta) != 4 or not all(math.isfinite(v) for v in self.theta):
             raise ValueError(f"hit theta must be 4 finite numbers, got {self.theta!r}")
-        if (self.final_steps < 0 or self.min_adjust_steps < 0 or self.adjust_timeout_steps < 1
-                or self.accelerate_timeout_steps < 1):
-            raise ValueError("hit step counts must be non-negative (final_steps, min_adjust_steps) or positive (the timeouts)")
+        if (self.final_steps < 0 or self.min_adjust_steps < 0 or self.brake_max_steps < 0
+                or self.adjust_timeout_steps < 1 or self.accelerate_timeout_steps < 1):
+            raise ValueError("hit step counts must be non-negative (final_steps, min_adjust_steps, brake_max_steps) "
+                             "or positive (the timeouts)")
         positive = ("strike_lead", "head_on_strike_lead", "strike_speed", "reposition_speed")
         non_negative = ("meet_min_speed", "strike_run", "meet_slack", "meet_max_lateral", "min_adjust_speed")
-        if self.head_on_strike_run is not None:
-            non_negative += ("head_on_strike_run",)
+        for name in ("head_on_strike_run", "brake_speed"):
+            if getattr(self, name) is not None:
+                non_negative += (name,)
         for name in positive + non_negative:
             value = getattr(self, name)
             if not (math.isfinite(value) and (value > 0 if name in positive else value >= 0)):
@@ -156,8 +164,8 @@ class HitSkill(SkillController):
       ``follow_through`` past the puck;
     - final: from a contact while accelerating or striking on (``unplanned_follow_through``: any
       contact), the target stays ``follow_through`` past the puck along the strike
-      direction for ``final_steps`` (the follow-through), then ``done`` (the next skill slows the
-      arm down).
+      direction for ``final_steps`` (the follow-through); then the ee is held where it is until it
+      is slower than ``brake_speed`` (at most ``brake_max_steps``), and ``done``.
 
     The contact point is set by ``strike_normal``: with the iiwa's sticking mallet the puck leaves
     turned toward the mallet's motion, so the normal is turned the other way to send it at the goal.
@@ -225,6 +233,8 @@ class HitSkill(SkillController):
             memory = np.array([FINAL, r, phi, ds, 0, *target])
             phase, steps = FINAL, 0
         if phase == FINAL:
+            if steps >= c.final_steps and c.brake_speed is not None:
+                return memory, steps + 1, self.view.ee(s).copy()  # brake: hold the ee where it is
             return memory, steps + 1, memory[5:7].copy()
         if c.meet and phase in (ADJUST, WAIT, STRIKE):
             met = self.meet(memory, steps, s)
@@ -399,7 +409,11 @@ class HitSkill(SkillController):
     def finished(self, memory, steps, s):
         phase = memory[0]
         if phase == FINAL:
-            return steps >= self.config.final_steps
+            c = self.config
+            if steps < c.final_steps:
+                return False
+            return bool(c.brake_speed is None or steps >= c.final_steps + c.brake_max_steps
+                        or np.linalg.norm(self.view.ee_velocity(s)) <= c.brake_speed)
         if phase in (ACCELERATE, STRIKE) and steps >= self.config.accelerate_timeout_steps:
             return True
         return bool(self.view.puck(s)[0] > BASE_X)  # the puck is on the opponent's half: nothing to hit

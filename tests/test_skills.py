@@ -189,7 +189,11 @@ def test_hit_theta_is_validated():
         HitConfig(min_adjust_steps=-1)
     with pytest.raises(ValueError, match="min_adjust_speed"):
         HitConfig(min_adjust_speed=float("inf"))
-    HitConfig(head_on_strike_run=None)  # the head-on strike off
+    with pytest.raises(ValueError, match="brake_speed"):
+        HitConfig(brake_speed=-0.1)
+    with pytest.raises(ValueError, match="brake_max_steps"):
+        HitConfig(brake_max_steps=-1)
+    HitConfig(head_on_strike_run=None, brake_speed=None)  # the head-on strike and the brake off
 
 
 @pytest.mark.parametrize("start", [(-0.84, -0.19), (-0.64, -0.45), (-0.49, -0.45), (-0.82, 0.36)])
@@ -765,6 +769,36 @@ def test_hit_follows_through_only_after_a_planned_strike():
             out, _, _ = skill.act(memory, 2, s)
             follows = phase in (ACCELERATE, STRIKE) or unplanned
             assert (out[0] == FINAL) == follows, (unplanned, phase, out[0])
+
+
+def test_hit_brakes_the_arm_after_the_follow_through_before_it_is_done():
+    """After ``final_steps`` of follow-through the target is the ee itself (the DiffIK stops the
+    arm), and the skill is done once the ee is slower than ``brake_speed`` or after
+    ``brake_max_steps`` more steps; with the brake off it is done at the end of the follow-through."""
+    from airhockey.systems.hit_skill import FINAL
+    from airhockey.systems.observation_builder import agent_state_layout
+    from airhockey.systems.robot_frame import BASE_X
+
+    config = HitConfig()
+    assert (config.final_steps, config.brake_speed, config.brake_max_steps) == (5, 0.2, 15)
+    skill = HitSkill(7, 0.04815, 0.02, config)
+    ee, aim = np.array([BASE_X - 0.3, -0.28]), np.array([BASE_X - 0.06, -0.23])
+    memory = np.array([FINAL, 0.0, 0.0, 0.0, 0.0, *aim])
+    vx = agent_state_layout(7).index("ee_vx")
+
+    def state(ee_speed):
+        s = _hit_state(skill, [BASE_X - 0.2, -0.25], [0.9, 0.2], ee)
+        s[vx] = ee_speed
+        return s
+
+    fast, slow = state(0.6), state(0.1)
+    assert np.allclose(skill.act(memory, 2, fast)[2], aim)  # following through
+    assert not skill.finished(memory, 4, slow)
+    assert np.allclose(skill.act(memory, 5, fast)[2], ee)  # braking: hold the ee
+    assert not skill.finished(memory, 5, fast) and not skill.finished(memory, 19, fast)
+    assert skill.finished(memory, 5, slow) and skill.finished(memory, 20, fast)
+    off = HitSkill(7, 0.04815, 0.02, HitConfig(brake_speed=None))
+    assert off.finished(memory, 5, fast) and np.allclose(off.act(memory, 7, fast)[2], aim)
 
 
 def test_hit_waits_before_striking_a_slow_puck_but_not_a_moving_one():

@@ -109,6 +109,50 @@ def StartTaskEpisode(sim: WorldSimulation, chain, start, episode_seed: int) -> N
     chain.filter.Reset(chain.filter.GetMyMutableContextFromRoot(sim.context))
 
 
+def RunTaskEpisode(sim: WorldSimulation, chain, agent, episodes, k: int, seed: int, *,
+                   fixed_step_time: float | None = None, on_step=None) -> dict:
+    """Plays episode ``k`` of a task (``episodes``: a ``TaskEpisodes``) with ``agent``; returns its
+    record. The episode's world seed is ``seed * 100_003 + k``. The agent's step is timed for the
+    computation rule, or taken as ``fixed_step_time`` [s] (a run that must not depend on the
+    machine's load, e.g. a PGPE fitness). ``on_step(step, context)`` is called after each step."""
+    world = sim.world
+    side = chain.side
+    observation = world.diagram.GetOutputPort(f"{side}_noisy_observation")
+    step_time = world.diagram.GetInputPort(f"{side}_agent_step_time")
+    n = world.robot(side).num_joints
+    StartTaskEpisode(sim, chain, episodes.start(k), seed * 100_003 + k)
+    context = sim.context
+    agent.reset()
+    serves = world.referee_status(context)["serves"]
+    previous = None
+    times = []
+    success = False
+    for step in range(1, HORIZON + 1):
+        t0 = time.perf_counter()
+        command = np.asarray(agent.draw_action(observation.Eval(context)), float).reshape(-1)
+        elapsed = time.perf_counter() - t0 if fixed_step_time is None else fixed_step_time
+        times.append(elapsed)
+        if elapsed > STEP_DEADLINE and previous is not None:
+            command = np.concatenate([previous[:n], np.zeros(n)])
+        previous = command
+        step_time.FixValue(context, [elapsed])
+        sim.step({side: command})
+        if on_step is not None:
+            on_step(step, context)
+        status = world.referee_status(context)
+        ended, success = episodes.status(
+            world.puck_state(context), goals_for=status["goals_home"], goals_against=status["goals_away"],
+            reset=status["serves"] > serves, q=world.robot_state(context, side)[:n], steps=step)
+        if ended:
+            break
+    report = chain.constraint_report(context)
+    return {"episode": int(k), "success": bool(success), "length": step,
+            "penalty_points": float(report.penalty_points),
+            "violated": {name: bool(report.violated[name]) for name in VIOLATION_TYPES},
+            "computation_penalty": float(report.computation_penalty),
+            "step_times": times}
+
+
 def _run_episodes(args) -> list[dict]:
     """Worker: episodes ``indices`` of one task; returns one record per episode."""
     task, kind, agent_spec, indices, seed, noise_on, show, episodes = args
@@ -118,40 +162,9 @@ def _run_episodes(args) -> list[dict]:
     sim = WorldSimulation(world, seed=seed)
     agent = load_agent(agent_spec, kind, world.control_period, task)
     episodes = episodes or TaskEpisodes(task, kind, seed)
-    observation = world.diagram.GetOutputPort("home_noisy_observation")
-    step_time = world.diagram.GetInputPort("home_agent_step_time")
-    n = robot_spec(kind).num_joints
     records = []
     for count, k in enumerate(indices):
-        StartTaskEpisode(sim, chain, episodes.start(k), seed * 100_003 + k)
-        context = sim.context
-        agent.reset()
-        serves = world.referee_status(context)["serves"]
-        previous = None
-        times = []
-        success = False
-        for step in range(1, HORIZON + 1):
-            t0 = time.perf_counter()
-            command = np.asarray(agent.draw_action(observation.Eval(context)), float).reshape(-1)
-            elapsed = time.perf_counter() - t0
-            times.append(elapsed)
-            if elapsed > STEP_DEADLINE and previous is not None:
-                command = np.concatenate([previous[:n], np.zeros(n)])
-            previous = command
-            step_time.FixValue(context, [elapsed])
-            sim.step({"home": command})
-            status = world.referee_status(context)
-            ended, success = episodes.status(
-                world.puck_state(context), goals_for=status["goals_home"], goals_against=status["goals_away"],
-                reset=status["serves"] > serves, q=world.robot_state(context, "home")[:n], steps=step)
-            if ended:
-                break
-        report = chain.constraint_report(context)
-        records.append({"episode": int(k), "success": bool(success), "length": step,
-                        "penalty_points": float(report.penalty_points),
-                        "violated": {name: bool(report.violated[name]) for name in VIOLATION_TYPES},
-                        "computation_penalty": float(report.computation_penalty),
-                        "step_times": times})
+        records.append(RunTaskEpisode(sim, chain, agent, episodes, k, seed))
         if show:
             progress((count + 1) / len(indices), f"evaluate {task}")
     return records

@@ -40,8 +40,9 @@ def default_theta_path(kind: str, skill: Skill) -> Path:
     return THETA_DIR / kind / f"{skill.name.lower()}.json"
 
 
-def shipped_theta(kind: str, skill: Skill):
-    """The tuned theta shipped for ``skill`` (a PGPE result file), or None."""
+def shipped_tuning(kind: str, skill: Skill):
+    """The tuning shipped for ``skill`` (a PGPE result file): (theta, {field: value}), or None.
+    The file's ``parameters`` (optional) name float fields of the skill's config."""
     path = default_theta_path(kind, skill)
     if not path.is_file():
         return None
@@ -49,7 +50,27 @@ def shipped_theta(kind: str, skill: Skill):
     theta = data.get("theta")
     if not (isinstance(theta, list) and len(theta) == 4):
         raise ValueError(f"{path}: expected a 'theta' list of 4 numbers")
-    return tuple(float(v) for v in theta)
+    parameters = data.get("parameters", {})
+    cls = HitConfig if skill == Skill.HIT else PrepareConfig
+    fields = {f.name for f in dataclasses.fields(cls)} - {"theta"}
+    if not isinstance(parameters, dict) or not set(parameters) <= fields \
+            or not all(isinstance(v, (int, float)) for v in parameters.values()):
+        raise ValueError(f"{path}: 'parameters' must map fields of {cls.__name__} to numbers, got {parameters!r}")
+    return tuple(float(v) for v in theta), {k: float(v) for k, v in parameters.items()}
+
+
+def apply_shipped_tuning(config, kind: str, skill: Skill):
+    """``config`` with the shipped tuning of ``skill`` in every field it still has at the default
+    (theta and each tuned parameter on its own); a field the caller set stays as set."""
+    tuning = shipped_tuning(kind, skill)
+    if tuning is None:
+        return config
+    theta, parameters = tuning
+    default = type(config)()
+    changes = {name: value for name, value in parameters.items() if getattr(config, name) == getattr(default, name)}
+    if config.theta == default.theta:
+        changes["theta"] = theta
+    return dataclasses.replace(config, **changes)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,8 +85,8 @@ class SkillConfigs:
     defend: DefendConfig = DefendConfig()
     counter_attack: CounterAttackConfig = CounterAttackConfig()
     policies: dict = dataclasses.field(default_factory=lambda: {s.name.lower(): "default" for s in POLICY_SKILLS})
-    # Hit and prepare take the shipped tuned theta (models/theta/<kind>/) when their config still
-    # has the default theta and one is shipped.
+    # Hit and prepare take the shipped PGPE tuning (models/theta/<kind>/<skill>.json: theta and
+    # any tuned parameters) in the fields their config still has at the default.
     use_shipped_theta: bool = True
 
     def __post_init__(self):
@@ -91,10 +112,8 @@ def MakeSkill(skill: Skill, kind: str, control_period: float, configs: SkillConf
     n = spec.num_joints
     if skill in (Skill.HIT, Skill.PREPARE):
         config = configs.hit if skill == Skill.HIT else configs.prepare
-        default = HitConfig().theta if skill == Skill.HIT else PrepareConfig().theta
-        tuned = shipped_theta(kind, skill) if configs.use_shipped_theta and config.theta == default else None
-        if tuned is not None:
-            config = dataclasses.replace(config, theta=tuned)
+        if configs.use_shipped_theta:
+            config = apply_shipped_tuning(config, kind, skill)
         if skill == Skill.HIT:
             return HitSkill(n, spec.mallet_radius, control_period, config, mallet_friction=spec.mallet_friction)
         return PrepareSkill(n, spec.mallet_radius, control_period, config)

@@ -17,7 +17,8 @@ ADJUST, ACCELERATE, FINAL, WAIT, STRIKE = 0, 1, 2, 3, 4
 
 @dataclasses.dataclass(frozen=True)
 class HitConfig:
-    """The hit law's parameters. ``theta`` is what PGPE tunes; the rest are fixed rules.
+    """The hit law's parameters. PGPE tunes ``theta`` and any float fields its run names
+    (``PgpeConfig.parameters``); the rest are fixed rules.
 
     Units: the law is written for the reference's 1 kHz simulation tick: ``t`` counts the ticks
     of the current phase and ``dt`` is the tick (``tick`` s), so ``t * dt`` is the phase time in

@@ -467,6 +467,28 @@ def test_shipped_theta_is_taken_unless_a_theta_is_given(tmp_path, monkeypatch):
         MakeSkill(Skill.HIT, "iiwa", 0.02)
 
 
+def test_shipped_parameters_fill_only_the_fields_left_at_their_default(tmp_path, monkeypatch):
+    import json as _json
+
+    import airhockey.diagrams.skills as skills
+
+    monkeypatch.setattr(skills, "THETA_DIR", tmp_path)
+    (tmp_path / "iiwa").mkdir()
+    tuned = [0.02, 0.04, 3e-4, 9e-5]
+    (tmp_path / "iiwa" / "hit.json").write_text(_json.dumps({"theta": tuned, "parameters": {"strike_speed": 1.2,
+                                                                                            "strike_lead": 0.22}}))
+    config = MakeSkill(Skill.HIT, "iiwa", 0.02).config
+    assert (config.theta, config.strike_speed, config.strike_lead) == (tuple(tuned), 1.2, 0.22)
+    assert config.mallet_restitution == HitConfig().mallet_restitution  # not tuned: the default
+    own = MakeSkill(Skill.HIT, "iiwa", 0.02, SkillConfigs(hit=HitConfig(strike_speed=1.5))).config
+    assert (own.strike_speed, own.strike_lead, own.theta) == (1.5, 0.22, tuple(tuned))  # the caller's value stays
+    off = MakeSkill(Skill.HIT, "iiwa", 0.02, SkillConfigs(use_shipped_theta=False)).config
+    assert off == HitConfig()
+    (tmp_path / "iiwa" / "hit.json").write_text(_json.dumps({"theta": tuned, "parameters": {"strike_sped": 1.2}}))
+    with pytest.raises(ValueError, match="fields of HitConfig"):
+        MakeSkill(Skill.HIT, "iiwa", 0.02)
+
+
 def test_a_residual_policy_keeps_the_intercept_it_was_trained_on(tmp_path):
     """The policy file names the fallback under it; the skill's default intercept may move on."""
     from airhockey.systems.defend_skill import DefendConfig

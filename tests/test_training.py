@@ -269,8 +269,38 @@ def test_the_hit_fitness_counts_a_goal_scored_after_the_shot_reading():
             return TaskStart(np.array([-0.35, 0.0, 0.0, 0.0, 0.0, 0.0]))
 
     rig = _rig("hit", "iiwa", False)
-    assert episode_fitness("hit", rig, StraightShot("hit", "iiwa", 0), 0, 250, 0) == 100.0
-    assert episode_fitness("hit", rig, StraightShot("hit", "iiwa", 0), 0, 20, 0) == -1.0  # no contact yet
+    assert episode_fitness("hit", rig, StraightShot("hit", "iiwa", 0), 0, 500, 0)[0] == 100.0
+    assert episode_fitness("hit", rig, StraightShot("hit", "iiwa", 0), 0, 20, 0) == (-1.0, 20)  # no contact yet
+
+
+def test_the_pgpe_fitness_scores_the_harness_episodes():
+    # PGPE tunes what `airhockey evaluate` measures: the same starts, world seeds and agent, so a
+    # goal in the fitness is a success in the harness, episode by episode.
+    from airhockey.diagrams.evaluation import Evaluate
+    from airhockey.diagrams.task_episodes import TaskEpisodes
+    from airhockey.training.pgpe import DEFAULTS, _rig, episode_fitness, skill_config
+
+    harness = Evaluate("hit", episodes=4, seed=3, show_progress=False)
+    rig = _rig("hit", "iiwa", True)
+    rig.skill.config = skill_config("hit", DEFAULTS["hit"])
+    gen = TaskEpisodes("hit", "iiwa", 3)
+    goals = [k for k in range(4) if episode_fitness("hit", rig, gen, k, 500, 3)[0] == 100.0]
+    assert goals == harness["successes"] and 0 < len(goals)
+
+
+def test_pgpe_parameters_are_checked_and_an_invalid_sample_scores_the_floor():
+    from airhockey.training.pgpe import DEFAULTS, PgpeConfig, evaluate_theta, tunable_parameters
+
+    assert tunable_parameters("hit", ["strike_speed", "strike_lead"]) == {"strike_speed": 1.3, "strike_lead": 0.2}
+    for names, message in ((["strike_sped"], "not a tunable field of HitConfig"), (["theta"], "not a tunable"),
+                           (["min_adjust_steps"], "not a finite non-zero float"),
+                           (["strike_lead", "strike_lead"], "listed twice")):
+        with pytest.raises(ValueError, match=message):
+            PgpeConfig(parameters=names)
+    with pytest.raises(ValueError, match="not a tunable field of PrepareConfig"):
+        PgpeConfig(skill="prepare", parameters=["strike_speed"])
+    # a strike lead past the first meeting time is rejected by HitConfig: the floor, no episode run
+    assert evaluate_theta(("hit", "iiwa", False, DEFAULTS["hit"], {"strike_lead": 0.5}, 0, 3, 500)) == (-1.0, 0)
 
 
 @pytest.mark.slow
@@ -298,6 +328,12 @@ def test_training_entry_points_run_in_smoke_mode(tmp_path, argv):
     plot = subprocess.run([sys.executable, "-m", "airhockey.diagrams.cli", "plot", str(run_dir)],
                           capture_output=True, text=True)
     assert plot.returncode == 0 and "wrote" in plot.stdout
+    if argv[1] == "pgpe":  # a finished PGPE run ships as it is: theta.json with its record
+        from airhockey.training.artifacts import ShipRun
+
+        target = ShipRun(run_dir, destination_root=tmp_path / "models")
+        assert target == tmp_path / "models" / "theta" / "iiwa" / "hit.json"
+        assert (target.parent / "hit_training" / "summary.json").is_file()
 
 
 def test_harvested_configurations_feed_the_home_task(tmp_path):

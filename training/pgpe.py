@@ -1,4 +1,4 @@
-"""PGPE (Sehnke et al. 2008) for the theta of the rule-based hit and prepare skills.
+"""PGPE (Sehnke et al. 2008) for the parameters of the rule-based hit and prepare skills.
 
 Symmetric sampling: each generation draws ``pairs`` perturbations eps ~ N(0, sigma^2) and
 evaluates mu + eps and mu - eps on the same seeded episodes (common random numbers). With
@@ -8,10 +8,14 @@ fitness spread,
     mu    <- mu    + lr_mu    * sum(eps r_T) / pairs
     sigma <- sigma + lr_sigma * sum(((eps^2 - sigma^2) / sigma) r_S) / pairs   (the adaptive sigma)
 
-The search runs on theta / theta_default (every entry starts at 1), so the four very different
-scales of theta get one step size. A population is evaluated by a pluggable backend: a local
-process pool (default) or Ray (``--ray`` for a local instance, ``--ray-address`` for a cluster);
-each worker builds its skill rig once and reuses it. Seeds make a generation reproducible.
+The search vector is theta and, optionally, other float fields of the skill's config
+(``PgpeConfig.parameters``), each divided by its default (every entry starts at 1), so their very
+different scales get one step size. The fitness is scored on the evaluation harness's episodes of
+the skill's task, played by the task's whole hierarchical agent (switcher, FSM, filter, layers)
+in the noisy world, with the agent step fixed at 1 ms so that a score does not depend on the
+machine's load. A population is evaluated by a pluggable backend: a local process pool (default)
+or Ray (``--ray`` for a local instance, ``--ray-address`` for a cluster); each worker builds its
+world and agent once and reuses them. Seeds make a generation reproducible.
 """
 
 import csv
@@ -25,9 +29,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ..diagrams.task_episodes import TaskEpisodes
-from ..systems.hit_skill import DEFAULT_HIT_THETA
-from ..systems.prepare_skill import DEFAULT_PREPARE_THETA
+from ..diagrams.task_episodes import HIT_REGION_X, HIT_WIDTH, HORIZON, TaskEpisodes
+from ..systems.hit_skill import DEFAULT_HIT_THETA, HitConfig
+from ..systems.prepare_skill import DEFAULT_PREPARE_THETA, PrepareConfig
+from ..systems.skill import Skill
 from .envs import hit_triangle_reward
 
 DEFAULTS = {"hit": DEFAULT_HIT_THETA, "prepare": DEFAULT_PREPARE_THETA}
@@ -48,8 +53,16 @@ class PgpeConfig:
     lr_mu: float = 1.0
     lr_sigma: float = 0.1
     noise: bool = True
-    horizon: int = 250  # control steps per episode
-    seed: int = 0
+    horizon: int = HORIZON  # control steps per episode at most (the harness's 500; less: smoke runs)
+    # Float fields of the skill's config tuned along with theta, each relative to its default
+    # (e.g. the hit's strike_speed and mallet_restitution, which its aim models).
+    parameters: list = dataclasses.field(default_factory=list)
+    # Each generation also scores the default (theta and parameters) on its episodes, so that the
+    # learning curve shows mu against the default on the same starts (one more evaluation each).
+    track_default: bool = True
+    # Generation g's episodes are the harness's ``--seed seed * 1000 + g``: keep it off the seeds
+    # the result is judged on (``airhockey evaluate`` defaults to 0-3).
+    seed: int = 11
 
     def __post_init__(self):
         if self.skill not in DEFAULTS:
@@ -59,6 +72,9 @@ class PgpeConfig:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if not 0 < self.sigma_min <= self.sigma_init <= self.sigma_max:
             raise ValueError("need 0 < sigma_min <= sigma_init <= sigma_max")
+        if not isinstance(self.parameters, list):
+            raise ValueError(f"parameters must be a list of field names, got {self.parameters!r}")
+        tunable_parameters(self.skill, self.parameters)
 
     @classmethod
     def smoke(cls, skill: str = "hit") -> "PgpeConfig":
@@ -75,68 +91,132 @@ class PgpeConfig:
 
 # ---------------------------------------------------------------- fitness (runs in workers)
 
+SKILL_CONFIGS = {"hit": HitConfig, "prepare": PrepareConfig}
+# A perturbed value is kept at least this fraction of its default: the rule parameters are
+# positive scales and rates, and the Gaussian tail would otherwise now and then flip a sign.
+MIN_RELATIVE = 0.05
+
+
+def tunable_parameters(skill: str, names) -> dict:
+    """The defaults of the named extra parameters of ``skill``'s config, checked: each a float
+    field (not ``theta``) with a finite non-zero default, since the search runs relative to it."""
+    cls = SKILL_CONFIGS[skill]
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    defaults = cls()
+    out = {}
+    for name in names:
+        if name == "theta" or name not in fields:
+            raise ValueError(f"PGPE parameter {name!r} is not a tunable field of {cls.__name__} "
+                             f"(float fields: {sorted(n for n in fields if isinstance(getattr(defaults, n), float))})")
+        value = getattr(defaults, name)
+        if not isinstance(value, float) or not math.isfinite(value) or value == 0.0:
+            raise ValueError(f"PGPE parameter {name!r}: its default {value!r} is not a finite non-zero float")
+        if name in out:
+            raise ValueError(f"PGPE parameter {name!r} is listed twice")
+        out[name] = value
+    return out
+
+
+def skill_config(skill: str, theta, parameters: dict | None = None):
+    """The skill's default config with ``theta`` and the given parameters (ValueError if invalid)."""
+    return dataclasses.replace(SKILL_CONFIGS[skill](), theta=tuple(float(v) for v in theta),
+                               **{k: float(v) for k, v in (parameters or {}).items()})
+
+
+@dataclasses.dataclass
+class FitnessRig:
+    """One worker's world and agent, built once: the evaluation harness's noisy world with the
+    task's hierarchical agent, so that PGPE scores what ``airhockey evaluate`` scores."""
+
+    simulation: object  # WorldSimulation
+    chain: object  # the home side's AgentChain
+    agent: object  # HierarchicalAgent for the task
+    skill: object  # the agent's HitSkill or PrepareSkill, whose config each evaluation sets
+
+
 _RIGS = {}
 
 
-def _rig(skill: str, robot: str, noise: bool):
+def _rig(skill: str, robot: str, noise: bool) -> FitnessRig:
     key = (skill, robot, noise)
     if key not in _RIGS:
+        from ..diagrams.agent_chain import MakeNoisyWorld
+        from ..diagrams.evaluation import load_agent
         from ..diagrams.scenario import load_scenario
-        from ..diagrams.skill_rig import MakeSkillRig
+        from ..diagrams.world import WorldSimulation
         from ..systems.noise_injector import NoiseModel
 
-        _RIGS[key] = MakeSkillRig(load_scenario(robot), skill, noise=NoiseModel() if noise else NoiseModel.off())
+        world, chains = MakeNoisyWorld(load_scenario(robot), NoiseModel() if noise else NoiseModel.off())
+        agent = load_agent("hierarchical", robot, world.control_period, task=skill)
+        _RIGS[key] = FitnessRig(WorldSimulation(world), chains["home"], agent,
+                                agent.systems.skills[Skill[skill.upper()]])
     return _RIGS[key]
 
 
-def episode_fitness(skill: str, rig, gen: TaskEpisodes, k: int, horizon: int, episode_seed: int) -> float:
-    """One episode's fitness. Hit: 100 for a goal, else the seed's after-hit triangle reward
-    0.3 s after the contact (10 + |v| on target, minus the angle off it), -1 without contact.
-    The episode runs on after that reading until the goal, the puck's return (x > 0 moving back),
-    a re-serve or the horizon: a shot takes over a second to reach the goal, so stopping at the
-    reading would leave the goal term out. Prepare: 10 in the success region at the end, -10 across
-    the midline or out, else minus the distance from the region."""
+def episode_fitness(skill: str, rig: FitnessRig, gen: TaskEpisodes, k: int, horizon: int, seed: int) -> tuple:
+    """Episode ``k`` of the task's harness episodes (world seed ``seed * 100_003 + k``, as in
+    ``airhockey evaluate --seed seed``) with the agent step fixed at 1 ms; returns (fitness, steps).
+
+    Hit: 100 for the task's success (a goal), else the seed's after-hit triangle reward 0.3 s
+    after the contact (10 + |v| on target, minus the angle off it), -1 without contact. Prepare:
+    10 for the task's success, -10 for a puck lost across the midline, the centre line or by a
+    re-serve, else minus its distance from the success region at the end. ``horizon`` cuts the
+    episode short of the harness's (smoke runs)."""
+    from ..diagrams.evaluation import RunTaskEpisode
+
+    world = rig.simulation.world
     start = gen.start(k)
-    rig.reset(episode_seed, puck_state=start.puck, q=start.q, v=start.v)
-    world, sim = rig.world, rig.simulation
-    serves = world.referee_status(sim.context)["serves"]
-    contact_step, shot = None, None
-    for step in range(1, horizon + 1):
-        sim.step()
-        status = world.referee_status(sim.context)
-        puck = world.puck_state(sim.context)
+    speed0 = math.hypot(*start.puck[3:5])
+    seen = {"contact": None, "shot": None, "lost": False}
+
+    def on_step(step, context):
+        if step > horizon:
+            raise _Horizon
+        puck = world.puck_state(context)
         if skill == "hit":
-            if status["goals_home"] > 0:
-                return 100.0
-            if contact_step is None and math.hypot(puck[3], puck[4]) > 0.1 + math.hypot(*start.puck[3:5]):
-                contact_step = step
-            if shot is None and contact_step is not None and step - contact_step >= 15:
-                p_r = np.array([puck[0] + 1.51, puck[1]])
-                shot = float(hit_triangle_reward(p_r, puck[3:5], 10.0))
-            if status["serves"] > serves or (shot is not None and puck[0] > 0 and puck[3] < 0):
-                break
-        else:
-            if abs(puck[1]) < 0.01 or puck[0] > 0 or status["serves"] > serves:
-                return -10.0
+            if seen["contact"] is None and math.hypot(puck[3], puck[4]) > 0.1 + speed0:
+                seen["contact"] = step
+            if seen["shot"] is None and seen["contact"] is not None and step - seen["contact"] >= 15:
+                seen["shot"] = float(hit_triangle_reward(np.array([puck[0] + 1.51, puck[1]]), puck[3:5], 10.0))
+        elif abs(puck[1]) < 0.01 or puck[0] > 0:
+            seen["lost"] = True
+        seen["puck"] = puck
+
+    try:
+        record = RunTaskEpisode(rig.simulation, rig.chain, rig.agent, gen, k, seed, fixed_step_time=1e-3,
+                                on_step=on_step)
+        success, steps = record["success"], record["length"]
+    except _Horizon:
+        success, steps = False, horizon
     if skill == "hit":
-        return -1.0 if shot is None else shot
+        return (100.0 if success else (-1.0 if seen["shot"] is None else seen["shot"])), steps
+    if success:
+        return 10.0, steps
+    puck = seen["puck"]
     x, y = puck[0], abs(puck[1])
-    if -0.8 < x <= -0.2 and y < 0.39105 and puck[3] < 0.1:
-        return 10.0
-    return -float(max(0.0, y - 0.39105) + max(0.0, -0.8 - x) + max(0.0, x + 0.2))
+    if seen["lost"] or steps < min(horizon, HORIZON):  # ended early: lost (midline, centre, re-serve)
+        return -10.0, steps
+    return -float(max(0.0, y - HIT_WIDTH) + max(0.0, HIT_REGION_X[0] - x) + max(0.0, x - HIT_REGION_X[1])), steps
 
 
-def evaluate_theta(job) -> float:
-    """Worker entry: (skill, robot, noise, theta, episode seeds, horizon) -> mean fitness."""
-    skill, robot, noise, theta, seed, episodes, horizon = job
-    from ..systems.hit_skill import HitConfig
-    from ..systems.prepare_skill import PrepareConfig
+class _Horizon(Exception):
+    """Raised from the step callback to cut an episode at the fitness horizon."""
 
+
+def evaluate_theta(job) -> tuple:
+    """Worker entry: (skill, robot, noise, theta, parameters, episode seed, episodes, horizon) ->
+    (mean fitness, control steps). A config its skill rejects (a value out of its valid range)
+    scores the fitness floor (hit -1, prepare -10) without being run."""
+    skill, robot, noise, theta, parameters, seed, episodes, horizon = job
     rig = _rig(skill, robot, noise)
-    rig.skill.config = (HitConfig(theta=tuple(theta)) if skill == "hit"
-                        else dataclasses.replace(PrepareConfig(), theta=tuple(theta)))
+    try:
+        config = skill_config(skill, theta, parameters)
+    except ValueError:
+        return (-1.0 if skill == "hit" else -10.0), 0
+    rig.skill.config = config
     gen = TaskEpisodes(skill, robot, seed)
-    return float(np.mean([episode_fitness(skill, rig, gen, k, horizon, seed * 7919 + k) for k in range(episodes)]))
+    results = [episode_fitness(skill, rig, gen, k, horizon, seed) for k in range(episodes)]
+    return float(np.mean([r[0] for r in results])), int(sum(r[1] for r in results))
 
 
 # ---------------------------------------------------------------- backends
@@ -200,46 +280,68 @@ def TrainPgpe(config: PgpeConfig, run_dir: Path, backend=None, show_progress: bo
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "config.yaml").write_text(yaml.safe_dump(dataclasses.asdict(config), sort_keys=False))
-    base = np.asarray(DEFAULTS[config.skill], float)
+    extra = tunable_parameters(config.skill, config.parameters)
+    names = [f"theta{i}" for i in range(4)] + list(extra)
+    base = np.concatenate([np.asarray(DEFAULTS[config.skill], float), list(extra.values())])
     d = len(base)
     mu = np.ones(d)
     sigma = np.full(d, config.sigma_init)
     backend = backend or LocalBackend(1)
     baseline = None
     rows = []
+    steps_total = evaluations = 0
     start = time.time()
+
+    def job(relative, episode_seed):
+        value = np.maximum(relative, MIN_RELATIVE) * base
+        return (config.skill, config.robot, config.noise, tuple(value[:4].tolist()),
+                dict(zip(extra, value[4:].tolist())), episode_seed, config.episodes, config.horizon)
+
     with (run_dir / "progress.csv").open("w", newline="") as f:
         writer = csv.writer(f)
-        writer.writerow(["generation", "fitness_mu", "fitness_mean", "fitness_best", "evaluations", "wall_s"]
-                        + [f"theta{i}" for i in range(d)] + [f"sigma{i}" for i in range(d)])
+        writer.writerow(["generation", "fitness_mu", "fitness_mean", "fitness_best", "fitness_default", "evaluations",
+                         "env_steps", "env_steps_per_s", "wall_s"] + names + [f"sigma_{n}" for n in names])
         for g in range(config.generations):
+            t0 = time.time()
             rng = np.random.default_rng([config.seed, g])
             eps = rng.normal(size=(config.pairs, d)) * sigma
             episode_seed = config.seed * 1000 + g
             thetas = [mu] + [mu + e for e in eps] + [mu - e for e in eps]
-            jobs = [(config.skill, config.robot, config.noise, tuple((t * base).tolist()), episode_seed,
-                     config.episodes, config.horizon) for t in thetas]
-            fitness = np.array(backend.map(jobs))
+            extra_jobs = [np.ones(d)] if config.track_default else []
+            results = backend.map([job(t, episode_seed) for t in thetas + extra_jobs])
+            steps = int(sum(r[1] for r in results))
+            steps_total += steps
+            evaluations += len(results)
+            f_default = results[-1][0] if config.track_default else float("nan")
+            fitness = np.array([r[0] for r in results[:len(thetas)]])
             f_mu, r_plus, r_minus = fitness[0], fitness[1:1 + config.pairs], fitness[1 + config.pairs:]
             baseline = float(np.mean(fitness[1:])) if baseline is None else 0.8 * baseline + 0.2 * float(np.mean(fitness[1:]))
+            # the row records the mu that was evaluated (fitness_mu); the update follows
+            row = [g, f_mu, float(np.mean(fitness[1:])), float(fitness.max()), f_default, len(results), steps,
+                   steps / max(time.time() - t0, 1e-9), time.time() - start] + list(np.maximum(mu, MIN_RELATIVE) * base) \
+                + list(sigma)
             mu, sigma = pgpe_step(mu, sigma, eps, r_plus, r_minus, baseline, config)
-            row = [g, f_mu, float(np.mean(fitness[1:])), float(fitness.max()), len(jobs), time.time() - start] \
-                + list(mu * base) + list(sigma)
             writer.writerow(row)
             f.flush()
             rows.append(row)
             if show_progress and sys.stderr.isatty():
                 sys.stderr.write(f"\rpgpe {config.skill} generation {g + 1}/{config.generations} fitness(mu) {f_mu:.2f} "
-                                 f"mean {np.mean(fitness[1:]):.2f}")
+                                 f"mean {np.mean(fitness[1:]):.2f} default {f_default:.2f}")
                 sys.stderr.flush()
     if show_progress and sys.stderr.isatty():
         sys.stderr.write("\n")
     backend.close()
-    theta = (mu * base).tolist()
-    result = {"skill": config.skill, "theta": theta, "theta_default": base.tolist(), "sigma": sigma.tolist(),
-              "generations": config.generations, "evaluations": len(rows) * (1 + 2 * config.pairs),
-              "wall_time_s": time.time() - start, "fitness_mu_first": rows[0][1], "fitness_mu_last": rows[-1][1]}
+    value = np.maximum(mu, MIN_RELATIVE) * base
+    wall = time.time() - start
+    result = {"skill": config.skill, "robot": config.robot, "theta": value[:4].tolist(),
+              "parameters": dict(zip(extra, value[4:].tolist())),
+              "theta_default": base[:4].tolist(), "parameters_default": extra,
+              "sigma": dict(zip(names, sigma.tolist())), "generations": config.generations,
+              "evaluations": evaluations, "episodes": evaluations * config.episodes,
+              "env_steps": steps_total, "env_steps_per_s": steps_total / max(wall, 1e-9), "wall_time_s": wall,
+              "fitness_mu_first": rows[0][1], "fitness_mu_last": rows[-1][1]}
     (run_dir / "theta.json").write_text(json.dumps(result, indent=1) + "\n")
+    (run_dir / "summary.json").write_text(json.dumps(result, indent=1) + "\n")
     return result
 
 
@@ -255,8 +357,11 @@ def PlotPgpe(run_dir: Path, out: Path | None = None) -> Path:
         raise ValueError(f"{run_dir}/progress.csv has no rows")
     g = [int(r["generation"]) for r in rows]
     fig, ax = plt.subplots(figsize=(6, 3.5))
-    for key, label in (("fitness_mu", "fitness of mu"), ("fitness_mean", "population mean"), ("fitness_best", "best")):
-        ax.plot(g, [float(r[key]) for r in rows], label=label)
+    for key, label in (("fitness_mu", "fitness of mu"), ("fitness_mean", "population mean"), ("fitness_best", "best"),
+                       ("fitness_default", "default, same episodes")):
+        values = [float(r.get(key) or "nan") for r in rows]
+        if not all(math.isnan(v) for v in values):
+            ax.plot(g, values, label=label, linestyle="--" if key == "fitness_default" else "-")
     ax.set_xlabel("generation")
     ax.set_ylabel("fitness")
     ax.legend()

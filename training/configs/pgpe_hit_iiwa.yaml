@@ -1,19 +1,23 @@
-# PGPE on the hit theta (`airhockey train pgpe --config THIS --workers 2`). Not shipped: this run
-# (12 generations, 880 s on 2 workers; the hit skill with the meeting strike, the fitness counting
-# goals after the shot reading) moved theta to [0.01056, 0.03629, 0.0003068, 9.231e-05] (from
-# [0.00982, 0.0301, 0.000296, 8.82e-05]), and on 300 held-out noise-on starts (seed 5) that theta
-# scored 127 goals against the default's 134 (DiffIK speed headroom 0.8, strike_speed 1.0), and
-# 165 against 166 on the skill as shipped (headroom 0.95, strike_speed 1.3).
+# PGPE on the hit skill (`airhockey train pgpe --config THIS --workers 2`): theta and four
+# parameters of the meeting strike's aim and timing, scored on the harness's hit episodes (seeds
+# 11000 + generation, 30 a generation) played by the hit task's hierarchical agent, noise on.
+# Not shipped: this run (9 generations, 2 721 s on 2 workers, 265 env steps/s, at commit 2aa68c8,
+# before the default-tracking column) moved theta to [0.01025, 0.03167, 0.0002868, 8.707e-05]
+# and strike_speed 1.388, mallet_restitution 0.4656, strike_lead 0.2034, head_on_strike_lead
+# 0.1547 (from 1.3 / 0.45 / 0.2 / 0.15). On the held-out harness seeds 0-3 (`airhockey evaluate
+# --task hit --episodes 200 --seed S`, with the hit's brake) it scored 164 / 151 / 152 / 158 =
+# 625 / 800 against the default's 166 / 151 / 154 / 157 = 628 / 800.
 skill: hit
 robot: iiwa
-generations: 12
+generations: 9
 pairs: 6
-episodes: 24
-sigma_init: 0.3
+episodes: 30
+sigma_init: 0.15
 sigma_min: 0.02
 sigma_max: 1.0
 lr_mu: 1.0
 lr_sigma: 0.1
 noise: true
-horizon: 250
-seed: 0
+horizon: 500
+parameters: [strike_speed, mallet_restitution, strike_lead, head_on_strike_lead]
+seed: 11

@@ -292,8 +292,11 @@ def TrainPgpe(config: PgpeConfig, run_dir: Path, backend=None, show_progress: bo
     steps_total = evaluations = 0
     start = time.time()
 
+    def values(relative):  # the config values of a search point
+        return np.maximum(relative, MIN_RELATIVE) * base
+
     def job(relative, episode_seed):
-        value = np.maximum(relative, MIN_RELATIVE) * base
+        value = values(relative)
         return (config.skill, config.robot, config.noise, tuple(value[:4].tolist()),
                 dict(zip(extra, value[4:].tolist())), episode_seed, config.episodes, config.horizon)
 
@@ -318,8 +321,7 @@ def TrainPgpe(config: PgpeConfig, run_dir: Path, backend=None, show_progress: bo
             baseline = float(np.mean(fitness[1:])) if baseline is None else 0.8 * baseline + 0.2 * float(np.mean(fitness[1:]))
             # the row records the mu that was evaluated (fitness_mu); the update follows
             row = [g, f_mu, float(np.mean(fitness[1:])), float(fitness.max()), f_default, len(results), steps,
-                   steps / max(time.time() - t0, 1e-9), time.time() - start] + list(np.maximum(mu, MIN_RELATIVE) * base) \
-                + list(sigma)
+                   steps / max(time.time() - t0, 1e-9), time.time() - start] + list(values(mu)) + list(sigma)
             mu, sigma = pgpe_step(mu, sigma, eps, r_plus, r_minus, baseline, config)
             writer.writerow(row)
             f.flush()
@@ -331,7 +333,7 @@ def TrainPgpe(config: PgpeConfig, run_dir: Path, backend=None, show_progress: bo
     if show_progress and sys.stderr.isatty():
         sys.stderr.write("\n")
     backend.close()
-    value = np.maximum(mu, MIN_RELATIVE) * base
+    value = values(mu)
     wall = time.time() - start
     result = {"skill": config.skill, "robot": config.robot, "theta": value[:4].tolist(),
               "parameters": dict(zip(extra, value[4:].tolist())),

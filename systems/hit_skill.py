@@ -63,7 +63,7 @@ class HitConfig:
     meet: bool = True
     meet_min_speed: float = 0.1  # [m/s]
     meet_times: tuple = tuple(round(0.3 + 0.1 * i, 1) for i in range(18))  # [s] 0.3 ... 2.0
-    meet_line_x: float = 0.74  # [m, R] the puck centre's least x at the meeting
+    meet_line_x: float = 0.68  # [m, R] the puck centre's least x at the meeting
     meet_max_x: float = BASE_X - 0.10  # [m, R] and its greatest (our half)
     strike_run: float = 0.10  # [m]
     strike_lead: float = 0.2  # [s]
@@ -71,16 +71,21 @@ class HitConfig:
     # meeting faster than ``meet_min_speed``) brings its own speed to the contact: the mallet
     # waits ``head_on_strike_run`` behind the contact point and strikes ``head_on_strike_lead``
     # before the meeting (None: as any other). With it such pucks are met as deep as
-    # ``meet_line_x`` = 0.74 instead of running into the circling mallet at our end, where shots
-    # of 0.5-0.7 m/s stopped short (with the DiffIK's clipping along the line, harness, hit task,
+    # ``meet_line_x`` instead of running into the circling mallet at our end, where shots of
+    # 0.5-0.7 m/s stopped short (with the DiffIK's clipping along the line, harness, hit task,
     # 200 episodes, noise on, seeds 0-3: 0.800 / 0.735 / 0.770 / 0.770 against 0.745 / 0.660 /
-    # 0.705 / 0.650 with neither and meet_line_x 0.80).
-    head_on_strike_run: float | None = 0.06  # [m]
-    head_on_strike_lead: float = 0.15  # [s]
+    # 0.705 / 0.650 with neither and meet_line_x 0.80, for a run of 6 cm, a lead of 0.15 s and
+    # meet_line_x 0.74). A puck starting within 0.3 m of our end and sliding at us still lost
+    # half its episodes: the mallet had no wait point 6 cm behind a meeting at 0.74 or further
+    # out in time, and circled it into our end. A 4 cm run struck 0.12 s before, the line at 0.68
+    # and the reach at 0.59 (the ee box ends at 0.594): 164 / 160 / 153 / 159 (636 / 800) against
+    # 166 / 151 / 154 / 157 (628 / 800); 5 cm and 0.13 s: 634 / 800.
+    head_on_strike_run: float | None = 0.04  # [m]
+    head_on_strike_lead: float = 0.12  # [s]
     # [m/s] the mallet's assumed speed at contact, for the aim (with the skills' speed headroom
     # 0.95; noise on: 120 / 200 (seed 0) and 166 / 300 (seed 5) against 114 and 160 for 1.0)
     strike_speed: float = 1.3
-    meet_reach_x: float = 0.60  # [m, R] the wait point lies no nearer our end than this
+    meet_reach_x: float = 0.59  # [m, R] the wait point lies no nearer our end than this
     reposition_speed: float = 0.8  # [m/s]
     meet_slack: float = 0.1  # [s]
     meet_max_lateral: float = 0.15  # [m/s] the puck's speed across the line to the goal, at most

@@ -745,6 +745,32 @@ def test_hit_head_on_strike_profile_for_a_puck_coming_at_the_mallet():
             assert skill.meet(memory, 1, s)[0][0] == phase, (v, tau)
 
 
+def test_hit_meets_a_puck_sliding_at_our_end_deeper_than_the_old_meeting_line():
+    """A puck 0.17 m in front of the mallet at home, sliding at it at 0.3 m/s, can only be met
+    0.3 s out, at R x 0.736: past the old meeting line (0.74) and, with the old 6 cm run, with
+    the wait point too near our end (0.60). With the line at 0.68, the reach at 0.59 and the
+    head-on run of 4 cm, the skill waits for it there instead of circling it into our end."""
+    from airhockey.systems.robot_frame import BASE_X
+
+    config = HitConfig()
+    assert (config.meet_line_x, config.meet_reach_x, config.head_on_strike_run) == (0.68, 0.59, 0.04)
+    old = HitConfig(meet_line_x=0.74, meet_reach_x=0.60, head_on_strike_run=0.06, head_on_strike_lead=0.15)
+    puck, v, ee = [0.82, 0.0], [-0.3, 0.0], [0.65, 0.0]
+    assert puck[0] < BASE_X
+    for hit, phase in ((config, WAIT), (old, None)):
+        skill = HitSkill(7, 0.04815, 0.02, hit)
+        s = _hit_state(skill, puck, v, ee)
+        met = skill.meet(skill.start(s), 0, s)
+        if phase is None:
+            assert met is None
+        else:
+            memory, _, target = met
+            assert memory[0] == phase and abs(memory[1] - 0.3) < 1e-9
+            point, _ = skill.meet_plan(s, memory[1])
+            assert 0.68 <= point[0] < 0.74
+            assert target[0] >= 0.59 and np.isclose(target[0], point[0] - 0.03165 - 0.04815 - config.head_on_strike_run)
+
+
 def test_hit_task_pucks_sliding_at_our_end_are_met_head_on_and_scored():
     """Two hit-task starts (episodes 9 and 131 of seed 0, noise off) slide at our end at 0.32-0.37
     m/s: met head-on, deeper than the old meeting line, they leave fast enough to score; with the

@@ -1,5 +1,6 @@
 """``airhockey report``: the standard evaluation, side by side with the challenge's figures (SPEC section 12)."""
 
+import hashlib
 import json
 import sys
 import time
@@ -14,6 +15,25 @@ AGENTS = ("hierarchical", "baseline")
 CHALLENGE_BASELINE = {"hit": (0.40, 21.0), "defend": (0.71, 10.5), "prepare": (0.77, 7.5)}
 CHALLENGE_THROUGHPUT = {"7dof-hit (two iiwas), hold home": 88, "7dof-defend, hold home": 189,
                         "tournament, baseline agents": 71}
+
+
+# What an evaluation's result depends on besides its settings: the package's code, models,
+# policies and tuned parameters (the folders that install as the ``airhockey`` subpackages).
+SOURCE_FOLDERS = ("diagrams", "systems", "training", "models")
+SOURCE_SUFFIXES = (".py", ".sdf", ".yaml", ".json", ".pt", ".npz")
+
+
+def source_digest(root: Path | None = None) -> str:
+    """A SHA-256 of the package's source and model files under ``root`` (default: where this
+    package lives), by relative path and content; a cached report part is reused only while it
+    is unchanged."""
+    root = Path(__file__).resolve().parent.parent if root is None else Path(root)
+    digest = hashlib.sha256()
+    for folder in SOURCE_FOLDERS:
+        for path in sorted((root / folder).rglob("*")):
+            if path.is_file() and path.suffix in SOURCE_SUFFIXES and "__pycache__" not in path.parts:
+                digest.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
 
 
 def _plots(out: Path, results: dict, tournament: dict) -> list[str]:
@@ -118,9 +138,11 @@ def WriteReport(out: Path, *, quick: bool = False, episodes: int = 1000, games: 
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     # Each evaluation is kept in out/parts/ as soon as it is done; a rerun with the same settings
-    # reuses it (a long report interrupted half-way does not start over).
+    # and the same code reuses it (a long report interrupted half-way does not start over, and a
+    # report after a change does not take the results from before it).
     parts = out / "parts"
     parts.mkdir(exist_ok=True)
+    code = source_digest()
 
     def cached(name: str, key: dict, run):
         path = parts / f"{name}.json"
@@ -136,12 +158,12 @@ def WriteReport(out: Path, *, quick: bool = False, episodes: int = 1000, games: 
     for agent in AGENTS:
         results[agent] = {}
         for task in REPORT_TASKS:
-            key = {"agent": agent, "task": task, "episodes": episodes, "seed": seed}
+            key = {"agent": agent, "task": task, "episodes": episodes, "seed": seed, "code": code}
             print(f"report: evaluating {agent} on {task} ({episodes} episodes)", file=sys.stderr, flush=True)
             results[agent][task] = cached(f"{agent}_{task}", key, lambda: Evaluate(
                 task, agent=agent, episodes=episodes, seed=seed, workers=workers, show_progress=False))
     print(f"report: tournament ({games} games of {game_steps} steps)", file=sys.stderr, flush=True)
-    tournament = cached("tournament", {"games": games, "steps": game_steps, "seed": seed}, lambda: Tournament(
+    tournament = cached("tournament", {"games": games, "steps": game_steps, "seed": seed, "code": code}, lambda: Tournament(
         games=games, steps=game_steps, seed=seed, workers=min(workers, games), show_progress=False))
     replays = []
     for task in REPORT_TASKS:

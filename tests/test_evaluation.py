@@ -132,3 +132,26 @@ def test_the_home_task_through_the_harness_starts_the_agent_from_where_the_arm_i
     result = Evaluate("home", agent="hierarchical", episodes=4, noise=True, show_progress=False)
     assert result["success_rate"] == 1.0, result
     assert all(result["violations"][name] == 0 for name in ("joint_pos", "joint_vel", "ee", "link")), result["violations"]
+
+
+def test_report_parts_are_keyed_to_the_package_code(tmp_path):
+    """A report reuses a saved evaluation only while the code and models it ran with are unchanged:
+    the key's digest follows every source and model file, and nothing else."""
+    from airhockey.diagrams.report import SOURCE_FOLDERS, source_digest
+
+    for folder in SOURCE_FOLDERS:
+        (tmp_path / folder).mkdir()
+    (tmp_path / "systems" / "hit_skill.py").write_text("strike_speed = 1.3\n")
+    first = source_digest(tmp_path)
+    assert source_digest(tmp_path) == first
+    (tmp_path / "systems" / "__pycache__").mkdir()
+    (tmp_path / "systems" / "__pycache__" / "hit_skill.cpython-311.pyc").write_bytes(b"\0" * 64)
+    (tmp_path / "notes.txt").write_text("not part of the package")
+    assert source_digest(tmp_path) == first
+    (tmp_path / "models" / "theta").mkdir()
+    (tmp_path / "models" / "theta" / "hit.json").write_text("{}")
+    with_theta = source_digest(tmp_path)
+    assert with_theta != first
+    (tmp_path / "systems" / "hit_skill.py").write_text("strike_speed = 1.2\n")
+    assert source_digest(tmp_path) not in (first, with_theta)
+    assert len(source_digest()) == 64  # the installed package's own files

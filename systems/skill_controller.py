@@ -44,7 +44,8 @@ class AgentStateView:
 
 
 class SkillController(LeafSystem):
-    """Base of the skills: runs while its Skill is active, restarts each time it becomes active.
+    """Base of the skills: runs while its Skill is active, restarts each time it becomes active
+    and when the FSM keeps it after it was done.
 
     Inputs: ``agent_state`` (the ObservationBuilder's unscaled state) and ``active_skill`` (the
     SkillFsm's output; left unconnected, the skill is always active, as in a training rig).
@@ -121,7 +122,14 @@ class SkillController(LeafSystem):
         s = self._state_port.Eval(context)
         if not self.is_active(context):
             return np.concatenate([[0.0, 0.0], x[2:2 + self._memory], self.idle_output(s)])
-        if x[0] < 0.5:
+        # A skill that the FSM keeps after it said done (the switcher proposed it again) starts
+        # afresh, as the FSM's transition documents; it used to carry on from its finished
+        # memory for as long as the proposal stood: a prepare that had retreated stayed put, a
+        # hit that had struck held the ee, a strike past its meeting kept its last aim point.
+        # Without an FSM (a training rig, ``active_skill`` unconnected) the episode owns the
+        # skill's end.
+        if x[0] < 0.5 or (self._active_port.HasValue(context)
+                          and self.finished(x[2:2 + self._memory], int(x[1]), s)):
             memory, steps = self.start(s), 0
         else:
             memory, steps = x[2:2 + self._memory].copy(), int(x[1])

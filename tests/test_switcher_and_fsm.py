@@ -6,6 +6,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from airhockey.systems.skill import Skill
+from airhockey.systems.skill_controller import SkillController
 from airhockey.systems.skill_fsm import SkillFsm, next_skill
 from airhockey.systems.task_switcher import SwitcherRules, TaskSwitcher, propose, skill_done
 
@@ -164,3 +165,46 @@ def test_switcher_system_reads_the_agent_state():
     assert switcher.GetOutputPort("proposal").Eval(context)[0] == C
     done = switcher.GetOutputPort("done").Eval(context)
     assert done[int(H)] == 1 and done[int(HIT)] == 0 and done[int(C)] == 0
+
+
+class CountingSkill(SkillController):
+    """Counts its steps; done at 3."""
+
+    def __init__(self):
+        super().__init__(HIT, num_joints=7, output_name="ee_target", output_size=2, memory_size=1,
+                         control_period=0.02, name="counting_skill")
+
+    def start(self, s):
+        return np.zeros(1)
+
+    def act(self, memory, steps, s):
+        return memory + 1.0, steps + 1, np.zeros(2)
+
+    def idle_output(self, s):
+        return np.zeros(2)
+
+    def finished(self, memory, steps, s):
+        return bool(memory[0] >= 3)
+
+
+@pytest.mark.parametrize("with_fsm", [True, False])
+def test_a_finished_skill_that_the_fsm_keeps_starts_afresh(with_fsm):
+    """The FSM keeps a finished skill when the switcher proposes it again (HIT -> HIT); the skill
+    then starts over from ``start``, not on from its finished memory. Without an FSM (a training
+    rig) it carries on: the episode decides when it ends."""
+    skill = CountingSkill()
+    context = skill.CreateDefaultContext()
+    skill.GetInputPort("agent_state").FixValue(context, np.zeros(skill.view.size))
+    if with_fsm:
+        skill.GetInputPort("active_skill").FixValue(context, [float(HIT)])
+    simulator = Simulator(skill, context)
+    counts, done = [], []
+    for k in range(7):
+        simulator.AdvanceTo((k + 1) * 0.02)
+        counts.append(int(skill.memory(context)[0]))
+        done.append(bool(skill.GetOutputPort("done").Eval(context)[0] > 0.5))
+    if with_fsm:
+        assert counts == [1, 2, 3, 1, 2, 3, 1], counts
+        assert done == [False, False, True, False, False, True, False]
+    else:
+        assert counts == [1, 2, 3, 4, 5, 6, 7], counts

@@ -79,7 +79,7 @@ class SkillController(LeafSystem):
         self._next_port = self.DeclareVectorOutputPort("next_state", 2 + memory_size + output_size, self._CalcNext,
                                                       prerequisites_of_calc=untimed(self))
         self.DeclareVectorOutputPort(output_name, output_size, self._CalcOutput)
-        self.DeclareVectorOutputPort(
+        self._done_port = self.DeclareVectorOutputPort(
             "done", 1, self._CalcDone,
             prerequisites_of_calc={self._state_port.ticket(), self.all_state_ticket()})
 
@@ -127,9 +127,8 @@ class SkillController(LeafSystem):
         # memory for as long as the proposal stood: a prepare that had retreated stayed put, a
         # hit that had struck held the ee, a strike past its meeting kept its last aim point.
         # Without an FSM (a training rig, ``active_skill`` unconnected) the episode owns the
-        # skill's end.
-        if x[0] < 0.5 or (self._active_port.HasValue(context)
-                          and self.finished(x[2:2 + self._memory], int(x[1]), s)):
+        # skill's end. ``done`` is the FSM's own input (cached: evaluated once per step).
+        if x[0] < 0.5 or (self._active_port.HasValue(context) and self._done_port.Eval(context)[0] > 0.5):
             memory, steps = self.start(s), 0
         else:
             memory, steps = x[2:2 + self._memory].copy(), int(x[1])

@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 
 from .evaluation import Evaluate, ReplayEpisode, Tournament
+from .robots import MODELS_DIR
 
 REPORT_TASKS = ("hit", "defend", "prepare")
 AGENTS = ("hierarchical", "baseline")
@@ -27,7 +28,7 @@ def source_digest(root: Path | None = None) -> str:
     """A SHA-256 of the package's source and model files under ``root`` (default: where this
     package lives), by relative path and content; a cached report part is reused only while it
     is unchanged."""
-    root = Path(__file__).resolve().parent.parent if root is None else Path(root)
+    root = MODELS_DIR.parent if root is None else Path(root)
     digest = hashlib.sha256()
     for folder in SOURCE_FOLDERS:
         for path in sorted((root / folder).rglob("*")):

@@ -30,7 +30,15 @@ class HitConfig:
     tick: float = 0.001  # [s]
     goal: tuple = (BASE_X + 0.974, 0.0)  # aim point in R: the middle of the opponent's goal line
     aligned_deg: float = 2.5  # adjustment ends at a correction this small
-    circle_clearance: float = 0.03  # [m] while adjusting, the ee circles at least this far off the puck
+    # [m] while adjusting, the ee circles at least this far off the puck; the strike then has this
+    # run to the contact point. The run straightens the strike: the ee leaves the circle moving
+    # sideways, and the DiffIK's acceleration cap (shared by turning and speeding up) had not
+    # turned it onto the line by the contact (one step before it, the ee's velocity pointed 19 deg
+    # off the puck, standard deviation). Harness hit loop, agent step fixed at 1 ms, 200 episodes,
+    # noise on, seeds 0-3: 0.06 gave 161 / 163 / 159 / 162 = 645 / 800 (the polar strikes' aim
+    # error 3.39 deg standard deviation, 0.914 of them scored) against 164 / 159 / 153 / 159 = 635
+    # for 0.03 (4.23 deg, 0.884); 0.045: 643, 0.09: 633.
+    circle_clearance: float = 0.06
     follow_through: float = 0.25  # [m] the aim point runs at most this far past the puck centre
     final_steps: int = 5  # follow-through steps after contact, then done
     # After the follow-through the ee is held where it is until it is slower than ``brake_speed``

@@ -27,6 +27,20 @@ class PrepareConfig:
     tilt_deg: float = 10.0
     back_tilt_deg: float = 45.0
     back_band_x: float = 0.71  # [m, R] pucks below this x are in the back band (SPEC section 7: x_T < -0.8)
+    # The mallet cannot get behind a back-band puck: at back_tilt_deg its centre would lie nearer
+    # our end wall than the push may go (x_R 0.652: a puck diameter, the mallet radius and
+    # rim_clearance off the rim), so it came in from the side and pushed the puck into the
+    # corner. With ``end_wall_push`` it sits on the puck's forward side instead and pushes it into
+    # our end wall, whose rebound brings it forward out of the band; a puck more than
+    # ``end_tilt_y`` [m] off the centre line is pushed ``end_tilt_deg`` toward the centre, so that
+    # it also leaves the long wall. Harness prepare loop (agent step fixed at 1 ms), 200 episodes,
+    # noise on, seeds 0 / 1: 128 / 128 against 110 / 117 (back-band starts 135 / 191 against
+    # 104 / 191); 25 deg: 124 on seed 0; unclipped into the wall (the mallet past the rim
+    # clearance): 117; backing off sideways (toward the long wall, out of the rebound's path)
+    # instead of away from the puck: 94 / 95, diagonally (forward and toward the long wall): 114.
+    end_wall_push: bool = True
+    end_tilt_deg: float = 15.0
+    end_tilt_y: float = 0.30  # [m]
     # A puck this close [m] to a long rim (centre to rim line, minus its radius) cannot be pushed
     # off it from the centre side without pinching it: it is pushed along the wall instead.
     hug_distance: float = 0.035
@@ -49,16 +63,21 @@ class PrepareConfig:
     def __post_init__(self):
         if len(self.theta) != 4 or not all(math.isfinite(v) for v in self.theta):
             raise ValueError(f"prepare theta must be 4 finite numbers, got {self.theta!r}")
-        for name in ("tilt_deg", "back_tilt_deg"):
+        for name in ("tilt_deg", "back_tilt_deg", "end_tilt_deg"):
             if not 0.0 <= getattr(self, name) < 90.0:
                 raise ValueError(f"{name} must be in [0, 90), got {getattr(self, name)!r}")
+        if not (math.isfinite(self.end_tilt_y) and self.end_tilt_y >= 0.0):
+            raise ValueError(f"end_tilt_y must be finite and >= 0, got {self.end_tilt_y!r}")
 
 
 class PrepareSkill(SkillController):
     """Outputs ``ee_target`` that brings the mallet to the centre side of a wall puck and pushes it.
 
     beta is the angle of puck->point from +x (degrees). The aim is beta* = 90 + tilt for a puck at
-    y <= 0 and 270 - tilt for y > 0 (the centre side, a little toward our goal), correction =
+    y <= 0 and 270 - tilt for y > 0 (the centre side, a little toward our goal); for a puck in the
+    back band, by our end wall, the forward side (beta* = 0, turned by ``end_tilt_deg`` toward
+    the puck's long wall when it lies more than ``end_tilt_y`` off the centre line), so that the
+    push sends it into the end wall and the rebound brings it forward. correction =
     beta - beta*. Each control step (SPEC section 11's structure, theta = (a, b, ds_adjust,
     ds_push)):
 
@@ -91,17 +110,25 @@ class PrepareSkill(SkillController):
     def idle_output(self, s):
         return self.view.ee(s).copy()
 
-    def correction(self, puck, phi: float) -> float:
-        """beta - beta*, in (-180, 180] (positive: phi must decrease)."""
+    def aim_angle(self, puck) -> float:
+        """beta* in degrees: where the mallet should sit, seen from the puck."""
         c = self.config
+        if puck[0] < c.back_band_x and c.end_wall_push:
+            # the forward side (beta 0), turned toward the puck's long wall so that the push, from
+            # the mallet through the puck, leans toward the centre
+            tilt = c.end_tilt_deg if abs(puck[1]) > c.end_tilt_y else 0.0
+            return -tilt if puck[1] <= 0.0 else tilt
         if puck[0] < c.back_band_x:
             tilt = c.back_tilt_deg
         elif self._half_width - abs(puck[1]) - self._puck_radius < c.hug_distance:
             tilt = c.hug_tilt_deg
         else:
             tilt = c.tilt_deg
-        aim = 90.0 + tilt if puck[1] <= 0.0 else 270.0 - tilt
-        return (math.degrees(phi) - aim + 180.0) % 360.0 - 180.0
+        return 90.0 + tilt if puck[1] <= 0.0 else 270.0 - tilt
+
+    def correction(self, puck, phi: float) -> float:
+        """beta - beta*, in (-180, 180] (positive: phi must decrease)."""
+        return (math.degrees(phi) - self.aim_angle(puck) + 180.0) % 360.0 - 180.0
 
     def act(self, memory, steps, s):
         c = self.config

@@ -1,17 +1,22 @@
-# PGPE on the hit skill (`airhockey train pgpe --config THIS --workers 2`): theta and four
-# parameters of the meeting strike's aim and timing, scored on the harness's hit episodes (seeds
-# 11000 + generation, 30 a generation) played by the hit task's hierarchical agent, noise on.
-# Not shipped: this run (9 generations, 2 721 s on 2 workers, 265 env steps/s, at commit 2aa68c8,
-# before the default-tracking column) moved theta to [0.01025, 0.03167, 0.0002868, 8.707e-05]
-# and strike_speed 1.388, mallet_restitution 0.4656, strike_lead 0.2034, head_on_strike_lead
-# 0.1547 (from 1.3 / 0.45 / 0.2 / 0.15). On the held-out harness seeds 0-3 (`airhockey evaluate
-# --task hit --episodes 200 --seed S`, with the hit's brake) it scored 164 / 151 / 152 / 158 =
-# 625 / 800 against the default's 166 / 151 / 154 / 157 = 628 / 800.
+# PGPE on the hit skill (`airhockey train pgpe --config THIS --workers 2`): theta, the circling
+# clearance (the strike's run), the meeting's assumed strike speed and the alignment angle, scored
+# on the harness's hit episodes (seeds 12000 + generation, 50 a generation) played by the hit
+# task's hierarchical agent, noise on, agent step fixed at 1 ms.
+# Not shipped. The last run (this file, at commit cdb0666: 6 generations, 60 evaluations of 50
+# episodes, 987 s on 2 workers, 614 env steps/s) moved theta to [0.01063, 0.03162, 0.0003161,
+# 9.179e-05] and circle_clearance 0.0510, strike_speed 1.364, aligned_deg 2.564 (from 0.06 / 1.3
+# / 2.5). Its fitness of mu stayed level with the default's on each generation's episodes (78.85
+# -> 78.66; the default 78.85 -> 78.43). On the held-out harness seeds 0-3 (`airhockey evaluate
+# --task hit --episodes 200 --seed S --workers 2`, the run shipped into a scratch checkout) it
+# scored 165 / 164 / 159 / 158 = 646 / 800 against the default's 161 / 163 / 159 / 162 = 645 /
+# 800: 11 episodes won and 10 lost, level. The run before (seeds 11000 +, 30 episodes, 9
+# generations, theta with strike_speed, mallet_restitution, strike_lead and head_on_strike_lead,
+# at commit 2aa68c8) scored 625 / 800 against 628 / 800.
 skill: hit
 robot: iiwa
-generations: 9
-pairs: 6
-episodes: 30
+generations: 6
+pairs: 4
+episodes: 50
 sigma_init: 0.15
 sigma_min: 0.02
 sigma_max: 1.0
@@ -19,5 +24,5 @@ lr_mu: 1.0
 lr_sigma: 0.1
 noise: true
 horizon: 500
-parameters: [strike_speed, mallet_restitution, strike_lead, head_on_strike_lead]
-seed: 11
+parameters: [circle_clearance, strike_speed, aligned_deg]
+seed: 12

@@ -826,8 +826,9 @@ def test_hit_meets_a_puck_sliding_at_our_end_deeper_than_the_old_meeting_line():
 def test_hit_task_pucks_sliding_at_our_end_are_met_head_on_and_scored():
     """Two hit-task starts (episodes 9 and 131 of seed 0, noise off) slide at our end at 0.32-0.37
     m/s: met head-on, deeper than the old meeting line, they leave fast enough to score; with the
-    head-on strike off and the old line (0.80 m) the mallet meets them at our end, and the slow
-    shots (0.6 m/s) stop short."""
+    head-on strike off, the old line (0.80 m) and the old 3 cm circle the mallet meets them at our
+    end, and the slow shots (0.6 m/s) stop short. (With the 6 cm circle, whose run gives the
+    polar strike more speed, the old meeting rules score both as well.)"""
     import dataclasses
 
     from airhockey.diagrams.evaluation import Evaluate
@@ -845,7 +846,7 @@ def test_hit_task_pucks_sliding_at_our_end_are_met_head_on_and_scored():
         return make
 
     scores = {}
-    for name, hit in (("head-on", HitConfig()), ("old", HitConfig(head_on_strike_run=None, meet_line_x=0.80))):
+    for name, hit in (("head-on", HitConfig()), ("old", HitConfig(head_on_strike_run=None, meet_line_x=0.80, circle_clearance=0.03))):
         scores[name] = Evaluate("hit", agent=agent(hit), episodes=2, noise=False, show_progress=False,
                                 task_episodes=SlidingAtUs("hit", "iiwa", 0))["success_rate"]
     assert scores == {"head-on": 1.0, "old": 0.0}, scores

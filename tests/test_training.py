@@ -186,6 +186,10 @@ def test_sac_smoke_checkpoint_and_resume(tmp_path):
     policy = PolicyNetwork.load(tmp_path / "run" / "policy.pt")
     assert policy.obs_dim == 23 and policy.act_dim == 7
     assert policy.config["residual"] == 0.0  # a full-action policy
+    # Every checkpoint's actor is kept apart (smoke: every 200 steps, then the resumed run's 400).
+    kept = sorted(p.name for p in (tmp_path / "run" / "checkpoints").iterdir())
+    assert kept == ["policy_200.pt", "policy_400.pt"], kept
+    assert PolicyNetwork.load(tmp_path / "run" / "checkpoints" / "policy_400.pt").config["total_steps"] == 400
     # Shipping: the policy goes where the skills look for it, with its record; a run folder
     # without its record is refused.
     from airhockey.training.artifacts import ShipRun
@@ -375,3 +379,67 @@ def test_an_exported_residual_policy_names_the_fallback_it_was_trained_on():
     assert config["residual"] == 0.3 and config["total_steps"] == 1000
     assert config["intercept"] == dc.asdict(DefendConfig().intercept)
     assert "intercept" not in policy_file_config(SacConfig.smoke("defend"), 1000)
+
+
+def test_a_hand_over_env_ends_the_skills_episode_where_its_done_rule_fires():
+    """EnvConfig.hand_over: the defend episode ends (terminated) at the first step where the
+    skill's done rule fires after the puck was seen coming; the rest of the task was played by
+    the return-home skill inside that step (the step count runs on past the agent's steps, the
+    arm goes back toward home) and the episode is judged on the task's own end."""
+    from airhockey.diagrams.task_episodes import TaskEpisodes
+    from airhockey.systems.policy_skill import fast_skill_done
+
+    config = EnvConfig(task="defend", residual=0.3, hand_over=True, noise=False, horizon=500)
+    env = AirHockeySkillEnv(config)
+    plain = AirHockeySkillEnv(dataclasses.replace(config, hand_over=False))
+    for seed in (1, 2):
+        env.reset(seed=seed)
+        plain.reset(seed=seed)
+        agent_steps, seen_coming, done_before = 0, False, False
+        while True:
+            raw = env._raw_port.Eval(env._sim.context)
+            done_now = fast_skill_done(raw, env._skill.view, env._skill.config.done_speed)
+            done_before = done_before or (seen_coming and done_now)
+            seen_coming = seen_coming or not done_now
+            assert not done_before  # the episode would have ended at the previous step
+            _, reward, terminated, truncated, info = env.step(np.zeros(7))
+            agent_steps += 1
+            if terminated or truncated:
+                break
+        assert terminated and not truncated
+        assert info["steps"] > agent_steps  # the home skill played on
+        world, context = env._world, env._sim.context
+        status = world.referee_status(context)
+        ended, success = TaskEpisodes("defend", "iiwa", 0).status(
+            world.puck_state(context), goals_for=status["goals_home"], goals_against=status["goals_away"],
+            reset=status["serves"] > env._serves, steps=info["steps"])
+        assert ended and info["success"] == success
+        q = world.robot_state(context, "home")[:7]
+        # The same start without the hand-over: the skill's action runs on to the task's end.
+        plain_steps = 0
+        while True:
+            *_, terminated, truncated, plain_info = plain.step(np.zeros(7))
+            plain_steps += 1
+            if terminated or truncated:
+                break
+        assert plain_steps > agent_steps
+        q_plain = plain._world.robot_state(plain._sim.context, "home")[:7]
+        assert np.linalg.norm(q - env._q_home) < np.linalg.norm(q_plain - env._q_home)
+    with pytest.raises(ValueError, match="hand_over needs"):
+        EnvConfig(task="hit", hand_over=True)
+
+
+def test_a_commanded_joints_env_observes_the_previous_command():
+    """EnvConfig.commanded_joints: the observation's q is the agent's previous command (q_home at
+    the start, free of the joint noise), as in the defend and hit tasks' agents."""
+    measured = AirHockeySkillEnv(EnvConfig(task="defend", noise=True))
+    commanded = AirHockeySkillEnv(EnvConfig(task="defend", noise=True, commanded_joints=True))
+    measured.reset(seed=0)
+    commanded.reset(seed=0)
+    for _ in range(3):
+        measured.step(np.zeros(7))
+        commanded.step(np.zeros(7))
+    q_measured = measured._raw_port.Eval(measured._sim.context)[4:11]
+    q_commanded = commanded._raw_port.Eval(commanded._sim.context)[4:11]
+    assert not np.allclose(q_measured, measured._q_home, atol=1e-6)  # noisy, delayed measurement
+    assert np.allclose(q_commanded, commanded._q_home, atol=1e-9)  # the arm was held at home

@@ -77,6 +77,16 @@ class EnvConfig:
     # [rad] > 0: the residual part fades out within this of q_home (``residual_fade``); the skill
     # applies the same factor (the policy file records it)
     residual_fade: float = 0.0
+    # The observation's q / dq are the agent's previous command instead of the measured joints
+    # (ObservationBuilder.use_commanded_joints), as in the task agents that set
+    # HierarchicalAgentConfig.commanded_joints (defend, hit): a policy then trains on the
+    # observation it will see
+    commanded_joints: bool = False
+    # defend / counter-attack: when the skill's done rule fires, the env plays the rest of the
+    # task with the return-home skill (its shipped policy) inside that step and ends the episode
+    # there (terminated), as the agent's FSM hands over to Home; the outcome and the rewards of
+    # those steps count. Off: the skill's action goes on until the task ends.
+    hand_over: bool = False
     seed: int = 0
 
     def __post_init__(self):
@@ -92,6 +102,8 @@ class EnvConfig:
             raise ValueError(f"residual must be a finite number >= 0, got {self.residual}")
         if self.residual > 0.0 and LAYER[self.task] != "atacom_double":
             raise ValueError(f"residual actions need a joint-acceleration task, not {self.task!r}")
+        if self.hand_over and self.task not in ("defend", "counter_attack"):
+            raise ValueError(f"hand_over needs a defend or counter_attack task, not {self.task!r}")
         if not (self.residual_fade >= 0.0 and math.isfinite(self.residual_fade)):
             raise ValueError(f"residual_fade must be a finite number >= 0, got {self.residual_fade}")
 
@@ -108,7 +120,7 @@ class AirHockeySkillEnv(gym.Env):
         layer = LAYER[config.task]
         self._world, chains = MakeNoisyWorld(load_scenario(config.robot),
                                              NoiseModel() if config.noise else NoiseModel.off(),
-                                             layers={"home": layer})
+                                             layers={"home": layer}, use_commanded_joints=config.commanded_joints)
         self._chain = chains["home"]
         self._sim = WorldSimulation(self._world, seed=config.seed)
         self._episodes = TaskEpisodes(config.task, config.robot, config.seed)
@@ -126,6 +138,9 @@ class AirHockeySkillEnv(gym.Env):
         self._episode = 0
         self._rng = np.random.default_rng(config.seed)
         self._fallback = _fallback_skill(config.task, config.robot, self._world.control_period) if config.residual > 0.0 else None
+        if config.hand_over:
+            self._skill = self._fallback or _fallback_skill(config.task, config.robot, self._world.control_period)
+            self._home = _home_skill(config.robot, self._world.control_period)
         self._x_range = (0.58415, BASE_X + 0.974)
         self._y_max = 0.47085
 
@@ -168,6 +183,7 @@ class AirHockeySkillEnv(gym.Env):
         self._touched = False
         self._hit = False
         self._last_violations = np.zeros(4)
+        self._armed = False
         if self._fallback is not None:
             self._fallback_memory = self._fallback.start(self._raw_port.Eval(sim.context))
         return self._observation(), self._info(False)
@@ -176,7 +192,28 @@ class AirHockeySkillEnv(gym.Env):
         action = np.asarray(action, float).reshape(-1)
         if action.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {action.shape}")
-        value = self._map_action(np.clip(action, -1.0, 1.0))
+        reward, terminated, truncated, success = self._advance(self._map_action(np.clip(action, -1.0, 1.0)))
+        if not (terminated or truncated) and self._handing_over():
+            # The agent's FSM would now run Home (SPEC section 11: defend / counter-attack end on a
+            # hit, the puck moving away or slowing down); the env plays the rest of the task with
+            # the return-home skill, so that the outcome the skill is judged by is the agent's.
+            # The skill's part of the episode is over: a terminal event for its MDP.
+            raw = self._raw_port.Eval(self._sim.context)
+            memory, steps = self._home.start(raw), 0
+            while not (terminated or truncated):
+                memory, steps, home_action = self._home.act(memory, steps, raw)
+                r, terminated, truncated, success = self._advance(home_action)
+                reward += r
+                raw = self._raw_port.Eval(self._sim.context)
+            terminated, truncated = True, False
+        if terminated or truncated:
+            if success:
+                reward += self.config.rewards.success_bonus
+        return self._observation(), float(reward), terminated, truncated, self._info(success if terminated or truncated else False)
+
+    def _advance(self, value) -> tuple:
+        """One control step with ``value`` at the layer's input: (reward, terminated, truncated,
+        success), the bonus left out."""
         self._sim.step(inputs={self._input: value})
         self._steps += 1
         world, context = self._world, self._sim.context
@@ -200,11 +237,17 @@ class AirHockeySkillEnv(gym.Env):
             terminated = False
             truncated = self._steps >= self.config.horizon
             success = bool(np.max(np.abs(q_measured - self._q_home)) < 0.05)
-        terminated = bool(terminated)
-        done = terminated or truncated
-        if done and success:
-            reward += self.config.rewards.success_bonus
-        return self._observation(), float(reward), terminated, truncated, self._info(success if done else False)
+        return reward, bool(terminated), bool(truncated), bool(success)
+
+    def _handing_over(self) -> bool:
+        if not self.config.hand_over:
+            return False
+        raw = self._raw_port.Eval(self._sim.context)
+        done = self._skill.finished(None, self._steps, raw)
+        # Armed once the filter has seen the puck coming (its first estimates are at rest, and
+        # the agent's switcher starts the skill only on an approaching puck).
+        self._armed = self._armed or not done
+        return self._armed and done
 
     # ---------------------------------------------------------------- pieces
 
@@ -317,6 +360,15 @@ def _fallback_skill(task: str, robot: str, control_period: float):
 
     system = {"defend": DefendSkill, "counter_attack": CounterAttackSkill, "home": ReturnHomeSkill}[task]
     return system(robot, control_period, policy=None)
+
+
+def _home_skill(robot: str, control_period: float):
+    """The agent's return-home skill with its shipped policy (the rule-based one if none)."""
+    from ..diagrams.skills import SkillConfigs
+    from ..systems.return_home_skill import ReturnHomeSkill
+    from ..systems.skill import Skill
+
+    return ReturnHomeSkill(robot, control_period, policy=SkillConfigs().policy(robot, Skill.HOME))
 
 
 def register_envs() -> None:

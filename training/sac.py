@@ -57,6 +57,8 @@ class SacConfig:
     # (EnvConfig.residual); the exported policy file records it and the skill applies the same sum
     residual: float = 0.0
     residual_fade: float = 0.0  # [rad] the residual part fades out within this of q_home (EnvConfig.residual_fade)
+    commanded_joints: bool = False  # the observation's q / dq from the previous command (EnvConfig.commanded_joints)
+    hand_over: bool = False  # the episode ends when the skill's done rule fires, the rest played by Home (EnvConfig.hand_over)
     torch_threads: int = 1  # torch's intra-op threads for the updates (small nets: 1 is fastest)
     # Residual runs start from the fallback: the actor's mean layer starts at zero and its log-std
     # bias at this value (exp(-2) = 0.14 of the action box before the residual scale); None keeps
@@ -93,7 +95,8 @@ class SacConfig:
         return EnvConfig(task=self.task, robot=self.robot, noise=self.noise, horizon=self.horizon,
                          rewards=RewardConfig(**self.rewards), curriculum=curriculum, curriculum_level=level,
                          home_starts=self.home_starts, home_random_puck=self.home_random_puck,
-                         residual=self.residual, residual_fade=self.residual_fade, seed=self.seed)
+                         residual=self.residual, residual_fade=self.residual_fade,
+                         commanded_joints=self.commanded_joints, hand_over=self.hand_over, seed=self.seed)
 
     @classmethod
     def from_yaml(cls, path) -> "SacConfig":
@@ -200,7 +203,7 @@ def TrainSac(config: SacConfig, run_dir: Path, *, resume: bool = False, show_pro
 
     torch.set_num_threads(config.torch_threads)
     run_dir = Path(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
     checkpoint = run_dir / "checkpoint.zip"
     buffer_file = run_dir / "replay_buffer.pkl"
     state_file = run_dir / "trainer_state.pkl"
@@ -259,6 +262,9 @@ def TrainSac(config: SacConfig, run_dir: Path, *, resume: bool = False, show_pro
             steps = self.model.num_timesteps
             if steps % config.checkpoint_every < venv.num_envs:
                 save()
+                # each checkpoint's actor too, so that a run's checkpoints can be evaluated apart
+                export_policy(self.model, run_dir / "checkpoints" / f"policy_{steps}.pt",
+                              policy_file_config(config, steps))
             if show_progress and sys.stderr.isatty() and steps % 100 < venv.num_envs:
                 frac = min(1.0, steps / config.total_steps)
                 sys.stderr.write(f"\rsac {config.task} [{'#' * int(30 * frac):<30}] {steps}/{config.total_steps} "

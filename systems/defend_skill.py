@@ -15,7 +15,13 @@ class DefendConfig:
     # SPEC starts (seed 0), this fallback alone: 155 pucks stopped in the success region; waiting
     # level with the puck's crossing and backing off along x only (line 0.72, meet speed -0.4,
     # meet time 0.15, which the first shipped policy was trained on): 62 of 100.
-    intercept: InterceptConfig = InterceptConfig(line_x=0.72, slow_line_x=0.80, meet_speed=-0.32, meet_time=0.1,
+    # Slow pucks are met on the line x 0.74 (was 0.80): `airhockey evaluate --task defend
+    # --episodes 200`, the defend task's agent, seeds 0-3: 683 / 800 against 660 / 800 (41
+    # episodes gained, 18 lost). On seeds 4 / 5, with the line at 0.72 / 0.76 / 0.78 / 0.80 / 0.85:
+    # 0.82-0.855 for 0.72-0.78, 0.81 / 0.81 at 0.80, then 0.675 / 0.65 at 0.85 and 0.26 / 0.25 at
+    # 1.0. (In the defend env with the hand-over, 200 SPEC starts, 18 of the 0.80 line's 27
+    # failures were pucks stopped behind the success region, x_T <= -0.8.)
+    intercept: InterceptConfig = InterceptConfig(line_x=0.72, slow_line_x=0.74, meet_speed=-0.32, meet_time=0.1,
                                                  max_y=0.43, along_path=True)
     done_speed: float = 0.2  # [m/s] done below this puck speed (SPEC section 11)
     gains: TaskSpaceGains = TaskSpaceGains()  # the fallback's ee PD

@@ -1,6 +1,7 @@
 """The skills in the running diagram (SkillRig: world, chain, skill, layer), and their pieces."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -589,26 +590,30 @@ def test_the_shipped_policies_are_loaded_by_default(skill, residual):
 
 
 def test_defend_runs_its_catch_by_default_and_its_trained_residual_is_on_record():
-    """No defend policy is shipped at the default path (the trained residual stops fewer pucks
+    """No defend policy is shipped at the default path (the trained residual stops no more pucks
     than the catch it was trained on; see the record), so the skill runs the catch. The record
-    holds the run's config, log, curve, summary, evaluation and policy, and the policy names the
-    catch it was trained on: the current default, so loading it reproduces the run's setting."""
+    holds the run's config (the one in training/configs), log, curve, summary, evaluation and
+    policy, and the policy names the catch it was trained on: the current default, so loading it
+    reproduces the run's setting."""
     from airhockey.diagrams.skills import default_policy_path
     from airhockey.systems.defend_skill import DefendConfig
     from airhockey.systems.policy_skill import InterceptConfig
+    from airhockey.training.sac import SacConfig
 
     path = default_policy_path("iiwa", Skill.DEFEND)
     assert not path.is_file()
     assert not MakeSkill(Skill.DEFEND, "iiwa", 0.02).uses_policy
     record = path.parent / "defend_training"
     for name in ("config.yaml", "progress.csv", "learning_curve.png", "summary.json", "evaluation.json",
-                 "residual_policy_120k.pt"):
+                 "residual_policy_100k.pt"):
         assert (record / name).is_file(), name
+    recorded = SacConfig.from_yaml(record / "config.yaml")
+    assert recorded == SacConfig.from_yaml(Path(__file__).parents[1] / "training/configs/sac_defend_iiwa.yaml")
     hosted = MakeSkill(Skill.DEFEND, "iiwa", 0.02,
-                       SkillConfigs(policies={"defend": str(record / "residual_policy_120k.pt")}))
-    assert hosted.uses_policy and hosted.residual_scale == 0.4
+                       SkillConfigs(policies={"defend": str(record / "residual_policy_100k.pt")}))
+    assert hosted.uses_policy and hosted.residual_scale == recorded.residual == 0.1
     assert hosted.base_intercept == DefendConfig().intercept == InterceptConfig(
-        **PolicyNetwork.load(record / "residual_policy_120k.pt").config["intercept"])
+        **PolicyNetwork.load(record / "residual_policy_100k.pt").config["intercept"])
 
 
 @pytest.mark.slow
@@ -634,6 +639,33 @@ def test_the_along_path_catch_defends_more_pucks_than_the_catch_along_x():
     assert along["success_rate"] >= along_x["success_rate"] + 0.1, (along["success_rate"], along_x["success_rate"])
     assert along["success_rate"] >= 0.7, along["success_rate"]
     assert sum(along["violations"].values()) == 0, along["violations"]
+
+
+@pytest.mark.slow
+def test_slow_pucks_met_on_the_0_74_line_are_stopped_more_often_than_on_the_0_80_line():
+    """The evaluation harness's first 60 defend episodes of seed 2 (noise on), the defend task's
+    agent with the catch: slow pucks met on the line x_R 0.74 (the default) against 0.80 (the
+    previous default), no violation. Measured: 49 against 44 (200 episodes of seeds 0-3: 683
+    against 660)."""
+    import dataclasses
+
+    from airhockey.diagrams.evaluation import Evaluate
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
+    from airhockey.systems.defend_skill import DefendConfig
+
+    assert DefendConfig().intercept.slow_line_x == 0.74
+
+    def agent(slow_line_x):
+        config = HierarchicalAgentConfig.for_task("defend")
+        defend = DefendConfig()
+        defend = dataclasses.replace(defend, intercept=dataclasses.replace(defend.intercept, slow_line_x=slow_line_x))
+        skills = dataclasses.replace(config.skills, defend=defend, policies={**config.skills.policies, "defend": None})
+        return lambda kind: HierarchicalAgent(kind, 0.02, dataclasses.replace(config, skills=skills))
+
+    new = Evaluate("defend", agent=agent(0.74), episodes=60, seed=2, show_progress=False)
+    old = Evaluate("defend", agent=agent(0.80), episodes=60, seed=2, show_progress=False)
+    assert len(new["successes"]) >= len(old["successes"]) + 3, (new["successes"], old["successes"])
+    assert sum(new["violations"][name] for name in ("joint_pos", "joint_vel", "ee", "link")) == 0, new["violations"]
 
 
 @pytest.mark.slow

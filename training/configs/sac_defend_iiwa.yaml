@@ -1,35 +1,41 @@
 # SAC for the defend skill on the iiwa (`airhockey train sac --config THIS`): the run on record in
 # models/policies/iiwa/defend_training/ (config, CSV log, learning curve, summary, evaluation).
 # A residual policy on top of the along-path catch of DefendConfig (the policy file names it),
-# 0.4 of the action box, starting from a zero mean; the seed's curriculum shape over 50 epochs
-# of 30 episodes, with the hard level's speeds widened to 1-5 m/s so that it covers the SPEC
-# section 7 defend starts (1-3 m/s); a bonus for the SPEC success. Sized for a 2-core machine: one
-# worker, 120k env steps (1 622 s at 74 env steps/s, sharing the cores with evaluations).
-# Measured with the harness, every checkpoint stops fewer pucks than the catch alone, so the
-# defend skill runs the catch by default and the policy stays on record
-# (defend_training/residual_policy_120k.pt; load it with SkillConfigs(policies={"defend": PATH})).
+# 0.1 of the action box, starting from a zero mean. The env sees the commanded joints (as the
+# defend task's agent does) and hands over to Home when the skill's done rule fires, so that a
+# training episode is scored as the agent's would be. The seed's curriculum shape over 48 epochs
+# of 30 episodes, on levels that end at SPEC section 7's defend starts (hard) from slower, straighter
+# ones (easy); a bonus for the SPEC success. Sized for a 2-core machine: one worker, 100k env steps
+# (1 187 s at 84 env steps/s, beside a second run with residual 0.2).
+# Measured with the harness, the policy stops as many pucks as the catch alone at best (seeds 0-3:
+# 671 / 800 against 683 / 800), so the defend skill runs the catch by default and the policy stays on
+# record (defend_training/residual_policy_100k.pt; load it with SkillConfigs(policies={"defend": PATH})).
 task: defend
 robot: iiwa
-total_steps: 120000
+total_steps: 100000
 n_envs: 1
 learning_rate: 0.0003
-buffer_size: 120000
+buffer_size: 100000
 batch_size: 256
 gamma: 0.99
 tau: 0.005
-learning_starts: 5000
+learning_starts: 3000
 train_freq: 1
 gradient_steps: 1
 hidden: [128, 128]
 ent_coef: auto_0.1
 episodes_per_epoch: 30
-curriculum_epochs: 50
-curriculum_levels: {hard: {speed: [1.0, 5.0]}}
+curriculum_epochs: 48
+curriculum_levels:
+  easy: {x: [0.45, 0.65], y: 0.4, speed: [1.0, 2.0], heading: 0.2}
+  hard: {x: [0.29, 0.65], y: 0.4, speed: [1.0, 3.0], heading: 0.5}
 noise: true
-horizon: 150
+horizon: 500
 rewards: {success_bonus: 50.0}
 checkpoint_every: 20000
-residual: 0.4
+residual: 0.1
 torch_threads: 1
 init_log_std: -1.5
+commanded_joints: true
+hand_over: true
 seed: 0

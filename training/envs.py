@@ -206,9 +206,8 @@ class AirHockeySkillEnv(gym.Env):
                 reward += r
                 raw = self._raw_port.Eval(self._sim.context)
             terminated, truncated = True, False
-        if terminated or truncated:
-            if success:
-                reward += self.config.rewards.success_bonus
+        if (terminated or truncated) and success:
+            reward += self.config.rewards.success_bonus
         return self._observation(), float(reward), terminated, truncated, self._info(success if terminated or truncated else False)
 
     def _advance(self, value) -> tuple:

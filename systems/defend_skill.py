@@ -19,7 +19,9 @@ class DefendConfig:
     # --episodes 200`, the defend task's agent, seeds 0-3: 683 / 800 against 660 / 800 (41
     # episodes gained, 18 lost). On seeds 4 / 5, with the line at 0.72 / 0.76 / 0.78 / 0.80 / 0.85:
     # 0.82-0.855 for 0.72-0.78, 0.81 / 0.81 at 0.80, then 0.675 / 0.65 at 0.85 and 0.26 / 0.25 at
-    # 1.0. (In the defend env with the hand-over, 200 SPEC starts, 18 of the 0.80 line's 27
+    # 1.0: the switcher starts defend on a slow puck late (near x_T -0.2), and a far line is not
+    # reached before the contact, so the mallet meets the puck moving forward and sends it back.
+    # (In the defend env with the hand-over, 200 SPEC starts, 18 of the 0.80 line's 27
     # failures were pucks stopped behind the success region, x_T <= -0.8.)
     intercept: InterceptConfig = InterceptConfig(line_x=0.72, slow_line_x=0.74, meet_speed=-0.32, meet_time=0.1,
                                                  max_y=0.43, along_path=True)

@@ -29,6 +29,20 @@ def run_until(rig, steps, stop):
     return steps
 
 
+def defend_task_agent_with_catch(intercept):
+    """A factory of the defend task's agent whose defend skill runs the catch (no policy) with
+    ``intercept``, for ``Evaluate``."""
+    import dataclasses
+
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
+    from airhockey.systems.defend_skill import DefendConfig
+
+    config = HierarchicalAgentConfig.for_task("defend")
+    skills = dataclasses.replace(config.skills, defend=DefendConfig(intercept=intercept),
+                                 policies={**config.skills.policies, "defend": None})
+    return lambda kind: HierarchicalAgent(kind, 0.02, dataclasses.replace(config, skills=skills))
+
+
 @pytest.mark.slow
 def test_hit_scores_from_rest_with_the_default_theta():
     """SPEC section 7 hit starts (puck at rest, noise off): at least 60 % of 50 seeded episodes score."""
@@ -621,18 +635,11 @@ def test_the_along_path_catch_defends_more_pucks_than_the_catch_along_x():
     """The evaluation harness on 60 SPEC defend starts (seed 1, noise on): the defend task's agent
     with the along-path catch against the same agent with the previous catch (level with the
     puck's crossing, giving way along x at 0.4 of its speed from 0.15 s before), no violation."""
-    import dataclasses
-
     from airhockey.diagrams.evaluation import Evaluate
-    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
     from airhockey.systems.defend_skill import DefendConfig
     from airhockey.systems.policy_skill import InterceptConfig
 
-    def agent(intercept):
-        config = HierarchicalAgentConfig.for_task("defend")
-        skills = dataclasses.replace(config.skills, defend=DefendConfig(intercept=intercept))
-        return lambda kind: HierarchicalAgent(kind, 0.02, dataclasses.replace(config, skills=skills))
-
+    agent = defend_task_agent_with_catch
     along = Evaluate("defend", agent=agent(DefendConfig().intercept), episodes=60, seed=1, show_progress=False)
     along_x = Evaluate("defend", agent=agent(InterceptConfig(line_x=0.72, meet_speed=-0.4, meet_time=0.15)),
                        episodes=60, seed=1, show_progress=False)
@@ -650,18 +657,11 @@ def test_slow_pucks_met_on_the_0_74_line_are_stopped_more_often_than_on_the_0_80
     import dataclasses
 
     from airhockey.diagrams.evaluation import Evaluate
-    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
     from airhockey.systems.defend_skill import DefendConfig
 
-    assert DefendConfig().intercept.slow_line_x == 0.74
-
-    def agent(slow_line_x):
-        config = HierarchicalAgentConfig.for_task("defend")
-        defend = DefendConfig()
-        defend = dataclasses.replace(defend, intercept=dataclasses.replace(defend.intercept, slow_line_x=slow_line_x))
-        skills = dataclasses.replace(config.skills, defend=defend, policies={**config.skills.policies, "defend": None})
-        return lambda kind: HierarchicalAgent(kind, 0.02, dataclasses.replace(config, skills=skills))
-
+    default = DefendConfig().intercept
+    assert default.slow_line_x == 0.74
+    agent = lambda slow_line_x: defend_task_agent_with_catch(dataclasses.replace(default, slow_line_x=slow_line_x))
     new = Evaluate("defend", agent=agent(0.74), episodes=60, seed=2, show_progress=False)
     old = Evaluate("defend", agent=agent(0.80), episodes=60, seed=2, show_progress=False)
     assert len(new["successes"]) >= len(old["successes"]) + 3, (new["successes"], old["successes"])

@@ -26,11 +26,13 @@ import numpy as np
 from ..diagrams.agent_chain import MakeNoisyWorld
 from ..diagrams.robots import robot_spec
 from ..diagrams.scenario import load_scenario
+from ..diagrams.skills import MakeSkill, SkillConfigs
 from ..diagrams.task_episodes import HORIZON, TaskEpisodes
 from ..diagrams.world import WorldSimulation
 from ..systems.noise_injector import NoiseModel
 from ..systems.policy_skill import residual_action, residual_fade
 from ..systems.robot_frame import BASE_X
+from ..systems.skill import Skill
 from .curriculum import CurriculumConfig, level_start
 
 LAYER = {"defend": "atacom_double", "counter_attack": "atacom_double", "home": "atacom_double",
@@ -140,7 +142,8 @@ class AirHockeySkillEnv(gym.Env):
         self._fallback = _fallback_skill(config.task, config.robot, self._world.control_period) if config.residual > 0.0 else None
         if config.hand_over:
             self._skill = self._fallback or _fallback_skill(config.task, config.robot, self._world.control_period)
-            self._home = _home_skill(config.robot, self._world.control_period)
+            # the agent's return-home skill, with its shipped policy
+            self._home = MakeSkill(Skill.HOME, config.robot, self._world.control_period)
         self._x_range = (0.58415, BASE_X + 0.974)
         self._y_max = 0.47085
 
@@ -351,23 +354,10 @@ def random_resting_or_slow_puck(rng) -> np.ndarray:
 
 
 def _fallback_skill(task: str, robot: str, control_period: float):
-    """The skill whose rule-based fallback a residual env adds the agent's action to; the same
-    class and defaults as the agent's (the skill's ``act`` does the same sum with a residual policy)."""
-    from ..systems.counter_attack_skill import CounterAttackSkill
-    from ..systems.defend_skill import DefendSkill
-    from ..systems.return_home_skill import ReturnHomeSkill
-
-    system = {"defend": DefendSkill, "counter_attack": CounterAttackSkill, "home": ReturnHomeSkill}[task]
-    return system(robot, control_period, policy=None)
-
-
-def _home_skill(robot: str, control_period: float):
-    """The agent's return-home skill with its shipped policy (the rule-based one if none)."""
-    from ..diagrams.skills import SkillConfigs
-    from ..systems.return_home_skill import ReturnHomeSkill
-    from ..systems.skill import Skill
-
-    return ReturnHomeSkill(robot, control_period, policy=SkillConfigs().policy(robot, Skill.HOME))
+    """The skill whose rule-based fallback a residual env adds the agent's action to: the agent's
+    own (``MakeSkill``, default configs) with no policy (the skill's ``act`` does the same sum with
+    a residual policy)."""
+    return MakeSkill(Skill[task.upper()], robot, control_period, SkillConfigs(policies={task: None}))
 
 
 def register_envs() -> None:

@@ -1,22 +1,24 @@
-# PGPE on the hit skill (`airhockey train pgpe --config THIS --workers 2`): theta, the circling
-# clearance (the strike's run), the meeting's assumed strike speed and the alignment angle, scored
-# on the harness's hit episodes (seeds 12000 + generation, 50 a generation) played by the hit
-# task's hierarchical agent, noise on, agent step fixed at 1 ms.
-# Not shipped. The last run (this file, at commit cdb0666: 6 generations, 60 evaluations of 50
-# episodes, 987 s on 2 workers, 614 env steps/s) moved theta to [0.01063, 0.03162, 0.0003161,
-# 9.179e-05] and circle_clearance 0.0510, strike_speed 1.364, aligned_deg 2.564 (from 0.06 / 1.3
-# / 2.5). Its fitness of mu stayed level with the default's on each generation's episodes (78.85
-# -> 78.66; the default 78.85 -> 78.43). On the held-out harness seeds 0-3 (`airhockey evaluate
-# --task hit --episodes 200 --seed S --workers 2`, the run shipped into a scratch checkout) it
-# scored 165 / 164 / 159 / 158 = 646 / 800 against the default's 161 / 163 / 159 / 162 = 645 /
-# 800: 11 episodes won and 10 lost, level. The run before (seeds 11000 +, 30 episodes, 9
-# generations, theta with strike_speed, mallet_restitution, strike_lead and head_on_strike_lead,
-# at commit 2aa68c8) scored 625 / 800 against 628 / 800.
+# PGPE on the hit skill (`airhockey train pgpe --config THIS --workers 2`): theta and the meeting
+# strike's parameters (the run behind the contact, the strike's lead, the preferred meeting x, the
+# follow-through, the reposition speed), scored on the harness's hit episodes (seeds 13000 +
+# generation, 40 a generation) played by the hit task's hierarchical agent, noise on, agent step
+# fixed at 1 ms.
+# Not shipped. This file's run (767 s on 2 workers, 726 env steps/s, 6 generations of 12
+# evaluations, 2880 episodes): the fitness of mu against the default's on each generation's
+# episodes was -4.7 / +0.3 / -5.0 / +2.5 / -4.8 on generations 1-5 (the default 68.0 -> 87.8), so
+# mu never pulled ahead; it ended at theta [0.009744, 0.03086, 0.000287, 9.698e-05], strike_run
+# 0.1031, strike_lead 0.1938, meet_preferred_x 0.972, follow_through 0.2484, reposition_speed
+# 0.790 (from 0.10 / 0.20 / 0.95 / 0.25 / 0.80).
+# The run before (parameters [circle_clearance, strike_speed, aligned_deg], 4 pairs, 50 episodes,
+# seed 12, 6 generations, 987 s): level on the held-out harness seeds 0-3 (`airhockey evaluate
+# --task hit --episodes 200 --seed S --workers 2`): 646 / 800 against the default's 645 / 800.
+# Before it (seeds 11000 +, 30 episodes, 9 generations, theta with strike_speed,
+# mallet_restitution, strike_lead and head_on_strike_lead): 625 / 800 against 628 / 800.
 skill: hit
 robot: iiwa
 generations: 6
-pairs: 4
-episodes: 50
+pairs: 5
+episodes: 40
 sigma_init: 0.15
 sigma_min: 0.02
 sigma_max: 1.0
@@ -24,5 +26,5 @@ lr_mu: 1.0
 lr_sigma: 0.1
 noise: true
 horizon: 500
-parameters: [circle_clearance, strike_speed, aligned_deg]
-seed: 12
+parameters: [strike_run, strike_lead, meet_preferred_x, follow_through, reposition_speed]
+seed: 13

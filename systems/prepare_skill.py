@@ -57,6 +57,13 @@ class PrepareConfig:
     # the mallet never pins the puck against a rim (the pushed puck runs ahead of the mallet and
     # bounces off the rim on its own).
     rim_clearance: float = 0.005
+    # A back-band puck in a corner lies so near both rims that the clipped push target never
+    # comes within reach of it (the mallet stopped 1 mm short). For a back-band puck, when the law
+    # wants contact (its target within ``contact - rim_touch_depth`` of the puck) and the clip
+    # keeps the target farther, the clipped target is drawn toward the puck to that distance: a
+    # touch this deep [m], past the clearance (None: the clip alone). Side pucks keep the clip:
+    # with the touch their pushes, pinned to the long rim, sent more pucks across the centre.
+    rim_touch_depth: float | None = 0.015
     adjust_timeout_steps: int = 100
     accelerate_timeout_steps: int = 75
 
@@ -66,6 +73,8 @@ class PrepareConfig:
         for name in ("tilt_deg", "back_tilt_deg", "end_tilt_deg"):
             if not 0.0 <= getattr(self, name) < 90.0:
                 raise ValueError(f"{name} must be in [0, 90), got {getattr(self, name)!r}")
+        if self.rim_touch_depth is not None and not (math.isfinite(self.rim_touch_depth) and self.rim_touch_depth >= 0.0):
+            raise ValueError(f"rim_touch_depth must be None or finite and >= 0, got {self.rim_touch_depth!r}")
         if not (math.isfinite(self.end_tilt_y) and self.end_tilt_y >= 0.0):
             raise ValueError(f"end_tilt_y must be finite and >= 0, got {self.end_tilt_y!r}")
 
@@ -155,8 +164,22 @@ class PrepareSkill(SkillController):
             r = max(r - ds_push, -c.push_through)
         target = puck + r * np.array([math.cos(phi), math.sin(phi)])
         if phase == ACCELERATE:
-            target = np.array([max(target[0], self._x_min), np.clip(target[1], -self._y_max, self._y_max)])
+            target = self.clip_push_target(puck, target)
         return np.array([phase, r, phi, 0.0, 0.0, *memory[5:7]]), steps + 1, target
+
+    def clip_push_target(self, puck, target):
+        """The push target kept ``rim_clearance`` off the rims, unless that keeps it out of reach
+        of a back-band puck it should touch (see ``rim_touch_depth``)."""
+        clipped = np.array([max(target[0], self._x_min), np.clip(target[1], -self._y_max, self._y_max)])
+        depth = self.config.rim_touch_depth
+        if depth is None or puck[0] >= self.config.back_band_x:
+            return clipped
+        reach = self._contact - depth
+        off = clipped - puck
+        distance = float(np.hypot(off[0], off[1]))
+        if np.hypot(*(target - puck)) <= reach < distance:
+            clipped = puck + off * (reach / distance)
+        return clipped
 
     def finished(self, memory, steps, s):
         phase = memory[0]

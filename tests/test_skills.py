@@ -254,6 +254,33 @@ def test_prepare_pushes_a_back_band_puck_into_the_end_wall():
         PrepareConfig(end_tilt_y=float("nan"))
 
 
+def test_the_prepare_push_reaches_a_corner_puck_past_the_rim_clearance():
+    """A back-band puck in a corner: the push target clipped to the rim clearance stays out of the
+    mallet's reach, so the clipped target is drawn in to a 1.5 cm touch. Targets the clip does
+    not keep from the puck, and side pucks, keep the clip alone."""
+    from airhockey.systems.prepare_skill import PrepareSkill
+    from airhockey.systems.robot_frame import BASE_X
+
+    skill = PrepareSkill(7, 0.04815, 0.02)
+    contact = 0.03165 + 0.04815
+    corner = np.array([BASE_X - 0.924, 0.45])
+    through = corner + 0.01 * np.array([-math.cos(math.radians(15.0)), -math.sin(math.radians(15.0))])
+    old = PrepareSkill(7, 0.04815, 0.02, PrepareConfig(rim_touch_depth=None)).clip_push_target(corner, through)
+    assert np.linalg.norm(old - corner) > contact  # the clip alone never touches this puck
+    new = skill.clip_push_target(corner, through)
+    assert np.linalg.norm(new - corner) == pytest.approx(contact - 0.015)
+    # the law still short of contact: the clip alone (the push's run is unchanged)
+    approach = corner + (contact + 0.02) * np.array([math.cos(math.radians(15.0)), math.sin(math.radians(15.0))])
+    plain_clip = np.array([max(approach[0], skill._x_min), min(approach[1], skill._y_max)])
+    assert np.allclose(skill.clip_push_target(corner, approach), plain_clip)
+    # a side puck by the long rim keeps the clip
+    side = np.array([BASE_X - 0.5, 0.47])
+    target = side + np.array([0.0, 0.01])
+    assert np.allclose(skill.clip_push_target(side, target), [target[0], skill._y_max])
+    with pytest.raises(ValueError, match="rim_touch_depth"):
+        PrepareConfig(rim_touch_depth=-0.01)
+
+
 def test_the_prepare_agent_brings_more_back_band_pucks_forward_with_the_end_wall_push():
     """The harness's first 16 back-band prepare episodes of seeds 0 and 1 (noise on, the prepare
     task's agent, agent step fixed at 1 ms): 21 of 32 succeed with the end-wall push, 16 with

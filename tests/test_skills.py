@@ -283,8 +283,9 @@ def test_the_prepare_push_reaches_a_corner_puck_past_the_rim_clearance():
 
 def test_the_prepare_agent_brings_more_back_band_pucks_forward_with_the_end_wall_push():
     """The harness's first 16 back-band prepare episodes of seeds 0 and 1 (noise on, the prepare
-    task's agent, agent step fixed at 1 ms): 21 of 32 succeed with the end-wall push, 16 with
-    the previous push from the centre side, which drove such pucks into the corner."""
+    task's agent, agent step fixed at 1 ms): 22 of 32 succeed with the end-wall push (and the
+    corner touch), 16 with the previous push from the centre side, which drove such pucks into
+    the corner (without the touch, as it was; with it: 19)."""
     import dataclasses
 
     from airhockey.diagrams.agent_chain import MakeNoisyWorld
@@ -299,7 +300,7 @@ def test_the_prepare_agent_brings_more_back_band_pucks_forward_with_the_end_wall
     for push in (True, False):
         config = HierarchicalAgentConfig.for_task("prepare")
         config = dataclasses.replace(config, skills=dataclasses.replace(
-            config.skills, prepare=PrepareConfig(end_wall_push=push)))
+            config.skills, prepare=PrepareConfig(end_wall_push=push, rim_touch_depth=0.015 if push else None)))
         agent = HierarchicalAgent("iiwa", world.control_period, config)
         successes[push] = 0
         for seed in (0, 1):

@@ -55,7 +55,9 @@ class PuckImpacts(LeafSystem):
       ``MalletSpec.max_strike_height``): the relative normal velocity is
       reversed and scaled by ``e_mallet``; a Coulomb friction impulse (coefficient per mallet, limited
       by mu times the normal impulse) acts on the contact point's relative tangential velocity,
-      coupling the puck's spin.
+      coupling the puck's spin;
+    - a puck squeezed between a mallet and a rim does not rebound (``_squeezed``): it slides along
+      the rim, or stops in a corner or when squeezed head-on.
 
     Contact gating: every control period this system also checks whether any contact is possible
     before the next one (the puck moves at most |v| T; a mallet at most |v_m| T + a_max T^2 / 2). If
@@ -186,6 +188,7 @@ class PuckImpacts(LeafSystem):
         e, ratio, spin, e_m, b, _ = params
         decay = self._m / (self._m + dt * b)  # one implicit damping step
         hit = False
+        pushers = []  # (normal, mallet velocity, overlap correction) of the mallets that struck it
 
         for spec, p_m, v_m in mallets:
             d = p - p_m
@@ -207,10 +210,13 @@ class PuckImpacts(LeafSystem):
             J_t = max(-spec.friction * J_n, min(spec.friction * J_n, J_t))
             v = v + (J_n * n + J_t * t) / self._m
             w = w - r * J_t / self._I
+            correction = np.zeros(2)
             if gap < 0:  # already overlapping: make sure the next step separates the bodies
                 rel_n = float((v - v_m) @ n)
                 if gap + dt * rel_n < 0:
-                    v = v + (-gap / dt - rel_n) * n
+                    correction = (-gap / dt - rel_n) * n
+                    v = v + correction
+            pushers.append((n, v_m, gap, correction))
 
         L, W, G = self._table.half_length, self._table.half_width, self._table.goal_half_width
         # Rims: (inward normal, gap). The short rims exist only outside the goal mouths, and only for
@@ -223,6 +229,7 @@ class PuckImpacts(LeafSystem):
             dist = math.hypot(d[0], d[1])
             if 1e-12 < dist < r + 0.05:
                 contacts.append(((d[0] / dist, d[1] / dist), dist - r))
+        rims = []  # inward normals of the rims and posts it bounced off this step
         for (nx, ny), gap in contacts:
             v_n = v[0] * nx + v[1] * ny
             if v_n >= 0 or gap + dt * decay * v_n >= 0:
@@ -235,7 +242,49 @@ class PuckImpacts(LeafSystem):
             v_t_new = ratio * v_t
             v = np.array([v_n_new * nx - v_t_new * ny, v_n_new * ny + v_t_new * nx])
             w = spin * v_t / r
+            rims.append(np.array([nx, ny]))
+        if rims and pushers:
+            v = self._squeezed(v, rims, pushers)
         return v, w, hit
+
+    # A squeezed puck slides out along the rim only when the mallet comes at it obliquely enough
+    # (the cosine of the mallet's normal with the rim's tangent at least this): squeezed head-on it
+    # stays where it is (the slide's speed, |v_m . n_m| / cos, would have no bound).
+    SQUEEZE_MIN_COSINE = 0.3
+
+    def _squeezed(self, v, rims, pushers) -> np.ndarray:
+        """The velocity of a puck squeezed between the rims it bounced off this step (inward
+        normals ``rims``) and a mallet that pushes it into them: after the rebound it would meet
+        the mallet again within the step. Applied one after the other, the two laws bounced such a
+        puck between the two faster and faster, and the mallet's overlap correction (-gap / dt)
+        grew with the overlap, since the puck could not get out of the way: pucks pressed into
+        our end wall by the prepare's push came out at 10-58 m/s. A squeezed puck does not rebound. Against one rim it slides
+        along it, at its own speed or at the least speed that keeps it out of the mallet's way
+        (an oblique squeeze) if that is more; in a corner, or squeezed head-on, it stops, and the
+        (kinematic) mallet overlaps it until it backs off. Overlap corrections are dropped."""
+        dt = self._dt
+        squeezing = []
+        for n_m, v_m, gap, correction in pushers:
+            rel = float((v - v_m) @ n_m)
+            if rel < 0.0 and gap + dt * rel < 0.0 and any(float(n_m @ n) < 0.0 for n in rims):
+                squeezing.append((n_m, v_m, correction))
+        if not squeezing:
+            return v
+        for _, _, correction in squeezing:
+            v = v - correction
+        walls = [n for n in rims if any(float(n_m @ n) < 0.0 for n_m, _, _ in squeezing)]
+        if len(walls) > 1:
+            return np.zeros(2)
+        n_r = walls[0]
+        t = np.array([-n_r[1], n_r[0]])
+        slide = float(v @ t)
+        for n_m, v_m, _ in squeezing:
+            cosine = float(t @ n_m)
+            if abs(cosine) < self.SQUEEZE_MIN_COSINE:
+                return np.zeros(2)
+            need = float(v_m @ n_m) / cosine  # the slide that keeps the relative normal velocity at 0
+            slide = max(slide, need) if cosine > 0 else min(slide, need)
+        return slide * t
 
     def _CalcForce(self, context, output: BasicVector):
         x = self._puck_port.Eval(context)

@@ -99,3 +99,47 @@ def test_puck_physics_can_change_per_episode_in_the_context():
     assert abs(-after[4] / before[4] - 0.65) <= 0.02
     with pytest.raises(ValueError, match="unknown puck physics parameter"):
         sim.world.SetPuckPhysics(sim.context, restitution=0.5)
+
+
+@pytest.mark.parametrize("case", ["end wall, head-on", "long rim, 30 deg", "corner, diagonal"])
+def test_a_puck_pressed_into_a_rim_by_a_mallet_stays_slow_and_on_the_table(case):
+    """A mallet (kinematic: it goes where the arm takes it) that keeps pushing a puck into a rim
+    squeezes it. The puck may slide out along the rim but not rebound between the two: applied one
+    after the other, the two laws sent such a puck off at 30-58 m/s (the prepare's end-wall push).
+    The world's law (PuckImpacts.resolve) stepped at 1 ms with the mallet advancing 0.2 m/s into
+    the puck for 0.25 s (5 cm past touching); the old law, in the same loop: 36.8, 1.18 and
+    34.3 m/s."""
+    from airhockey.diagrams.scenario import load_scenario
+    from airhockey.diagrams.world import MakeWorld
+
+    world = MakeWorld(load_scenario("iiwa"))
+    impacts = world.puck_impacts
+    mallet = impacts._mallets[0]
+    contact = R + mallet.radius
+    params = np.array([0.77, 0.85, 0.3, 0.45, 0.005, 2e-6])
+    puck, heading = {"end wall, head-on": ((-L + R, -0.2), 180.0),
+                     "long rim, 30 deg": ((-0.5, -W + R), -60.0),
+                     "corner, diagonal": ((-L + R, -W + R), -135.0)}[case]
+    a = math.radians(heading)
+    push = np.array([math.cos(a), math.sin(a)])  # the mallet's motion, into the rim(s)
+    p = np.array(puck, float)
+    p_m = p - contact * push
+    v_m = 0.2 * push
+    state = np.array([p[0], p[1], 0.0, 0.0, 0.0, 0.0])
+    dt, hits, top = 0.001, 0, 0.0
+    for _ in range(250):
+        v, w, hit = impacts.resolve(state, [(mallet, p_m, v_m)], params)
+        hits += hit
+        state[0:2] += dt * v
+        state[3:5], state[5] = v, w
+        p_m = p_m + dt * v_m
+        top = max(top, float(np.hypot(*v)))
+        assert abs(state[1]) <= W - R + 1e-6 and abs(state[0]) <= L - R + 1e-6, (case, state)
+    assert hits > 0
+    if case == "long rim, 30 deg":
+        # it slides out along the rim at the least speed that keeps it clear of the mallet:
+        # 0.2 m/s along the line of centres, 60 deg off the rim: 0.2 / cos(60 deg) = 0.4 m/s
+        assert abs(top - 0.4) <= 0.02 and abs(state[3] - 0.4) <= 0.02, (case, top, state)
+        assert state[0] - puck[0] >= 0.09
+    else:  # head-on or in a corner it has nowhere to go
+        assert top <= 0.05, (case, top)

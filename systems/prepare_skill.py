@@ -53,6 +53,16 @@ class PrepareConfig:
     # when the skill started: the agent state's flag has a 2 cm margin and would end the push
     # before it starts, and a filtered velocity is too noisy at rest.
     moved_distance: float = 0.025
+    # [m] the same for a back-band puck (None: moved_distance). The end-wall push drives the puck
+    # into our end wall; a puck starting within a few cm of it rebounds before it has moved
+    # 2.5 cm, into a mallet still pushing, and is squeezed against the wall, where it stays (the
+    # world's squeeze law). Backing off after 1 cm leaves the rebound free. Harness prepare,
+    # `airhockey evaluate --task prepare --episodes 200 --seed S --workers 2`, seeds 0-3: 137 /
+    # 141 / 138 / 135 = 551 / 800 against 129 / 131 / 125 / 128 = 513 / 800 with 2.5 cm; on seed 4
+    # (the harness's loop with the agent step fixed at 1 ms, for choosing) 145 against 134; 7 mm:
+    # 139, 1.5 cm: 143; 1.5 cm for side pucks too: 144. A puck starting within about 1 cm of the
+    # wall still meets the mallet (noise off, from x_T -0.93 and -0.935).
+    back_moved_distance: float | None = 0.01
     # The target stays this far [m] beyond a puck's diameter plus the mallet radius from the rims:
     # the mallet never pins the puck against a rim (the pushed puck runs ahead of the mallet and
     # bounces off the rim on its own).
@@ -75,6 +85,11 @@ class PrepareConfig:
                 raise ValueError(f"{name} must be in [0, 90), got {getattr(self, name)!r}")
         if self.rim_touch_depth is not None and not (math.isfinite(self.rim_touch_depth) and self.rim_touch_depth >= 0.0):
             raise ValueError(f"rim_touch_depth must be None or finite and >= 0, got {self.rim_touch_depth!r}")
+        if not (math.isfinite(self.moved_distance) and self.moved_distance > 0.0):
+            raise ValueError(f"moved_distance must be finite and > 0, got {self.moved_distance!r}")
+        if self.back_moved_distance is not None and not (math.isfinite(self.back_moved_distance)
+                                                         and self.back_moved_distance > 0.0):
+            raise ValueError(f"back_moved_distance must be None or finite and > 0, got {self.back_moved_distance!r}")
         if not (math.isfinite(self.end_tilt_y) and self.end_tilt_y >= 0.0):
             raise ValueError(f"end_tilt_y must be finite and >= 0, got {self.end_tilt_y!r}")
 
@@ -94,8 +109,9 @@ class PrepareSkill(SkillController):
       |correction| <= ``aligned_deg``;
     - acceleration: dbeta = correction, ds = ds_push: the point moves through the puck, pushing it
       toward the wall, which sends it back toward the centre;
-    - final: after contact the mallet backs off along the puck->mallet direction, out of the puck's
-      way; ``done`` after ``final_steps``.
+    - final: after contact (the puck ``moved_distance`` from its start, ``back_moved_distance``
+      for a back-band puck) the mallet backs off along the puck->mallet direction, out of the
+      puck's way; ``done`` after ``final_steps``.
     """
 
     def __init__(self, num_joints: int, mallet_radius: float, control_period: float,
@@ -144,7 +160,10 @@ class PrepareSkill(SkillController):
         a, b, ds_adjust, ds_push = c.theta
         phase, r, phi = memory[0], memory[1], memory[2]
         puck, ee = self.view.puck(s), self.view.ee(s)
-        if phase != FINAL and np.linalg.norm(puck - memory[5:7]) > c.moved_distance:
+        moved = c.moved_distance  # contact: the puck has moved this far from its start
+        if c.back_moved_distance is not None and memory[5] < c.back_band_x:  # a back-band start
+            moved = c.back_moved_distance
+        if phase != FINAL and np.linalg.norm(puck - memory[5:7]) > moved:
             away = ee - puck
             away /= max(np.linalg.norm(away), 1e-9)
             point = ee + c.retreat * away

@@ -283,9 +283,10 @@ def test_the_prepare_push_reaches_a_corner_puck_past_the_rim_clearance():
 
 def test_the_prepare_agent_brings_more_back_band_pucks_forward_with_the_end_wall_push():
     """The harness's first 16 back-band prepare episodes of seeds 0 and 1 (noise on, the prepare
-    task's agent, agent step fixed at 1 ms): 22 of 32 succeed with the end-wall push (and the
-    corner touch), 16 with the previous push from the centre side, which drove such pucks into
-    the corner (without the touch, as it was; with it: 19)."""
+    task's agent, agent step fixed at 1 ms): 27 of 32 succeed with the end-wall push (the corner
+    touch, and backing off once the puck has moved 1 cm), 16 with the previous push from the
+    centre side, as it was (no touch, backing off after 2.5 cm), which drove such pucks into the
+    corner. (Before the world's squeeze law, the end-wall push with the touch scored 22.)"""
     import dataclasses
 
     from airhockey.diagrams.agent_chain import MakeNoisyWorld
@@ -300,7 +301,8 @@ def test_the_prepare_agent_brings_more_back_band_pucks_forward_with_the_end_wall
     for push in (True, False):
         config = HierarchicalAgentConfig.for_task("prepare")
         config = dataclasses.replace(config, skills=dataclasses.replace(
-            config.skills, prepare=PrepareConfig(end_wall_push=push, rim_touch_depth=0.015 if push else None)))
+            config.skills, prepare=PrepareConfig(end_wall_push=push, rim_touch_depth=0.015 if push else None,
+                                                 back_moved_distance=0.01 if push else None)))
         agent = HierarchicalAgent("iiwa", world.control_period, config)
         successes[push] = 0
         for seed in (0, 1):
@@ -308,7 +310,48 @@ def test_the_prepare_agent_brings_more_back_band_pucks_forward_with_the_end_wall
             back = [k for k in range(200) if episodes.start(k).puck[0] < -0.8][:16]
             successes[push] += sum(RunTaskEpisode(sim, chains["home"], agent, episodes, k, seed,
                                                   fixed_step_time=1e-3)["success"] for k in back)
-    assert successes[True] >= successes[False] + 4, successes
+    assert successes[True] >= successes[False] + 8, successes
+
+
+def test_the_end_wall_push_backs_off_before_it_squeezes_the_puck_against_our_end_wall():
+    """Two back-band pucks 2 cm off our end wall (noise off, the prepare task's agent): backing off
+    once the puck has moved 2.5 cm, the mallet was still pushing when the puck came back off the
+    wall and squeezed it there, where it stayed; backing off after 1 cm (``back_moved_distance``)
+    lets the rebound bring it into the hit region."""
+    import dataclasses
+
+    from airhockey.diagrams.agent_chain import MakeNoisyWorld
+    from airhockey.diagrams.evaluation import RunTaskEpisode
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
+    from airhockey.diagrams.task_episodes import TaskEpisodes, TaskStart
+    from airhockey.diagrams.world import WorldSimulation
+
+    class TwoPucks(TaskEpisodes):
+        starts = [(-0.92, -0.17), (-0.92, -0.40)]
+
+        def start(self, k):
+            return TaskStart(np.array([*self.starts[k], 0.0, 0.0, 0.0, 0.0]))
+
+    world, chains = MakeNoisyWorld(load_scenario("iiwa"), NoiseModel.off())
+    sim = WorldSimulation(world, seed=0)
+    episodes = TwoPucks("prepare", "iiwa", 0)
+    for back_moved, expected in ((None, False), (0.01, True)):
+        config = HierarchicalAgentConfig.for_task("prepare")
+        config = dataclasses.replace(config, skills=dataclasses.replace(
+            config.skills, prepare=PrepareConfig(back_moved_distance=back_moved)))
+        agent = HierarchicalAgent("iiwa", world.control_period, config)
+        for k in range(2):
+            ends = []
+            record = RunTaskEpisode(sim, chains["home"], agent, episodes, k, 0, fixed_step_time=1e-3,
+                                    on_step=lambda step, context: ends.append(world.puck_state(context)[:2].copy()))
+            assert record["success"] == expected, (back_moved, k, ends[-1])
+            if not expected:  # pinned at the end wall (the puck centre's limit, x_T -0.942)
+                assert ends[-1][0] < -0.93, (back_moved, k, ends[-1])
+    for bad in (0.0, -0.01, float("nan")):
+        with pytest.raises(ValueError, match="back_moved_distance"):
+            PrepareConfig(back_moved_distance=bad)
+    with pytest.raises(ValueError, match="moved_distance"):
+        PrepareConfig(moved_distance=0.0)
 
 
 def harvested_configuration(target, steps=40):

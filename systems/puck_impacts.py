@@ -258,10 +258,11 @@ class PuckImpacts(LeafSystem):
         the mallet again within the step. Applied one after the other, the two laws bounced such a
         puck between the two faster and faster, and the mallet's overlap correction (-gap / dt)
         grew with the overlap, since the puck could not get out of the way: pucks pressed into
-        our end wall by the prepare's push came out at 10-58 m/s. A squeezed puck does not rebound. Against one rim it slides
-        along it, at its own speed or at the least speed that keeps it out of the mallet's way
-        (an oblique squeeze) if that is more; in a corner, or squeezed head-on, it stops, and the
-        (kinematic) mallet overlaps it until it backs off. Overlap corrections are dropped."""
+        our end wall by the prepare's push came out at 10-58 m/s. A squeezed puck does not
+        rebound. Against one rim it slides along it, at its own speed or at the least speed that
+        keeps it out of the mallet's way (an oblique squeeze) if that is more; in a corner, or
+        squeezed head-on, it stops, and the (kinematic) mallet overlaps it until it backs off.
+        Overlap corrections are dropped."""
         dt = self._dt
         squeezing = []
         for n_m, v_m, gap, correction in pushers:

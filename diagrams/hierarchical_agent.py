@@ -59,6 +59,12 @@ class HierarchicalAgentConfig:
     # measured with it, so those agents keep the measured joints.
     commanded_joints: bool = False
 
+    def __post_init__(self):
+        # The FSM ends defend by the switcher's rule, the defend env's hand-over by the skill's.
+        if self.skills.defend.done_on_contact != self.rules.defend_done_on_contact:
+            raise ValueError(f"DefendConfig.done_on_contact ({self.skills.defend.done_on_contact}) and "
+                             f"SwitcherRules.defend_done_on_contact ({self.rules.defend_done_on_contact}) must agree")
+
     @classmethod
     def for_task(cls, task: str | None) -> "HierarchicalAgentConfig":
         """The agent for one task's evaluation (None: the whole agent, as in a game)."""

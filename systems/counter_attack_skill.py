@@ -13,6 +13,7 @@ from .table_geometry import TableGeometry
 class CounterAttackConfig:
     intercept: InterceptConfig = InterceptConfig(meet_speed=0.6, meet_min_speed=0.8)  # strike forward
     done_speed: float = 0.2  # [m/s] done below this puck speed (SPEC section 11)
+    done_on_contact: bool = True  # the contact flag ends the skill (the strike sends the puck away)
     gains: TaskSpaceGains = TaskSpaceGains()  # the fallback's ee PD
 
 

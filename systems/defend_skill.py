@@ -26,6 +26,16 @@ class DefendConfig:
     intercept: InterceptConfig = InterceptConfig(line_x=0.72, slow_line_x=0.74, meet_speed=-0.32, meet_time=0.1,
                                                  max_y=0.43, along_path=True)
     done_speed: float = 0.2  # [m/s] done below this puck speed (SPEC section 11)
+    # Whether the agent state's contact flag (the mallet within 2 cm of touching the filtered
+    # puck) ends the skill as its "hit" (SPEC section 11). Off, the hit ends it once it shows in
+    # the puck's motion: the catch takes the speed below done_speed (or sends the puck away). On,
+    # the flag rose before the touch, 4 control steps early for a puck at 0.25 m/s, and Home,
+    # taking over, drew the mallet back toward its home (x_T -0.86, behind the catch line) with
+    # the puck following it: a slow puck ended stopped behind the success region (x_T <= -0.8).
+    # `airhockey evaluate --task defend --episodes 200 --seed S --workers 2`, seeds 0-3: 168 /
+    # 179 / 169 / 174 = 690 / 800 off against 684 / 800 on (seeds 4 / 5: 168 / 173 against 164 / 169).
+    # Must match SwitcherRules.defend_done_on_contact (the agent's FSM reads the switcher's rule).
+    done_on_contact: bool = False
     gains: TaskSpaceGains = TaskSpaceGains()  # the fallback's ee PD
 
 

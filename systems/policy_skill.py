@@ -295,11 +295,13 @@ class InterceptSkill(PolicySkill):
         return memory, steps + 1, self.ee_action(s, target, velocity)
 
     def finished(self, memory, steps, s):
-        return fast_skill_done(s, self.view, self.config.done_speed)
+        return fast_skill_done(s, self.view, self.config.done_speed, on_contact=self.config.done_on_contact)
 
 
-def fast_skill_done(s, view, done_speed: float) -> bool:
-    """SPEC section 11: defend and counter-attack end on a hit, when the puck moves away, or below a speed."""
+def fast_skill_done(s, view, done_speed: float, *, on_contact: bool = True) -> bool:
+    """SPEC section 11: defend and counter-attack end on a hit, when the puck moves away, or below
+    a speed. ``on_contact``: the agent state's contact flag (the mallet within 2 cm of touching)
+    counts as the hit; off, a hit counts once it shows in the puck's motion (away, or slow)."""
     v = view.puck_velocity(s)
-    return bool(view.contact(s) or v[0] > 0.0 or math.hypot(v[0], v[1]) < done_speed
+    return bool((on_contact and view.contact(s)) or v[0] > 0.0 or math.hypot(v[0], v[1]) < done_speed
                 or view.puck(s)[0] > BASE_X)

@@ -23,6 +23,9 @@ class SwitcherRules:
     slow_away_speed: float = 0.2  # moving away slower than this: hit or prepare
     wall_clearance: float = 0.068  # closer to a long wall or our short wall: prepare, not hit
     defend_done_speed: float = 0.2  # defend / counter-attack are done below this puck speed
+    # The contact flag ends defend (DefendConfig.done_on_contact, which must agree); it always
+    # ends counter-attack
+    defend_done_on_contact: bool = False
     home_tolerance: float = 0.05  # home is done with the ee this close to its home position
     # Skills the switcher may propose (names of Skill); any other proposal becomes home. A task's
     # evaluation restricts the agent to that task's skills (the challenge scores one task at a time).
@@ -79,6 +82,7 @@ def _propose(rules: SwitcherRules, puck_xy, puck_v, table: TableGeometry) -> Ski
 def skill_done(rules: SwitcherRules, skill: Skill, *, puck_v, contact: bool, ee_xy, home_ee_xy) -> bool:
     """Whether ``skill`` has finished (SPEC section 11)."""
     if skill in (Skill.DEFEND, Skill.COUNTER_ATTACK):
+        contact = contact and (skill == Skill.COUNTER_ATTACK or rules.defend_done_on_contact)
         return bool(contact or puck_v[0] > 0.0 or math.hypot(puck_v[0], puck_v[1]) < rules.defend_done_speed)
     if skill in (Skill.HIT, Skill.PREPARE):
         return bool(contact)

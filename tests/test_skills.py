@@ -354,6 +354,47 @@ def test_the_end_wall_push_backs_off_before_it_squeezes_the_puck_against_our_end
         PrepareConfig(moved_distance=0.0)
 
 
+def test_defend_hands_over_to_home_after_the_catch_not_at_the_contact_flag():
+    """The defend task's agent, noise off, on two slow pucks (0.75 m/s from x_T 0.3, about
+    0.25 m/s at the mallet): with the contact flag ending defend, Home took over 2 cm before the
+    touch and drew the mallet back toward its home with the puck following, which ended behind
+    the success region (x_T <= -0.8); ending defend once the catch shows in the puck's motion
+    (DefendConfig / SwitcherRules default) leaves it stopped in the region."""
+    import dataclasses
+
+    from airhockey.diagrams.agent_chain import MakeNoisyWorld
+    from airhockey.diagrams.evaluation import RunTaskEpisode
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
+    from airhockey.diagrams.task_episodes import TaskEpisodes, TaskStart
+    from airhockey.diagrams.world import WorldSimulation
+
+    class SlowShots(TaskEpisodes):
+        starts = [(0.3, -0.25), (0.3, 0.1)]
+
+        def start(self, k):
+            return TaskStart(np.array([*self.starts[k], 0.0, -0.75, 0.0, 0.0]))
+
+    world, chains = MakeNoisyWorld(load_scenario("iiwa"), NoiseModel.off())
+    sim = WorldSimulation(world, seed=0)
+    episodes = SlowShots("defend", "iiwa", 0)
+    for on_contact, expected in ((True, False), (False, True)):
+        config = HierarchicalAgentConfig.for_task("defend")
+        config = dataclasses.replace(
+            config, rules=dataclasses.replace(config.rules, defend_done_on_contact=on_contact),
+            skills=dataclasses.replace(config.skills, defend=dataclasses.replace(config.skills.defend,
+                                                                                 done_on_contact=on_contact)))
+        agent = HierarchicalAgent("iiwa", world.control_period, config)
+        for k in range(2):
+            ends = []
+            record = RunTaskEpisode(sim, chains["home"], agent, episodes, k, 0, fixed_step_time=1e-3,
+                                    on_step=lambda step, context: ends.append(world.puck_state(context)[:2].copy()))
+            assert record["success"] == expected, (on_contact, k, ends[-1])
+            if expected:
+                assert -0.75 < ends[-1][0] <= -0.2, ends[-1]
+            else:
+                assert ends[-1][0] < -0.9, ends[-1]
+
+
 def harvested_configuration(target, steps=40):
     """A configuration the arm reaches through the DiffIkConstraintLayer (the home task's starts)."""
     layer = DiffIkConstraintLayer("iiwa", 0.02)

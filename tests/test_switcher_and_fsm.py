@@ -50,7 +50,7 @@ def test_thresholds_are_parameters():
 
 DONE = [
     # (skill, puck v, contact, ee offset from home, done)
-    (D, (-1.0, 0.0), True, 0.3, True),
+    (D, (-1.0, 0.0), True, 0.3, False),  # the contact flag alone: not yet (defend_done_on_contact)
     (D, (0.5, 0.0), False, 0.3, True),  # moving away
     (D, (-0.1, 0.1), False, 0.3, True),  # slower than 0.2
     (D, (-1.0, 0.0), False, 0.3, False),
@@ -91,6 +91,23 @@ def test_the_hit_task_meets_a_fast_approaching_puck_with_the_hit_skill():
     assert propose(HierarchicalAgentConfig.for_task(None).rules, puck, fast) == C
     assert propose(HierarchicalAgentConfig.for_task("defend").rules, puck, fast) == D
     assert propose(SwitcherRules(fast_approach_skill="hit"), puck, fast) == HIT
+
+
+def test_the_contact_flag_ends_defend_only_when_the_rules_say_so():
+    home = np.array([0.65, 0.0])
+    on = SwitcherRules(defend_done_on_contact=True)
+    assert skill_done(on, D, puck_v=(-1.0, 0.0), contact=True, ee_xy=home, home_ee_xy=home)
+    assert not skill_done(on, D, puck_v=(-1.0, 0.0), contact=False, ee_xy=home, home_ee_xy=home)
+    # the skill's own rule agrees with the switcher's by default
+    from airhockey.systems.counter_attack_skill import CounterAttackConfig
+    from airhockey.systems.defend_skill import DefendConfig
+
+    assert DefendConfig().done_on_contact == SwitcherRules().defend_done_on_contact
+    assert CounterAttackConfig().done_on_contact
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgentConfig
+
+    with pytest.raises(ValueError, match="must agree"):
+        HierarchicalAgentConfig(rules=on)
 
 
 @pytest.mark.parametrize("skill,v,contact,offset,done", DONE)

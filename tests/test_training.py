@@ -398,7 +398,8 @@ def test_a_hand_over_env_ends_the_skills_episode_where_its_done_rule_fires():
         agent_steps, seen_coming, done_before = 0, False, False
         while True:
             raw = env._raw_port.Eval(env._sim.context)
-            done_now = fast_skill_done(raw, env._skill.view, env._skill.config.done_speed)
+            done_now = fast_skill_done(raw, env._skill.view, env._skill.config.done_speed,
+                                       on_contact=env._skill.config.done_on_contact)
             done_before = done_before or (seen_coming and done_now)
             seen_coming = seen_coming or not done_now
             assert not done_before  # the episode would have ended at the previous step

@@ -18,6 +18,12 @@ class SwitcherRules:
     """Every threshold of SPEC section 11's switcher (robot frame R, SI units)."""
 
     home_x: float = 1.36  # puck at x >= this (the opponent's side, far away): go home
+    # ... unless it approaches faster than ``fast_speed``: then the fast-approach skill starts at
+    # once, wherever the puck is. With home first (SPEC section 11's order) the defend task's
+    # pucks, which start at T x 0.29-0.65 (R 1.80-2.16), got defend only once past R x 1.36, and a
+    # 2.5 m/s puck reached the catch line about 0.2 s later: too soon for the mallet to get there
+    # from home when the puck ran near a long rim (a 0.38 m move at a peak 1.7 m/s).
+    fast_approach_beyond_home_x: bool = True
     fast_speed: float = 0.3  # approaching faster than this: the fast-approach skill
     fast_approach_skill: str = "counter_attack"  # or "defend", or "hit" (which meets a moving puck)
     slow_away_speed: float = 0.2  # moving away slower than this: hit or prepare
@@ -66,10 +72,10 @@ def propose(rules: SwitcherRules, puck_xy, puck_v, table: TableGeometry = TableG
 def _propose(rules: SwitcherRules, puck_xy, puck_v, table: TableGeometry) -> Skill:
     x, y = float(puck_xy[0]), float(puck_xy[1])
     vx, vy = float(puck_v[0]), float(puck_v[1])
-    if x >= rules.home_x:
-        return Skill.HOME
     speed = math.hypot(vx, vy)
     approaching = vx < 0.0  # toward our goal, at the small-x end of R
+    if x >= rules.home_x and not (rules.fast_approach_beyond_home_x and approaching and speed > rules.fast_speed):
+        return Skill.HOME
     room = (table.half_width - abs(y) >= rules.wall_clearance
             and x - (BASE_X - table.half_length) >= rules.wall_clearance)
     if approaching and speed > rules.fast_speed:

@@ -395,6 +395,39 @@ def test_defend_hands_over_to_home_after_the_catch_not_at_the_contact_flag():
                 assert ends[-1][0] < -0.9, ends[-1]
 
 
+def test_defend_starts_on_a_fast_puck_still_on_the_opponents_half():
+    """The defend task's agent, noise off, on 2.5 m/s pucks from T (0.3, +-0.37), running along a
+    long rim: starting defend once the puck is past R x 1.36 (SPEC section 11's home rule first)
+    left the mallet short of the path, and the glancing contact sent the puck back across the
+    centre line; starting it at once (SwitcherRules.fast_approach_beyond_home_x) stops it."""
+    import dataclasses
+
+    from airhockey.diagrams.agent_chain import MakeNoisyWorld
+    from airhockey.diagrams.evaluation import RunTaskEpisode
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
+    from airhockey.diagrams.task_episodes import TaskEpisodes, TaskStart
+    from airhockey.diagrams.world import WorldSimulation
+
+    class RimShots(TaskEpisodes):
+        def start(self, k):
+            return TaskStart(np.array([0.3, (0.37, -0.37)[k], 0.0, -2.5, 0.0, 0.0]))
+
+    world, chains = MakeNoisyWorld(load_scenario("iiwa"), NoiseModel.off())
+    sim = WorldSimulation(world, seed=0)
+    episodes = RimShots("defend", "iiwa", 0)
+    for at_once in (False, True):
+        config = HierarchicalAgentConfig.for_task("defend")
+        config = dataclasses.replace(config, rules=dataclasses.replace(config.rules, fast_approach_beyond_home_x=at_once))
+        agent = HierarchicalAgent("iiwa", world.control_period, config)
+        for k in range(2):
+            ends = []
+            record = RunTaskEpisode(sim, chains["home"], agent, episodes, k, 0, fixed_step_time=1e-3,
+                                    on_step=lambda step, context: ends.append(world.puck_state(context)[:2].copy()))
+            assert record["success"] == at_once, (at_once, k, ends[-1])
+            if not at_once:
+                assert ends[-1][0] > -0.05, ends[-1]  # back at the centre line
+
+
 def harvested_configuration(target, steps=40):
     """A configuration the arm reaches through the DiffIkConstraintLayer (the home task's starts)."""
     layer = DiffIkConstraintLayer("iiwa", 0.02)

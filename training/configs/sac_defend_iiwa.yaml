@@ -6,10 +6,14 @@
 # training episode is scored as the agent's would be. The seed's curriculum shape over 48 epochs
 # of 30 episodes, on levels that end at SPEC section 7's defend starts (hard) from slower, straighter
 # ones (easy); a bonus for the SPEC success. Sized for a 2-core machine: one worker, 100k env steps
-# (1 187 s at 84 env steps/s, beside a second run with residual 0.2).
-# Measured with the harness, the policy stops as many pucks as the catch alone at best (seeds 0-3:
-# 671 / 800 against 683 / 800), so the defend skill runs the catch by default and the policy stays on
-# record (defend_training/residual_policy_100k.pt; load it with SkillConfigs(policies={"defend": PATH})).
+# (the run on record: 1 337 s at 75 env steps/s, on the catch that is done once the catch shows in
+# the puck's motion).
+# Measured with the harness, the policy stops no more pucks than the catch alone (seeds 0-5, 200
+# episodes each: 1 103 / 1 200 against 1 110 / 1 200 with the switcher's fast-approach start, 1 020
+# against 1 031 before it; the run before this one, on the catch that ended at the contact flag:
+# 671 / 800 against 683 on seeds 0-3), so the defend skill runs the catch by default and the policy
+# stays on record (defend_training/residual_policy_100k.pt; load it with
+# SkillConfigs(policies={"defend": PATH})).
 task: defend
 robot: iiwa
 total_steps: 100000

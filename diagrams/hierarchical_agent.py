@@ -60,7 +60,7 @@ class HierarchicalAgentConfig:
     commanded_joints: bool = False
 
     def __post_init__(self):
-        # The FSM ends defend by the switcher's rule, the defend env's hand-over by the skill's.
+        # The switcher's rule-only done table must tell what the skills' done ports (the FSM's input) tell.
         if self.skills.defend.done_on_contact != self.rules.defend_done_on_contact:
             raise ValueError(f"DefendConfig.done_on_contact ({self.skills.defend.done_on_contact}) and "
                              f"SwitcherRules.defend_done_on_contact ({self.rules.defend_done_on_contact}) must agree")

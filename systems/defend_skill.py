@@ -34,7 +34,8 @@ class DefendConfig:
     # the puck following it: a slow puck ended stopped behind the success region (x_T <= -0.8).
     # `airhockey evaluate --task defend --episodes 200 --seed S --workers 2`, seeds 0-3: 168 /
     # 179 / 169 / 174 = 690 / 800 off against 684 / 800 on (seeds 4 / 5: 168 / 173 against 164 / 169).
-    # Must match SwitcherRules.defend_done_on_contact (the agent's FSM reads the switcher's rule).
+    # The agent's FSM reads this rule (the skill's done port); SwitcherRules.defend_done_on_contact
+    # keeps the switcher's rule-only done table in agreement with it.
     done_on_contact: bool = False
     gains: TaskSpaceGains = TaskSpaceGains()  # the fallback's ee PD
 

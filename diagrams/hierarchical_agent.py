@@ -78,7 +78,11 @@ class HierarchicalAgentConfig:
         # Without the hit skill, a slow puck the rules would hit but which lies outside the hit
         # region (SPEC section 7's prepare success region, in R) is prepared instead of left alone.
         region = (BASE_X + HIT_REGION_X[0], BASE_X + HIT_REGION_X[1], HIT_WIDTH) if task == "prepare" else ()
-        return cls(rules=SwitcherRules(allowed=TASK_SKILLS[task], fast_approach_skill=fast, prepare_outside=region),
+        # The defend and counter-attack tasks' pucks start on the opponent's half, beyond the
+        # switcher's home line: their skill starts at once (SwitcherRules.fast_approach_beyond_home_x).
+        early = task in ("defend", "counter_attack")
+        return cls(rules=SwitcherRules(allowed=TASK_SKILLS[task], fast_approach_skill=fast, prepare_outside=region,
+                                       fast_approach_beyond_home_x=early),
                    commanded_joints=task in ("defend", "hit"))
 
 

@@ -18,12 +18,15 @@ class SwitcherRules:
     """Every threshold of SPEC section 11's switcher (robot frame R, SI units)."""
 
     home_x: float = 1.36  # puck at x >= this (the opponent's side, far away): go home
-    # ... unless it approaches faster than ``fast_speed``: then the fast-approach skill starts at
-    # once, wherever the puck is. With home first (SPEC section 11's order) the defend task's
-    # pucks, which start at T x 0.29-0.65 (R 1.80-2.16), got defend only once past R x 1.36, and a
-    # 2.5 m/s puck reached the catch line about 0.2 s later: too soon for the mallet to get there
-    # from home when the puck ran near a long rim (a 0.38 m move at a peak 1.7 m/s).
-    fast_approach_beyond_home_x: bool = True
+    # On: a puck approaching faster than ``fast_speed`` starts the fast-approach skill at once,
+    # wherever it is. With home first (SPEC section 11's order, off) the defend task's pucks, which
+    # start at T x 0.29-0.65 (R 1.80-2.16), got defend only once past R x 1.36, and a 2.5 m/s puck
+    # reached the catch line about 0.2 s later: too soon for the mallet to get there from home
+    # when the puck ran near a long rim (a 0.38 m move at a peak 1.7 m/s). The defend and
+    # counter-attack tasks' agents turn it on (HierarchicalAgentConfig.for_task); the whole agent
+    # keeps it off: in the report's 10 games against the baseline it lost games 1 and 9 (0-1, our
+    # agent away), which it draws with the rule's order.
+    fast_approach_beyond_home_x: bool = False
     fast_speed: float = 0.3  # approaching faster than this: the fast-approach skill
     fast_approach_skill: str = "counter_attack"  # or "defend", or "hit" (which meets a moving puck)
     slow_away_speed: float = 0.2  # moving away slower than this: hit or prepare

@@ -18,7 +18,7 @@ PROPOSALS = [
     # (x, y, vx, vy, expected, why)
     (1.40, 0.0, -0.2, 0.0, H, "puck beyond x = 1.36: home, unless approaching fast"),
     (1.40, 0.0, 0.2, 0.0, H, "beyond x = 1.36, moving away"),
-    (1.40, 0.0, -1.0, 0.0, C, "beyond x = 1.36, approaching faster than 0.3"),
+    (1.40, 0.0, -1.0, 0.0, H, "beyond x = 1.36, approaching faster than 0.3 (SPEC's order)"),
     (1.36, 0.0, 0.0, 0.0, H, "exactly at 1.36"),
     (1.20, 0.0, -0.5, 0.0, C, "approaching faster than 0.3"),
     (1.20, 0.0, -0.25, 0.2, C, "speed 0.32 counts, not just x"),
@@ -45,11 +45,17 @@ def test_fast_approach_skill_is_a_parameter():
 
 
 def test_a_fast_approaching_puck_beyond_home_x_starts_the_fast_skill_at_once():
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgentConfig
+
     far = [1.9, 0.3]
-    assert propose(RULES, far, [-2.5, 0.0]) == C
-    assert propose(SwitcherRules(fast_approach_beyond_home_x=False), far, [-2.5, 0.0]) == H  # SPEC's order
-    assert propose(RULES, far, [-0.2, 0.0]) == H  # slow
-    assert propose(RULES, far, [2.5, 0.0]) == H  # moving away
+    early = SwitcherRules(fast_approach_beyond_home_x=True)
+    assert propose(early, far, [-2.5, 0.0]) == C
+    assert propose(RULES, far, [-2.5, 0.0]) == H  # SPEC's order, the default (and the whole agent's)
+    assert propose(early, far, [-0.2, 0.0]) == H  # slow
+    assert propose(early, far, [2.5, 0.0]) == H  # moving away
+    assert HierarchicalAgentConfig.for_task("defend").rules.fast_approach_beyond_home_x
+    assert HierarchicalAgentConfig.for_task("counter_attack").rules.fast_approach_beyond_home_x
+    assert not HierarchicalAgentConfig.for_task(None).rules.fast_approach_beyond_home_x
 
 
 def test_thresholds_are_parameters():

@@ -29,6 +29,17 @@ def run_until(rig, steps, stop):
     return steps
 
 
+def play_task_episode(world, sim, chain, agent, episodes, k):
+    """One harness episode (``RunTaskEpisode``, world seed 0, agent step fixed at 1 ms): its record
+    and where the puck ended (T x, y)."""
+    from airhockey.diagrams.evaluation import RunTaskEpisode
+
+    ends = []
+    record = RunTaskEpisode(sim, chain, agent, episodes, k, 0, fixed_step_time=1e-3,
+                            on_step=lambda step, context: ends.append(world.puck_state(context)[:2].copy()))
+    return record, ends[-1]
+
+
 def defend_task_agent_with_catch(intercept, early_start: bool = True):
     """A factory of the defend task's agent whose defend skill runs the catch (no policy) with
     ``intercept``, for ``Evaluate``; ``early_start`` off: SPEC section 11's switcher order (as in
@@ -323,7 +334,6 @@ def test_the_end_wall_push_backs_off_before_it_squeezes_the_puck_against_our_end
     import dataclasses
 
     from airhockey.diagrams.agent_chain import MakeNoisyWorld
-    from airhockey.diagrams.evaluation import RunTaskEpisode
     from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
     from airhockey.diagrams.task_episodes import TaskEpisodes, TaskStart
     from airhockey.diagrams.world import WorldSimulation
@@ -343,12 +353,10 @@ def test_the_end_wall_push_backs_off_before_it_squeezes_the_puck_against_our_end
             config.skills, prepare=PrepareConfig(back_moved_distance=back_moved)))
         agent = HierarchicalAgent("iiwa", world.control_period, config)
         for k in range(2):
-            ends = []
-            record = RunTaskEpisode(sim, chains["home"], agent, episodes, k, 0, fixed_step_time=1e-3,
-                                    on_step=lambda step, context: ends.append(world.puck_state(context)[:2].copy()))
-            assert record["success"] == expected, (back_moved, k, ends[-1])
+            record, end = play_task_episode(world, sim, chains["home"], agent, episodes, k)
+            assert record["success"] == expected, (back_moved, k, end)
             if not expected:  # pinned at the end wall (the puck centre's limit, x_T -0.942)
-                assert ends[-1][0] < -0.93, (back_moved, k, ends[-1])
+                assert end[0] < -0.93, (back_moved, k, end)
     for bad in (0.0, -0.01, float("nan")):
         with pytest.raises(ValueError, match="back_moved_distance"):
             PrepareConfig(back_moved_distance=bad)
@@ -365,7 +373,6 @@ def test_defend_hands_over_to_home_after_the_catch_not_at_the_contact_flag():
     import dataclasses
 
     from airhockey.diagrams.agent_chain import MakeNoisyWorld
-    from airhockey.diagrams.evaluation import RunTaskEpisode
     from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
     from airhockey.diagrams.task_episodes import TaskEpisodes, TaskStart
     from airhockey.diagrams.world import WorldSimulation
@@ -387,14 +394,12 @@ def test_defend_hands_over_to_home_after_the_catch_not_at_the_contact_flag():
                                                                                  done_on_contact=on_contact)))
         agent = HierarchicalAgent("iiwa", world.control_period, config)
         for k in range(2):
-            ends = []
-            record = RunTaskEpisode(sim, chains["home"], agent, episodes, k, 0, fixed_step_time=1e-3,
-                                    on_step=lambda step, context: ends.append(world.puck_state(context)[:2].copy()))
-            assert record["success"] == expected, (on_contact, k, ends[-1])
+            record, end = play_task_episode(world, sim, chains["home"], agent, episodes, k)
+            assert record["success"] == expected, (on_contact, k, end)
             if expected:
-                assert -0.75 < ends[-1][0] <= -0.2, ends[-1]
+                assert -0.75 < end[0] <= -0.2, end
             else:
-                assert ends[-1][0] < -0.9, ends[-1]
+                assert end[0] < -0.9, end
 
 
 def test_defend_starts_on_a_fast_puck_still_on_the_opponents_half():
@@ -405,7 +410,6 @@ def test_defend_starts_on_a_fast_puck_still_on_the_opponents_half():
     import dataclasses
 
     from airhockey.diagrams.agent_chain import MakeNoisyWorld
-    from airhockey.diagrams.evaluation import RunTaskEpisode
     from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
     from airhockey.diagrams.task_episodes import TaskEpisodes, TaskStart
     from airhockey.diagrams.world import WorldSimulation
@@ -422,12 +426,10 @@ def test_defend_starts_on_a_fast_puck_still_on_the_opponents_half():
         config = dataclasses.replace(config, rules=dataclasses.replace(config.rules, fast_approach_beyond_home_x=at_once))
         agent = HierarchicalAgent("iiwa", world.control_period, config)
         for k in range(2):
-            ends = []
-            record = RunTaskEpisode(sim, chains["home"], agent, episodes, k, 0, fixed_step_time=1e-3,
-                                    on_step=lambda step, context: ends.append(world.puck_state(context)[:2].copy()))
-            assert record["success"] == at_once, (at_once, k, ends[-1])
+            record, end = play_task_episode(world, sim, chains["home"], agent, episodes, k)
+            assert record["success"] == at_once, (at_once, k, end)
             if not at_once:
-                assert ends[-1][0] > -0.05, ends[-1]  # back at the centre line
+                assert end[0] > -0.05, end  # back at the centre line
 
 
 def harvested_configuration(target, steps=40):

@@ -387,8 +387,6 @@ def test_a_hand_over_env_ends_the_skills_episode_where_its_done_rule_fires():
     the return-home skill inside that step (the step count runs on past the agent's steps, the
     arm goes back toward home) and the episode is judged on the task's own end."""
     from airhockey.diagrams.task_episodes import TaskEpisodes
-    from airhockey.systems.policy_skill import fast_skill_done
-
     config = EnvConfig(task="defend", residual=0.3, hand_over=True, noise=False, horizon=500)
     env = AirHockeySkillEnv(config)
     plain = AirHockeySkillEnv(dataclasses.replace(config, hand_over=False))
@@ -398,8 +396,7 @@ def test_a_hand_over_env_ends_the_skills_episode_where_its_done_rule_fires():
         agent_steps, seen_coming, done_before = 0, False, False
         while True:
             raw = env._raw_port.Eval(env._sim.context)
-            done_now = fast_skill_done(raw, env._skill.view, env._skill.config.done_speed,
-                                       on_contact=env._skill.config.done_on_contact)
+            done_now = env._skill.finished(None, agent_steps, raw)  # the skill's own done rule
             done_before = done_before or (seen_coming and done_now)
             seen_coming = seen_coming or not done_now
             assert not done_before  # the episode would have ended at the previous step

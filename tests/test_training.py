@@ -387,6 +387,7 @@ def test_a_hand_over_env_ends_the_skills_episode_where_its_done_rule_fires():
     the return-home skill inside that step (the step count runs on past the agent's steps, the
     arm goes back toward home) and the episode is judged on the task's own end."""
     from airhockey.diagrams.task_episodes import TaskEpisodes
+
     config = EnvConfig(task="defend", residual=0.3, hand_over=True, noise=False, horizon=500)
     env = AirHockeySkillEnv(config)
     plain = AirHockeySkillEnv(dataclasses.replace(config, hand_over=False))

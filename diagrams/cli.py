@@ -2,6 +2,7 @@
 
 import argparse
 import json
+import math
 import platform
 import sys
 from pathlib import Path
@@ -78,8 +79,11 @@ def cmd_evaluate(args) -> int:
     from .evaluation import Evaluate
     from .simulate import WriteJson
 
+    if args.fixed_step_ms is not None and not (math.isfinite(args.fixed_step_ms) and args.fixed_step_ms > 0.0):
+        raise ValueError(f"--fixed-step-ms must be a positive number of milliseconds, got {args.fixed_step_ms!r}")
     result = Evaluate(args.task, agent=args.agent, kind=args.robot, episodes=args.episodes, seed=args.seed,
-                      noise=_noise_flag(args.noise), workers=args.workers)
+                      noise=_noise_flag(args.noise), workers=args.workers,
+                      fixed_step_time=None if args.fixed_step_ms is None else args.fixed_step_ms / 1000.0)
     lo, hi = result["success_ci95"]
     v = result["violations"]
     t = result["agent_step_ms"]
@@ -319,6 +323,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seed of the initial states and the noise (default 0)")
     p.add_argument("--noise", default="on", choices=["on", "off"], help="evaluation noise (default on)")
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--fixed-step-ms", type=float, default=None,
+                   help="take the agent's step as this many ms in the computation rule instead of timing it, so "
+                        "that the result does not depend on the machine's load (default: timed, as the challenge)")
     p.add_argument("--json", default=None, help="write the JSON result here")
     p.set_defaults(func=cmd_evaluate)
 

@@ -114,7 +114,8 @@ def RunTaskEpisode(sim: WorldSimulation, chain, agent, episodes, k: int, seed: i
     """Plays episode ``k`` of a task (``episodes``: a ``TaskEpisodes``) with ``agent``; returns its
     record. The episode's world seed is ``seed * 100_003 + k``. The agent's step is timed for the
     computation rule, or taken as ``fixed_step_time`` [s] (a run that must not depend on the
-    machine's load, e.g. a PGPE fitness). ``on_step(step, context)`` is called after each step."""
+    machine's load, e.g. a PGPE fitness); ``step_times`` holds the measured times either way.
+    ``on_step(step, context)`` is called after each step."""
     world = sim.world
     side = chain.side
     observation = world.diagram.GetOutputPort(f"{side}_noisy_observation")
@@ -130,8 +131,9 @@ def RunTaskEpisode(sim: WorldSimulation, chain, agent, episodes, k: int, seed: i
     for step in range(1, HORIZON + 1):
         t0 = time.perf_counter()
         command = np.asarray(agent.draw_action(observation.Eval(context)), float).reshape(-1)
-        elapsed = time.perf_counter() - t0 if fixed_step_time is None else fixed_step_time
-        times.append(elapsed)
+        measured = time.perf_counter() - t0
+        elapsed = measured if fixed_step_time is None else fixed_step_time
+        times.append(measured)
         if elapsed > STEP_DEADLINE and previous is not None:
             command = np.concatenate([previous[:n], np.zeros(n)])
         previous = command
@@ -155,7 +157,7 @@ def RunTaskEpisode(sim: WorldSimulation, chain, agent, episodes, k: int, seed: i
 
 def _run_episodes(args) -> list[dict]:
     """Worker: episodes ``indices`` of one task; returns one record per episode."""
-    task, kind, agent_spec, indices, seed, noise_on, show, episodes = args
+    task, kind, agent_spec, indices, seed, noise_on, show, episodes, fixed_step_time = args
     scenario = load_scenario(kind)
     world, chains = MakeNoisyWorld(scenario, NoiseModel() if noise_on else NoiseModel.off())
     chain = chains["home"]
@@ -164,19 +166,23 @@ def _run_episodes(args) -> list[dict]:
     episodes = episodes or TaskEpisodes(task, kind, seed)
     records = []
     for count, k in enumerate(indices):
-        records.append(RunTaskEpisode(sim, chain, agent, episodes, k, seed))
+        records.append(RunTaskEpisode(sim, chain, agent, episodes, k, seed, fixed_step_time=fixed_step_time))
         if show:
             progress((count + 1) / len(indices), f"evaluate {task}")
     return records
 
 
 def Evaluate(task: str, *, agent: str = "hierarchical", kind: str = "iiwa", episodes: int = 100, seed: int = 0,
-             noise: bool = True, workers: int = 1, show_progress: bool = True, task_episodes=None) -> dict:
+             noise: bool = True, workers: int = 1, show_progress: bool = True, task_episodes=None,
+             fixed_step_time: float | None = None) -> dict:
     """Scores ``agent`` on ``task`` over ``episodes`` seeded episodes; returns the JSON-ready result.
 
     ``agent`` is a name or path (see ``load_agent``) or a picklable factory ``kind -> agent``.
     ``task_episodes`` replaces the task's start generator (an object like ``TaskEpisodes``; tests
-    use it for controlled cases).
+    use it for controlled cases). ``fixed_step_time`` [s] replaces the measured agent step in the
+    computation rule, so that the episodes do not depend on the machine's load (a late step
+    reuses the previous command, and a loaded machine makes some); the step times reported stay
+    the measured ones.
     """
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; expected one of {list(TASKS)}")
@@ -188,14 +194,16 @@ def Evaluate(task: str, *, agent: str = "hierarchical", kind: str = "iiwa", epis
         raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
     if not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    if fixed_step_time is not None and not (math.isfinite(fixed_step_time) and fixed_step_time > 0.0):
+        raise ValueError(f"fixed_step_time must be None or a positive number of seconds, got {fixed_step_time!r}")
     load_agent(agent, kind, task=task)  # fail early on a bad agent, in this process
     start = time.perf_counter()
     indices = list(range(episodes))
     if workers == 1:
-        records = _run_episodes((task, kind, agent, indices, seed, noise, show_progress, task_episodes))
+        records = _run_episodes((task, kind, agent, indices, seed, noise, show_progress, task_episodes, fixed_step_time))
     else:
         chunks = [indices[i::workers] for i in range(workers)]
-        jobs = [(task, kind, agent, chunk, seed, noise, False, task_episodes) for chunk in chunks if chunk]
+        jobs = [(task, kind, agent, chunk, seed, noise, False, task_episodes, fixed_step_time) for chunk in chunks if chunk]
         with multiprocessing.get_context("spawn").Pool(len(jobs)) as pool:
             records = [r for part in pool.map(_run_episodes, jobs) for r in part]
         records.sort(key=lambda r: r["episode"])
@@ -211,6 +219,7 @@ def Evaluate(task: str, *, agent: str = "hierarchical", kind: str = "iiwa", epis
         "episodes": episodes,
         "seed": seed,
         "noise": noise,
+        "fixed_step_time": fixed_step_time,
         "success_rate": successes / episodes,
         "success_ci95": list(wilson_interval(successes, episodes)),
         "penalty_points": points,

@@ -87,6 +87,12 @@ def test_cli_rejects_bad_duration(capsys):
     assert "at least one control period" in capsys.readouterr().err
 
 
+def test_cli_rejects_a_bad_fixed_agent_step(capsys):
+    for bad in ("0", "-1", "nan"):
+        assert main(["evaluate", "--task", "hit", "--episodes", "1", "--fixed-step-ms", bad]) == 2
+        assert "--fixed-step-ms must be a positive number of milliseconds" in capsys.readouterr().err
+
+
 def test_cli_rejects_empty_benchmarks(capsys):
     assert main(["bench", "--scenarios", "planar", "--steps", "0"]) == 2
     assert "steps >= 1" in capsys.readouterr().err

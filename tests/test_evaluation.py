@@ -67,10 +67,15 @@ def test_a_forced_joint_limit_excursion_costs_two_points_once_per_episode():
 
 
 def test_parallel_workers_give_the_same_result():
-    one = Evaluate("hit", agent="baseline", episodes=4, noise=True, workers=1, show_progress=False)
-    two = Evaluate("hit", agent="baseline", episodes=4, noise=True, workers=2, show_progress=False)
+    """With the agent's step taken as 1 ms (a late step on a loaded machine would reuse the
+    previous command and change the episode), one and two workers play the same episodes; the
+    step times reported are still the measured ones."""
+    one = Evaluate("hit", agent="baseline", episodes=4, noise=True, workers=1, show_progress=False, fixed_step_time=0.001)
+    two = Evaluate("hit", agent="baseline", episodes=4, noise=True, workers=2, show_progress=False, fixed_step_time=0.001)
     assert one["successes"] == two["successes"]
     assert one["episode_length"] == two["episode_length"]
+    assert one["fixed_step_time"] == 0.001 and one["violations"]["computation_time"] == 0
+    assert one["agent_step_ms"]["max"] != 1.0
 
 
 def test_statistics_and_bad_input():
@@ -85,6 +90,9 @@ def test_statistics_and_bad_input():
         Evaluate("prepare", kind="planar", episodes=1)
     with pytest.raises(ValueError, match="positive integer"):
         Evaluate("hit", episodes=0)
+    for bad in (0.0, -0.001, float("nan")):
+        with pytest.raises(ValueError, match="fixed_step_time"):
+            Evaluate("hit", episodes=1, fixed_step_time=bad)
     with pytest.raises(ValueError, match="neither"):
         load_agent("no_such_module_xyz", "iiwa")
 

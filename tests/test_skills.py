@@ -742,7 +742,7 @@ def test_a_residual_policy_keeps_the_intercept_it_was_trained_on(tmp_path):
         MakeSkill(Skill.DEFEND, "iiwa", 0.02, SkillConfigs(policies={"defend": str(tmp_path / "bad.pt")}))
 
 
-@pytest.mark.parametrize("skill,residual", [(Skill.HOME, 0.3), (Skill.COUNTER_ATTACK, 0.4), (Skill.DEFEND, 0.1)])
+@pytest.mark.parametrize("skill,residual", [(Skill.HOME, 0.3), (Skill.COUNTER_ATTACK, 0.4)])
 def test_the_shipped_policies_are_loaded_by_default(skill, residual):
     from airhockey.diagrams.skills import default_policy_path
 
@@ -755,22 +755,31 @@ def test_the_shipped_policies_are_loaded_by_default(skill, residual):
         assert (record / name).is_file(), name
 
 
-def test_the_shipped_defend_policy_is_the_recorded_run_on_the_current_catch():
-    """The shipped defend policy is a residual (0.1 of the action box) on the along-path catch:
-    its record holds the run's config, the one in training/configs, and the policy names the
-    catch it was trained on, the current default, so the skill runs the setting it learnt on."""
+def test_defend_runs_its_catch_by_default_and_its_trained_residual_is_on_record():
+    """No defend policy is shipped at the default path (the trained residual stops no more pucks
+    than the catch it was trained on; see the record), so the skill runs the catch. The record
+    holds the run's config (the one in training/configs), log, curve, summary, evaluation and
+    policy, and the policy names the catch it was trained on: the current default, so loading it
+    reproduces the run's setting."""
     from airhockey.diagrams.skills import default_policy_path
     from airhockey.systems.defend_skill import DefendConfig
     from airhockey.systems.policy_skill import InterceptConfig
     from airhockey.training.sac import SacConfig
 
     path = default_policy_path("iiwa", Skill.DEFEND)
-    recorded = SacConfig.from_yaml(path.parent / "defend_training" / "config.yaml")
+    assert not path.is_file()
+    assert not MakeSkill(Skill.DEFEND, "iiwa", 0.02).uses_policy
+    record = path.parent / "defend_training"
+    for name in ("config.yaml", "progress.csv", "learning_curve.png", "summary.json", "evaluation.json",
+                 "residual_policy_100k.pt"):
+        assert (record / name).is_file(), name
+    recorded = SacConfig.from_yaml(record / "config.yaml")
     assert recorded == SacConfig.from_yaml(Path(__file__).parents[1] / "training/configs/sac_defend_iiwa.yaml")
-    hosted = MakeSkill(Skill.DEFEND, "iiwa", 0.02)
+    hosted = MakeSkill(Skill.DEFEND, "iiwa", 0.02,
+                       SkillConfigs(policies={"defend": str(record / "residual_policy_100k.pt")}))
     assert hosted.uses_policy and hosted.residual_scale == recorded.residual == 0.1
-    assert hosted.base_intercept == DefendConfig().intercept == InterceptConfig(**PolicyNetwork.load(path).config["intercept"])
-    assert not MakeSkill(Skill.DEFEND, "iiwa", 0.02, SkillConfigs(policies={"defend": None})).uses_policy
+    assert hosted.base_intercept == DefendConfig().intercept == InterceptConfig(
+        **PolicyNetwork.load(record / "residual_policy_100k.pt").config["intercept"])
 
 
 @pytest.mark.slow

@@ -8,12 +8,15 @@
 # ones (easy); a bonus for the SPEC success. Sized for a 2-core machine: one worker, 100k env steps
 # (the run on record: 1 337 s at 75 env steps/s, on the catch that is done once the catch shows in
 # the puck's motion).
-# Shipped as models/policies/iiwa/defend.pt, level with the catch alone, not better (harness, seeds
-# 0-5, 200 episodes each: 1 103 / 1 200 against 1 110 / 1 200 with the switcher's fast-approach
-# start, 1 020 against 1 031 before it; the run before this one, on the catch that ended at the
-# contact flag: 671 / 800 against 683 on seeds 0-3). Resumed to 200k steps (`--resume`,
-# total_steps 200000) it did no better: 160k / 200k scored 358 / 361 of 400 on seeds 4 / 5 against
-# 365 for both the 100k policy and the catch alone.
+# Not shipped: the policy stops fewer pucks than the catch alone, by about 1 % (harness, 200
+# episodes a seed: seeds 0-5 1 103 / 1 200 against 1 110 with the switcher's fast-approach start,
+# 1 020 against 1 031 before it; seeds 6-9 716 / 800 against 728; the report's 300 episodes 271
+# against 275; over the 2 300 paired episodes 28 gained and 51 lost). The run before this one, on
+# the catch that ended at the contact flag: 671 / 800 against 683 on seeds 0-3. Resumed to 200k
+# steps (`--resume`, total_steps 200000) it did no better: 160k / 200k scored 358 / 361 of 400 on
+# seeds 4 / 5 against 365 for both the 100k policy and the catch alone. So the defend skill runs
+# the catch by default and the policy stays on record (defend_training/residual_policy_100k.pt;
+# load it with SkillConfigs(policies={"defend": PATH})).
 task: defend
 robot: iiwa
 total_steps: 100000

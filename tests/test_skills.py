@@ -407,13 +407,12 @@ def test_defend_starts_on_a_fast_puck_still_on_the_opponents_half():
     """The defend task's agent, noise off, on 2.5 m/s pucks from T (0.3, +-0.37), running along a
     long rim: starting defend once the puck is past R x 1.36 (SPEC section 11's home rule first)
     left the mallet short of the path, and the glancing contact sent the puck back across the
-    centre line; starting it at once (SwitcherRules.fast_approach_beyond_home_x) stops it."""
-    import dataclasses
-
+    centre line; starting it at once (SwitcherRules.fast_approach_beyond_home_x) stops it. The
+    catch alone, without a defend policy: the test is of the switcher's rule."""
     from airhockey.diagrams.agent_chain import MakeNoisyWorld
-    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
     from airhockey.diagrams.task_episodes import TaskEpisodes, TaskStart
     from airhockey.diagrams.world import WorldSimulation
+    from airhockey.systems.defend_skill import DefendConfig
 
     class RimShots(TaskEpisodes):
         def start(self, k):
@@ -423,11 +422,7 @@ def test_defend_starts_on_a_fast_puck_still_on_the_opponents_half():
     sim = WorldSimulation(world, seed=0)
     episodes = RimShots("defend", "iiwa", 0)
     for at_once in (False, True):
-        config = HierarchicalAgentConfig.for_task("defend")
-        config = dataclasses.replace(config, rules=dataclasses.replace(config.rules, fast_approach_beyond_home_x=at_once),
-                                     skills=dataclasses.replace(config.skills, policies={**config.skills.policies,
-                                                                                         "defend": None}))  # the switcher's rule
-        agent = HierarchicalAgent("iiwa", world.control_period, config)
+        agent = defend_task_agent_with_catch(DefendConfig().intercept, early_start=at_once)("iiwa")
         for k in range(2):
             record, end = play_task_episode(world, sim, chains["home"], agent, episodes, k)
             assert record["success"] == at_once, (at_once, k, end)

@@ -305,6 +305,7 @@ def _play_game(job) -> dict:
     summary = RunMatch(load_scenario("iiwa_vs_iiwa"), {our_side: ours, other: opponent}, steps=steps,
                        seed=seed * 1000 + g, noise=NoiseModel() if noise else NoiseModel.off(), show_progress=False)
     result = "draw" if summary["winner"] == "draw" else ("win" if summary["winner"] == our_side else "loss")
-    keep = ("score", "goals", "faults", "winner", "penalty_points", "penalty_limit", "agent_step_ms", "skill_steps")
+    keep = ("score", "goals", "faults", "winner", "penalty_points", "penalty_limit", "violation_steps",
+            "blocks_with_violation", "agent_step_ms", "skill_steps")
     return {"game": g, "our_side": our_side, "result": result} | {key: summary[key] for key in keep}
 

@@ -114,6 +114,9 @@ def test_task_starts_are_seeded_and_follow_spec_section_7():
 def test_tournament_alternates_sides_and_counts():
     result = Tournament(games=2, steps=200, ours="hold", opponent="hold", show_progress=False)
     assert [g["our_side"] for g in result["games"]] == ["home", "away"]
+    for g in result["games"]:  # what the penalty points come from, per side
+        for key in ("violation_steps", "blocks_with_violation"):
+            assert set(g[key]) == {"home", "away"} and set(g[key]["home"]) == {"joint_pos", "joint_vel", "ee", "link"}
     tot = result["totals"]
     assert tot["wins"] + tot["draws"] + tot["losses"] == 2
     assert tot["win_rate"] == tot["wins"] / 2

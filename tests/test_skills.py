@@ -804,7 +804,9 @@ def test_slow_pucks_met_on_the_0_74_line_are_stopped_more_often_than_on_the_0_80
     the whole agent): slow pucks met on the line x_R 0.74 (the default) against 0.80 (the previous
     default), no violation. Measured: 49 against 44 (200 episodes of seeds 0-3: 683 against 660).
     With the defend task's early start (SwitcherRules.fast_approach_beyond_home_x) the far line is
-    reached in time: 56 against 58 on these episodes, so the line is to be chosen again there."""
+    reached in time: 56 against 58 on these episodes; chosen again there on 200 episodes a seed,
+    0.77 / 0.80 scored 754 / 751 of 800 against 0.74's 745 on seeds 0-3, and 0.77 364 against 365
+    on seeds 4 / 5, so the line stays at 0.74."""
     import dataclasses
 
     from airhockey.diagrams.evaluation import Evaluate

@@ -116,6 +116,33 @@ class TaskEpisodes:
         return ended, bool(ended and q is not None and np.max(np.abs(np.asarray(q) - q_home)) < 0.05)
 
 
+class RimHomeEpisodes(TaskEpisodes):
+    """Home-task starts along our back rim and in its corners, where a hit or a prepare on a puck
+    at the rim leaves the arm (the ee at the DiffIkConstraintLayer's box, inside the AtacomLayer's
+    margins): even episodes reach toward a corner (R x 0.58-0.72, |y| 0.30-0.48), odd ones toward
+    a point of the back rim (x 0.58-0.62, any y), for 20-59 steps; episodes 4k and 4k + 1 start
+    with the arm still moving at the layer's last velocity, the others at rest. The end and
+    success rules are the home task's."""
+
+    def __init__(self, task: str = "home", kind: str = "iiwa", seed: int = 0):
+        if task != "home":
+            raise ValueError(f"RimHomeEpisodes makes home-task starts, not {task!r}")
+        super().__init__("home", kind, seed)
+
+    def start(self, episode: int) -> TaskStart:
+        rng = np.random.default_rng([self.seed, 11, int(episode)])
+        if episode % 2 == 0:
+            target = np.array([rng.uniform(0.58, 0.72), rng.choice([-1.0, 1.0]) * rng.uniform(0.30, 0.48)])
+        else:
+            target = np.array([rng.uniform(0.58, 0.62), rng.uniform(-0.48, 0.48)])
+        n = robot_spec(self.kind).num_joints
+        state = self._ik.initial_state(robot_spec(self.kind).q_home)
+        for _ in range(int(rng.integers(20, 60))):
+            state = self._ik.step(state, target)
+        v = state[n:2 * n].copy() if episode % 4 < 2 else np.zeros(n)
+        return TaskStart(np.array([0.6, 0.0, 0.0, 0.0, 0.0, 0.0]), q=state[:n].copy(), v=v)
+
+
 def RunSkillEpisodes(task: str, *, episodes: int, seed: int = 0, kind: str = "iiwa",
                      noise: NoiseModel = NoiseModel(), configs=None, task_episodes=None) -> dict:
     """The task's skill alone (rule-based or shipped policy) over seeded episodes; returns rates.

@@ -1,6 +1,7 @@
 """AtacomLayer: actions in [-1, 1]^n to joint commands on the constraint manifold (ATACOM)."""
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -28,6 +29,14 @@ class AtacomConfig:
     # a full push into joint 5 exceed the velocity constraint; 1 keeps every test bound).
     double_integrator_slack_beta: float = 1.0
     slack_tolerance: float = 1e-6  # smallest slack (a violated constraint)
+    # The double integrator's smallest slack. With the slack at a vanishing floor a constraint on
+    # its boundary has ds/dmu ~ 0: the orthonormal tangent basis then damps motion along its normal
+    # both ways, inward too, and the error correction only brings it back to the boundary, so the
+    # arm stays pinned there (measured: Return home from an ee left beyond the ee box's margins in
+    # our back corner wandered for the whole episode, joint 4 held at its bound; 86 of 100 such
+    # starts reached home). At 0.05 (ds/dmu >= 0.049, the rest boundary psi = rate * c = -0.05,
+    # c <= -6 mm) the arm leaves: 100 of 100, and defend / counter-attack success unchanged.
+    double_integrator_slack_floor: float = 0.05
     # s = scale log(1 + exp(beta mu)) / beta: far from a constraint ds/dmu -> scale. With scale 1
     # every inactive constraint still takes its share of the action's norm in the orthonormal
     # tangent basis: a full action gives a fraction of the acceleration limit (about a fifth on
@@ -41,6 +50,14 @@ class AtacomConfig:
     free_gain_normalised: bool = True
     approach_rate: float = 8.0  # [1/s] double integrator: psi = dc/dt + rate * c <= 0
     error_gain: float = 0.5  # fraction of a constraint error corrected per control step
+
+    def __post_init__(self):
+        for name in ("slack_tolerance", "double_integrator_slack_floor"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and 0.0 <= value < 1.0):
+                raise ValueError(f"AtacomConfig.{name} must be in [0, 1), got {value!r}")
+        if self.slack_tolerance <= 0.0:
+            raise ValueError(f"AtacomConfig.slack_tolerance must be positive, got {self.slack_tolerance!r}")
 
 
 class AtacomLayer(JointCommandLayer):
@@ -59,7 +76,9 @@ class AtacomLayer(JointCommandLayer):
     - ``double_integrator``: the control is the joint acceleration; ``alpha = action * a_max``.
       Every position constraint becomes ``psi = J q_dot + rate * c(q) <= 0`` (relative degree one
       in the acceleration; keeps ``c <= 0``), with ``b = J_dot q_dot + rate * J q_dot``, and the
-      joint velocity limits join as ``|q_dot| - v_max <= 0``.
+      joint velocity limits join as ``|q_dot| - v_max <= 0``. Its slack never falls below
+      ``double_integrator_slack_floor``: a constraint pushed to its boundary keeps a tangent
+      direction back inside (with a vanishing slack it stayed pinned there).
 
     The joint state integrated is the layer's own previous command. Actions outside [-1, 1] are
     clipped; a non-finite action is replaced by the one that brakes (toward q_dot = 0) and counted.
@@ -132,10 +151,14 @@ class AtacomLayer(JointCommandLayer):
         return np.concatenate(c), np.vstack(J), np.concatenate(b)
 
     def _slack(self, psi):
-        """Slack s >= tol with c + s = 0 where possible, and its derivative ds/dmu."""
-        beta = self._c.double_integrator_slack_beta if self._mode == "double_integrator" else self._c.slack_beta
-        tol, k = self._c.slack_tolerance, self._c.slack_scale
-        s = np.maximum(-psi, tol)
+        """Slack s >= its floor with c + s = 0 where possible, and its derivative ds/dmu."""
+        k = self._c.slack_scale
+        if self._mode == "double_integrator":
+            beta, floor = self._c.double_integrator_slack_beta, max(self._c.double_integrator_slack_floor,
+                                                                     self._c.slack_tolerance)
+        else:
+            beta, floor = self._c.slack_beta, self._c.slack_tolerance
+        s = np.maximum(-psi, floor)
         # s = k log(1 + exp(beta mu)) / beta  =>  ds/dmu = k (1 - exp(-beta s / k)).
         return s, -k * np.expm1(-beta * s / k)
 

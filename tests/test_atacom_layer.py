@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from airhockey.diagrams.safety_evaluation import RandomActionEpisodes
-from airhockey.systems.atacom_layer import AtacomLayer
+from airhockey.systems.atacom_layer import AtacomConfig, AtacomLayer
 
 MODES = ["double_integrator", "single_integrator"]
 
@@ -76,6 +76,30 @@ def test_actions_move_the_arm_when_far_from_constraints(mode):
     assert states[-1][0] > layer.kinematics.spec.q_home[0] + 0.01
     idle = rollout(layer, [np.zeros(7)] * 10)
     assert np.allclose(idle[-1][:7], layer.kinematics.spec.q_home, atol=1e-3)  # at rest it stays
+
+
+def test_a_joint_pushed_to_its_bound_comes_back_when_pushed_inward():
+    """Double integrator: joint 1 driven onto its position constraint by a full action, then the
+    opposite full action. With the slack at its floor (0.05) the joint leaves its bound: 0.10 rad in
+    25 steps measured; with a vanishing floor (1e-6, the layer before) it stayed pinned, 3 mm."""
+    push = np.zeros(7)
+    push[0] = 1.0
+    moved = {}
+    for floor in (0.05, 0.0):
+        layer = AtacomLayer("iiwa", 0.02, "double_integrator", AtacomConfig(double_integrator_slack_floor=floor))
+        state = rollout(layer, [push] * 150)[-1]
+        assert state[0] > layer.kinematics.q_max[0] * 0.9 - 0.02  # at its bound
+        start = state[0]
+        for _ in range(25):
+            state = layer.step(state, -push)
+        moved[floor] = start - state[0]
+    assert moved[0.05] > 0.05 and moved[0.0] < 0.01, moved
+
+
+def test_a_bad_slack_floor_is_rejected():
+    for value in (-0.1, 1.0, float("nan")):
+        with pytest.raises(ValueError, match="double_integrator_slack_floor"):
+            AtacomConfig(double_integrator_slack_floor=value)
 
 
 @pytest.mark.parametrize("mode", MODES)

@@ -9,7 +9,7 @@ import pytest
 
 from airhockey.diagrams.evaluation import Evaluate, Tournament, deployability, load_agent, wilson_interval
 from airhockey.diagrams.robots import robot_spec
-from airhockey.diagrams.task_episodes import TaskEpisodes, TaskStart
+from airhockey.diagrams.task_episodes import RimHomeEpisodes, TaskEpisodes, TaskStart
 
 
 class WristTwister:
@@ -108,6 +108,25 @@ def test_task_starts_are_seeded_and_follow_spec_section_7():
         side = -0.8 <= q[0] <= -0.2 and 0.39105 <= abs(q[1]) <= 0.48535
         back = -0.94 <= q[0] <= -0.8 and 0.125 <= abs(q[1]) <= 0.48535
         assert side or back
+
+
+def test_rim_home_starts_put_the_ee_at_our_back_rim_and_are_seeded():
+    from airhockey.systems.robot_kinematics import RobotKinematics
+
+    a, b = RimHomeEpisodes(seed=2), RimHomeEpisodes(seed=2)
+    assert np.array_equal(a.start(3).q, b.start(3).q)
+    kin = RobotKinematics("iiwa")
+    for k in range(40):
+        start = a.start(k)
+        ee = kin.ee_position(start.q)
+        if k % 2 == 0:  # toward a corner
+            assert ee[0] < 0.73 and abs(ee[1]) > 0.28, (k, ee)
+        else:  # toward the back rim
+            assert ee[0] < 0.63, (k, ee)
+        assert ee[0] >= 0.58415 + 0.01 - 1e-3 and abs(ee[1]) <= 0.47085 - 0.01 + 1e-3, (k, ee)
+        assert (np.linalg.norm(start.v) > 0) == (k % 4 < 2), k
+    with pytest.raises(ValueError, match="home-task starts"):
+        RimHomeEpisodes("defend")
 
 
 @pytest.mark.slow

@@ -457,6 +457,25 @@ def test_return_home_reaches_q_home(target, policy):
     assert violations["joint_pos"] == violations["link"] == 0, violations
 
 
+@pytest.mark.parametrize("policy", [None, "default"])
+def test_return_home_leaves_our_back_corner(policy):
+    """The arm as a hit on a puck resting in our back corner left it in a game: the ee at
+    R (0.600, -0.461), beyond the AtacomLayer's margins of both the x and the y bound. Home pinned
+    it there (the fallback ended 2.6 rad from q_home, wandering, the policy 1.4 rad); now it goes
+    home within 250 steps (noise on) with no violation."""
+    rig = MakeSkillRig(load_scenario("iiwa"), "home", noise=NoiseModel(),
+                       configs=SkillConfigs(policies={"home": policy}))
+    q = np.array([-0.2411, 0.0056, -0.268, -1.7161, -0.2171, 0.8687, 0.0228])
+    ee = rig.skill.kinematics.ee_position(q)
+    assert ee[0] < 0.58415 + 0.02 and ee[1] < -(0.47085 - 0.02)  # beyond both margins
+    rig.reset(0, q=q, v=np.zeros(7))
+    run_until(rig, 250, lambda: False)
+    q_end = rig.world.robot_state(rig.simulation.context, "home")[:7]
+    assert np.max(np.abs(q_end - rig.world.robot("home").q_home)) < 0.05
+    violations = rig.chain.constraint_report(rig.simulation.context).violation_steps
+    assert violations == {"joint_pos": 0, "joint_vel": 0, "ee": 0, "link": 0}, violations
+
+
 @pytest.mark.parametrize("y,heading", [(-0.21, 0.27), (-0.10, 0.17)])
 def test_defend_fallback_stops_a_2_m_per_s_puck_on_our_half(y, heading):
     """Two 2 m/s shots from the opponent's half, stopped in the success region."""

@@ -40,7 +40,10 @@ class RestingPuck(TaskEpisodes):
 
 
 def test_an_agent_that_never_moves_scores_no_hit():
-    result = Evaluate("hit", agent="hold", episodes=4, noise=True, show_progress=False)
+    # The agent step is taken as 1 ms: measured, a step of this trivial agent can still exceed
+    # 20 ms on a loaded machine (0.5 points once in a full suite run), and the computation-time
+    # rule is not what this test is about.
+    result = Evaluate("hit", agent="hold", episodes=4, noise=True, show_progress=False, fixed_step_time=0.001)
     assert result["success_rate"] == 0.0
     assert result["penalty_points"] == 0.0 and result["deployability"] == "deployable"
     assert set(result) >= {"task", "agent", "episodes", "success_rate", "success_ci95", "penalty_points",

@@ -118,8 +118,8 @@ class TaskEpisodes:
 
 class RimHomeEpisodes(TaskEpisodes):
     """Home-task starts along our back rim and in its corners, where a hit or a prepare on a puck
-    at the rim leaves the arm (the ee at the DiffIkConstraintLayer's box, inside the AtacomLayer's
-    margins): even episodes reach toward a corner (R x 0.58-0.72, |y| 0.30-0.48), odd ones toward
+    at the rim leaves the arm (the ee up to the DiffIkConstraintLayer's box, 1 cm inside the
+    evaluator's, so beyond the AtacomLayer's 2 cm margins): even episodes reach toward a corner (R x 0.58-0.72, |y| 0.30-0.48), odd ones toward
     a point of the back rim (x 0.58-0.62, any y), for 20-59 steps; episodes 4k and 4k + 1 start
     with the arm still moving at the layer's last velocity, the others at rest. The end and
     success rules are the home task's."""

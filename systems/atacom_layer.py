@@ -33,9 +33,10 @@ class AtacomConfig:
     # its boundary has ds/dmu ~ 0: the orthonormal tangent basis then damps motion along its normal
     # both ways, inward too, and the error correction only brings it back to the boundary, so the
     # arm stays pinned there (measured: Return home from an ee left beyond the ee box's margins in
-    # our back corner wandered for the whole episode, joint 4 held at its bound; 86 of 100 such
-    # starts reached home). At 0.05 (ds/dmu >= 0.049, the rest boundary psi = rate * c = -0.05,
-    # c <= -6 mm) the arm leaves: 100 of 100, and defend / counter-attack success unchanged.
+    # our back corner wandered for the whole episode, joint 4 held at its bound; the fallback
+    # reached home from 87 of 100 `RimHomeEpisodes` starts). At 0.05 (ds/dmu >= 0.049, the rest
+    # boundary psi = rate * c = -0.05, c <= -6 mm) the arm leaves: 100 of 100, and defend /
+    # counter-attack through the harness (400 episodes each) 370 -> 371 and 266 -> 265 successes.
     double_integrator_slack_floor: float = 0.05
     # s = scale log(1 + exp(beta mu)) / beta: far from a constraint ds/dmu -> scale. With scale 1
     # every inactive constraint still takes its share of the action's norm in the orthonormal

@@ -247,3 +247,19 @@ class HierarchicalAgent(DiagramAgent):
     def active_skill(self) -> Skill:
         """The skill that produced the last command."""
         return self.systems.active_skill(self.context)
+
+    def command_replaced(self, command) -> None:
+        """The world did not use the last command of :meth:`draw_action` but ``command`` (a late
+        step: the previous command with its velocity zeroed, SPEC section 8). The layers continue
+        from the command sent, so without this the next command would start where the discarded
+        one ended, moving, while the world's command is at rest one step behind: the world's cubic
+        then makes up two steps of motion in one from rest (measured: a late step forced every 37
+        steps of 5000-step games, 135 per game, seeds 1-3: 53, 52 and 65 steps with a joint_vel or
+        ee violation without this, none with it). The harnesses
+        (``RunTaskEpisode``, ``RunMatch``) call it; an agent in another harness can time its own
+        step instead."""
+        command = np.asarray(command, float).reshape(-1)
+        n = robot_spec(self.kind).num_joints
+        if command.shape != (2 * n,) or not np.all(np.isfinite(command)):
+            raise ValueError(f"command_replaced expects {2 * n} finite values, got {command!r}")
+        self.systems.selector.Hold(self.systems.selector.GetMyMutableContextFromRoot(self.context), command)

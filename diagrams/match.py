@@ -24,7 +24,7 @@ from .agent_chain import MakeNoisyWorld
 from .baseline_agent import AddBaselineAgent, BaselineAgent
 from .hierarchical_agent import AddHierarchicalAgent, HierarchicalAgent
 from .scenario import Scenario
-from .simulate import HoldHomeAgent, MakeReplayMeshcat, WriteReplay, progress
+from .simulate import HoldHomeAgent, MakeReplayMeshcat, WriteReplay, progress, tell_command_replaced
 from .world import WorldSimulation
 
 AGENTS = ("hierarchical", "baseline", "hold")
@@ -145,6 +145,7 @@ def RunMatch(scenario: Scenario, agents: dict, *, steps: int = 3000, seed: int =
                 late[side] += 1
                 n = len(command) // 2
                 command = np.concatenate([previous[side][:n], np.zeros(n)])
+                tell_command_replaced(agent, command)
             previous[side] = command
             commands[side] = command
             time_ports[side].FixValue(sim.context, [elapsed])

@@ -13,6 +13,14 @@ from .scenario import Scenario
 from .world import MakeWorld, WorldSimulation
 
 
+def tell_command_replaced(agent, command) -> None:
+    """Tells an agent that has ``command_replaced`` (the hierarchical agent) which command the
+    world used instead of its own after a late step."""
+    hook = getattr(agent, "command_replaced", None)
+    if hook is not None:
+        hook(command)
+
+
 class HoldHomeAgent:
     """The trivial agent: always commands its robot's home configuration at rest."""
 

@@ -47,6 +47,11 @@ class SkillSelector(LeafSystem):
     def Reset(self, context, q) -> None:
         context.SetDiscreteState(self._index, np.concatenate([np.asarray(q, float), np.zeros(self._n)]))
 
+    def Hold(self, context, command) -> None:
+        """Makes ``command`` ([q; dq]) the command sent at the previous step (the world used it
+        instead of the one this selector output), so the layers continue from it."""
+        context.SetDiscreteState(self._index, np.asarray(command, float))
+
     def active(self, context) -> Skill:
         return Skill(int(round(self._active.Eval(context)[0])))
 

@@ -180,3 +180,52 @@ def test_the_defend_and_hit_agents_feed_their_skills_the_commanded_joints():
     raw, previous = states["prepare"]
     assert np.allclose(raw, q_seen)
     assert not HierarchicalAgentConfig.for_task(None).commanded_joints
+
+
+class LateEveryNthStep:
+    """The hierarchical agent, made late (over 20 ms) at every ``every``-th step, in the middle of
+    whatever it is doing; ``told``: whether it hears which command the world used instead."""
+
+    def __init__(self, every: int, told: bool):
+        self.inner = HierarchicalAgent("iiwa")
+        self.every, self.steps = every, 0
+        if told:
+            self.command_replaced = self.inner.command_replaced
+
+    def reset(self):
+        self.inner.reset()
+
+    def draw_action(self, observation):
+        import time
+
+        self.steps += 1
+        command = self.inner.draw_action(observation)
+        if self.steps % self.every == self.every // 2:
+            time.sleep(0.025)
+        return command
+
+
+@pytest.mark.slow
+def test_a_late_step_does_not_jerk_the_arm_when_the_agent_hears_of_it():
+    """A late step makes the world reuse the previous command at rest (SPEC section 8). Told of
+    it (``command_replaced``), the agent continues from that command; not told, its next command
+    starts where the discarded one ended, and the world's cubic makes up two steps' motion in one:
+    over 2000 steps of a game with a late step every 37, joint_vel and ee violations."""
+    from airhockey.systems.noise_injector import NoiseModel
+
+    violations = {}
+    for told in (True, False):
+        agent = LateEveryNthStep(37, told)
+        summary = RunMatch(load_scenario("iiwa_vs_iiwa"), {"away": agent, "home": "baseline"}, steps=2000,
+                           seed=1, noise=NoiseModel(), show_progress=False)
+        assert summary["late_steps"]["away"] >= 2000 // 37, summary["late_steps"]
+        violations[told] = summary["violation_steps"]["away"]
+    assert violations[True] == {"joint_pos": 0, "joint_vel": 0, "ee": 0, "link": 0}, violations
+    assert violations[False]["joint_vel"] + violations[False]["ee"] > 0, violations
+
+
+def test_command_replaced_rejects_a_command_of_the_wrong_size():
+    agent = HierarchicalAgent("iiwa")
+    agent.draw_action(observation())
+    with pytest.raises(ValueError, match="command_replaced expects 14 finite values"):
+        agent.command_replaced(np.zeros(7))

@@ -77,12 +77,17 @@ class TaskEpisodes:
         # home without a harvest: a configuration the arm reaches through the DiffIkConstraintLayer
         # from home, at rest.
         target = np.array([rng.uniform(0.62, 1.25), rng.uniform(-0.45, 0.45)])
-        state = self._ik.initial_state(robot_spec(self.kind).q_home)
-        for _ in range(int(rng.integers(15, 60))):
-            state = self._ik.step(state, target)
-        n = robot_spec(self.kind).num_joints
+        q, _ = self._reach(target, int(rng.integers(15, 60)))
         # The puck waits on the opponent's half, out of the way.
-        return TaskStart(np.array([0.6, 0.0, 0.0, 0.0, 0.0, 0.0]), q=state[:n], v=np.zeros(n))
+        return TaskStart(np.array([0.6, 0.0, 0.0, 0.0, 0.0, 0.0]), q=q, v=np.zeros(len(q)))
+
+    def _reach(self, target, steps: int):
+        """(q, v) after ``steps`` DiffIkConstraintLayer steps from q_home toward the ee ``target``."""
+        n = robot_spec(self.kind).num_joints
+        state = self._ik.initial_state(robot_spec(self.kind).q_home)
+        for _ in range(steps):
+            state = self._ik.step(state, target)
+        return state[:n].copy(), state[n:2 * n].copy()
 
     def status(self, puck, *, goals_for: int, goals_against: int, reset: bool, q=None, steps: int = 0):
         """(ended, success) after a step. ``puck`` is in T; ``reset``: the referee re-served."""
@@ -119,10 +124,10 @@ class TaskEpisodes:
 class RimHomeEpisodes(TaskEpisodes):
     """Home-task starts along our back rim and in its corners, where a hit or a prepare on a puck
     at the rim leaves the arm (the ee up to the DiffIkConstraintLayer's box, 1 cm inside the
-    evaluator's, so beyond the AtacomLayer's 2 cm margins): even episodes reach toward a corner (R x 0.58-0.72, |y| 0.30-0.48), odd ones toward
-    a point of the back rim (x 0.58-0.62, any y), for 20-59 steps; episodes 4k and 4k + 1 start
-    with the arm still moving at the layer's last velocity, the others at rest. The end and
-    success rules are the home task's."""
+    evaluator's, so beyond the AtacomLayer's 2 cm margins): even episodes reach toward a corner
+    (R x 0.58-0.72, |y| 0.30-0.48), odd ones toward a point of the back rim (x 0.58-0.62, any y),
+    for 20-59 steps; episodes 4k and 4k + 1 start with the arm still moving at the layer's last
+    velocity, the others at rest. The end and success rules are the home task's."""
 
     def __init__(self, task: str = "home", kind: str = "iiwa", seed: int = 0):
         if task != "home":
@@ -135,12 +140,8 @@ class RimHomeEpisodes(TaskEpisodes):
             target = np.array([rng.uniform(0.58, 0.72), rng.choice([-1.0, 1.0]) * rng.uniform(0.30, 0.48)])
         else:
             target = np.array([rng.uniform(0.58, 0.62), rng.uniform(-0.48, 0.48)])
-        n = robot_spec(self.kind).num_joints
-        state = self._ik.initial_state(robot_spec(self.kind).q_home)
-        for _ in range(int(rng.integers(20, 60))):
-            state = self._ik.step(state, target)
-        v = state[n:2 * n].copy() if episode % 4 < 2 else np.zeros(n)
-        return TaskStart(np.array([0.6, 0.0, 0.0, 0.0, 0.0, 0.0]), q=state[:n].copy(), v=v)
+        q, v = self._reach(target, int(rng.integers(20, 60)))
+        return TaskStart(np.array([0.6, 0.0, 0.0, 0.0, 0.0, 0.0]), q=q, v=v if episode % 4 < 2 else np.zeros(len(q)))
 
 
 def RunSkillEpisodes(task: str, *, episodes: int, seed: int = 0, kind: str = "iiwa",

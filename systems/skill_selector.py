@@ -45,7 +45,7 @@ class SkillSelector(LeafSystem):
         self.DeclareVectorOutputPort("atacom_enabled", 1, self._CalcAtacomEnabled, prerequisites_of_calc={active})
 
     def Reset(self, context, q) -> None:
-        context.SetDiscreteState(self._index, np.concatenate([np.asarray(q, float), np.zeros(self._n)]))
+        self.Hold(context, np.concatenate([np.asarray(q, float), np.zeros(self._n)]))
 
     def Hold(self, context, command) -> None:
         """Makes ``command`` ([q; dq]) the command sent at the previous step (the world used it

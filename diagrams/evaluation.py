@@ -23,7 +23,7 @@ from ..systems.noise_injector import NoiseModel
 from .agent_chain import MakeNoisyWorld
 from .robots import robot_spec
 from .scenario import load_scenario
-from .simulate import HoldHomeAgent, progress, tell_command_replaced
+from .simulate import HoldHomeAgent, late_step_command, progress
 from .task_episodes import HORIZON, TASKS, TaskEpisodes
 from .world import WorldSimulation
 
@@ -135,8 +135,7 @@ def RunTaskEpisode(sim: WorldSimulation, chain, agent, episodes, k: int, seed: i
         elapsed = measured if fixed_step_time is None else fixed_step_time
         times.append(measured)
         if elapsed > STEP_DEADLINE and previous is not None:
-            command = np.concatenate([previous[:n], np.zeros(n)])
-            tell_command_replaced(agent, command)
+            command = late_step_command(agent, previous)
         previous = command
         step_time.FixValue(context, [elapsed])
         sim.step({side: command})

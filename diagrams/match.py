@@ -24,7 +24,7 @@ from .agent_chain import MakeNoisyWorld
 from .baseline_agent import AddBaselineAgent, BaselineAgent
 from .hierarchical_agent import AddHierarchicalAgent, HierarchicalAgent
 from .scenario import Scenario
-from .simulate import HoldHomeAgent, MakeReplayMeshcat, WriteReplay, progress, tell_command_replaced
+from .simulate import HoldHomeAgent, MakeReplayMeshcat, WriteReplay, late_step_command, progress
 from .world import WorldSimulation
 
 AGENTS = ("hierarchical", "baseline", "hold")
@@ -143,9 +143,7 @@ def RunMatch(scenario: Scenario, agents: dict, *, steps: int = 3000, seed: int =
             step_times[side].append(elapsed)
             if elapsed > step_deadline:  # too slow: the previous command, at rest
                 late[side] += 1
-                n = len(command) // 2
-                command = np.concatenate([previous[side][:n], np.zeros(n)])
-                tell_command_replaced(agent, command)
+                command = late_step_command(agent, previous[side])
             previous[side] = command
             commands[side] = command
             time_ports[side].FixValue(sim.context, [elapsed])

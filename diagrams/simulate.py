@@ -13,12 +13,17 @@ from .scenario import Scenario
 from .world import MakeWorld, WorldSimulation
 
 
-def tell_command_replaced(agent, command) -> None:
-    """Tells an agent that has ``command_replaced`` (the hierarchical agent) which command the
-    world used instead of its own after a late step."""
+def late_step_command(agent, previous) -> np.ndarray:
+    """The command the world uses after a late agent step (SPEC section 8): ``previous``
+    (``[q; dq]``, the command used at the step before) with its velocity zeroed. An agent that has
+    ``command_replaced`` (the hierarchical agent) is told, so that its layers continue from it."""
+    previous = np.asarray(previous, float)
+    n = len(previous) // 2
+    command = np.concatenate([previous[:n], np.zeros(n)])
     hook = getattr(agent, "command_replaced", None)
     if hook is not None:
         hook(command)
+    return command
 
 
 class HoldHomeAgent:

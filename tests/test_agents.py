@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -196,8 +197,6 @@ class LateEveryNthStep:
         self.inner.reset()
 
     def draw_action(self, observation):
-        import time
-
         self.steps += 1
         command = self.inner.draw_action(observation)
         if self.steps % self.every == self.every // 2:

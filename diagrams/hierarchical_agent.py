@@ -14,6 +14,7 @@
 """
 
 import dataclasses
+import math
 import time
 
 import numpy as np
@@ -31,6 +32,7 @@ from ..systems.skill_fsm import SkillFsm
 from ..systems.skill_selector import ACTION_SKILLS, TARGET_SKILLS, SkillSelector
 from ..systems.task_switcher import SwitcherRules, TaskSwitcher
 from .robots import robot_spec
+from .simulate import late_step_command
 from .skills import SKILLS_DIFF_IK, MakeSkill, SkillConfigs
 from .task_episodes import HIT_REGION_X, HIT_WIDTH
 
@@ -58,8 +60,18 @@ class HierarchicalAgentConfig:
     # nothing beyond the noise (0.430 / 0.555 against 0.425 / 0.530, seed 0), and games were not
     # measured with it, so those agents keep the measured joints.
     commanded_joints: bool = False
+    # [s] With a deadline the agent times its own ``draw_action``; a step slower than it sends
+    # the late-step command itself (its previous command at rest, the world's rule, SPEC section
+    # 8) and its layers continue from that command, as ``command_replaced`` does. For a harness
+    # that applies the computation rule without telling the agent. None (the default): the
+    # harnesses here tell the agent, and a run with a fixed agent step time (a PGPE fitness,
+    # ``evaluate --fixed-step-ms``) must not depend on how loaded the machine is.
+    late_step_deadline: float | None = None
 
     def __post_init__(self):
+        if self.late_step_deadline is not None and not (math.isfinite(self.late_step_deadline)
+                                                        and self.late_step_deadline > 0.0):
+            raise ValueError(f"late_step_deadline must be None or a finite time > 0 [s], got {self.late_step_deadline!r}")
         # The switcher's rule-only done table must tell what the skills' done ports (the FSM's input) tell.
         if self.skills.defend.done_on_contact != self.rules.defend_done_on_contact:
             raise ValueError(f"DefendConfig.done_on_contact ({self.skills.defend.done_on_contact}) and "
@@ -223,10 +235,15 @@ class DiagramAgent:
         if self._steps == 0:
             n = robot_spec(self.kind).num_joints
             self._reset(self.context, observation[6:6 + n])
+        command = self._step()
+        self.step_times.append(time.perf_counter() - start)
+        return command
+
+    def _step(self) -> np.ndarray:
+        """The command for the observation just fixed, and the diagram advanced by one period."""
         command = self._command.Eval(self.context).copy()
         self._steps += 1
         self._simulator.AdvanceTo(self._steps * self.control_period)
-        self.step_times.append(time.perf_counter() - start)
         return command
 
 
@@ -241,7 +258,21 @@ class HierarchicalAgent(DiagramAgent):
                                     f"hierarchical_agent_{kind}",
                                     [(systems.fsm.GetOutputPort("active_skill"), "active_skill")])
         self.systems = systems
+        self.config = config
+        self._sent = None  # the command the world is taken to have used at the last step
         super().__init__(diagram, kind, control_period, lambda context, q=None: systems.Reset(context, q))
+
+    def reset(self) -> None:
+        super().reset()
+        self._sent = None
+
+    def draw_action(self, observation) -> np.ndarray:
+        command = super().draw_action(observation)
+        deadline = self.config.late_step_deadline
+        if deadline is not None and self._sent is not None and self.step_times[-1] > deadline:
+            command = late_step_command(self, self._sent)  # calls command_replaced
+        self._sent = command
+        return command
 
     @property
     def active_skill(self) -> Skill:
@@ -256,10 +287,11 @@ class HierarchicalAgent(DiagramAgent):
         then makes up two steps of motion in one from rest (measured: a late step forced every 37
         steps of 5000-step games, 135 per game, seeds 1-3: 53, 52 and 65 steps with a joint_vel or
         ee violation without this, none with it). The harnesses
-        (``RunTaskEpisode``, ``RunMatch``) call it; an agent in another harness can time its own
-        step instead."""
+        (``RunTaskEpisode``, ``RunMatch``) call it; in a harness that does not, set
+        ``HierarchicalAgentConfig.late_step_deadline`` and the agent times its own step."""
         command = np.asarray(command, float).reshape(-1)
         n = robot_spec(self.kind).num_joints
         if command.shape != (2 * n,) or not np.all(np.isfinite(command)):
             raise ValueError(f"command_replaced expects {2 * n} finite values, got {command!r}")
+        self._sent = command.copy()
         self.systems.selector.Hold(self.systems.selector.GetMyMutableContextFromRoot(self.context), command)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from airhockey.diagrams.baseline_agent import BaselineAgent
-from airhockey.diagrams.hierarchical_agent import HierarchicalAgent
+from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
 from airhockey.diagrams.match import MakeMatchDiagram, RunMatch, winner
 from airhockey.diagrams.robots import robot_spec
 from airhockey.diagrams.scenario import load_scenario
@@ -204,23 +204,75 @@ class LateEveryNthStep:
         return command
 
 
+class Untold:
+    """An agent seen through a harness that has no ``command_replaced`` to call."""
+
+    def __init__(self, agent):
+        self.reset, self.draw_action = agent.reset, agent.draw_action
+
+
+class SlowEveryNthStep(HierarchicalAgent):
+    """The hierarchical agent whose own step (the part it times) takes over 25 ms at every
+    ``every``-th step."""
+
+    def __init__(self, every: int, config: HierarchicalAgentConfig = HierarchicalAgentConfig()):
+        self.every, self.steps = every, 0
+        super().__init__("iiwa", config=config)
+
+    def _step(self):
+        self.steps += 1
+        command = super()._step()
+        if self.steps % self.every == self.every // 2:
+            time.sleep(0.025)
+        return command
+
+
 @pytest.mark.slow
-def test_a_late_step_does_not_jerk_the_arm_when_the_agent_hears_of_it():
+def test_a_late_step_does_not_jerk_the_arm_when_the_agent_hears_of_it_or_times_itself():
     """A late step makes the world reuse the previous command at rest (SPEC section 8). Told of
     it (``command_replaced``), the agent continues from that command; not told, its next command
     starts where the discarded one ended, and the world's cubic makes up two steps' motion in one:
-    over 2000 steps of a game with a late step every 37, joint_vel and ee violations."""
+    over 2000 steps of a game with a late step every 37, joint_vel and ee violations. An agent
+    with a ``late_step_deadline`` and not told times its own step and continues as if told."""
     from airhockey.systems.noise_injector import NoiseModel
 
+    agents = {"told": LateEveryNthStep(37, told=True), "not told": LateEveryNthStep(37, told=False),
+              "self-timed": Untold(SlowEveryNthStep(37, HierarchicalAgentConfig(late_step_deadline=0.02)))}
     violations = {}
-    for told in (True, False):
-        agent = LateEveryNthStep(37, told)
+    for name, agent in agents.items():
         summary = RunMatch(load_scenario("iiwa_vs_iiwa"), {"away": agent, "home": "baseline"}, steps=2000,
                            seed=1, noise=NoiseModel(), show_progress=False)
-        assert summary["late_steps"]["away"] >= 2000 // 37, summary["late_steps"]
-        violations[told] = summary["violation_steps"]["away"]
-    assert violations[True] == {"joint_pos": 0, "joint_vel": 0, "ee": 0, "link": 0}, violations
-    assert violations[False]["joint_vel"] + violations[False]["ee"] > 0, violations
+        assert summary["late_steps"]["away"] >= 2000 // 37, (name, summary["late_steps"])
+        violations[name] = summary["violation_steps"]["away"]
+    clean = {"joint_pos": 0, "joint_vel": 0, "ee": 0, "link": 0}
+    assert violations["told"] == clean and violations["self-timed"] == clean, violations
+    assert violations["not told"]["joint_vel"] + violations["not told"]["ee"] > 0, violations
+
+
+def test_an_agent_with_a_deadline_sends_the_late_step_command_itself():
+    """Past its ``late_step_deadline`` the agent's command is its previous one at rest, and the
+    layers continue from it; without a deadline the slow step's command is the planned one."""
+    observations = [observation((1.0, 0.1)) for _ in range(12)]
+    commands = {}
+    for deadline in (None, 0.02):
+        agent = SlowEveryNthStep(20, HierarchicalAgentConfig(late_step_deadline=deadline))  # slow at step 10
+        commands[deadline] = [agent.draw_action(o) for o in observations]
+        previous = agent.systems.selector.GetOutputPort("previous_command").Eval(
+            agent.systems.selector.GetMyContextFromRoot(agent.context))
+        if deadline is not None:
+            late, before = commands[deadline][9], commands[deadline][8]
+            assert np.array_equal(late, np.concatenate([before[:7], np.zeros(7)]))
+        else:
+            assert np.max(np.abs(commands[deadline][9][7:])) > 0.05  # the arm moves toward the puck
+    planned, sent = commands[None], commands[0.02]
+    assert all(np.allclose(a, b) for a, b in zip(planned[:9], sent[:9]))  # the same until the slow step
+    assert not np.allclose(planned[10], sent[10])  # after it, the layers continue from the held command
+
+
+@pytest.mark.parametrize("deadline", [0.0, -0.02, float("nan"), float("inf")])
+def test_a_bad_late_step_deadline_is_rejected(deadline):
+    with pytest.raises(ValueError, match="late_step_deadline must be None or a finite time > 0"):
+        HierarchicalAgentConfig(late_step_deadline=deadline)
 
 
 def test_command_replaced_rejects_a_command_of_the_wrong_size():

@@ -118,6 +118,16 @@ class HitConfig:
     # starts its strike with a shorter run).
     min_adjust_speed: float = 0.2
     min_adjust_steps: int = 40
+    # A puck nearer a long rim than ``wall_wait_y`` [m, its centre's |y|] is not struck while it
+    # drifts off the rim faster than ``wall_wait_speed`` [m/s] (the polar law keeps adjusting, up
+    # to ``adjust_timeout_steps``), and no meeting is planned there: the contact point behind
+    # such a puck on the line to the goal lies past the ee box, and the strike, clipped, lands
+    # off-centre (harness hit loop, agent step fixed at 1 ms, noise on, seeds 4-7, 800 episodes:
+    # the strikes at |y| >= 0.45 scored 4 of 34, those at |y| < 0.44 0.86). The default, past the
+    # rim line (0.4874), never waits (the reference's law); PGPE tunes it (the shipped tuning,
+    # models/theta/iiwa/hit.json).
+    wall_wait_y: float = 0.5
+    wall_wait_speed: float = 0.02
     adjust_timeout_steps: int = 75  # [control steps]  # adjustment longer than this: accelerate anyway
     accelerate_timeout_steps: int = 75  # no contact within this: give up (done)
 
@@ -129,7 +139,9 @@ class HitConfig:
             raise ValueError("hit step counts must be non-negative (final_steps, min_adjust_steps, brake_max_steps) "
                              "or positive (the timeouts)")
         positive = ("strike_lead", "head_on_strike_lead", "strike_speed", "reposition_speed")
-        non_negative = ("meet_min_speed", "strike_run", "meet_slack", "meet_max_lateral", "min_adjust_speed")
+        positive += ("wall_wait_y",)
+        non_negative = ("meet_min_speed", "strike_run", "meet_slack", "meet_max_lateral", "min_adjust_speed",
+                        "wall_wait_speed")
         for name in ("head_on_strike_run", "brake_speed"):
             if getattr(self, name) is not None:
                 non_negative += (name,)
@@ -263,6 +275,7 @@ class HitSkill(SkillController):
         start_phase = phase
         # a slow puck is struck only once the filter has had min_adjust_steps more samples of it
         hold = bool(np.linalg.norm(self.view.puck_velocity(s)) < c.min_adjust_speed and steps + 1 < c.min_adjust_steps)
+        hold = hold or self.leaving_wall(puck, s)  # let a puck at a long rim drift off it first
         for _ in range(max(1, int(round(T / c.tick)))):
             if phase == ADJUST:
                 correction, direction = self.correction(puck, phi)
@@ -350,6 +363,14 @@ class HitSkill(SkillController):
             return c.head_on_strike_run, c.head_on_strike_lead
         return c.strike_run, c.strike_lead
 
+    def leaving_wall(self, puck, s) -> bool:
+        """Whether ``puck`` (a place) lies beyond ``wall_wait_y`` and the puck moves off its rim."""
+        c = self.config
+        if abs(puck[1]) <= c.wall_wait_y:
+            return False
+        vy = float(self.view.puck_velocity(s)[1])
+        return -math.copysign(1.0, puck[1]) * vy > c.wall_wait_speed
+
     def meet_plan(self, s, tau: float, ee=None):
         """(the puck's place, the contact normal) for a meeting ``tau`` s from now, or None
         when the puck is slow, moving across the strike, or off the meeting region then. It is
@@ -372,6 +393,8 @@ class HitSkill(SkillController):
         y, reflections = fold_between_rims(puck[1] + v[1] * travel, table.half_width - table.puck_radius)
         v_meet = math.exp(-k * tau) * np.array([v[0], v[1] * (-1.0) ** reflections])
         point = np.array([x, y])
+        if abs(y) > c.wall_wait_y:
+            return None  # no strike from behind it there (HitConfig.wall_wait_y)
         g = self._goal - point
         g = g / max(np.linalg.norm(g), 1e-9)
         if abs(v_meet[1] * g[0] - v_meet[0] * g[1]) > c.meet_max_lateral:

@@ -1107,6 +1107,36 @@ def test_hit_brakes_the_arm_after_the_follow_through_before_it_is_done():
     assert off.finished(memory, 5, fast) and np.allclose(off.act(memory, 7, fast)[2], aim)
 
 
+def test_hit_lets_a_puck_drift_off_a_long_rim_before_striking_it():
+    """With ``wall_wait_y`` the polar law keeps adjusting while a puck beyond it drifts off its
+    rim, and strikes a puck there that stays (or moves toward the rim); the default never waits.
+    No meeting is planned beyond it either."""
+    from airhockey.systems.hit_skill import ACCELERATE, ADJUST
+    from airhockey.systems.robot_frame import BASE_X
+
+    puck = np.array([BASE_X - 0.5, 0.47])
+    goal = np.array(HitConfig().goal)
+    waiting = HitSkill(7, 0.04815, 0.02, HitConfig(meet=False, wall_wait_y=0.44))
+    default = HitSkill(7, 0.04815, 0.02, HitConfig(meet=False))
+    for skill, v, expected in ((waiting, [0.0, -0.1], ADJUST), (waiting, [0.0, 0.0], ACCELERATE),
+                               (waiting, [0.0, 0.1], ACCELERATE), (default, [0.0, -0.1], ACCELERATE)):
+        # the ee behind the puck's predicted place on the line to the goal (aligned)
+        ahead = skill.predicted_puck(_hit_state(skill, puck, v, puck - [0.15, 0.0]))
+        ee = ahead - 0.15 * (goal - ahead) / np.linalg.norm(goal - ahead)
+        s = _hit_state(skill, puck, v, ee)
+        out, _, _ = skill.act(skill.start(s), 45, s)  # past min_adjust_steps
+        assert out[0] == expected, (skill.config.wall_wait_y, v, out[0])
+    meeting = {}
+    for name, config in (("waiting", HitConfig(wall_wait_y=0.44)), ("default", HitConfig())):
+        skill = HitSkill(7, 0.04815, 0.02, config)
+        meeting[name] = skill.meet_plan(_hit_state(skill, [BASE_X - 0.2, 0.45], [-0.4, 0.0], ee), 0.5)
+    assert meeting["waiting"] is None and meeting["default"] is not None
+    with pytest.raises(ValueError, match="wall_wait_y must be finite and > 0"):
+        HitConfig(wall_wait_y=0.0)
+    with pytest.raises(ValueError, match="wall_wait_speed must be finite and >= 0"):
+        HitConfig(wall_wait_speed=-0.1)
+
+
 def test_hit_waits_before_striking_a_slow_puck_but_not_a_moving_one():
     """Aligned behind a puck slower than ``min_adjust_speed``, the polar law keeps adjusting until
     ``min_adjust_steps`` control steps have passed (more filtered samples of the puck's place);

@@ -307,6 +307,19 @@ def test_pgpe_parameters_are_checked_and_an_invalid_sample_scores_the_floor():
     assert evaluate_theta(("hit", "iiwa", False, DEFAULTS["hit"], {"strike_lead": 0.5}, 0, 3, 500)) == (-1.0, 0)
 
 
+def test_pgpe_can_keep_theta_at_its_default_and_search_named_parameters_only(tmp_path):
+    from airhockey.training.pgpe import DEFAULTS, PgpeConfig, TrainPgpe
+
+    with pytest.raises(ValueError, match="nothing to search"):
+        PgpeConfig(tune_theta=False)
+    config = dataclasses.replace(PgpeConfig.smoke("hit"), tune_theta=False, parameters=["wall_wait_y"], horizon=40)
+    result = TrainPgpe(config, tmp_path / "run", show_progress=False)
+    assert result["theta"] == list(DEFAULTS["hit"]) and result["tune_theta"] is False
+    assert set(result["parameters"]) == {"wall_wait_y"} and result["parameters_default"] == {"wall_wait_y": 0.5}
+    header = (tmp_path / "run" / "progress.csv").read_text().splitlines()[0].split(",")
+    assert "wall_wait_y" in header and "sigma_wall_wait_y" in header and "theta0" not in header
+
+
 @pytest.mark.slow
 def test_pgpe_generation_on_local_ray_matches_the_process_pool(tmp_path):
     from airhockey.training.pgpe import LocalBackend, PgpeConfig, RayBackend, TrainPgpe

@@ -8,9 +8,9 @@ fitness spread,
     mu    <- mu    + lr_mu    * sum(eps r_T) / pairs
     sigma <- sigma + lr_sigma * sum(((eps^2 - sigma^2) / sigma) r_S) / pairs   (the adaptive sigma)
 
-The search vector is theta and, optionally, other float fields of the skill's config
-(``PgpeConfig.parameters``), each divided by its default (every entry starts at 1), so their very
-different scales get one step size. The fitness is scored on the evaluation harness's episodes of
+The search vector is theta (unless ``PgpeConfig.tune_theta`` is off) and, optionally, other
+float fields of the skill's config (``PgpeConfig.parameters``), each divided by its default
+(every entry starts at 1), so their very different scales get one step size. The fitness is scored on the evaluation harness's episodes of
 the skill's task, played by the task's whole hierarchical agent (switcher, FSM, filter, layers)
 in the noisy world, with the agent step fixed at 1 ms so that a score does not depend on the
 machine's load. A population is evaluated by a pluggable backend: a local process pool (default)
@@ -57,6 +57,9 @@ class PgpeConfig:
     # Float fields of the skill's config tuned along with theta, each relative to its default
     # (e.g. the hit's strike_speed and mallet_restitution, which its aim models).
     parameters: list = dataclasses.field(default_factory=list)
+    # False: theta stays at its default and only ``parameters`` are searched (a run that tunes a
+    # rule parameter whose effect theta's perturbations would bury in noise).
+    tune_theta: bool = True
     # Each generation also scores the default (theta and parameters) on its episodes, so that the
     # learning curve shows mu against the default on the same starts (one more evaluation each).
     track_default: bool = True
@@ -75,6 +78,8 @@ class PgpeConfig:
         if not isinstance(self.parameters, list):
             raise ValueError(f"parameters must be a list of field names, got {self.parameters!r}")
         tunable_parameters(self.skill, self.parameters)
+        if not self.tune_theta and not self.parameters:
+            raise ValueError("tune_theta is off and no parameters are named: nothing to search")
 
     @classmethod
     def smoke(cls, skill: str = "hit") -> "PgpeConfig":
@@ -281,8 +286,10 @@ def TrainPgpe(config: PgpeConfig, run_dir: Path, backend=None, show_progress: bo
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "config.yaml").write_text(yaml.safe_dump(dataclasses.asdict(config), sort_keys=False))
     extra = tunable_parameters(config.skill, config.parameters)
-    names = [f"theta{i}" for i in range(4)] + list(extra)
-    base = np.concatenate([np.asarray(DEFAULTS[config.skill], float), list(extra.values())])
+    theta_default = np.asarray(DEFAULTS[config.skill], float)
+    names = ([f"theta{i}" for i in range(4)] if config.tune_theta else []) + list(extra)
+    base = np.concatenate([theta_default if config.tune_theta else [], list(extra.values())])
+    split = 4 if config.tune_theta else 0  # the search vector: [theta (if tuned), parameters]
     d = len(base)
     mu = np.ones(d)
     sigma = np.full(d, config.sigma_init)
@@ -295,10 +302,13 @@ def TrainPgpe(config: PgpeConfig, run_dir: Path, backend=None, show_progress: bo
     def values(relative):  # the config values of a search point
         return np.maximum(relative, MIN_RELATIVE) * base
 
+    def theta_of(value):
+        return value[:split] if config.tune_theta else theta_default
+
     def job(relative, episode_seed):
         value = values(relative)
-        return (config.skill, config.robot, config.noise, tuple(value[:4].tolist()),
-                dict(zip(extra, value[4:].tolist())), episode_seed, config.episodes, config.horizon)
+        return (config.skill, config.robot, config.noise, tuple(theta_of(value).tolist()),
+                dict(zip(extra, value[split:].tolist())), episode_seed, config.episodes, config.horizon)
 
     with (run_dir / "progress.csv").open("w", newline="") as f:
         writer = csv.writer(f)
@@ -335,9 +345,9 @@ def TrainPgpe(config: PgpeConfig, run_dir: Path, backend=None, show_progress: bo
     backend.close()
     value = values(mu)
     wall = time.time() - start
-    result = {"skill": config.skill, "robot": config.robot, "theta": value[:4].tolist(),
-              "parameters": dict(zip(extra, value[4:].tolist())),
-              "theta_default": base[:4].tolist(), "parameters_default": extra,
+    result = {"skill": config.skill, "robot": config.robot, "theta": theta_of(value).tolist(),
+              "parameters": dict(zip(extra, value[split:].tolist())),
+              "theta_default": theta_default.tolist(), "parameters_default": extra, "tune_theta": config.tune_theta,
               "sigma": dict(zip(names, sigma.tolist())), "generations": config.generations,
               "evaluations": evaluations, "episodes": evaluations * config.episodes,
               "env_steps": steps_total, "env_steps_per_s": steps_total / max(wall, 1e-9), "wall_time_s": wall,

@@ -138,8 +138,7 @@ class HitConfig:
                 or self.adjust_timeout_steps < 1 or self.accelerate_timeout_steps < 1):
             raise ValueError("hit step counts must be non-negative (final_steps, min_adjust_steps, brake_max_steps) "
                              "or positive (the timeouts)")
-        positive = ("strike_lead", "head_on_strike_lead", "strike_speed", "reposition_speed")
-        positive += ("wall_wait_y",)
+        positive = ("strike_lead", "head_on_strike_lead", "strike_speed", "reposition_speed", "wall_wait_y")
         non_negative = ("meet_min_speed", "strike_run", "meet_slack", "meet_max_lateral", "min_adjust_speed",
                         "wall_wait_speed")
         for name in ("head_on_strike_run", "brake_speed"):

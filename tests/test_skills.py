@@ -700,6 +700,20 @@ def test_shipped_theta_is_taken_unless_a_theta_is_given(tmp_path, monkeypatch):
         MakeSkill(Skill.HIT, "iiwa", 0.02)
 
 
+def test_the_shipped_hit_tuning_turns_the_wall_wait_on_and_keeps_the_reference_theta():
+    """models/theta/iiwa/hit.json (the PGPE run on wall_wait_y) is what the hit skill runs by
+    default: a wait threshold inside the rim line, theta the reference's."""
+    from airhockey.diagrams.skills import shipped_tuning
+    from airhockey.systems.table_geometry import TableGeometry
+
+    theta, parameters = shipped_tuning("iiwa", Skill.HIT)
+    assert theta == HitConfig().theta and set(parameters) == {"wall_wait_y"}
+    rim_line = TableGeometry().half_width - TableGeometry().puck_radius
+    config = MakeSkill(Skill.HIT, "iiwa", 0.02).config
+    assert 0.40 < config.wall_wait_y < rim_line <= HitConfig().wall_wait_y
+    assert MakeSkill(Skill.HIT, "iiwa", 0.02, SkillConfigs(use_shipped_theta=False)).config.wall_wait_y == 0.5
+
+
 def test_shipped_parameters_fill_only_the_fields_left_at_their_default(tmp_path, monkeypatch):
     import json as _json
 

@@ -10,8 +10,8 @@ fitness spread,
 
 The search vector is theta (unless ``PgpeConfig.tune_theta`` is off) and, optionally, other
 float fields of the skill's config (``PgpeConfig.parameters``), each divided by its default
-(every entry starts at 1), so their very different scales get one step size. The fitness is scored on the evaluation harness's episodes of
-the skill's task, played by the task's whole hierarchical agent (switcher, FSM, filter, layers)
+(every entry starts at 1), so their very different scales get one step size. The fitness is
+scored on the evaluation harness's episodes of the skill's task, played by the task's whole hierarchical agent (switcher, FSM, filter, layers)
 in the noisy world, with the agent step fixed at 1 ms so that a score does not depend on the
 machine's load. A population is evaluated by a pluggable backend: a local process pool (default)
 or Ray (``--ray`` for a local instance, ``--ray-address`` for a cluster); each worker builds its
@@ -368,15 +368,26 @@ def PlotPgpe(run_dir: Path, out: Path | None = None) -> Path:
     if not rows:
         raise ValueError(f"{run_dir}/progress.csv has no rows")
     g = [int(r["generation"]) for r in rows]
-    fig, ax = plt.subplots(figsize=(6, 3.5))
+
+    def column(key):
+        return [float(r.get(key) or "nan") for r in rows]
+
+    # Each generation plays new episodes, so the fitness itself mostly shows how hard they were;
+    # the lower panel shows mu against the default on the same episodes.
+    fig, (ax, gap) = plt.subplots(2, 1, figsize=(6, 5.5), sharex=True, gridspec_kw={"height_ratios": [3, 2]})
     for key, label in (("fitness_mu", "fitness of mu"), ("fitness_mean", "population mean"), ("fitness_best", "best"),
                        ("fitness_default", "default, same episodes")):
-        values = [float(r.get(key) or "nan") for r in rows]
+        values = column(key)
         if not all(math.isnan(v) for v in values):
             ax.plot(g, values, label=label, linestyle="--" if key == "fitness_default" else "-")
-    ax.set_xlabel("generation")
     ax.set_ylabel("fitness")
     ax.legend()
+    difference = [m - d for m, d in zip(column("fitness_mu"), column("fitness_default"))]
+    gap.axhline(0.0, color="grey", linewidth=0.8)
+    if not all(math.isnan(v) for v in difference):
+        gap.bar(g, difference, color="tab:blue")
+    gap.set_ylabel("mu - default")
+    gap.set_xlabel("generation")
     fig.tight_layout()
     out = Path(out) if out else run_dir / "learning_curve.png"
     fig.savefig(out, dpi=110)

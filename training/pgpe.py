@@ -11,9 +11,10 @@ fitness spread,
 The search vector is theta (unless ``PgpeConfig.tune_theta`` is off) and, optionally, other
 float fields of the skill's config (``PgpeConfig.parameters``), each divided by its default
 (every entry starts at 1), so their very different scales get one step size. The fitness is
-scored on the evaluation harness's episodes of the skill's task, played by the task's whole hierarchical agent (switcher, FSM, filter, layers)
-in the noisy world, with the agent step fixed at 1 ms so that a score does not depend on the
-machine's load. A population is evaluated by a pluggable backend: a local process pool (default)
+scored on the evaluation harness's episodes of the skill's task, played by the task's whole
+hierarchical agent (switcher, FSM, filter, layers) in the noisy world, with the agent step fixed
+at 1 ms so that a score does not depend on the machine's load. The search starts from the
+config's defaults, not from a shipped tuning (models/theta). A population is evaluated by a pluggable backend: a local process pool (default)
 or Ray (``--ray`` for a local instance, ``--ray-address`` for a cluster); each worker builds its
 world and agent once and reuses them. Seeds make a generation reproducible.
 """

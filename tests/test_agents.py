@@ -256,14 +256,17 @@ def test_an_agent_with_a_deadline_sends_the_late_step_command_itself():
     commands = {}
     for deadline in (None, 0.02):
         agent = SlowEveryNthStep(20, HierarchicalAgentConfig(late_step_deadline=deadline))  # slow at step 10
-        commands[deadline] = [agent.draw_action(o) for o in observations]
-        previous = agent.systems.selector.GetOutputPort("previous_command").Eval(
-            agent.systems.selector.GetMyContextFromRoot(agent.context))
+        selector = agent.systems.selector
+        commands[deadline] = []
+        for o in observations:
+            commands[deadline].append(agent.draw_action(o))
+            if len(commands[deadline]) == 10:  # the slow step: what the layers continue from
+                held = selector.GetOutputPort("previous_command").Eval(selector.GetMyContextFromRoot(agent.context))
+        late, before = commands[deadline][9], commands[deadline][8]
         if deadline is not None:
-            late, before = commands[deadline][9], commands[deadline][8]
-            assert np.array_equal(late, np.concatenate([before[:7], np.zeros(7)]))
+            assert np.array_equal(late, np.concatenate([before[:7], np.zeros(7)])) and np.array_equal(held, late)
         else:
-            assert np.max(np.abs(commands[deadline][9][7:])) > 0.05  # the arm moves toward the puck
+            assert np.max(np.abs(late[7:])) > 0.05  # the arm moves toward the puck
     planned, sent = commands[None], commands[0.02]
     assert all(np.allclose(a, b) for a, b in zip(planned[:9], sent[:9]))  # the same until the slow step
     assert not np.allclose(planned[10], sent[10])  # after it, the layers continue from the held command

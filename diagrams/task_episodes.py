@@ -31,6 +31,10 @@ class TaskStart:
     v: np.ndarray | None = None
 
 
+# The home task's puck (T: x, y, yaw, vx, vy, yaw rate): at rest on the opponent's half, out of the way.
+HOME_TASK_PUCK = np.array([0.6, 0.0, 0.0, 0.0, 0.0, 0.0])
+
+
 class TaskEpisodes:
     """Seeded starts and the end / success rules of one task (frames: T for the puck)."""
 
@@ -72,19 +76,19 @@ class TaskEpisodes:
             return TaskStart(np.array([x, y, 0.0, 0.0, 0.0, 0.0]))
         if self._harvest is not None:  # a configuration harvested from the other tasks
             i = int(rng.integers(len(self._harvest[0])))
-            return TaskStart(np.array([0.6, 0.0, 0.0, 0.0, 0.0, 0.0]), q=self._harvest[0][i].copy(),
+            return TaskStart(HOME_TASK_PUCK.copy(), q=self._harvest[0][i].copy(),
                              v=self._harvest[1][i].copy())
         # home without a harvest: a configuration the arm reaches through the DiffIkConstraintLayer
         # from home, at rest.
         target = np.array([rng.uniform(0.62, 1.25), rng.uniform(-0.45, 0.45)])
         q, _ = self._reach(target, int(rng.integers(15, 60)))
-        # The puck waits on the opponent's half, out of the way.
-        return TaskStart(np.array([0.6, 0.0, 0.0, 0.0, 0.0, 0.0]), q=q, v=np.zeros(len(q)))
+        return TaskStart(HOME_TASK_PUCK.copy(), q=q, v=np.zeros(len(q)))
 
     def _reach(self, target, steps: int):
         """(q, v) after ``steps`` DiffIkConstraintLayer steps from q_home toward the ee ``target``."""
-        n = robot_spec(self.kind).num_joints
-        state = self._ik.initial_state(robot_spec(self.kind).q_home)
+        spec = robot_spec(self.kind)
+        n = spec.num_joints
+        state = self._ik.initial_state(spec.q_home)
         for _ in range(steps):
             state = self._ik.step(state, target)
         return state[:n].copy(), state[n:2 * n].copy()
@@ -141,7 +145,7 @@ class RimHomeEpisodes(TaskEpisodes):
         else:
             target = np.array([rng.uniform(0.58, 0.62), rng.uniform(-0.48, 0.48)])
         q, v = self._reach(target, int(rng.integers(20, 60)))
-        return TaskStart(np.array([0.6, 0.0, 0.0, 0.0, 0.0, 0.0]), q=q, v=v if episode % 4 < 2 else np.zeros(len(q)))
+        return TaskStart(HOME_TASK_PUCK.copy(), q=q, v=v if episode % 4 < 2 else np.zeros(len(q)))
 
 
 def RunSkillEpisodes(task: str, *, episodes: int, seed: int = 0, kind: str = "iiwa",

@@ -258,6 +258,15 @@ def test_pgpe_step_moves_mu_toward_the_better_side_and_adapts_sigma():
     new_mu, new_sigma = pgpe_step(mu, sigma, eps, r_plus, r_minus, baseline=0.0, config=config)
     assert new_mu[0] > 1.0 and new_mu[1] < 1.0 and new_mu[2] == new_mu[3] == 1.0
     assert np.all(new_sigma >= config.sigma_min) and np.all(new_sigma <= config.sigma_max)
+    # samples that all score the same carry no information: nothing moves (sigma used to be
+    # thrown to its clips, the spread normalisation dividing by 1e-8)
+    same = np.zeros(2)
+    still_mu, still_sigma = pgpe_step(mu, sigma, eps, same, same, baseline=-0.5, config=config)
+    assert np.array_equal(still_mu, mu) and np.array_equal(still_sigma, sigma)
+    # perturbations that score worse than mu on the same episodes shrink sigma along them
+    _, shrunk = pgpe_step(mu, sigma, 2.0 * eps, np.array([-1.0, -1.0]), np.array([-0.9, -0.9]), baseline=0.0,
+                          config=config)
+    assert shrunk[0] < sigma[0] and shrunk[1] < sigma[1]
     with pytest.raises(ValueError, match="PGPE skill"):
         PgpeConfig(skill="defend")
 
@@ -322,6 +331,32 @@ def test_pgpe_can_keep_theta_at_its_default_and_search_named_parameters_only(tmp
     assert set(result["parameters"]) == {"wall_wait_y"} and result["parameters_default"] == {"wall_wait_y": 0.5}
     header = (tmp_path / "run" / "progress.csv").read_text().splitlines()[0].split(",")
     assert "wall_wait_y" in header and "sigma_wall_wait_y" in header and "theta0" not in header
+
+
+def test_pgpe_can_start_a_parameter_off_its_default_and_still_tracks_the_default(tmp_path):
+    """A rule that is off by default (its field None) is searched from ``start``; the tracked
+    default is the skill config's own, so the default's fitness is the one the default config
+    scores on the same episodes."""
+    import csv
+
+    from airhockey.training.pgpe import DEFAULTS, PgpeConfig, TrainPgpe, evaluate_theta
+
+    with pytest.raises(ValueError, match="give a start"):
+        PgpeConfig(skill="prepare", parameters=["end_touch_gap"], tune_theta=False)
+    with pytest.raises(ValueError, match="not among the parameters"):
+        PgpeConfig(skill="prepare", parameters=["end_touch_gap"], start={"end_touch_gap": 0.03, "tilt_deg": 5.0},
+                   tune_theta=False)
+    with pytest.raises(ValueError, match="its start 0.0"):
+        PgpeConfig(skill="prepare", parameters=["end_touch_gap"], start={"end_touch_gap": 0.0}, tune_theta=False)
+    config = dataclasses.replace(PgpeConfig.smoke("prepare"), parameters=["end_touch_gap"], start={"end_touch_gap": 0.03},
+                                 tune_theta=False, horizon=40)
+    result = TrainPgpe(config, tmp_path / "run", show_progress=False)
+    assert result["parameters_default"] == {"end_touch_gap": None}
+    assert result["parameters_start"] == {"end_touch_gap": 0.03}
+    row = next(csv.DictReader((tmp_path / "run" / "progress.csv").open()))
+    assert float(row["end_touch_gap"]) == 0.03  # generation 0 evaluates the start
+    default = evaluate_theta(("prepare", "iiwa", True, DEFAULTS["prepare"], {}, config.seed * 1000, 1, 40))
+    assert float(row["fitness_default"]) == pytest.approx(default[0])
 
 
 @pytest.mark.slow

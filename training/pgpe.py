@@ -2,20 +2,22 @@
 
 Symmetric sampling: each generation draws ``pairs`` perturbations eps ~ N(0, sigma^2) and
 evaluates mu + eps and mu - eps on the same seeded episodes (common random numbers). With
-r_T = (r+ - r-) / 2 and r_S = (r+ + r-) / 2 - b (b: the running mean fitness), normalised by the
-fitness spread,
+r_T = (r+ - r-) / 2 and r_S = (r+ + r-) / 2 - b (b: mu's fitness on the same episodes),
+normalised by the fitness spread of the samples (no update when they all score the same),
 
     mu    <- mu    + lr_mu    * sum(eps r_T) / pairs
     sigma <- sigma + lr_sigma * sum(((eps^2 - sigma^2) / sigma) r_S) / pairs   (the adaptive sigma)
 
 The search vector is theta (unless ``PgpeConfig.tune_theta`` is off) and, optionally, other
-float fields of the skill's config (``PgpeConfig.parameters``), each divided by its default
-(every entry starts at 1), so their very different scales get one step size. The fitness is
+float fields of the skill's config (``PgpeConfig.parameters``), each divided by its base (its
+``PgpeConfig.start`` value, else its default; every entry starts at 1), so their very different
+scales get one step size. The fitness is
 scored on the evaluation harness's episodes of the skill's task, played by the task's whole
 hierarchical agent (switcher, FSM, filter, layers) in the noisy world, with the agent step fixed
 at 1 ms so that a score does not depend on the machine's load. The search starts from the
-config's defaults, not from a shipped tuning (models/theta). A population is evaluated by a pluggable backend: a local process pool (default)
-or Ray (``--ray`` for a local instance, ``--ray-address`` for a cluster); each worker builds its
+config's defaults (or ``start``), not from a shipped tuning (models/theta); each generation also
+scores the config's defaults. A population is evaluated by a pluggable backend: a local process
+pool (default) or Ray (``--ray`` for a local instance, ``--ray-address`` for a cluster); each worker builds its
 world and agent once and reuses them. Seeds make a generation reproducible.
 """
 
@@ -58,6 +60,10 @@ class PgpeConfig:
     # Float fields of the skill's config tuned along with theta, each relative to its default
     # (e.g. the hit's strike_speed and mallet_restitution, which its aim models).
     parameters: list = dataclasses.field(default_factory=list)
+    # Where the search of a named parameter starts, when not at its default (e.g. a rule that is
+    # off by default, its field None): {name: value}, each finite and non-zero, and the search runs
+    # relative to it. The tracked default stays the skill config's own.
+    start: dict = dataclasses.field(default_factory=dict)
     # False: theta stays at its default and only ``parameters`` are searched (a run that tunes a
     # rule parameter whose effect theta's perturbations would bury in noise).
     tune_theta: bool = True
@@ -78,7 +84,9 @@ class PgpeConfig:
             raise ValueError("need 0 < sigma_min <= sigma_init <= sigma_max")
         if not isinstance(self.parameters, list):
             raise ValueError(f"parameters must be a list of field names, got {self.parameters!r}")
-        tunable_parameters(self.skill, self.parameters)
+        if not isinstance(self.start, dict):
+            raise ValueError(f"start must map parameter names to values, got {self.start!r}")
+        tunable_parameters(self.skill, self.parameters, self.start)
         if not self.tune_theta and not self.parameters:
             raise ValueError("tune_theta is off and no parameters are named: nothing to search")
 
@@ -103,22 +111,30 @@ SKILL_CONFIGS = {"hit": HitConfig, "prepare": PrepareConfig}
 MIN_RELATIVE = 0.05
 
 
-def tunable_parameters(skill: str, names) -> dict:
-    """The defaults of the named extra parameters of ``skill``'s config, checked: each a float
-    field (not ``theta``) with a finite non-zero default, since the search runs relative to it."""
+def tunable_parameters(skill: str, names, start: dict | None = None) -> dict:
+    """The search's base values of the named extra parameters of ``skill``'s config, checked:
+    each a float field (not ``theta``) whose base (its ``start`` value, else its default) is a
+    finite non-zero float, since the search runs relative to it."""
     cls = SKILL_CONFIGS[skill]
     fields = {f.name: f for f in dataclasses.fields(cls)}
     defaults = cls()
+    start = start or {}
+    stray = set(start) - set(names)
+    if stray:
+        raise ValueError(f"PGPE start names {sorted(stray)}, which are not among the parameters {list(names)}")
     out = {}
     for name in names:
         if name == "theta" or name not in fields:
             raise ValueError(f"PGPE parameter {name!r} is not a tunable field of {cls.__name__} "
                              f"(float fields: {sorted(n for n in fields if isinstance(getattr(defaults, n), float))})")
-        value = getattr(defaults, name)
-        if not isinstance(value, float) or not math.isfinite(value) or value == 0.0:
-            raise ValueError(f"PGPE parameter {name!r}: its default {value!r} is not a finite non-zero float")
         if name in out:
             raise ValueError(f"PGPE parameter {name!r} is listed twice")
+        value = start.get(name, getattr(defaults, name))
+        if isinstance(value, int) and not isinstance(value, bool) and name in start:
+            value = float(value)
+        if not isinstance(value, float) or not math.isfinite(value) or value == 0.0:
+            what = f"its start {value!r}" if name in start else f"its default {value!r} (give a start)"
+            raise ValueError(f"PGPE parameter {name!r}: {what} is not a finite non-zero float")
         out[name] = value
     return out
 
@@ -271,9 +287,15 @@ class RayBackend:
 # ---------------------------------------------------------------- the optimiser
 
 def pgpe_step(mu, sigma, eps, r_plus, r_minus, baseline, config: PgpeConfig):
-    """One PGPE update (symmetric sampling, adaptive sigma); returns (mu, sigma)."""
+    """One PGPE update (symmetric sampling, adaptive sigma); returns (mu, sigma). ``baseline`` is
+    mu's own fitness on the generation's episodes. A generation whose samples all score the same
+    (a rule parameter that acts on a few starts, none of them in it) carries no gradient: mu and
+    sigma stay as they are (the spread normalisation would otherwise divide by zero)."""
     r_all = np.concatenate([r_plus, r_minus])
-    scale = max(float(r_all.max() - r_all.min()), 1e-8)
+    spread = float(r_all.max() - r_all.min())
+    if spread <= 0.0:
+        return mu, sigma
+    scale = spread
     r_t = (r_plus - r_minus) / 2.0 / scale
     r_s = ((r_plus + r_minus) / 2.0 - baseline) / scale
     mu = mu + config.lr_mu * (eps * r_t[:, None]).sum(0) / len(eps)
@@ -286,7 +308,8 @@ def TrainPgpe(config: PgpeConfig, run_dir: Path, backend=None, show_progress: bo
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "config.yaml").write_text(yaml.safe_dump(dataclasses.asdict(config), sort_keys=False))
-    extra = tunable_parameters(config.skill, config.parameters)
+    extra = tunable_parameters(config.skill, config.parameters, config.start)
+    defaults = {name: getattr(SKILL_CONFIGS[config.skill](), name) for name in extra}
     theta_default = np.asarray(DEFAULTS[config.skill], float)
     names = ([f"theta{i}" for i in range(4)] if config.tune_theta else []) + list(extra)
     base = np.concatenate([theta_default if config.tune_theta else [], list(extra.values())])
@@ -295,7 +318,6 @@ def TrainPgpe(config: PgpeConfig, run_dir: Path, backend=None, show_progress: bo
     mu = np.ones(d)
     sigma = np.full(d, config.sigma_init)
     backend = backend or LocalBackend(1)
-    baseline = None
     rows = []
     steps_total = evaluations = 0
     start = time.time()
@@ -311,6 +333,10 @@ def TrainPgpe(config: PgpeConfig, run_dir: Path, backend=None, show_progress: bo
         return (config.skill, config.robot, config.noise, tuple(theta_of(value).tolist()),
                 dict(zip(extra, value[split:].tolist())), episode_seed, config.episodes, config.horizon)
 
+    def default_job(episode_seed):  # the skill config's own defaults (a start does not move them)
+        return (config.skill, config.robot, config.noise, tuple(theta_default.tolist()), {}, episode_seed,
+                config.episodes, config.horizon)
+
     with (run_dir / "progress.csv").open("w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(["generation", "fitness_mu", "fitness_mean", "fitness_best", "fitness_default", "evaluations",
@@ -321,19 +347,20 @@ def TrainPgpe(config: PgpeConfig, run_dir: Path, backend=None, show_progress: bo
             eps = rng.normal(size=(config.pairs, d)) * sigma
             episode_seed = config.seed * 1000 + g
             thetas = [mu] + [mu + e for e in eps] + [mu - e for e in eps]
-            extra_jobs = [np.ones(d)] if config.track_default else []
-            results = backend.map([job(t, episode_seed) for t in thetas + extra_jobs])
+            extra_jobs = [default_job(episode_seed)] if config.track_default else []
+            results = backend.map([job(t, episode_seed) for t in thetas] + extra_jobs)
             steps = int(sum(r[1] for r in results))
             steps_total += steps
             evaluations += len(results)
             f_default = results[-1][0] if config.track_default else float("nan")
             fitness = np.array([r[0] for r in results[:len(thetas)]])
             f_mu, r_plus, r_minus = fitness[0], fitness[1:1 + config.pairs], fitness[1 + config.pairs:]
-            baseline = float(np.mean(fitness[1:])) if baseline is None else 0.8 * baseline + 0.2 * float(np.mean(fitness[1:]))
             # the row records the mu that was evaluated (fitness_mu); the update follows
             row = [g, f_mu, float(np.mean(fitness[1:])), float(fitness.max()), f_default, len(results), steps,
                    steps / max(time.time() - t0, 1e-9), time.time() - start] + list(values(mu)) + list(sigma)
-            mu, sigma = pgpe_step(mu, sigma, eps, r_plus, r_minus, baseline, config)
+            # sigma's baseline is mu on the same episodes: a running mean over generations would
+            # mix in how hard each generation's new episodes are
+            mu, sigma = pgpe_step(mu, sigma, eps, r_plus, r_minus, f_mu, config)
             writer.writerow(row)
             f.flush()
             rows.append(row)
@@ -348,7 +375,8 @@ def TrainPgpe(config: PgpeConfig, run_dir: Path, backend=None, show_progress: bo
     wall = time.time() - start
     result = {"skill": config.skill, "robot": config.robot, "theta": theta_of(value).tolist(),
               "parameters": dict(zip(extra, value[split:].tolist())),
-              "theta_default": theta_default.tolist(), "parameters_default": extra, "tune_theta": config.tune_theta,
+              "theta_default": theta_default.tolist(), "parameters_default": defaults,
+              "parameters_start": extra, "tune_theta": config.tune_theta,
               "sigma": dict(zip(names, sigma.tolist())), "generations": config.generations,
               "evaluations": evaluations, "episodes": evaluations * config.episodes,
               "env_steps": steps_total, "env_steps_per_s": steps_total / max(wall, 1e-9), "wall_time_s": wall,

@@ -63,6 +63,18 @@ class PrepareConfig:
     # 139, 1.5 cm: 143; 1.5 cm for side pucks too: 144. A puck starting within about 1 cm of the
     # wall still meets the mallet (noise off, from x_T -0.93 and -0.935).
     back_moved_distance: float | None = 0.01
+    # A back-band puck starting within ``end_touch_gap`` [m] of our end wall (its centre to where
+    # it would rest against the wall) cannot move ``back_moved_distance`` before it meets the wall:
+    # the mallet kept pushing and squeezed it there. For such a puck the push also ends once the
+    # ee comes within the contact distance plus ``end_touch_margin`` [m] of it, so that the mallet
+    # backs off at the touch and the wall's rebound is free. None: the moved distance alone (the
+    # shipped PGPE tuning, models/theta/iiwa/prepare.json, sets about 3 cm). Harness prepare loop
+    # (agent step fixed at 1 ms), noise on, the starts of seeds 0-3 with x_T < -0.92 (under 2.2 cm
+    # off): 52 / 60 with the gap 3 cm and the margin 2.5 mm against 13 / 60 without; margin 0: 50,
+    # 5 mm: 41, 8 mm: 16, 1.5 cm: 1 (the mallet backs off before it touches). Starts x_T -0.92 to
+    # -0.86 of seeds 0 / 1, which the moved distance serves: 78 / 87 with the gap 8 cm against 84.
+    end_touch_gap: float | None = None
+    end_touch_margin: float = 0.0025
     # The target stays this far [m] beyond a puck's diameter plus the mallet radius from the rims:
     # the mallet never pins the puck against a rim (the pushed puck runs ahead of the mallet and
     # bounces off the rim on its own).
@@ -90,6 +102,10 @@ class PrepareConfig:
         if self.back_moved_distance is not None and not (math.isfinite(self.back_moved_distance)
                                                          and self.back_moved_distance > 0.0):
             raise ValueError(f"back_moved_distance must be None or finite and > 0, got {self.back_moved_distance!r}")
+        if self.end_touch_gap is not None and not (math.isfinite(self.end_touch_gap) and self.end_touch_gap >= 0.0):
+            raise ValueError(f"end_touch_gap must be None or finite and >= 0, got {self.end_touch_gap!r}")
+        if not math.isfinite(self.end_touch_margin):
+            raise ValueError(f"end_touch_margin must be finite, got {self.end_touch_margin!r}")
         if not (math.isfinite(self.end_tilt_y) and self.end_tilt_y >= 0.0):
             raise ValueError(f"end_tilt_y must be finite and >= 0, got {self.end_tilt_y!r}")
 
@@ -126,6 +142,7 @@ class PrepareSkill(SkillController):
         self._y_max = table.half_width - gap
         self._x_min = BASE_X - table.half_length + gap
         self._half_width, self._puck_radius = table.half_width, table.puck_radius
+        self._end_rest_x = BASE_X - table.half_length + table.puck_radius  # a puck against our end wall
 
     def start(self, s):
         d = self.view.ee(s) - self.view.puck(s)
@@ -163,7 +180,11 @@ class PrepareSkill(SkillController):
         moved = c.moved_distance  # contact: the puck has moved this far from its start
         if c.back_moved_distance is not None and memory[5] < c.back_band_x:  # a back-band start
             moved = c.back_moved_distance
-        if phase != FINAL and np.linalg.norm(puck - memory[5:7]) > moved:
+        touched = False
+        if (c.end_touch_gap is not None and memory[5] < c.back_band_x
+                and memory[5] - self._end_rest_x < c.end_touch_gap):
+            touched = np.linalg.norm(ee - puck) < self._contact + c.end_touch_margin
+        if phase != FINAL and (touched or np.linalg.norm(puck - memory[5:7]) > moved):
             away = ee - puck
             away /= max(np.linalg.norm(away), 1e-9)
             point = ee + c.retreat * away

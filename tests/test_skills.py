@@ -296,10 +296,11 @@ def test_the_prepare_push_reaches_a_corner_puck_past_the_rim_clearance():
 
 def test_the_prepare_agent_brings_more_back_band_pucks_forward_with_the_end_wall_push():
     """The harness's first 16 back-band prepare episodes of seeds 0 and 1 (noise on, the prepare
-    task's agent, agent step fixed at 1 ms): 27 of 32 succeed with the end-wall push (the corner
-    touch, and backing off once the puck has moved 1 cm), 16 with the previous push from the
-    centre side, as it was (no touch, backing off after 2.5 cm), which drove such pucks into the
-    corner. (Before the world's squeeze law, the end-wall push with the touch scored 22.)"""
+    task's agent, agent step fixed at 1 ms, the shipped tuning off): 27 of 32 succeed with the
+    end-wall push (the corner touch, and backing off once the puck has moved 1 cm), 16 with the
+    previous push from the centre side, as it was (no touch, backing off after 2.5 cm), which
+    drove such pucks into the corner. (Before the world's squeeze law, the end-wall push with
+    the touch scored 22.)"""
     import dataclasses
 
     from airhockey.diagrams.agent_chain import MakeNoisyWorld
@@ -315,7 +316,8 @@ def test_the_prepare_agent_brings_more_back_band_pucks_forward_with_the_end_wall
         config = HierarchicalAgentConfig.for_task("prepare")
         config = dataclasses.replace(config, skills=dataclasses.replace(
             config.skills, prepare=PrepareConfig(end_wall_push=push, rim_touch_depth=0.015 if push else None,
-                                                 back_moved_distance=0.01 if push else None)))
+                                                 back_moved_distance=0.01 if push else None),
+            use_shipped_theta=False))
         agent = HierarchicalAgent("iiwa", world.control_period, config)
         successes[push] = 0
         for seed in (0, 1):
@@ -327,10 +329,10 @@ def test_the_prepare_agent_brings_more_back_band_pucks_forward_with_the_end_wall
 
 
 def test_the_end_wall_push_backs_off_before_it_squeezes_the_puck_against_our_end_wall():
-    """Two back-band pucks 2 cm off our end wall (noise off, the prepare task's agent): backing off
-    once the puck has moved 2.5 cm, the mallet was still pushing when the puck came back off the
-    wall and squeezed it there, where it stayed; backing off after 1 cm (``back_moved_distance``)
-    lets the rebound bring it into the hit region."""
+    """Two back-band pucks 2 cm off our end wall (noise off, the prepare task's agent, the shipped
+    tuning off): backing off once the puck has moved 2.5 cm, the mallet was still pushing when the
+    puck came back off the wall and squeezed it there, where it stayed; backing off after 1 cm
+    (``back_moved_distance``) lets the rebound bring it into the hit region."""
     import dataclasses
 
     from airhockey.diagrams.agent_chain import MakeNoisyWorld
@@ -350,7 +352,7 @@ def test_the_end_wall_push_backs_off_before_it_squeezes_the_puck_against_our_end
     for back_moved, expected in ((None, False), (0.01, True)):
         config = HierarchicalAgentConfig.for_task("prepare")
         config = dataclasses.replace(config, skills=dataclasses.replace(
-            config.skills, prepare=PrepareConfig(back_moved_distance=back_moved)))
+            config.skills, prepare=PrepareConfig(back_moved_distance=back_moved), use_shipped_theta=False))
         agent = HierarchicalAgent("iiwa", world.control_period, config)
         for k in range(2):
             record, end = play_task_episode(world, sim, chains["home"], agent, episodes, k)
@@ -362,6 +364,77 @@ def test_the_end_wall_push_backs_off_before_it_squeezes_the_puck_against_our_end
             PrepareConfig(back_moved_distance=bad)
     with pytest.raises(ValueError, match="moved_distance"):
         PrepareConfig(moved_distance=0.0)
+
+
+def test_the_end_wall_push_backs_off_at_the_touch_of_a_puck_that_starts_by_our_end_wall():
+    """Back-band pucks starting under 1 cm off where a puck rests against our end wall (noise off,
+    the prepare task's agent, the shipped tuning off): the puck meets the wall before it has moved
+    ``back_moved_distance``, so the mallet kept pushing and pinned it there; with ``end_touch_gap``
+    the mallet backs off as soon as it touches such a puck and the wall's rebound brings the puck
+    forward into the hit region."""
+    import dataclasses
+
+    from airhockey.diagrams.agent_chain import MakeNoisyWorld
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
+    from airhockey.diagrams.task_episodes import TaskEpisodes, TaskStart
+    from airhockey.diagrams.world import WorldSimulation
+
+    class DeepPucks(TaskEpisodes):
+        starts = [(-0.935, -0.18), (-0.935, 0.30)]
+
+        def start(self, k):
+            return TaskStart(np.array([*self.starts[k], 0.0, 0.0, 0.0, 0.0]))
+
+    world, chains = MakeNoisyWorld(load_scenario("iiwa"), NoiseModel.off())
+    sim = WorldSimulation(world, seed=0)
+    episodes = DeepPucks("prepare", "iiwa", 0)
+    for gap, expected in ((None, False), (0.03, True)):
+        config = HierarchicalAgentConfig.for_task("prepare")
+        config = dataclasses.replace(config, skills=dataclasses.replace(
+            config.skills, prepare=PrepareConfig(end_touch_gap=gap), use_shipped_theta=False))
+        agent = HierarchicalAgent("iiwa", world.control_period, config)
+        for k in range(2):
+            record, end = play_task_episode(world, sim, chains["home"], agent, episodes, k)
+            assert record["success"] == expected, (gap, k, end)
+            if not expected:  # pinned at the end wall (the puck centre's limit, x_T -0.942)
+                assert end[0] < -0.93, (gap, k, end)
+    for bad in (-0.01, float("nan")):
+        with pytest.raises(ValueError, match="end_touch_gap"):
+            PrepareConfig(end_touch_gap=bad)
+    with pytest.raises(ValueError, match="end_touch_margin"):
+        PrepareConfig(end_touch_margin=float("inf"))
+
+
+def test_the_end_touch_fires_only_for_a_back_band_start_within_the_gap():
+    """The touch ends the push of a puck that started within ``end_touch_gap`` of our end wall,
+    and of no other: a side puck or a back-band puck farther out keeps pushing until it has moved."""
+    from airhockey.systems.prepare_skill import ACCELERATE, FINAL, PrepareSkill
+    from airhockey.systems.robot_frame import BASE_X
+
+    class View:  # the skill's reads of the agent state: the puck and the ee (R frame)
+        def __init__(self):
+            self.p, self.e = None, None
+
+        def puck(self, s):
+            return self.p
+
+        def ee(self, s):
+            return self.e
+
+    contact = 0.03165 + 0.04815
+    rest_x = BASE_X - 0.974 + 0.03165  # a puck centre against our end wall
+    for gap, start_x, fires in ((0.03, rest_x + 0.01, True), (None, rest_x + 0.01, False),
+                                (0.03, rest_x + 0.04, False), (0.03, BASE_X - 0.5, False)):
+        skill = PrepareSkill(7, 0.04815, 0.02, PrepareConfig(end_touch_gap=gap))
+        skill.view = View()
+        puck = np.array([start_x, -0.2])
+        skill.view.p, skill.view.e = puck, puck + np.array([contact + 0.001, 0.0])  # touching, not moved
+        memory = np.array([ACCELERATE, contact, 0.0, 0.0, 0.0, *puck])
+        memory, _, _ = skill.act(memory, 3, None)
+        assert (memory[0] == FINAL) == fires, (gap, start_x)
+        skill.view.e = puck + np.array([contact + 0.01, 0.0])  # 1 cm short of the touch: no trigger
+        memory, _, _ = skill.act(np.array([ACCELERATE, contact, 0.0, 0.0, 0.0, *puck]), 3, None)
+        assert memory[0] == ACCELERATE
 
 
 def test_defend_hands_over_to_home_after_the_catch_not_at_the_contact_flag():
@@ -712,6 +785,19 @@ def test_the_shipped_hit_tuning_turns_the_wall_wait_on_and_keeps_the_reference_t
     config = MakeSkill(Skill.HIT, "iiwa", 0.02).config
     assert 0.40 < config.wall_wait_y < rim_line <= HitConfig().wall_wait_y
     assert MakeSkill(Skill.HIT, "iiwa", 0.02, SkillConfigs(use_shipped_theta=False)).config.wall_wait_y == 0.5
+
+
+def test_the_shipped_prepare_tuning_turns_the_end_touch_on_and_keeps_the_reference_theta():
+    """models/theta/iiwa/prepare.json (the PGPE run on the end-wall touch) is what the prepare skill
+    runs by default: the touch on for pucks that start within about 3 cm of our end wall (past the
+    1 cm they cannot move before they meet it), with a margin of a few mm, theta unchanged."""
+    from airhockey.diagrams.skills import shipped_tuning
+
+    theta, parameters = shipped_tuning("iiwa", Skill.PREPARE)
+    assert theta == PrepareConfig().theta and set(parameters) == {"end_touch_gap", "end_touch_margin"}
+    config = MakeSkill(Skill.PREPARE, "iiwa", 0.02).config
+    assert 0.02 < config.end_touch_gap < 0.05 and 0.0 <= config.end_touch_margin < 0.005
+    assert MakeSkill(Skill.PREPARE, "iiwa", 0.02, SkillConfigs(use_shipped_theta=False)).config.end_touch_gap is None
 
 
 def test_shipped_parameters_fill_only_the_fields_left_at_their_default(tmp_path, monkeypatch):

@@ -14,6 +14,8 @@
 # --task hit --episodes 200 --seed S --workers 2`): 646 / 800 against the default's 645 / 800.
 # Before it (seeds 11000 +, 30 episodes, 9 generations, theta with strike_speed,
 # mallet_restitution, strike_lead and head_on_strike_lead): 625 / 800 against 628 / 800.
+# (Run before sigma's baseline became mu's fitness on the same episodes: the figures above
+# were made with the running-mean baseline, and the file does not replay them exactly since.)
 skill: hit
 robot: iiwa
 generations: 6

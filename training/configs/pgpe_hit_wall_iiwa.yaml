@@ -8,6 +8,8 @@
 # 0.442 / 0.448 / 0.421 / 0.422 / 0.439 -> 0.441; mu against the default on each generation's
 # episodes +1.0 / +1.9 / +1.2 / -1.0 / +1.9 (generations 1-5). Held out (harness seeds 0-3, 200
 # episodes each, `--fixed-step-ms 1`): 657 / 800 against 644 / 800 (17 gained, 4 lost).
+# (Run before sigma's baseline became mu's fitness on the same episodes: the figures above
+# were made with the running-mean baseline, and the file does not replay them exactly since.)
 skill: hit
 robot: iiwa
 generations: 6

@@ -9,8 +9,10 @@
 # -> 0.00245 -> 0.00248; mu against the default on each generation's episodes +0.79 / +0.79 /
 # +0.16 / 0.00 fitness points (10 a success). Its sigma went to its clips after generation 1, in
 # which no sample scored apart from another (the update then divided by 1e-8; fixed since: such a
-# generation moves nothing); mu's steps were not affected. Held out (harness seeds 0-3, 200
-# episodes each, `--fixed-step-ms 1`): 589 / 800 against 553 / 800 (40 gained, 4 lost).
+# generation moves nothing, and sigma's baseline is now mu on the same episodes, not a running
+# mean, so the file does not replay the run exactly); mu's steps were not affected. Held out
+# (harness seeds 0-3, 200 episodes each, `--fixed-step-ms 1`): 589 / 800 against 553 / 800 (40
+# gained, 4 lost).
 skill: prepare
 robot: iiwa
 generations: 4

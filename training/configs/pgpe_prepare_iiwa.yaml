@@ -13,6 +13,8 @@
 # beforehand on seeds 4 / 5 against generation 3's mu: 123 / 134 against 128 / 126.)
 # An earlier run, its fitness scored by the prepare skill alone in its rig (horizon 300, seed 0;
 # 14 generations): 143 / 300 held-out noise-on starts (seed 5) against the default's 146.
+# (Run before sigma's baseline became mu's fitness on the same episodes: the figures above
+# were made with the running-mean baseline, and the file does not replay them exactly since.)
 skill: prepare
 robot: iiwa
 generations: 8

@@ -40,6 +40,36 @@ def play_task_episode(world, sim, chain, agent, episodes, k):
     return record, ends[-1]
 
 
+def assert_prepare_outcomes(starts, cases):
+    """Plays the prepare task's agent (noise off, the shipped tuning off) from each puck start at
+    rest (T x, y) with each ``(PrepareConfig, expected success)`` of ``cases``; a failure must be
+    the puck pinned at our end wall (the puck centre's limit, x_T -0.942)."""
+    import dataclasses
+
+    from airhockey.diagrams.agent_chain import MakeNoisyWorld
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
+    from airhockey.diagrams.task_episodes import TaskEpisodes, TaskStart
+    from airhockey.diagrams.world import WorldSimulation
+
+    class FixedStarts(TaskEpisodes):
+        def start(self, k):
+            return TaskStart(np.array([*starts[k], 0.0, 0.0, 0.0, 0.0]))
+
+    world, chains = MakeNoisyWorld(load_scenario("iiwa"), NoiseModel.off())
+    sim = WorldSimulation(world, seed=0)
+    episodes = FixedStarts("prepare", "iiwa", 0)
+    for prepare, expected in cases:
+        config = HierarchicalAgentConfig.for_task("prepare")
+        config = dataclasses.replace(config, skills=dataclasses.replace(config.skills, prepare=prepare,
+                                                                        use_shipped_theta=False))
+        agent = HierarchicalAgent("iiwa", world.control_period, config)
+        for k in range(len(starts)):
+            record, end = play_task_episode(world, sim, chains["home"], agent, episodes, k)
+            assert record["success"] == expected, (prepare, k, end)
+            if not expected:
+                assert end[0] < -0.93, (prepare, k, end)
+
+
 def defend_task_agent_with_catch(intercept, early_start: bool = True):
     """A factory of the defend task's agent whose defend skill runs the catch (no policy) with
     ``intercept``, for ``Evaluate``; ``early_start`` off: SPEC section 11's switcher order (as in
@@ -333,32 +363,8 @@ def test_the_end_wall_push_backs_off_before_it_squeezes_the_puck_against_our_end
     tuning off): backing off once the puck has moved 2.5 cm, the mallet was still pushing when the
     puck came back off the wall and squeezed it there, where it stayed; backing off after 1 cm
     (``back_moved_distance``) lets the rebound bring it into the hit region."""
-    import dataclasses
-
-    from airhockey.diagrams.agent_chain import MakeNoisyWorld
-    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
-    from airhockey.diagrams.task_episodes import TaskEpisodes, TaskStart
-    from airhockey.diagrams.world import WorldSimulation
-
-    class TwoPucks(TaskEpisodes):
-        starts = [(-0.92, -0.17), (-0.92, -0.40)]
-
-        def start(self, k):
-            return TaskStart(np.array([*self.starts[k], 0.0, 0.0, 0.0, 0.0]))
-
-    world, chains = MakeNoisyWorld(load_scenario("iiwa"), NoiseModel.off())
-    sim = WorldSimulation(world, seed=0)
-    episodes = TwoPucks("prepare", "iiwa", 0)
-    for back_moved, expected in ((None, False), (0.01, True)):
-        config = HierarchicalAgentConfig.for_task("prepare")
-        config = dataclasses.replace(config, skills=dataclasses.replace(
-            config.skills, prepare=PrepareConfig(back_moved_distance=back_moved), use_shipped_theta=False))
-        agent = HierarchicalAgent("iiwa", world.control_period, config)
-        for k in range(2):
-            record, end = play_task_episode(world, sim, chains["home"], agent, episodes, k)
-            assert record["success"] == expected, (back_moved, k, end)
-            if not expected:  # pinned at the end wall (the puck centre's limit, x_T -0.942)
-                assert end[0] < -0.93, (back_moved, k, end)
+    assert_prepare_outcomes([(-0.92, -0.17), (-0.92, -0.40)], [(PrepareConfig(back_moved_distance=None), False),
+                                                              (PrepareConfig(back_moved_distance=0.01), True)])
     for bad in (0.0, -0.01, float("nan")):
         with pytest.raises(ValueError, match="back_moved_distance"):
             PrepareConfig(back_moved_distance=bad)
@@ -372,32 +378,8 @@ def test_the_end_wall_push_backs_off_at_the_touch_of_a_puck_that_starts_by_our_e
     ``back_moved_distance``, so the mallet kept pushing and pinned it there; with ``end_touch_gap``
     the mallet backs off as soon as it touches such a puck and the wall's rebound brings the puck
     forward into the hit region."""
-    import dataclasses
-
-    from airhockey.diagrams.agent_chain import MakeNoisyWorld
-    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
-    from airhockey.diagrams.task_episodes import TaskEpisodes, TaskStart
-    from airhockey.diagrams.world import WorldSimulation
-
-    class DeepPucks(TaskEpisodes):
-        starts = [(-0.935, -0.18), (-0.935, 0.30)]
-
-        def start(self, k):
-            return TaskStart(np.array([*self.starts[k], 0.0, 0.0, 0.0, 0.0]))
-
-    world, chains = MakeNoisyWorld(load_scenario("iiwa"), NoiseModel.off())
-    sim = WorldSimulation(world, seed=0)
-    episodes = DeepPucks("prepare", "iiwa", 0)
-    for gap, expected in ((None, False), (0.03, True)):
-        config = HierarchicalAgentConfig.for_task("prepare")
-        config = dataclasses.replace(config, skills=dataclasses.replace(
-            config.skills, prepare=PrepareConfig(end_touch_gap=gap), use_shipped_theta=False))
-        agent = HierarchicalAgent("iiwa", world.control_period, config)
-        for k in range(2):
-            record, end = play_task_episode(world, sim, chains["home"], agent, episodes, k)
-            assert record["success"] == expected, (gap, k, end)
-            if not expected:  # pinned at the end wall (the puck centre's limit, x_T -0.942)
-                assert end[0] < -0.93, (gap, k, end)
+    assert_prepare_outcomes([(-0.935, -0.18), (-0.935, 0.30)], [(PrepareConfig(end_touch_gap=None), False),
+                                                                (PrepareConfig(end_touch_gap=0.03), True)])
     for bad in (-0.01, float("nan")):
         with pytest.raises(ValueError, match="end_touch_gap"):
             PrepareConfig(end_touch_gap=bad)

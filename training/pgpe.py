@@ -17,8 +17,8 @@ hierarchical agent (switcher, FSM, filter, layers) in the noisy world, with the 
 at 1 ms so that a score does not depend on the machine's load. The search starts from the
 config's defaults (or ``start``), not from a shipped tuning (models/theta); each generation also
 scores the config's defaults. A population is evaluated by a pluggable backend: a local process
-pool (default) or Ray (``--ray`` for a local instance, ``--ray-address`` for a cluster); each worker builds its
-world and agent once and reuses them. Seeds make a generation reproducible.
+pool (default) or Ray (``--ray`` for a local instance, ``--ray-address`` for a cluster); each
+worker builds its world and agent once and reuses them. Seeds make a generation reproducible.
 """
 
 import csv
@@ -106,8 +106,9 @@ class PgpeConfig:
 # ---------------------------------------------------------------- fitness (runs in workers)
 
 SKILL_CONFIGS = {"hit": HitConfig, "prepare": PrepareConfig}
-# A perturbed value is kept at least this fraction of its default: the rule parameters are
-# positive scales and rates, and the Gaussian tail would otherwise now and then flip a sign.
+# A perturbed value is kept at least this fraction of its base (start or default): the rule
+# parameters are positive scales and rates, and the Gaussian tail would otherwise now and then
+# flip a sign.
 MIN_RELATIVE = 0.05
 
 
@@ -292,10 +293,9 @@ def pgpe_step(mu, sigma, eps, r_plus, r_minus, baseline, config: PgpeConfig):
     (a rule parameter that acts on a few starts, none of them in it) carries no gradient: mu and
     sigma stay as they are (the spread normalisation would otherwise divide by zero)."""
     r_all = np.concatenate([r_plus, r_minus])
-    spread = float(r_all.max() - r_all.min())
-    if spread <= 0.0:
+    scale = float(r_all.max() - r_all.min())
+    if scale <= 0.0:
         return mu, sigma
-    scale = spread
     r_t = (r_plus - r_minus) / 2.0 / scale
     r_s = ((r_plus + r_minus) / 2.0 - baseline) / scale
     mu = mu + config.lr_mu * (eps * r_t[:, None]).sum(0) / len(eps)

@@ -291,15 +291,15 @@ def test_the_pgpe_fitness_scores_the_harness_episodes():
     # goal in the fitness is a success in the harness, episode by episode.
     from airhockey.diagrams.evaluation import Evaluate
     from airhockey.diagrams.task_episodes import TaskEpisodes
-    from airhockey.diagrams.skills import shipped_tuning
+    from airhockey.diagrams.skills import apply_shipped_tuning
+    from airhockey.systems.hit_skill import HitConfig
     from airhockey.systems.skill import Skill
-    from airhockey.training.pgpe import DEFAULTS, _rig, episode_fitness, skill_config
+    from airhockey.training.pgpe import _rig, episode_fitness
 
     harness = Evaluate("hit", episodes=4, seed=3, show_progress=False)
     rig = _rig("hit", "iiwa", True)
     # the config the harness's agent runs: the skill's defaults with the shipped tuning, if any
-    theta, parameters = shipped_tuning("iiwa", Skill.HIT) or (DEFAULTS["hit"], {})
-    rig.skill.config = skill_config("hit", theta, parameters)
+    rig.skill.config = apply_shipped_tuning(HitConfig(), "iiwa", Skill.HIT)
     gen = TaskEpisodes("hit", "iiwa", 3)
     goals = [k for k in range(4) if episode_fitness("hit", rig, gen, k, 500, 3)[0] == 100.0]
     assert goals == harness["successes"] and 0 < len(goals)

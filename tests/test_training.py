@@ -112,6 +112,27 @@ def test_a_residual_env_sends_the_fallback_plus_the_scaled_action():
         EnvConfig(task="home", residual=-0.1)
 
 
+def test_the_effort_term_charges_each_step_the_mean_square_of_the_agents_action():
+    """RewardConfig.effort: the same episode with and without the term differs in reward by
+    exactly effort * mean(a^2) on every step (the term moves nothing in the world), for the
+    learned part of a residual env; a negative weight is rejected."""
+    from airhockey.training.envs import RewardConfig
+
+    rng = np.random.default_rng(4)
+    actions = [rng.uniform(-1.0, 1.0, 7) for _ in range(12)]
+    actions[3] = np.full(7, 3.0)  # outside the box: charged as clipped, like the action it sends
+    runs = []
+    for effort in (0.0, 2.0):
+        env = AirHockeySkillEnv(EnvConfig(task="home", residual=0.3, horizon=12, rewards=RewardConfig(effort=effort)))
+        env.reset(seed=5)
+        runs.append([env.step(a)[1] for a in actions])
+    charged = [2.0 * np.mean(np.clip(a, -1.0, 1.0) ** 2) for a in actions]
+    assert np.allclose(np.subtract(runs[0], runs[1]), charged)
+    assert min(charged) > 0.0
+    with pytest.raises(ValueError, match="effort must be"):
+        RewardConfig(effort=-1.0)
+
+
 def test_a_fading_residual_env_scales_the_action_by_the_distance_from_home():
     """EnvConfig.residual_fade: the action's part is residual * min(1, max|q - q_home| / fade),
     with q the agent's joint state, as the skill does."""

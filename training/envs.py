@@ -51,10 +51,19 @@ class RewardConfig:
     home_distance: float = 1.0  # home: -w ||q - q_home|| per step
     constraint: float = 1.0  # r_c = -w * (number of constraint types violated this step)
     success_bonus: float = 0.0  # added at the end of a successful episode
+    # -w * mean(a^2) per agent step, a the agent's action in [-1, 1]^n (in a residual env, the
+    # learned part only): a residual policy then pays for every correction, and keeps the
+    # fallback's action wherever a correction does not earn more than it costs. Hand-over steps
+    # played by Home are not charged.
+    effort: float = 0.0
     # hit (ee-target env): the seed's hit reward
     hit_a: float = 100.0
     hit_b: float = 10.0
     hit_gamma: float = 0.99
+
+    def __post_init__(self):
+        if not (self.effort >= 0.0 and math.isfinite(self.effort)):
+            raise ValueError(f"effort must be a finite number >= 0, got {self.effort}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -195,7 +204,9 @@ class AirHockeySkillEnv(gym.Env):
         action = np.asarray(action, float).reshape(-1)
         if action.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {action.shape}")
-        reward, terminated, truncated, success = self._advance(self._map_action(np.clip(action, -1.0, 1.0)))
+        action = np.clip(action, -1.0, 1.0)
+        reward, terminated, truncated, success = self._advance(self._map_action(action))
+        reward -= self.config.rewards.effort * float(np.mean(action ** 2))
         if not (terminated or truncated) and self._handing_over():
             # The agent's FSM would now run Home (SPEC section 11: defend / counter-attack end on a
             # hit, the puck moving away or slowing down); the env plays the rest of the task with

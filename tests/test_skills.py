@@ -838,7 +838,7 @@ def test_a_residual_policy_keeps_the_intercept_it_was_trained_on(tmp_path):
         MakeSkill(Skill.DEFEND, "iiwa", 0.02, SkillConfigs(policies={"defend": str(tmp_path / "bad.pt")}))
 
 
-@pytest.mark.parametrize("skill,residual", [(Skill.HOME, 0.3), (Skill.COUNTER_ATTACK, 0.4)])
+@pytest.mark.parametrize("skill,residual", [(Skill.HOME, 0.3), (Skill.DEFEND, 0.1), (Skill.COUNTER_ATTACK, 0.4)])
 def test_the_shipped_policies_are_loaded_by_default(skill, residual):
     from airhockey.diagrams.skills import default_policy_path
 
@@ -851,31 +851,48 @@ def test_the_shipped_policies_are_loaded_by_default(skill, residual):
         assert (record / name).is_file(), name
 
 
-def test_defend_runs_its_catch_by_default_and_its_trained_residual_is_on_record():
-    """No defend policy is shipped at the default path (the trained residual stops no more pucks
-    than the catch it was trained on; see the record), so the skill runs the catch. The record
-    holds the run's config (the one in training/configs), log, curve, summary, evaluation and
-    policy, and the policy names the catch it was trained on: the current default, so loading it
-    reproduces the run's setting."""
+def test_the_shipped_defend_policy_is_the_recorded_run_on_the_current_catch():
+    """The shipped defend policy is a residual on the along-path catch, trained with the effort
+    term: its record holds the run's config (the one in training/configs), and the policy names
+    the catch it was trained on, the current default, so the skill runs the run's setting. The
+    run before it (no effort term) stays on record with its policy, which loads as well."""
     from airhockey.diagrams.skills import default_policy_path
     from airhockey.systems.defend_skill import DefendConfig
     from airhockey.systems.policy_skill import InterceptConfig
     from airhockey.training.sac import SacConfig
 
     path = default_policy_path("iiwa", Skill.DEFEND)
-    assert not path.is_file()
-    assert not MakeSkill(Skill.DEFEND, "iiwa", 0.02).uses_policy
     record = path.parent / "defend_training"
-    for name in ("config.yaml", "progress.csv", "learning_curve.png", "summary.json", "evaluation.json",
-                 "residual_policy_100k.pt"):
-        assert (record / name).is_file(), name
     recorded = SacConfig.from_yaml(record / "config.yaml")
     assert recorded == SacConfig.from_yaml(Path(__file__).parents[1] / "training/configs/sac_defend_iiwa.yaml")
+    assert recorded.rewards["effort"] > 0.0 and recorded.hand_over and recorded.commanded_joints
+    shipped = MakeSkill(Skill.DEFEND, "iiwa", 0.02)
+    assert shipped.uses_policy and shipped.residual_scale == recorded.residual == 0.1
+    assert shipped.policy.config["total_steps"] == recorded.total_steps
+    assert shipped.base_intercept == DefendConfig().intercept == InterceptConfig(
+        **PolicyNetwork.load(path).config["intercept"])
+    previous = record / "previous_run"
+    for name in ("config.yaml", "progress.csv", "learning_curve.png", "summary.json", "evaluation.json",
+                 "residual_policy_100k.pt"):
+        assert (previous / name).is_file(), name
+    assert "effort" not in SacConfig.from_yaml(previous / "config.yaml").rewards
     hosted = MakeSkill(Skill.DEFEND, "iiwa", 0.02,
-                       SkillConfigs(policies={"defend": str(record / "residual_policy_100k.pt")}))
-    assert hosted.uses_policy and hosted.residual_scale == recorded.residual == 0.1
-    assert hosted.base_intercept == DefendConfig().intercept == InterceptConfig(
-        **PolicyNetwork.load(record / "residual_policy_100k.pt").config["intercept"])
+                       SkillConfigs(policies={"defend": str(previous / "residual_policy_100k.pt")}))
+    assert hosted.uses_policy and hosted.base_intercept == DefendConfig().intercept
+
+
+@pytest.mark.slow
+def test_the_defend_task_agent_with_the_shipped_policy_stops_the_pucks():
+    """The defend task's agent as shipped (the trained residual on the catch) through the
+    harness on 60 SPEC defend starts (seed 1, noise on, the agent step fixed at 1 ms so that the
+    machine's load does not count): at least 0.80 succeed (the training issue's target; 3 000
+    episodes on seeds 0-5 and 10-18 gave 0.914) and no constraint is violated."""
+    from airhockey.diagrams.evaluation import Evaluate
+
+    assert MakeSkill(Skill.DEFEND, "iiwa", 0.02).uses_policy
+    result = Evaluate("defend", episodes=60, seed=1, show_progress=False, fixed_step_time=0.001)
+    assert result["success_rate"] >= 0.80, result["success_rate"]
+    assert sum(result["violations"].values()) == 0, result["violations"]
 
 
 @pytest.mark.slow

@@ -39,6 +39,7 @@ noise: true
 horizon: 500
 rewards:
   success_bonus: 50.0
+  effort: 1.0
 checkpoint_every: 20000
 home_starts: null
 home_random_puck: true

@@ -1,32 +1,36 @@
-"""The baseline opponent: filter -> observation -> BaselineTactics -> DiffIkConstraintLayer.
+"""The baseline opponent: BaselinePuckTracker -> BaselineTactics -> command.
 
-Our implementation of the challenge baseline's design (SPEC section 10). Its layer runs at the
-baseline's limits, 0.92 of the position and 0.9 of the velocity limits (ours run at 0.9 / 0.85).
+Our port of the challenge baseline's design (SPEC section 10): its Kalman tracker with the rim
+map of section 11, its tactics with their triggers and counters, Bezier plans executed 0.1 s at
+a time, and the anchored QP, with the directional-manipulability hitting posture for SMASH.
+
+::
+
+    observation -> BaselinePuckTracker -> puck_estimate -> BaselineTactics -> command
+    observation ---------------------------------------->/
 """
 
 import dataclasses
 
 from pydrake.systems.framework import DiagramBuilder
 
+from ..systems.anchored_qp import AnchoredQpConfig
+from ..systems.baseline_puck_tracker import BaselinePuckTracker, TrackerModel
 from ..systems.baseline_tactics import BaselineConfig, BaselineTactics, Tactic
-from ..systems.diff_ik_constraint_layer import DiffIkConfig, DiffIkConstraintLayer
-from ..systems.observation_builder import ObservationBuilder
-from ..systems.puck_kalman_filter import KalmanConfig, PuckKalmanFilter
 from .hierarchical_agent import BuildAgentDiagram, DiagramAgent
 from .robots import robot_spec
 
-BASELINE_DIFF_IK = DiffIkConfig(position_limit_fraction=0.92, velocity_limit_fraction=0.9)
-
-
-TASK_TACTICS = {"hit": ("smash", "prepare"), "defend": ("defend",), "prepare": ("prepare",),
+# The tactics READY may start in each task's evaluation. As the challenge's evaluator runs it,
+# the hit task's baseline is the whole agent; the defend and prepare tasks take only their own.
+TASK_TACTICS = {"hit": ("smash", "defend", "prepare"), "defend": ("defend",), "prepare": ("prepare",),
                 "counter_attack": ("defend",), "home": ()}
 
 
 @dataclasses.dataclass(frozen=True)
 class BaselineAgentConfig:
     tactics: BaselineConfig = BaselineConfig()
-    kalman: KalmanConfig = KalmanConfig()
-    diff_ik: DiffIkConfig = BASELINE_DIFF_IK
+    qp: AnchoredQpConfig = AnchoredQpConfig()
+    tracker: TrackerModel = TrackerModel()
 
     @classmethod
     def for_task(cls, task: str | None) -> "BaselineAgentConfig":
@@ -41,37 +45,32 @@ class BaselineAgentConfig:
 @dataclasses.dataclass
 class BaselineSystems:
     kind: str
-    filter: PuckKalmanFilter
-    observation: ObservationBuilder
+    tracker: BaselinePuckTracker
     tactics: BaselineTactics
-    diff_ik: DiffIkConstraintLayer
     observation_inputs: list
 
     def Reset(self, root_context, q=None) -> None:
-        q = robot_spec(self.kind).q_home if q is None else q
-        self.filter.Reset(self.filter.GetMyMutableContextFromRoot(root_context))
+        """The tracker and the tactics start over; the first step takes the joints it commands
+        from from the observation (``q`` is accepted for the agents' shared reset signature)."""
+        self.tracker.Reset(self.tracker.GetMyMutableContextFromRoot(root_context))
         self.tactics.Reset(self.tactics.GetMyMutableContextFromRoot(root_context))
-        self.diff_ik.Reset(self.diff_ik.GetMyMutableContextFromRoot(root_context), q)
 
     def command_port(self):
-        return self.diff_ik.GetOutputPort("command")
+        return self.tactics.GetOutputPort("command")
 
 
 def AddBaselineAgent(builder: DiagramBuilder, kind: str, control_period: float,
                      config: BaselineAgentConfig = BaselineAgentConfig(), prefix: str = "") -> BaselineSystems:
     spec = robot_spec(kind)
-    n, T = spec.num_joints, control_period
-    puck_filter = builder.AddSystem(PuckKalmanFilter(config.kalman, num_joints=n, control_period=T,
-                                                     name=f"{prefix}puck_filter"))
-    observation = builder.AddSystem(ObservationBuilder(kind, name=f"{prefix}observation_builder"))
-    tactics = builder.AddSystem(BaselineTactics(n, spec.mallet_radius, T, config.tactics, name=f"{prefix}baseline_tactics"))
-    diff_ik = builder.AddSystem(DiffIkConstraintLayer(kind, T, config.diff_ik, name=f"{prefix}diff_ik"))
-    builder.Connect(puck_filter.GetOutputPort("estimate"), observation.GetInputPort("puck_estimate"))
-    builder.Connect(observation.GetOutputPort("agent_state_raw"), tactics.GetInputPort("agent_state"))
-    builder.Connect(tactics.GetOutputPort("ee_target"), diff_ik.GetInputPort("ee_target"))
-    return BaselineSystems(kind=kind, filter=puck_filter, observation=observation, tactics=tactics, diff_ik=diff_ik,
-                           observation_inputs=[puck_filter.GetInputPort("observation"),
-                                               observation.GetInputPort("observation")])
+    n = spec.num_joints
+    tracker_model = dataclasses.replace(config.tracker, dt=control_period)
+    tracker = builder.AddSystem(BaselinePuckTracker(n, tracker_model, name=f"{prefix}baseline_puck_tracker"))
+    tactics = builder.AddSystem(BaselineTactics(kind, control_period, config.tactics, config.qp, tracker_model,
+                                                name=f"{prefix}baseline_tactics"))
+    builder.Connect(tracker.GetOutputPort("estimate"), tactics.GetInputPort("puck_estimate"))
+    return BaselineSystems(kind=kind, tracker=tracker, tactics=tactics,
+                           observation_inputs=[tracker.GetInputPort("observation"),
+                                               tactics.GetInputPort("observation")])
 
 
 class BaselineAgent(DiagramAgent):
@@ -81,10 +80,18 @@ class BaselineAgent(DiagramAgent):
                  config: BaselineAgentConfig = BaselineAgentConfig()):
         builder = DiagramBuilder()
         systems = AddBaselineAgent(builder, kind, control_period, config)
-        diagram = BuildAgentDiagram(builder, systems.observation_inputs, systems.command_port(), f"baseline_agent_{kind}")
+        diagram = BuildAgentDiagram(builder, systems.observation_inputs, systems.command_port(), f"baseline_agent_{kind}",
+                                    [(systems.tactics.GetOutputPort("tactic"), "tactic")])
         self.systems = systems
+        self.config = config
         super().__init__(diagram, kind, control_period, lambda context, q=None: systems.Reset(context, q))
 
     @property
     def active_tactic(self) -> Tactic:
+        """The tactic that produced the last command."""
         return self.systems.tactics.tactic(self.systems.tactics.GetMyContextFromRoot(self.context))
+
+    @property
+    def memory(self):
+        """The tactics' memory after the last command (TacticMemory)."""
+        return self.systems.tactics.memory(self.systems.tactics.GetMyContextFromRoot(self.context))

@@ -24,6 +24,7 @@ from .agent_chain import MakeNoisyWorld
 from .robots import robot_spec
 from .scenario import load_scenario
 from .simulate import HoldHomeAgent, late_step_command, progress
+from .strikes import StrikeRecorder, strike_summary
 from .task_episodes import HORIZON, TASKS, TaskEpisodes
 from .world import WorldSimulation
 
@@ -128,6 +129,7 @@ def RunTaskEpisode(sim: WorldSimulation, chain, agent, episodes, k: int, seed: i
     previous = None
     times = []
     success = False
+    strikes = StrikeRecorder(world, side)
     for step in range(1, HORIZON + 1):
         t0 = time.perf_counter()
         command = np.asarray(agent.draw_action(observation.Eval(context)), float).reshape(-1)
@@ -139,6 +141,7 @@ def RunTaskEpisode(sim: WorldSimulation, chain, agent, episodes, k: int, seed: i
         previous = command
         step_time.FixValue(context, [elapsed])
         sim.step({side: command})
+        strikes.observe(context)
         if on_step is not None:
             on_step(step, context)
         status = world.referee_status(context)
@@ -152,7 +155,7 @@ def RunTaskEpisode(sim: WorldSimulation, chain, agent, episodes, k: int, seed: i
             "penalty_points": float(report.penalty_points),
             "violated": {name: bool(report.violated[name]) for name in VIOLATION_TYPES},
             "computation_penalty": float(report.computation_penalty),
-            "step_times": times}
+            "step_times": times} | strikes.record()
 
 
 def _run_episodes(args) -> list[dict]:
@@ -235,6 +238,7 @@ def Evaluate(task: str, *, agent: str = "hierarchical", kind: str = "iiwa", epis
         "wall_time_s": wall,
         "episodes_per_s": episodes / wall,
         "successes": [r["episode"] for r in records if r["success"]],
+        "strikes": strike_summary(records),
     }
 
 

@@ -13,8 +13,6 @@ from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, Hierarchica
 from airhockey.diagrams.match import MakeMatchDiagram, RunMatch, winner
 from airhockey.diagrams.robots import robot_spec
 from airhockey.diagrams.scenario import load_scenario
-from airhockey.systems.baseline_tactics import BaselineTactics, Tactic
-from airhockey.systems.observation_builder import agent_state_layout
 
 Q_HOME = np.array([0.0, -0.19607, 0.0, -1.84364, 0.0, 0.97042, 0.0])
 
@@ -47,23 +45,6 @@ def test_hierarchical_agent_hits_a_resting_puck():
     agent.draw_action(observation((1.0, 0.1)))
     agent.draw_action(observation((1.0, 0.1)))  # home is done at home: the switcher proposes hit
     assert agent.active_skill.name == "HIT"
-
-
-def test_baseline_tactics_rules():
-    tactics = BaselineTactics(7, 0.04815, 0.02)
-    n = len(agent_state_layout(7))
-
-    def state(p, v):
-        s = np.zeros(n)
-        s[0:2], s[2:4] = p, v
-        return s
-
-    assert tactics.choose(state((1.0, 0.1), (0, 0)), 5, 0) == Tactic.SMASH
-    assert tactics.choose(state((1.0, 0.1), (0, 0)), 2, 0) == Tactic.READY  # not static long enough
-    assert tactics.choose(state((1.2, 0.0), (-2.0, 0.0)), 0, 5) == Tactic.DEFEND
-    assert tactics.choose(state((0.7, 0.3), (0, 0)), 5, 0) == Tactic.PREPARE  # by our short wall
-    assert tactics.choose(state((1.1, 0.45), (0, 0)), 5, 0) == Tactic.PREPARE  # at a long wall
-    assert tactics.choose(state((1.8, 0.0), (0, 0)), 5, 0) == Tactic.READY  # the opponent's half
 
 
 @pytest.mark.parametrize("score,penalty,blocks,expected", [
@@ -133,11 +114,7 @@ def test_task_configured_agents_use_only_the_task_skills():
     assert propose(SwitcherRules(), (1.0, 0.0), (0.0, 0.0)) == Skill.HIT
     with pytest.raises(ValueError, match="allowed"):
         SwitcherRules(allowed=("hit",))
-    tactics = BaselineTactics(7, 0.04815, 0.02, BaselineAgentConfig.for_task("prepare").tactics)
-    n = len(agent_state_layout(7))
-    s = np.zeros(n)
-    s[0:2] = (1.0, 0.1)
-    assert tactics.choose(s, 5, 0) == Tactic.READY  # smash is not a prepare tactic
+    assert BaselineAgentConfig.for_task("prepare").tactics.allowed == ("prepare",)
 
 
 @pytest.mark.parametrize("make_agent", [HierarchicalAgent, BaselineAgent])

@@ -129,7 +129,7 @@ def RunTaskEpisode(sim: WorldSimulation, chain, agent, episodes, k: int, seed: i
     previous = None
     times = []
     success = False
-    strikes = StrikeRecorder(world, side)
+    strikes = StrikeRecorder(world, side, context)
     for step in range(1, HORIZON + 1):
         t0 = time.perf_counter()
         command = np.asarray(agent.draw_action(observation.Eval(context)), float).reshape(-1)

@@ -19,28 +19,33 @@ class StrikeRecorder:
     """Watches one robot through an episode, once per control step.
 
     - ``peak_ee_speed``: the largest planar ee speed of the episode [m/s];
-    - the first strike: the step at which the mallet first touches the puck (centre distance at
-      most the two radii plus ``margin``), the ee speed then, and the puck speed ``after_steps``
-      control steps later (0.1 s at 50 Hz: the puck has left a soft contact by then).
+    - the first strike: the first step in which the world counts a mallet impact with this
+      robot's mallet the nearest (within the two radii plus ``margin`` plus the step's travel
+      of both, since a fast puck is not sampled at the touch), the ee speed then, and the puck
+      speed ``after_steps`` control steps later (0.1 s at 50 Hz: the puck has left a soft
+      contact by then).
     """
 
-    def __init__(self, world, side: str, after_steps: int = 5, margin: float = 0.005,
+    def __init__(self, world, side: str, context=None, after_steps: int = 5, margin: float = 0.005,
                  table: TableGeometry = TableGeometry()):
         self._world, self._side = world, side
         robot = world.robot(side)
         self._frame = robot.frame
         self._reach = table.puck_radius + robot.spec.mallet_radius + margin
+        self._dt = world.control_period
         self._after = after_steps
         self._plant = world.plant
         self._ee = world.plant.GetFrameByName(robot.spec.ee_frame, robot.model_instance)
-        self.reset()
+        self.reset(context)
 
-    def reset(self) -> None:
+    def reset(self, context=None) -> None:
+        """Starts an episode; ``context``: the world's, at the start (its impact count)."""
         self._step = 0
         self._peak = 0.0
         self._strike_step = None
         self._ee_at_contact = None
         self._puck_after = None
+        self._hits = None if context is None else self._world.contact_counts(context)["mallet_hits"]
 
     def observe(self, context) -> None:
         self._step += 1
@@ -49,11 +54,16 @@ class StrikeRecorder:
         speed = math.hypot(v_ee[0], v_ee[1])
         self._peak = max(self._peak, speed)
         puck = self._world.puck_state(context)
-        if self._strike_step is None:
+        hits = self._world.contact_counts(context)["mallet_hits"]
+        if self._hits is None:
+            self._hits = hits
+        if self._strike_step is None and hits > self._hits:
             p_ee = self._ee.CalcPoseInWorld(plant_context).translation()
-            if math.hypot(p_ee[0] - puck[0], p_ee[1] - puck[1]) <= self._reach:
+            reach = self._reach + self._dt * (speed + math.hypot(puck[3], puck[4]))
+            if math.hypot(p_ee[0] - puck[0], p_ee[1] - puck[1]) <= reach:
                 self._strike_step, self._ee_at_contact = self._step, speed
-        elif self._puck_after is None and self._step >= self._strike_step + self._after:
+        self._hits = hits
+        if self._strike_step is not None and self._puck_after is None and self._step >= self._strike_step + self._after:
             self._puck_after = math.hypot(puck[3], puck[4])
 
     def record(self) -> dict:

@@ -148,6 +148,15 @@ class PuckModel:
         x_next[4] = (x_next[4] + math.pi) % (2 * math.pi) - math.pi
         return x_next, F, Q
 
+    def advance(self, x) -> np.ndarray:
+        """The next state alone (``step`` without its matrices; the straight slide in scalars)."""
+        if self.status(x) == "table" and self.crossing(x) is None:
+            dt, (cx, cy) = self.model.dt, self.model.damping
+            yaw = (x[4] + dt * x[5] + math.pi) % (2 * math.pi) - math.pi
+            return np.array([x[0] + dt * x[2], x[1] + dt * x[3], x[2] * (1.0 - dt * cx), x[3] * (1.0 - dt * cy),
+                             yaw, x[5]])
+        return self.step(x)[0]
+
     def predict(self, x, horizon: float, stop_line: float = 0.0):
         """(state, time): the puck ``horizon`` seconds ahead, or the last state before its centre
         crosses x = ``stop_line`` (R) toward our end, with the time it takes to get there; a puck
@@ -155,7 +164,7 @@ class PuckModel:
         x = np.asarray(x, float).copy()
         elapsed = 0.0
         for _ in range(int(round(horizon / self.model.dt))):
-            x_next, _, _ = self.step(x)
+            x_next = self.advance(x)
             if x_next[0] < stop_line:
                 break
             if math.hypot(x[2], x[3]) < 1e-2 and math.hypot(x_next[2], x_next[3]) < 1e-2:

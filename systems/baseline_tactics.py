@@ -110,6 +110,10 @@ class TacticMemory:
             other.plan = self.plan.copy()
         return other
 
+    def __deepcopy__(self, memo) -> "TacticMemory":
+        # Drake clones abstract state with deepcopy at every update: the arrays are all there is.
+        return self.copy()
+
 
 # ------------------------------------------------------------------------------- triggers
 
@@ -471,6 +475,20 @@ class BaselineTactics(LeafSystem):
     Outputs are computed from the stored memory and the current inputs (so an agent reading
     them between two simulator steps gets this step's command); the periodic update stores the
     next memory.
+
+    Where SPEC section 10 is silent, this follows what the design implies:
+
+    - after a reset the agent starts in READY (``start_tactic``): INIT's lift of 0.2 m would
+      break the ee height constraint in every task episode, and the evaluated baseline shows no
+      such penalty; INIT stays available;
+    - the hitting-posture search has a fixed iteration budget instead of a 5 ms clock, so runs
+      are deterministic;
+    - a step whose tactic loop yields no command within ``max_rounds`` rounds (every plan
+      infeasible) holds the last command at rest, counted in ``TacticMemory.fallbacks``;
+    - a plan that ends within one step is still turned into a command (a spline through one
+      point), and a replan asked for at or after a plan's end replays that plan's last segment,
+      as the design's replan rule implies.
+
 
     .. pydrake_system::
 

@@ -336,3 +336,12 @@ def test_the_baseline_smashes_a_resting_puck_in_its_hit_range():
     assert tactics[0] == Tactic.READY and Tactic.SMASH in tactics
     assert agent.memory.hit_speed == pytest.approx(1.2) or agent.memory.hit_speed < 1.2  # backed off at most
     assert np.all(np.isfinite(command))
+
+
+def test_the_trackers_fast_prediction_step_is_its_full_step():
+    model = PuckModel()
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        x = np.array([rng.uniform(0.55, 2.47), rng.uniform(-0.5, 0.5), *rng.uniform(-3, 3, 2), rng.uniform(-3, 3),
+                      rng.uniform(-10, 10)])
+        np.testing.assert_allclose(model.advance(x), model.step(x)[0], atol=1e-12)

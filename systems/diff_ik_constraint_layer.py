@@ -149,10 +149,12 @@ class DiffIkConstraintLayer(JointCommandLayer):
             return nearest
         d = target - ee
         s = 1.0
+        # A component under a picometre moves the point by less than that along its axis, and
+        # its ratio would overflow (a denormal-sized target offset): it is left out.
         for axis, lo, hi in ((0, self._x_min, self._x_max), (1, -self._y_max, self._y_max)):
-            if d[axis] > 0:
+            if d[axis] > 1e-12:
                 s = min(s, (hi - ee[axis]) / d[axis])
-            elif d[axis] < 0:
+            elif d[axis] < -1e-12:
                 s = min(s, (lo - ee[axis]) / d[axis])
         a, b, c = d @ d, 2.0 * (ee @ d), ee @ ee - self._reach ** 2  # |ee + s d| = reach
         if a > 0:

@@ -10,6 +10,10 @@ layer's input, and computes the seed's reward from the diagram's outputs.
   (mapped onto x in R [0.58, 1.51 + 0.974], |y| <= 0.47) through the DiffIkConstraintLayer. PGPE
   tunes the rule-based skills' theta with whole episodes instead (``training/pgpe.py``).
 
+A finite action outside the box is clipped into it; a non-finite one (NaN, inf) is a ValueError
+naming the env and the entries, as is a wrong shape. A step whose reward or observation is not
+finite raises instead of returning it (a replay buffer would keep it silently).
+
 Observation: the ObservationBuilder's scaled agent state. ``terminated`` is a real terminal event
 of the task (SPEC section 7: goal, the puck returning, stopping, leaving ...); the time limit is
 ``truncated``. ``info``: ``success``, ``violations`` (steps so far per type), ``curriculum_level``.
@@ -203,8 +207,14 @@ class AirHockeySkillEnv(gym.Env):
     def step(self, action):
         action = np.asarray(action, float).reshape(-1)
         if action.shape != self.action_space.shape:
-            raise ValueError(f"action must have shape {self.action_space.shape}, got {action.shape}")
-        action = np.clip(action, -1.0, 1.0)
+            raise ValueError(f"{self.env_name}: action must have shape {self.action_space.shape}, got {action.shape}")
+        bad = np.flatnonzero(~np.isfinite(action))
+        if bad.size:
+            # Clipping would turn inf into a bang-bang action and NaN would reach the reward: a
+            # learner's bug must not pass as a legal step into a replay buffer.
+            raise ValueError(f"{self.env_name}: action has non-finite entries "
+                             + ", ".join(f"[{i}] = {action[i]}" for i in bad))
+        action = np.clip(action, -1.0, 1.0)  # finite actions outside the box are clipped (documented)
         reward, terminated, truncated, success = self._advance(self._map_action(action))
         reward -= self.config.rewards.effort * float(np.mean(action ** 2))
         if not (terminated or truncated) and self._handing_over():
@@ -222,7 +232,19 @@ class AirHockeySkillEnv(gym.Env):
             terminated, truncated = True, False
         if (terminated or truncated) and success:
             reward += self.config.rewards.success_bonus
-        return self._observation(), float(reward), terminated, truncated, self._info(success if terminated or truncated else False)
+        observation = self._observation()
+        if not (math.isfinite(reward) and np.all(np.isfinite(observation))):
+            # Never hand a learner a NaN: stop here, where the step that made it is known.
+            raise RuntimeError(f"{self.env_name}: step {self._steps} of episode {self._episode} gave a non-finite "
+                               f"reward ({reward}) or observation ({observation})")
+        return observation, float(reward), terminated, truncated, self._info(success if terminated or truncated else False)
+
+    @property
+    def env_name(self) -> str:
+        """The registered id (``AirHockeyDefend-v0`` ...) when made by gymnasium, else the task's."""
+        if self.spec is not None:
+            return self.spec.id
+        return f"AirHockeySkillEnv(task={self.config.task!r}, robot={self.config.robot!r})"
 
     def _advance(self, value) -> tuple:
         """One control step with ``value`` at the layer's input: (reward, terminated, truncated,

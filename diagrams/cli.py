@@ -68,6 +68,20 @@ def cmd_play(args) -> int:
     for path, what in ((args.html, "replay"), (args.json, "summary")):
         if path:
             print(f"wrote {what}: {path}")
+    return _report_agent_failures(summary)
+
+
+def _report_agent_failures(summary: dict) -> int:
+    """Prints each side's failed agent steps (played as late steps); 1 if the match stopped on them."""
+    for side, errors in summary.get("agent_errors", {}).items():
+        if errors["count"]:
+            first = errors["first"]
+            print(f"{side} agent failed {errors['count']} steps (played as late steps); the first at step "
+                  f"{first['step']}: {first['message']}", file=sys.stderr)
+    if summary.get("stopped"):
+        print(f"airhockey play: match stopped at step {summary['stopped']['step']}: {summary['stopped']['reason']}"
+              f" (the summary covers the {summary['steps']} steps played)", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -307,5 +307,6 @@ def _play_game(job) -> dict:
     result = "draw" if summary["winner"] == "draw" else ("win" if summary["winner"] == our_side else "loss")
     keep = ("score", "goals", "faults", "winner", "penalty_points", "penalty_limit", "violation_steps",
             "blocks_with_violation", "agent_step_ms", "skill_steps")
+    keep += ("agent_errors", "stopped")  # failed agent steps (RunMatch): played as late steps
     return {"game": g, "our_side": our_side, "result": result} | {key: summary[key] for key in keep}
 

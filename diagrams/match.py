@@ -7,6 +7,14 @@ reuse the previous command with its velocity zeroed (SPEC section 8). The Constr
 every 500-step block; a side's penalty is the sum over blocks. The winner has the higher score,
 but only if its penalty sum is at most 1.5 per block; otherwise the match is a draw.
 
+An agent that fails a step (``draw_action`` raises, or returns a command that is not 2n finite
+values) is treated as late at that step: the world uses the previous command at rest, so it never
+receives a non-finite command and one bad step cannot end a tournament game. The summary's
+``agent_errors`` counts such steps per side with the first one's step and message. After
+``max_agent_errors_in_a_row`` failed steps in a row (the agent is broken, not unlucky) the match
+stops: ``stopped`` names the side, the step and the last error, and the summary covers the steps
+played.
+
 ``MakeMatchDiagram`` builds the same match with both agents embedded in one diagram, for
 ``airhockey graph --agents``.
 """
@@ -30,6 +38,8 @@ from .world import WorldSimulation
 AGENTS = ("hierarchical", "baseline", "hold")
 BLOCK_STEPS = 500
 PENALTY_PER_BLOCK = 1.5
+# One second of play: a robot held at rest that long has lost its agent, not a step.
+MAX_AGENT_ERRORS_IN_A_ROW = 50
 # Colours of the skill marker in the replay (r, g, b).
 SKILL_COLOURS = {"HOME": (0.6, 0.6, 0.6), "HIT": (0.9, 0.1, 0.1), "PREPARE": (0.95, 0.6, 0.1),
                  "DEFEND": (0.1, 0.3, 0.9), "COUNTER_ATTACK": (0.6, 0.1, 0.8),
@@ -54,6 +64,25 @@ def agent_mode(agent) -> str:
     if isinstance(agent, BaselineAgent):
         return agent.active_tactic.name
     return "HOLD"
+
+
+def draw_checked(agent, observation, size: int):
+    """(command, None) for a good step of ``agent``, or (None, why) when ``draw_action`` raised or
+    its command is not ``size`` finite values."""
+    try:
+        raw = agent.draw_action(observation)
+    except Exception as e:  # any failure of the agent's code is its step's failure, not the match's
+        return None, f"draw_action raised {type(e).__name__}: {e}"
+    try:
+        command = np.asarray(raw, float).reshape(-1)
+    except (TypeError, ValueError) as e:
+        return None, f"command is not an array of numbers ({type(raw).__name__}: {e})"
+    if command.shape != (size,):
+        return None, f"command has shape {command.shape}, expected ({size},)"
+    bad = np.flatnonzero(~np.isfinite(command))
+    if bad.size:
+        return None, f"command has non-finite entries at {bad.tolist()}"
+    return command, None
 
 
 def winner(score: dict, penalty: dict, blocks: int) -> str:
@@ -93,11 +122,21 @@ class SkillMarkers:
 
 def RunMatch(scenario: Scenario, agents: dict, *, steps: int = 3000, seed: int = 0,
              noise: NoiseModel = NoiseModel(), html: Path | None = None, step_deadline: float = 0.02,
-             show_progress: bool = True) -> dict:
+             show_progress: bool = True, max_agent_errors_in_a_row: int = MAX_AGENT_ERRORS_IN_A_ROW,
+             on_step=None) -> dict:
     """Plays ``steps`` control steps; ``agents`` maps each side to an agent name (see MakeAgent)
-    or a plain object with ``reset()`` and ``draw_action(observation)``. Returns the summary."""
+    or a plain object with ``reset()`` and ``draw_action(observation)``. Returns the summary.
+
+    A failed agent step (it raises, or its command is not 2n finite values) is played as a late
+    step, the previous command at rest, and counted in ``agent_errors`` (per side: ``count`` and
+    the ``first`` failure's ``step`` and ``message``); after ``max_agent_errors_in_a_row`` failures
+    of one side in a row the match stops and ``stopped`` says where and why (else it is None);
+    ``steps`` in the summary is then the steps played. ``on_step(step, sim, players)`` is called
+    after each world step (``step`` counts from 1)."""
     if not isinstance(steps, int) or steps < 1:
         raise ValueError(f"steps must be a positive integer, got {steps!r}")
+    if not isinstance(max_agent_errors_in_a_row, int) or max_agent_errors_in_a_row < 1:
+        raise ValueError(f"max_agent_errors_in_a_row must be a positive integer, got {max_agent_errors_in_a_row!r}")
     meshcat = MakeReplayMeshcat() if html is not None else None
     world, chains = MakeNoisyWorld(scenario, noise, meshcat=meshcat)
     missing = set(world.sides) - set(agents)
@@ -128,22 +167,39 @@ def RunMatch(scenario: Scenario, agents: dict, *, steps: int = 3000, seed: int =
     last_mode = {side: None for side in world.sides}
     late = {side: 0 for side in world.sides}
     previous = {side: world.robot(side).hold_home_command.copy() for side in world.sides}
+    agent_errors = {side: {"count": 0, "first": None} for side in world.sides}
+    errors_in_a_row = {side: 0 for side in world.sides}
+    stopped = None
     penalty = {side: 0.0 for side in world.sides}
     violations = {side: {name: 0 for name in VIOLATION_TYPES} for side in world.sides}
     block_violations = {side: {name: 0 for name in VIOLATION_TYPES} for side in world.sides}
     blocks = 0
     start = time.perf_counter()
+    played = 0
     for k in range(steps):
         commands = {}
         for side, agent in players.items():
             observation = observation_ports[side].Eval(sim.context)
             t0 = time.perf_counter()
-            command = np.asarray(agent.draw_action(observation), float).reshape(-1)
+            command, error = draw_checked(agent, observation, len(previous[side]))
             elapsed = time.perf_counter() - t0
             step_times[side].append(elapsed)
-            if elapsed > step_deadline:  # too slow: the previous command, at rest
+            if error is not None:  # a failed step: as a late one, the previous command at rest
+                agent_errors[side]["count"] += 1
+                if agent_errors[side]["first"] is None:
+                    agent_errors[side]["first"] = {"step": k + 1, "message": error}
+                errors_in_a_row[side] += 1
+                if errors_in_a_row[side] >= max_agent_errors_in_a_row and stopped is None:
+                    stopped = {"side": side, "step": k + 1,
+                               "reason": f"the {side} agent ({names[side]}) failed {errors_in_a_row[side]} steps "
+                                         f"in a row, the last at step {k + 1}: {error}"}
+                command = late_step_command(agent, previous[side])
+            elif elapsed > step_deadline:  # too slow: the previous command, at rest
+                errors_in_a_row[side] = 0
                 late[side] += 1
                 command = late_step_command(agent, previous[side])
+            else:
+                errors_in_a_row[side] = 0
             previous[side] = command
             commands[side] = command
             time_ports[side].FixValue(sim.context, [elapsed])
@@ -155,10 +211,13 @@ def RunMatch(scenario: Scenario, agents: dict, *, steps: int = 3000, seed: int =
             if markers is not None:
                 markers.show(side, mode, sim.time)
         _, serve = sim.step(commands)
+        played = k + 1
         if serve is not None:  # the robots went home with the serve: the agents start over
             for agent in players.values():
                 agent.reset()
-        if (k + 1) % BLOCK_STEPS == 0 or k + 1 == steps:
+        if on_step is not None:
+            on_step(k + 1, sim, players)
+        if (k + 1) % BLOCK_STEPS == 0 or k + 1 == steps or stopped is not None:
             blocks += 1
             for side, chain in chains.items():
                 report = chain.constraint_report(sim.context)
@@ -167,6 +226,8 @@ def RunMatch(scenario: Scenario, agents: dict, *, steps: int = 3000, seed: int =
                     violations[side][name] += report.violation_steps[name]
                     block_violations[side][name] += report.violated[name]
                 chain.monitor.Reset(chain.monitor.GetMyMutableContextFromRoot(sim.context))
+        if stopped is not None:
+            break
         if show_progress and (k + 1) % max(1, steps // 50) == 0:
             progress((k + 1) / steps, "play")
     wall = time.perf_counter() - start
@@ -179,7 +240,8 @@ def RunMatch(scenario: Scenario, agents: dict, *, steps: int = 3000, seed: int =
     summary = {
         "scenario": scenario.name,
         "seed": seed,
-        "steps": steps,
+        "steps": played,
+        "steps_requested": steps,
         "agents": names,
         "noise": noise.enabled,
         "score": score,
@@ -198,12 +260,14 @@ def RunMatch(scenario: Scenario, agents: dict, *, steps: int = 3000, seed: int =
                           "per_side": {side: {"median": float(np.median(t)), "p99": float(np.percentile(t, 99)),
                                               "max": float(t.max())} for side, t in ms.items()}},
         "late_steps": late,
+        "agent_errors": agent_errors,
+        "stopped": stopped,
         "serves": int(status["serves"]),
         "stalls": int(status["stalls"]),
         "out_of_table": int(status["out_of_table"]),
         "bounces": {"rim": counts["rim_bounces"], "mallet": counts["mallet_hits"]},
         "wall_time_s": wall,
-        "control_steps_per_s": steps / wall,
+        "control_steps_per_s": played / wall,
     }
     if html is not None:
         summary["html"] = str(html)

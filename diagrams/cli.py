@@ -288,6 +288,25 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_soak(args) -> int:
+    from .simulate import WriteJson
+    from .soak import RunSoak
+
+    result = RunSoak(steps=args.steps, seed=args.seed, warmup=args.warmup, noise=_noise_flag(args.noise))
+    rss = result["rss_mb"]
+    print(f"soak: {result['steps']} steps in {result['wall_time_s']:.0f} s ({result['control_steps_per_s']:.0f} "
+          f"control steps/s); RSS {rss['start']:.0f} MB at start, {rss['at_warmup']:.0f} MB at step "
+          f"{result['warmup_steps']}, {rss['end']:.0f} MB at the end: growth {result['rss_growth_after_warmup_mb']:+.1f} "
+          f"MB (limit {result['rss_growth_limit_mb']:.0f}); DiffIk failed solves {result['diff_ik_failed_steps']}; "
+          f"non-finite state: {result['non_finite_state'] is not None}; agent errors "
+          f"{ {side: e['count'] for side, e in result['agent_errors'].items()} }; "
+          f"{'passed' if result['passed'] else 'FAILED'}")
+    if args.json:
+        WriteJson(result, Path(args.json))
+        print(f"wrote {args.json}")
+    return 0 if result["passed"] else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="airhockey",
@@ -424,6 +443,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--match-steps", type=int, default=1500,
                    help="control steps of the match that times both agents (default 1500; 0 skips it)")
     p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("soak", help="the long game: a full-length match watched for memory growth, solver "
+                                    "failures and non-finite state")
+    p.add_argument("--steps", type=int, default=45_000, help="control steps (default 45000, SPEC section 8)")
+    p.add_argument("--warmup", type=int, default=5_000,
+                   help="RSS growth is measured from this step to the end (default 5000)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--noise", default="on", choices=["on", "off"])
+    p.add_argument("--json", default=None, help="write the JSON record here")
+    p.set_defaults(func=cmd_soak)
     return parser
 
 

@@ -2,13 +2,14 @@
 
 import dataclasses
 import json
+import math
 from pathlib import Path
 
 from ..systems.counter_attack_skill import CounterAttackConfig, CounterAttackSkill
 from ..systems.defend_skill import DefendConfig, DefendSkill
 from ..systems.diff_ik_constraint_layer import DiffIkConfig
 from ..systems.hit_skill import HitConfig, HitSkill
-from ..systems.policy_network import PolicyNetwork
+from ..systems.policy_network import MissingArtifactError, PolicyNetwork, artifact_error
 from ..systems.prepare_skill import PrepareConfig, PrepareSkill
 from ..systems.return_home_skill import ReturnHomeConfig, ReturnHomeSkill
 from ..systems.skill import Skill
@@ -40,23 +41,57 @@ def default_theta_path(kind: str, skill: Skill) -> Path:
     return THETA_DIR / kind / f"{skill.name.lower()}.json"
 
 
-def shipped_tuning(kind: str, skill: Skill):
-    """The tuning shipped for ``skill`` (a PGPE result file): (theta, {field: value}), or None.
-    The file's ``parameters`` (optional) name float fields of the skill's config."""
-    path = default_theta_path(kind, skill)
-    if not path.is_file():
-        return None
-    data = json.loads(path.read_text())
-    theta = data.get("theta")
-    if not (isinstance(theta, list) and len(theta) == 4):
-        raise ValueError(f"{path}: expected a 'theta' list of 4 numbers")
-    parameters = data.get("parameters", {})
+def shipped_record_without_artifact(artifact: Path) -> bool:
+    """Whether ``artifact`` is missing although its training record (``<skill>_training/`` beside
+    it, written by ``airhockey ship``) says one was shipped: a deleted file, not a robot without one."""
+    return not artifact.is_file() and (artifact.parent / f"{artifact.stem}_training").is_dir()
+
+
+def _number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def load_tuning(path, skill: Skill):
+    """A PGPE result file (``theta.json`` of a run, or its shipped copy): (theta, {field: value}),
+    checked through: ArtifactError naming the file, what was expected and how to get a good one.
+    ``parameters`` (optional) name float fields of the skill's config; the config must accept them."""
+    path = Path(path)
     cls = HitConfig if skill == Skill.HIT else PrepareConfig
     fields = {f.name for f in dataclasses.fields(cls)} - {"theta"}
+    expected = (f"a JSON object with a 'theta' list of 4 numbers and optional 'parameters' mapping float fields "
+                f"of {cls.__name__} to numbers")
+    if not path.is_file():
+        raise artifact_error(path, f"no such {skill.name.lower()} theta file", expected, MissingArtifactError)
+    try:
+        data = json.loads(path.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise artifact_error(path, f"is not valid JSON (truncated or corrupt: {e})", expected) from None
+    if not isinstance(data, dict):
+        raise artifact_error(path, f"holds a JSON {type(data).__name__}, not an object", expected)
+    theta = data.get("theta")
+    if not (isinstance(theta, list) and len(theta) == 4 and all(_number(v) for v in theta)):
+        raise artifact_error(path, f"'theta' is {theta!r}", expected)
+    parameters = data.get("parameters", {})
     if not isinstance(parameters, dict) or not set(parameters) <= fields \
-            or not all(isinstance(v, (int, float)) for v in parameters.values()):
-        raise ValueError(f"{path}: 'parameters' must map fields of {cls.__name__} to numbers, got {parameters!r}")
-    return tuple(float(v) for v in theta), {k: float(v) for k, v in parameters.items()}
+            or not all(_number(v) for v in parameters.values()):
+        raise artifact_error(path, f"'parameters' is {parameters!r}", expected)
+    if data.get("skill", skill.name.lower()) != skill.name.lower():
+        raise artifact_error(path, f"is a theta file of the {data['skill']!r} skill", f"{expected}, of {skill.name.lower()}")
+    tuning = tuple(float(v) for v in theta), {k: float(v) for k, v in parameters.items()}
+    try:
+        dataclasses.replace(cls(), theta=tuning[0], **tuning[1])
+    except ValueError as e:
+        raise artifact_error(path, f"its values are out of {cls.__name__}'s range ({e})", expected) from None
+    return tuning
+
+
+def shipped_tuning(kind: str, skill: Skill):
+    """The tuning shipped for ``skill`` (a PGPE result file, see ``load_tuning``): (theta,
+    {field: value}), or None when none was shipped for ``kind``."""
+    path = default_theta_path(kind, skill)
+    if not path.is_file() and not shipped_record_without_artifact(path):
+        return None
+    return load_tuning(path, skill)
 
 
 def apply_shipped_tuning(config, kind: str, skill: Skill):
@@ -101,7 +136,9 @@ class SkillConfigs:
             return None
         if choice == "default":
             path = default_policy_path(kind, skill)
-            return PolicyNetwork.load(path) if path.is_file() else None
+            if not path.is_file() and not shipped_record_without_artifact(path):
+                return None  # none shipped for this robot: the rule-based fallback
+            return PolicyNetwork.load(path)
         return PolicyNetwork.load(choice)
 
 

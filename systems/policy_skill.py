@@ -15,7 +15,7 @@ import numpy as np
 
 from .atacom_layer import AtacomConfig, AtacomLayer
 from .observation_builder import agent_state_bounds, scale_agent_state
-from .policy_network import PolicyNetwork
+from .policy_network import PolicyNetwork, artifact_error
 from .robot_frame import BASE_X
 from .skill import Skill
 from .skill_controller import SkillController
@@ -62,8 +62,11 @@ class PolicySkill(SkillController):
         self.gains = gains
         self._lower, self._upper = agent_state_bounds(k)
         if policy is not None and (policy.obs_dim, policy.act_dim) != (self.view.size, k.n):
-            raise ValueError(f"{name}: the policy maps {policy.obs_dim} -> {policy.act_dim} values, but this "
-                             f"skill has a state of {self.view.size} and {k.n} joints")
+            problem = (f"the policy maps {policy.obs_dim} -> {policy.act_dim} values, but the "
+                       f"{skill.name.lower()} skill has a state of {self.view.size} and {k.n} joints")
+            if policy.path is None:
+                raise ValueError(f"{name}: {problem}")
+            raise artifact_error(policy.path, problem, f"a {kind} policy of {self.view.size} -> {k.n}")
         self.policy = policy
 
     @property

@@ -7,7 +7,9 @@
 - the run's record next to it, in ``<task>_training/``: ``config.yaml``, ``progress.csv``,
   ``learning_curve.png``, ``summary.json`` (and, if the caller measured it, ``evaluation.json``).
 
-A missing record file is an error: an artifact is not shipped without its config and curve.
+A missing record file is an error: an artifact is not shipped without its config and curve. The
+artifact is loaded and checked before anything is written (``validate_artifact``): a policy the
+task's skill cannot host, or a theta file its skill config rejects, is refused with the reason.
 """
 
 import json
@@ -16,7 +18,8 @@ from pathlib import Path
 
 import yaml
 
-from ..diagrams.skills import default_policy_path, default_theta_path
+from ..diagrams.robots import robot_spec
+from ..diagrams.skills import MakeSkill, SkillConfigs, default_policy_path, default_theta_path, load_tuning
 from ..systems.skill import Skill
 
 RECORD = ("config.yaml", "progress.csv", "learning_curve.png", "summary.json")
@@ -40,6 +43,7 @@ def ShipRun(run_dir, evaluation: dict | None = None, *, destination_root: Path |
         source, target = run_dir / "policy.pt", default_policy_path(robot, Skill[name.upper()])
     else:
         raise ValueError(f"{run_dir} has neither policy.pt (SAC) nor theta.json (PGPE): has the run finished?")
+    validate_artifact(source, Skill[name.upper()], robot)
     if destination_root is not None:
         target = Path(destination_root) / target.relative_to(target.parents[2])
     missing = [f for f in RECORD if not (run_dir / f).is_file()]
@@ -53,3 +57,20 @@ def ShipRun(run_dir, evaluation: dict | None = None, *, destination_root: Path |
         (record / "evaluation.json").write_text(json.dumps(evaluation, indent=1) + "\n")
     shutil.copy2(source, target)
     return target
+
+
+def validate_artifact(path, skill: Skill, robot: str) -> None:
+    """Loads ``path`` as the ``skill``'s artifact for ``robot`` and checks it fits: ArtifactError
+    (naming the file and what is wrong) if not. A policy is hosted by the skill (its observation
+    and action sizes must be the skill's); a theta file must hold values the skill config accepts."""
+    robot_spec(robot)  # an unknown robot fails here, by name
+    path = Path(path)
+    if skill in (Skill.HIT, Skill.PREPARE):
+        load_tuning(path, skill)
+        data = json.loads(path.read_text())
+        if data.get("robot", robot) != robot:
+            from ..systems.policy_network import artifact_error
+
+            raise artifact_error(path, f"is a theta file of the {data['robot']!r} robot", f"one of {robot!r}")
+        return
+    MakeSkill(skill, robot, 0.02, SkillConfigs(policies={skill.name.lower(): str(path)}))

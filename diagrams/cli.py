@@ -97,7 +97,10 @@ def cmd_evaluate(args) -> int:
         raise ValueError(f"--fixed-step-ms must be a positive number of milliseconds, got {args.fixed_step_ms!r}")
     result = Evaluate(args.task, agent=args.agent, kind=args.robot, episodes=args.episodes, seed=args.seed,
                       noise=_noise_flag(args.noise), workers=args.workers,
-                      fixed_step_time=None if args.fixed_step_ms is None else args.fixed_step_ms / 1000.0)
+                      fixed_step_time=None if args.fixed_step_ms is None else args.fixed_step_ms / 1000.0,
+                      **_records_args(args))
+    if result["episodes_resumed"]:
+        print(f"resumed {result['episodes_resumed']} finished episodes from {result['records_file']}")
     lo, hi = result["success_ci95"]
     v = result["violations"]
     t = result["agent_step_ms"]
@@ -111,6 +114,16 @@ def cmd_evaluate(args) -> int:
         WriteJson(result, Path(args.json))
         print(f"wrote {args.json}")
     return 0
+
+
+def _records_args(args) -> dict:
+    """Evaluate's records_file / resume from --records, --json (records beside it) and --resume."""
+    from .episode_records import records_path_for
+
+    path = args.records or (records_path_for(args.json) if args.json else None)
+    if args.resume and path is None:
+        raise ValueError("--resume needs the interrupted run's --json (its records lie beside it) or --records")
+    return {"records_file": path, "resume": args.resume}
 
 
 def cmd_tournament(args) -> int:
@@ -360,6 +373,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="take the agent's step as this many ms in the computation rule instead of timing it, so "
                         "that the result does not depend on the machine's load (default: timed, as the challenge)")
     p.add_argument("--json", default=None, help="write the JSON result here")
+    p.add_argument("--records", default=None,
+                   help="keep each episode's record here as it finishes (JSON Lines; default: beside --json, "
+                        "X.records.jsonl)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue an interrupted run from its records (same arguments) instead of starting over")
     p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("tournament", help="games under SPEC section 8 between two agents, sides alternating")

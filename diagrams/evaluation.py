@@ -23,6 +23,7 @@ from ..systems.noise_injector import NoiseModel
 from .agent_chain import MakeNoisyWorld
 from .robots import robot_spec
 from .scenario import load_scenario
+from .episode_records import EpisodeRecords, append_record
 from .simulate import HoldHomeAgent, late_step_command, progress
 from .task_episodes import HORIZON, TASKS, TaskEpisodes
 from .world import WorldSimulation
@@ -157,7 +158,7 @@ def RunTaskEpisode(sim: WorldSimulation, chain, agent, episodes, k: int, seed: i
 
 def _run_episodes(args) -> list[dict]:
     """Worker: episodes ``indices`` of one task; returns one record per episode."""
-    task, kind, agent_spec, indices, seed, noise_on, show, episodes, fixed_step_time = args
+    task, kind, agent_spec, indices, seed, noise_on, show, episodes, fixed_step_time, *sink = args
     scenario = load_scenario(kind)
     world, chains = MakeNoisyWorld(scenario, NoiseModel() if noise_on else NoiseModel.off())
     chain = chains["home"]
@@ -167,6 +168,8 @@ def _run_episodes(args) -> list[dict]:
     records = []
     for count, k in enumerate(indices):
         records.append(RunTaskEpisode(sim, chain, agent, episodes, k, seed, fixed_step_time=fixed_step_time))
+        if sink and sink[0] is not None:  # kept as it goes, for --resume
+            append_record(sink[0], records[-1])
         if show:
             progress((count + 1) / len(indices), f"evaluate {task}")
     return records
@@ -174,7 +177,7 @@ def _run_episodes(args) -> list[dict]:
 
 def Evaluate(task: str, *, agent: str = "hierarchical", kind: str = "iiwa", episodes: int = 100, seed: int = 0,
              noise: bool = True, workers: int = 1, show_progress: bool = True, task_episodes=None,
-             fixed_step_time: float | None = None) -> dict:
+             fixed_step_time: float | None = None, records_file=None, resume: bool = False) -> dict:
     """Scores ``agent`` on ``task`` over ``episodes`` seeded episodes; returns the JSON-ready result.
 
     ``agent`` is a name or path (see ``load_agent``) or a picklable factory ``kind -> agent``.
@@ -183,6 +186,12 @@ def Evaluate(task: str, *, agent: str = "hierarchical", kind: str = "iiwa", epis
     computation rule, so that the episodes do not depend on the machine's load (a late step
     reuses the previous command, and a loaded machine makes some); the step times reported stay
     the measured ones.
+
+    ``records_file``: each episode's record is appended there as it finishes (JSON Lines, see
+    ``episode_records``); with ``resume`` the episodes already in it are not played again, and the
+    result equals an uninterrupted run's but for the timings (``wall_time_s``, ``episodes_per_s``,
+    the agent step times of the episodes played in each part) and ``episodes_resumed``. A file
+    written with other arguments is refused.
     """
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; expected one of {list(TASKS)}")
@@ -197,16 +206,24 @@ def Evaluate(task: str, *, agent: str = "hierarchical", kind: str = "iiwa", epis
     if fixed_step_time is not None and not (math.isfinite(fixed_step_time) and fixed_step_time > 0.0):
         raise ValueError(f"fixed_step_time must be None or a positive number of seconds, got {fixed_step_time!r}")
     load_agent(agent, kind, task=task)  # fail early on a bad agent, in this process
+    store = _episode_records(records_file, resume, task=task, robot=kind, agent=agent, episodes=episodes, seed=seed,
+                             noise=noise, fixed_step_time=fixed_step_time, task_episodes=task_episodes)
+    done = store.done if store is not None else {}
+    sink = str(store.path) if store is not None else None
     start = time.perf_counter()
-    indices = list(range(episodes))
-    if workers == 1:
-        records = _run_episodes((task, kind, agent, indices, seed, noise, show_progress, task_episodes, fixed_step_time))
+    indices = [k for k in range(episodes) if k not in done]
+    if not indices:
+        records = []
+    elif workers == 1:
+        records = _run_episodes((task, kind, agent, indices, seed, noise, show_progress, task_episodes, fixed_step_time,
+                                 sink))
     else:
         chunks = [indices[i::workers] for i in range(workers)]
-        jobs = [(task, kind, agent, chunk, seed, noise, False, task_episodes, fixed_step_time) for chunk in chunks if chunk]
+        jobs = [(task, kind, agent, chunk, seed, noise, False, task_episodes, fixed_step_time, sink)
+                for chunk in chunks if chunk]
         with multiprocessing.get_context("spawn").Pool(len(jobs)) as pool:
             records = [r for part in pool.map(_run_episodes, jobs) for r in part]
-        records.sort(key=lambda r: r["episode"])
+    records = sorted(records + list(done.values()), key=lambda r: r["episode"])
     wall = time.perf_counter() - start
     successes = sum(r["success"] for r in records)
     points = sum(r["penalty_points"] for r in records)
@@ -235,7 +252,22 @@ def Evaluate(task: str, *, agent: str = "hierarchical", kind: str = "iiwa", epis
         "wall_time_s": wall,
         "episodes_per_s": episodes / wall,
         "successes": [r["episode"] for r in records if r["success"]],
+        "records_file": sink,
+        "episodes_resumed": len(done),
     }
+
+
+def _episode_records(path, resume: bool, *, task_episodes, **arguments):
+    """The run's EpisodeRecords at ``path`` (None without one), keyed by the arguments that fix
+    its episodes' results."""
+    if path is None:
+        if resume:
+            raise ValueError("resume needs a records file (records_file; on the command line --json or --records)")
+        return None
+    if not isinstance(arguments["agent"], str) or task_episodes is not None:
+        raise ValueError("a records file needs the agent given by name or path and the task's own starts: "
+                         "a factory or a task_episodes object cannot be checked on resume")
+    return EpisodeRecords(path, arguments, resume)
 
 
 def _histogram(ms: np.ndarray) -> dict:

@@ -17,8 +17,9 @@ hierarchical agent (switcher, FSM, filter, layers) in the noisy world, with the 
 at 1 ms so that a score does not depend on the machine's load. The search starts from the
 config's defaults (or ``start``), not from a shipped tuning (models/theta); each generation also
 scores the config's defaults. A population is evaluated by a pluggable backend: a local process
-pool (default) or Ray (``--ray`` for a local instance, ``--ray-address`` for a cluster); each
-worker builds its world and agent once and reuses them. Seeds make a generation reproducible.
+pool (default) or Ray actors (``--ray`` for a local instance, ``--ray-address`` for a cluster); each
+worker builds its world and agent once and reuses them. Seeds make a generation reproducible; on
+Ray, a worker lost mid-generation is replaced and its job run again, with the same result.
 """
 
 import csv
@@ -264,25 +265,90 @@ class LocalBackend:
             self._pool.join()
 
 
-class RayBackend:
-    """Ray tasks: a local instance (``address=None``) or a cluster (``address="ray://..."`` or "auto")."""
+class _FitnessActor:
+    """One Ray worker: evaluates jobs in its own process, building its world and agent once."""
 
-    def __init__(self, address: str | None = None, num_cpus: int | None = None):
+    def evaluate(self, job) -> tuple:
+        return evaluate_theta(job)
+
+
+class RayBackend:
+    """Ray actors on a local instance (``address=None``) or a cluster (``address="ray://..."`` or
+    "auto"): ``actors`` of them (default: one per CPU), one job each at a time.
+
+    A worker lost in the middle of a generation (its process killed, its node gone) is replaced
+    and its unfinished job runs again; every job is seeded (the agent step fixed), so the
+    generation's result is the uninterrupted one. A job that has lost ``max_retries`` + 1 workers
+    is an error (it is likely what kills them); an exception raised by the job itself is not
+    retried. ``replaced`` counts the workers replaced. ``on_dispatch(backend, index, actor)``, if
+    given, is called after each job is sent (tests use it to kill a worker mid-generation)."""
+
+    def __init__(self, address: str | None = None, num_cpus: int | None = None, *, actors: int | None = None,
+                 max_retries: int = 3, on_dispatch=None):
         try:
             import ray
         except ImportError:
             raise ValueError("Ray is not installed: pip install 'ray>=2.9' (or the project's [ray] extra)") from None
+        if actors is not None and actors < 1:
+            raise ValueError(f"actors must be a positive integer, got {actors!r}")
+        if max_retries < 0:
+            raise ValueError(f"max_retries must be >= 0, got {max_retries!r}")
         self._ray = ray
-        if not ray.is_initialized():
+        self._owns_ray = not ray.is_initialized()
+        if self._owns_ray:
             kwargs = {"address": address} if address else {"num_cpus": num_cpus, "include_dashboard": False}
             ray.init(ignore_reinit_error=True, log_to_driver=False, **kwargs)
-        self._remote = ray.remote(evaluate_theta)
+        # max_restarts=0: a dead actor is replaced here, where its lost job is known
+        self._actor_class = ray.remote(num_cpus=1, max_restarts=0)(_FitnessActor)
+        count = actors or max(1, int(ray.cluster_resources().get("CPU", 1)))
+        self.actors = [self._actor_class.remote() for _ in range(count)]
+        self.max_retries = max_retries
+        self.replaced = 0
+        self._on_dispatch = on_dispatch
 
     def map(self, jobs):
-        return self._ray.get([self._remote.remote(j) for j in jobs])
+        from ray.exceptions import RayActorError
+
+        ray = self._ray
+        results = [None] * len(jobs)
+        lost = [0] * len(jobs)
+        queue = list(range(len(jobs)))
+        idle = list(self.actors)
+        in_flight = {}  # object ref -> (job index, actor)
+        while queue or in_flight:
+            while queue and idle:
+                i, actor = queue.pop(0), idle.pop(0)
+                in_flight[actor.evaluate.remote(jobs[i])] = (i, actor)
+                if self._on_dispatch is not None:
+                    self._on_dispatch(self, i, actor)
+            (ref,), _ = ray.wait(list(in_flight), num_returns=1)
+            i, actor = in_flight.pop(ref)
+            try:
+                results[i] = ray.get(ref)
+                idle.append(actor)
+            except RayActorError as e:
+                lost[i] += 1
+                if lost[i] > self.max_retries:
+                    raise RuntimeError(f"PGPE job {i} lost {lost[i]} Ray workers (the last: {e}); giving up") from None
+                queue.insert(0, i)  # run it again, first
+                idle.append(self._replace(actor))
+        return results
+
+    def _replace(self, dead):
+        fresh = self._actor_class.remote()
+        self.actors[self.actors.index(dead)] = fresh
+        self.replaced += 1
+        return fresh
 
     def close(self):
-        pass
+        for actor in self.actors:
+            try:
+                self._ray.kill(actor)
+            except Exception:  # already gone: nothing to release
+                pass
+        self.actors = []
+        if self._owns_ray:
+            self._ray.shutdown()
 
 
 # ---------------------------------------------------------------- the optimiser

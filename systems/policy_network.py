@@ -72,9 +72,10 @@ class PolicyNetwork:
         try:
             data = torch.load(path, map_location="cpu", weights_only=True)
         except Exception as e:  # torch raises many kinds here (unpickling, zip, EOF): all mean a bad file
-            first_line = (str(e).strip().splitlines() or [""])[0][:200]
+            # torch's own text is left out: for garbage it advises weights_only=False, which
+            # would not help and would run whatever pickle the file holds
             raise artifact_error(path, f"cannot be read as a torch checkpoint (truncated, corrupt or not a "
-                                       f"policy file: {type(e).__name__}: {first_line})", POLICY_EXPECTED) from None
+                                       f"policy file; torch.load raised {type(e).__name__})", POLICY_EXPECTED) from None
         if not isinstance(data, dict) or data.get("format") != FORMAT:
             found = data.get("format") if isinstance(data, dict) else type(data).__name__
             raise artifact_error(path, f"is not an {FORMAT} policy file (format {found!r})", POLICY_EXPECTED)

@@ -94,8 +94,9 @@ def test_a_garbage_shipped_policy_stops_the_hierarchical_agent_with_the_file_nam
 
     defend = models_copy / "policies" / "iiwa" / "defend.pt"
     defend.write_bytes(b"\x80\x04garbage")
-    with pytest.raises(ArtifactError, match=rf"{defend}: cannot be read as a torch checkpoint.*{REMEDY}"):
+    with pytest.raises(ArtifactError, match=rf"{defend}: cannot be read as a torch checkpoint.*{REMEDY}") as info:
         HierarchicalAgent("iiwa")
+    assert "weights_only" not in str(info.value)  # torch's advice for this case would not help
 
 
 def test_a_deleted_shipped_artifact_fails_while_a_robot_without_one_falls_back(models_copy):

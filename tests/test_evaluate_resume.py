@@ -106,3 +106,43 @@ def test_resume_refuses_other_arguments_or_a_damaged_file_and_the_cli_keeps_reco
     assert "line 2: not an episode record" in capsys.readouterr().err
     assert main(argv[:-2] + ["--resume"]) == 2
     assert "--resume needs the interrupted run's --json" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_a_killed_cli_evaluation_resumes_to_the_uninterrupted_result(tmp_path):
+    """The command line end to end: SIGKILL mid-run (no chance to clean up), then --resume."""
+    import subprocess
+    import sys
+    import time
+
+    def argv(out):
+        return [sys.executable, "-m", "airhockey.diagrams.cli", "evaluate", "--task", "hit", "--agent", "baseline",
+                "--episodes", "6", "--seed", "3", "--fixed-step-ms", "1", "--json", str(out)]
+
+    whole = tmp_path / "whole.json"
+    subprocess.run(argv(whole), check=True, capture_output=True, timeout=600)
+    cut = tmp_path / "cut.json"
+    records = records_path_for(cut)
+    process = subprocess.Popen(argv(cut), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.time() + 300
+        while time.time() < deadline and process.poll() is None:
+            if records.is_file() and len(records.read_text().splitlines()) >= 3:  # header + 2 episodes
+                break
+            time.sleep(0.05)
+        assert process.poll() is None, "the run ended before it could be interrupted"
+        process.kill()
+        process.wait(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert not cut.exists()
+    kept = len(records.read_text().splitlines()) - 1
+    assert 2 <= kept < 6
+    resumed = subprocess.run(argv(cut) + ["--resume"], capture_output=True, text=True, timeout=600)
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"resumed {kept} finished episodes" in resumed.stdout
+    a, b = json.loads(whole.read_text()), json.loads(cut.read_text())
+    assert b["episodes_resumed"] == kept
+    assert {k: v for k, v in a.items() if k not in TIMINGS} == {k: v for k, v in b.items() if k not in TIMINGS}
+    assert _records(records_path_for(whole))[1] == sorted(_records(records)[1], key=lambda r: r["episode"])

@@ -68,6 +68,20 @@ def cmd_play(args) -> int:
     for path, what in ((args.html, "replay"), (args.json, "summary")):
         if path:
             print(f"wrote {what}: {path}")
+    return _report_agent_failures(summary)
+
+
+def _report_agent_failures(summary: dict) -> int:
+    """Prints each side's failed agent steps (played as late steps); 1 if the match stopped on them."""
+    for side, errors in summary.get("agent_errors", {}).items():
+        if errors["count"]:
+            first = errors["first"]
+            print(f"{side} agent failed {errors['count']} steps (played as late steps); the first at step "
+                  f"{first['step']}: {first['message']}", file=sys.stderr)
+    if summary.get("stopped"):
+        print(f"airhockey play: match stopped at step {summary['stopped']['step']}: {summary['stopped']['reason']}"
+              f" (the summary covers the {summary['steps']} steps played)", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -83,7 +97,10 @@ def cmd_evaluate(args) -> int:
         raise ValueError(f"--fixed-step-ms must be a positive number of milliseconds, got {args.fixed_step_ms!r}")
     result = Evaluate(args.task, agent=args.agent, kind=args.robot, episodes=args.episodes, seed=args.seed,
                       noise=_noise_flag(args.noise), workers=args.workers,
-                      fixed_step_time=None if args.fixed_step_ms is None else args.fixed_step_ms / 1000.0)
+                      fixed_step_time=None if args.fixed_step_ms is None else args.fixed_step_ms / 1000.0,
+                      **_records_args(args))
+    if result["episodes_resumed"]:
+        print(f"resumed {result['episodes_resumed']} finished episodes from {result['records_file']}")
     lo, hi = result["success_ci95"]
     v = result["violations"]
     t = result["agent_step_ms"]
@@ -97,6 +114,16 @@ def cmd_evaluate(args) -> int:
         WriteJson(result, Path(args.json))
         print(f"wrote {args.json}")
     return 0
+
+
+def _records_args(args) -> dict:
+    """Evaluate's records_file / resume from --records, --json (records beside it) and --resume."""
+    from .episode_records import records_path_for
+
+    path = args.records or (records_path_for(args.json) if args.json else None)
+    if args.resume and path is None:
+        raise ValueError("--resume needs the interrupted run's --json (its records lie beside it) or --records")
+    return {"records_file": path, "resume": args.resume}
 
 
 def cmd_tournament(args) -> int:
@@ -274,6 +301,25 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_soak(args) -> int:
+    from .simulate import WriteJson
+    from .soak import RunSoak
+
+    result = RunSoak(steps=args.steps, seed=args.seed, warmup=args.warmup, noise=_noise_flag(args.noise))
+    rss = result["rss_mb"]
+    print(f"soak: {result['steps']} steps in {result['wall_time_s']:.0f} s ({result['control_steps_per_s']:.0f} "
+          f"control steps/s); RSS {rss['start']:.0f} MB at start, {rss['at_warmup']:.0f} MB at step "
+          f"{result['warmup_steps']}, {rss['end']:.0f} MB at the end: growth {result['rss_growth_after_warmup_mb']:+.1f} "
+          f"MB (limit {result['rss_growth_limit_mb']:.0f}); DiffIk failed solves {result['diff_ik_failed_steps']}; "
+          f"non-finite state: {result['non_finite_state'] is not None}; agent errors "
+          f"{ {side: e['count'] for side, e in result['agent_errors'].items()} }; "
+          f"{'passed' if result['passed'] else 'FAILED'}")
+    if args.json:
+        WriteJson(result, Path(args.json))
+        print(f"wrote {args.json}")
+    return 0 if result["passed"] else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="airhockey",
@@ -327,6 +373,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="take the agent's step as this many ms in the computation rule instead of timing it, so "
                         "that the result does not depend on the machine's load (default: timed, as the challenge)")
     p.add_argument("--json", default=None, help="write the JSON result here")
+    p.add_argument("--records", default=None,
+                   help="keep each episode's record here as it finishes (JSON Lines; default: beside --json, "
+                        "X.records.jsonl)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue an interrupted run from its records (same arguments) instead of starting over")
     p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("tournament", help="games under SPEC section 8 between two agents, sides alternating")
@@ -410,6 +461,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--match-steps", type=int, default=1500,
                    help="control steps of the match that times both agents (default 1500; 0 skips it)")
     p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("soak", help="the long game: a full-length match watched for memory growth, solver "
+                                    "failures and non-finite state")
+    p.add_argument("--steps", type=int, default=45_000, help="control steps (default 45000, SPEC section 8)")
+    p.add_argument("--warmup", type=int, default=5_000,
+                   help="RSS growth is measured from this step to the end (default 5000)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--noise", default="on", choices=["on", "off"])
+    p.add_argument("--json", default=None, help="write the JSON record here")
+    p.set_defaults(func=cmd_soak)
     return parser
 
 

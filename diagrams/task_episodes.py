@@ -107,10 +107,10 @@ class TaskEpisodes:
             ended = bool(reset or goals_against or (x > 0 and vx > 0) or speed < 0.1 or steps >= HORIZON)
             return ended, bool(ended and not goals_against and not reset and in_region)
         if t == "prepare":
-            if reset or goals_against or x > 0 or abs(y) < 0.01:
-                return True, False
-            ended = steps >= HORIZON
-            return ended, bool(ended and in_region and abs(y) < HIT_WIDTH)
+            # The challenge scores the last step of an episode, whatever ended it: a puck that
+            # reaches the midline inside the region has been prepared.
+            ended = bool(reset or goals_against or x > 0 or abs(y) < 0.01 or steps >= HORIZON)
+            return ended, bool(ended and not (reset or goals_against) and in_region and abs(y) < HIT_WIDTH)
         if t == "counter_attack":
             if goals_for:
                 return True, True

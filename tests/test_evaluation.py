@@ -60,6 +60,22 @@ def test_a_controlled_defence_counts_as_success_and_a_lost_one_does_not():
     assert lost["success_rate"] == 0.0
 
 
+def test_a_task_is_scored_at_its_last_step_whatever_ended_it():
+    """As the challenge's evaluator scores it: a prepared puck that reaches the midline inside the
+    region ends the episode as a success; one that crosses it outside the region, or goes to
+    the far half, does not."""
+    prepare = TaskEpisodes("prepare", "iiwa", 0)
+    status = lambda puck, steps=40: prepare.status(np.array(puck), goals_for=0, goals_against=0, reset=False,
+                                                   steps=steps)
+    assert status([-0.5, 0.005, 0, 0.02, 0.3, 0]) == (True, True)  # at the midline, in the region
+    assert status([-0.9, 0.005, 0, 0.02, 0.3, 0]) == (True, False)  # at the midline by our end
+    assert status([-0.5, 0.005, 0, 0.2, 0.3, 0]) == (True, False)  # moving forward
+    assert status([-0.5, 0.2, 0, 0.0, 0.1, 0]) == (False, False)  # still going
+    assert status([-0.5, 0.2, 0, 0.0, 0.0, 0], steps=500) == (True, True)
+    assert status([-0.5, 0.45, 0, 0.0, 0.0, 0], steps=500) == (True, False)  # still at the long rim
+    assert status([0.01, 0.2, 0, 0.3, 0.0, 0]) == (True, False)
+
+
 def test_a_forced_joint_limit_excursion_costs_two_points_once_per_episode():
     result = Evaluate("hit", agent=WristTwister, episodes=2, noise=False, show_progress=False)
     assert result["violations"]["joint_pos"] == 2

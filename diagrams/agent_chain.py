@@ -7,7 +7,8 @@
     agent -> [DiffIkConstraintLayer] -> NoiseInjector (command delay) -> world CommandInterpolator[r]
 
 ``MakeNoisyWorld(scenario, noise, layers=...)`` builds the world with a chain for every robot in one
-diagram. For each side it exports:
+diagram (``scripted`` sides excepted: a scripted robot, such as the hit task's figure-8 opponent,
+drives its interpolator directly, with no noise, filter or monitor). For each chained side it exports:
 
 - input ``<side>_command`` (``[q_des; dq_des]``; layer ``"command"``), ``<side>_ee_target``
   (an ee position (x, y) in the robot frame; layer ``"diff_ik"``) or ``<side>_action`` (in
@@ -18,6 +19,12 @@ diagram. For each side it exports:
   to [-1, 1]), ``<side>_agent_state_raw``, ``<side>_challenge_observation`` (filtered puck) and
   ``<side>_violations`` (the ConstraintMonitor on the world's observation);
 
+In a two-robot iiwa world the world's observation has the opponent's ee position appended (23
+values). The chain splits it off: the NoiseInjector, filter, ObservationBuilder and monitor see the
+first 20, and ``<side>_noisy_observation`` is the noisy 20 with the opponent's ee appended as the
+world gives it (no noise: the challenge's observation holds the simulator's value), so the noise
+stream of the first 20 is the same as in a single-robot world.
+
 and every port of the plain world is reachable through ``World``. The returned World's Reset also
 seeds the noise, applies the episode's model mismatch and resets the filters and layers; a robot
 sent home by the referee resets its chain too.
@@ -27,6 +34,7 @@ import dataclasses
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Demultiplexer, Multiplexer
 
 from ..systems.atacom_layer import AtacomConfig, AtacomLayer
 from ..systems.constraint_monitor import ConstraintMonitor
@@ -50,6 +58,10 @@ class AgentChain:
     layer: DiffIkConstraintLayer | AtacomLayer | None
     monitor: ConstraintMonitor
     input_name: str  # the exported input the agent drives
+    # The agent's view: the noisy observation, 23 wide with the opponent's ee in a two-robot iiwa
+    # world (then ``opponent_ee`` is that part alone), else the NoiseInjector's own output.
+    noisy_observation: object = None
+    opponent_ee: object = None
 
     def constraint_report(self, context):
         """The ConstraintMonitor's report of the episode so far (world observations, SPEC 6)."""
@@ -66,7 +78,20 @@ def AddAgentChain(builder: DiagramBuilder, world: World, side: str, noise: Noise
     robot = world.robot(side)
     n, T = robot.num_joints, world.control_period
     injector = builder.AddSystem(NoiseInjector(noise, n, T, name=f"{side}_noise"))
-    builder.Connect(robot.observation.get_output_port(), injector.GetInputPort("observation"))
+    world_observation = robot.observation.get_output_port()
+    noisy_observation, opponent_ee = injector.GetOutputPort("noisy_observation"), None
+    if robot.observation.has_opponent:
+        size = world_observation.size() - 3
+        split = builder.AddSystem(Demultiplexer([size, 3]))
+        split.set_name(f"{side}_observation_split")
+        builder.Connect(world_observation, split.get_input_port())
+        world_observation, opponent_ee = split.get_output_port(0), split.get_output_port(1)
+        joined = builder.AddSystem(Multiplexer([size, 3]))
+        joined.set_name(f"{side}_noisy_observation_join")
+        builder.Connect(injector.GetOutputPort("noisy_observation"), joined.get_input_port(0))
+        builder.Connect(opponent_ee, joined.get_input_port(1))
+        noisy_observation = joined.get_output_port()
+    builder.Connect(world_observation, injector.GetInputPort("observation"))
     builder.Connect(injector.GetOutputPort("delayed_command"), robot.interpolator.get_input_port())
     puck_filter = builder.AddSystem(PuckKalmanFilter(kalman, num_joints=n, control_period=T,
                                                      name=f"{side}_puck_filter"))
@@ -78,7 +103,7 @@ def AddAgentChain(builder: DiagramBuilder, world: World, side: str, noise: Noise
     builder.Connect(injector.GetOutputPort("previous_command"), observation.GetInputPort("previous_command"))
     monitor = builder.AddSystem(ConstraintMonitor(robot.spec.kind, T))
     monitor.set_name(f"{side}_constraint_monitor")
-    builder.Connect(robot.observation.get_output_port(), monitor.GetInputPort("observation"))
+    builder.Connect(world_observation, monitor.GetInputPort("observation"))
     ik = None
     if layer == "diff_ik":
         ik = builder.AddSystem(DiffIkConstraintLayer(robot.spec.kind, T, diff_ik, name=f"{side}_diff_ik"))
@@ -88,16 +113,21 @@ def AddAgentChain(builder: DiagramBuilder, world: World, side: str, noise: Noise
     if ik is not None:
         builder.Connect(ik.GetOutputPort("command"), injector.GetInputPort("command"))
     return AgentChain(side=side, noise=injector, filter=puck_filter, observation=observation, layer=ik,
-                      monitor=monitor,
-                      input_name=f"{side}_{_INPUTS[layer]}")
+                      monitor=monitor, input_name=f"{side}_{_INPUTS[layer]}",
+                      noisy_observation=noisy_observation, opponent_ee=opponent_ee)
 
 
 def MakeNoisyWorld(scenario: Scenario, noise: NoiseModel = NoiseModel(),
                    kalman: KalmanConfig = KalmanConfig(), *, layers: dict | None = None,
                    diff_ik: DiffIkConfig = DiffIkConfig(), use_commanded_joints: bool = False,
                    atacom: AtacomConfig = AtacomConfig(), meshcat=None,
-                   connect=None) -> tuple[World, dict]:
+                   connect=None, scripted: dict | None = None) -> tuple[World, dict]:
     """The world with an agent chain per robot; returns (world, {side: AgentChain}).
+
+    ``scripted`` maps a side to a scripted robot: a system with a ``command`` output
+    (``[q_des; dq_des]``), ``Reset(context)`` and ``initial_q`` (e.g. FigureEightOpponent). It
+    drives that side's interpolator, starts each episode and serve at ``initial_q`` at rest, and
+    the side gets no chain.
 
     ``layers`` maps a side to one of LAYERS (default ``"command"``). ``connect(builder, world,
     chains)``, if given, runs before the diagram is built: it may add systems (a skill, an agent)
@@ -106,12 +136,20 @@ def MakeNoisyWorld(scenario: Scenario, noise: NoiseModel = NoiseModel(),
     layers = layers or {}
     builder = DiagramBuilder()
     world = MakeWorld(scenario, meshcat=meshcat, builder=builder)
+    scripted = scripted or {}
     unknown = set(layers) - set(world.robots)
     if unknown:
         raise ValueError(f"layers name sides without a robot: {sorted(unknown)}")
+    if set(scripted) - set(world.robots) or set(scripted) & set(layers):
+        raise ValueError(f"scripted sides {sorted(scripted)} must be sides of the world {world.sides} "
+                         f"and have no layer")
+    for side, system in scripted.items():
+        builder.AddSystem(system)
+        builder.Connect(system.GetOutputPort("command"), world.robot(side).interpolator.get_input_port())
+        world.reset_configurations[side] = system.initial_q
     chains = {side: AddAgentChain(builder, world, side, noise, kalman, layers.get(side, "command"),
                                   diff_ik, use_commanded_joints, atacom)
-              for side in world.robots}
+              for side in world.robots if side not in scripted}
     driven = set(connect(builder, world, chains) or ()) if connect is not None else set()
     for side, chain in chains.items():
         if side in driven:
@@ -120,7 +158,7 @@ def MakeNoisyWorld(scenario: Scenario, noise: NoiseModel = NoiseModel(),
             builder.ExportInput(chain.noise.GetInputPort("command"), chain.input_name)
         else:
             builder.ExportInput(chain.layer.get_input_port(0), chain.input_name)
-        builder.ExportOutput(chain.noise.GetOutputPort("noisy_observation"), f"{side}_noisy_observation")
+        builder.ExportOutput(chain.noisy_observation, f"{side}_noisy_observation")
         builder.ExportOutput(chain.filter.GetOutputPort("estimate"), f"{side}_puck_estimate")
         for port in ("agent_state", "agent_state_raw", "challenge_observation"):
             builder.ExportOutput(chain.observation.GetOutputPort(port), f"{side}_{port}")
@@ -154,9 +192,15 @@ def MakeNoisyWorld(scenario: Scenario, noise: NoiseModel = NoiseModel(),
             mismatch = chain.noise.SampleModelMismatch(seed, nominal)
         if mismatch is not None:
             world.SetPuckPhysics(context, **mismatch)
+        for system in scripted.values():
+            system.Reset(system.GetMyMutableContextFromRoot(context))
 
     def reset_robot(context, side, q):
         # A serve: the robot is sent home and the puck placed anew, so the filter starts over too.
+        if side in scripted:
+            system = scripted[side]
+            system.Reset(system.GetMyMutableContextFromRoot(context))
+            return
         chain = chains[side]
         chain.filter.Reset(chain.filter.GetMyMutableContextFromRoot(context))
         n = len(q)

@@ -83,7 +83,8 @@ def cmd_evaluate(args) -> int:
         raise ValueError(f"--fixed-step-ms must be a positive number of milliseconds, got {args.fixed_step_ms!r}")
     result = Evaluate(args.task, agent=args.agent, kind=args.robot, episodes=args.episodes, seed=args.seed,
                       noise=_noise_flag(args.noise), workers=args.workers,
-                      fixed_step_time=None if args.fixed_step_ms is None else args.fixed_step_ms / 1000.0)
+                      fixed_step_time=None if args.fixed_step_ms is None else args.fixed_step_ms / 1000.0,
+                      opponent=False if args.no_opponent else None)
     lo, hi = result["success_ci95"]
     v = result["violations"]
     t = result["agent_step_ms"]
@@ -93,6 +94,9 @@ def cmd_evaluate(args) -> int:
           f"episodes with joint_pos {v['joint_pos']}, joint_vel {v['joint_vel']}, ee {v['ee']}, link {v['link']}, "
           f"computation_time {v['computation_time']}; agent step mean {t['mean']:.2f} ms, p99 {t['p99']:.2f}, "
           f"max {t['max']:.2f}; {result['episodes_per_s']:.2f} episodes/s")
+    if result["opponent"]:
+        print(f"figure-8 opponent on: its mallet touched the puck in {result['opponent_touches']} of "
+              f"{result['episodes']} episodes")
     if args.json:
         WriteJson(result, Path(args.json))
         print(f"wrote {args.json}")
@@ -326,6 +330,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fixed-step-ms", type=float, default=None,
                    help="take the agent's step as this many ms in the computation rule instead of timing it, so "
                         "that the result does not depend on the machine's load (default: timed, as the challenge)")
+    p.add_argument("--no-opponent", action="store_true",
+                   help="the 7-DoF hit task without its figure-8 opponent (the single-robot world); by default "
+                        "the hit task on the iiwa has the opponent on the away side (SPEC section 7)")
     p.add_argument("--json", default=None, help="write the JSON result here")
     p.set_defaults(func=cmd_evaluate)
 

@@ -1,8 +1,10 @@
 """The evaluation harness: an agent on the tasks of SPEC section 7, scored like the challenge (section 6).
 
 ``Evaluate(task, agent=..., episodes=N)`` plays N seeded episodes of one task with a whole agent
-(a plain object with ``reset()`` and ``draw_action(observation)``) in the noisy single-robot world:
-the same initial states for every agent (``TaskEpisodes``), the ConstraintMonitor's violations and
+(a plain object with ``reset()`` and ``draw_action(observation)``) in the noisy world: the
+single-robot world, or for the 7-DoF hit task by default the two-robot world with the scripted
+figure-8 opponent on the away side (SPEC section 7; the agent then gets the 23-value observation).
+The same initial states for every agent (``TaskEpisodes``), the ConstraintMonitor's violations and
 penalty points per episode (with the computation-time rule on the measured agent step), success
 with a Wilson 95 % interval, penalty scaled to 1000 episodes and its deployability class. Episodes
 run in worker processes when asked; each builds its own world and agent from picklable arguments,
@@ -19,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..systems.constraint_monitor import VIOLATION_TYPES
+from ..systems.figure_eight_opponent import FigureEightOpponent
 from ..systems.noise_injector import NoiseModel
 from .agent_chain import MakeNoisyWorld
 from .robots import robot_spec
@@ -99,6 +102,29 @@ def load_agent(spec: str, kind: str, control_period: float = 0.02, task: str | N
     return agent
 
 
+def task_opponent(task: str, kind: str, opponent: bool | None) -> bool:
+    """Whether a task's evaluation has the figure-8 opponent: by default the 7-DoF hit task's
+    (SPEC section 7); asked for elsewhere it is a ValueError."""
+    if opponent is None:
+        return task == "hit" and kind == "iiwa"
+    if opponent and (task != "hit" or kind != "iiwa"):
+        raise ValueError(f"the figure-8 opponent belongs to the 7-DoF hit task (SPEC section 7), "
+                         f"not to {task!r} on the {kind}")
+    return bool(opponent)
+
+
+def MakeTaskWorld(kind: str, noise: NoiseModel, opponent: bool = False, meshcat=None):
+    """(world, home chain) of a task evaluation: the single-robot world, or with ``opponent`` the
+    two-robot world with the FigureEightOpponent driving the away iiwa."""
+    if not opponent:
+        world, chains = MakeNoisyWorld(load_scenario(kind), noise, meshcat=meshcat)
+        return world, chains["home"]
+    scenario = load_scenario("iiwa_vs_iiwa")
+    scripted = {"away": FigureEightOpponent(scenario.control_period, name="away_figure_eight_opponent")}
+    world, chains = MakeNoisyWorld(scenario, noise, meshcat=meshcat, scripted=scripted)
+    return world, chains["home"]
+
+
 def StartTaskEpisode(sim: WorldSimulation, chain, start, episode_seed: int) -> None:
     """Resets the world with ``episode_seed`` and places a task start (puck, and the robot of the
     chain's side when the start gives one); the chain's filter starts over from there."""
@@ -115,7 +141,8 @@ def RunTaskEpisode(sim: WorldSimulation, chain, agent, episodes, k: int, seed: i
     record. The episode's world seed is ``seed * 100_003 + k``. The agent's step is timed for the
     computation rule, or taken as ``fixed_step_time`` [s] (a run that must not depend on the
     machine's load, e.g. a PGPE fitness); ``step_times`` holds the measured times either way.
-    ``on_step(step, context)`` is called after each step."""
+    ``on_step(step, context)`` is called after each step. ``opponent_touches`` counts the control
+    periods in which the away robot's mallet struck the puck (0 without an away robot)."""
     world = sim.world
     side = chain.side
     observation = world.diagram.GetOutputPort(f"{side}_noisy_observation")
@@ -125,6 +152,7 @@ def RunTaskEpisode(sim: WorldSimulation, chain, agent, episodes, k: int, seed: i
     context = sim.context
     agent.reset()
     serves = world.referee_status(context)["serves"]
+    touches = world.contact_counts(context)["mallet_hits_by_side"].get("away", 0)
     previous = None
     times = []
     success = False
@@ -148,7 +176,8 @@ def RunTaskEpisode(sim: WorldSimulation, chain, agent, episodes, k: int, seed: i
         if ended:
             break
     report = chain.constraint_report(context)
-    return {"episode": int(k), "success": bool(success), "length": step,
+    touches = world.contact_counts(context)["mallet_hits_by_side"].get("away", 0) - touches
+    return {"episode": int(k), "success": bool(success), "length": step, "opponent_touches": int(touches),
             "penalty_points": float(report.penalty_points),
             "violated": {name: bool(report.violated[name]) for name in VIOLATION_TYPES},
             "computation_penalty": float(report.computation_penalty),
@@ -157,10 +186,8 @@ def RunTaskEpisode(sim: WorldSimulation, chain, agent, episodes, k: int, seed: i
 
 def _run_episodes(args) -> list[dict]:
     """Worker: episodes ``indices`` of one task; returns one record per episode."""
-    task, kind, agent_spec, indices, seed, noise_on, show, episodes, fixed_step_time = args
-    scenario = load_scenario(kind)
-    world, chains = MakeNoisyWorld(scenario, NoiseModel() if noise_on else NoiseModel.off())
-    chain = chains["home"]
+    task, kind, agent_spec, indices, seed, noise_on, show, episodes, fixed_step_time, opponent = args
+    world, chain = MakeTaskWorld(kind, NoiseModel() if noise_on else NoiseModel.off(), opponent)
     sim = WorldSimulation(world, seed=seed)
     agent = load_agent(agent_spec, kind, world.control_period, task)
     episodes = episodes or TaskEpisodes(task, kind, seed)
@@ -174,7 +201,7 @@ def _run_episodes(args) -> list[dict]:
 
 def Evaluate(task: str, *, agent: str = "hierarchical", kind: str = "iiwa", episodes: int = 100, seed: int = 0,
              noise: bool = True, workers: int = 1, show_progress: bool = True, task_episodes=None,
-             fixed_step_time: float | None = None) -> dict:
+             fixed_step_time: float | None = None, opponent: bool | None = None) -> dict:
     """Scores ``agent`` on ``task`` over ``episodes`` seeded episodes; returns the JSON-ready result.
 
     ``agent`` is a name or path (see ``load_agent``) or a picklable factory ``kind -> agent``.
@@ -182,7 +209,9 @@ def Evaluate(task: str, *, agent: str = "hierarchical", kind: str = "iiwa", epis
     use it for controlled cases). ``fixed_step_time`` [s] replaces the measured agent step in the
     computation rule, so that the episodes do not depend on the machine's load (a late step
     reuses the previous command, and a loaded machine makes some); the step times reported stay
-    the measured ones.
+    the measured ones. ``opponent``: the figure-8 opponent on the away side (default: on for the
+    7-DoF hit task, the only task that has it; False gives the single-robot hit task). The result's
+    ``opponent_touches`` counts the episodes in which its mallet struck the puck.
     """
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; expected one of {list(TASKS)}")
@@ -196,14 +225,17 @@ def Evaluate(task: str, *, agent: str = "hierarchical", kind: str = "iiwa", epis
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
     if fixed_step_time is not None and not (math.isfinite(fixed_step_time) and fixed_step_time > 0.0):
         raise ValueError(f"fixed_step_time must be None or a positive number of seconds, got {fixed_step_time!r}")
+    opponent = task_opponent(task, kind, opponent)
     load_agent(agent, kind, task=task)  # fail early on a bad agent, in this process
     start = time.perf_counter()
     indices = list(range(episodes))
     if workers == 1:
-        records = _run_episodes((task, kind, agent, indices, seed, noise, show_progress, task_episodes, fixed_step_time))
+        records = _run_episodes((task, kind, agent, indices, seed, noise, show_progress, task_episodes,
+                                 fixed_step_time, opponent))
     else:
         chunks = [indices[i::workers] for i in range(workers)]
-        jobs = [(task, kind, agent, chunk, seed, noise, False, task_episodes, fixed_step_time) for chunk in chunks if chunk]
+        jobs = [(task, kind, agent, chunk, seed, noise, False, task_episodes, fixed_step_time, opponent)
+                for chunk in chunks if chunk]
         with multiprocessing.get_context("spawn").Pool(len(jobs)) as pool:
             records = [r for part in pool.map(_run_episodes, jobs) for r in part]
         records.sort(key=lambda r: r["episode"])
@@ -219,6 +251,8 @@ def Evaluate(task: str, *, agent: str = "hierarchical", kind: str = "iiwa", epis
         "episodes": episodes,
         "seed": seed,
         "noise": noise,
+        "opponent": opponent,
+        "opponent_touches": sum(r["opponent_touches"] > 0 for r in records),
         "fixed_step_time": fixed_step_time,
         "success_rate": successes / episodes,
         "success_ci95": list(wilson_interval(successes, episodes)),
@@ -245,16 +279,18 @@ def _histogram(ms: np.ndarray) -> dict:
 
 
 def ReplayEpisode(task: str, html: Path, *, agent: str = "hierarchical", kind: str = "iiwa", episode: int = 0,
-                  seed: int = 0, noise: bool = True) -> Path:
-    """One episode of ``task`` recorded as a self-contained Meshcat replay."""
+                  seed: int = 0, noise: bool = True, opponent: bool | None = None) -> Path:
+    """One episode of ``task`` recorded as a self-contained Meshcat replay (``opponent``: as in
+    :func:`Evaluate`)."""
     from .simulate import MakeReplayMeshcat, WriteReplay
 
+    opponent = task_opponent(task, kind, opponent)
     meshcat = MakeReplayMeshcat()
-    world, chains = MakeNoisyWorld(load_scenario(kind), NoiseModel() if noise else NoiseModel.off(), meshcat=meshcat)
+    world, chain = MakeTaskWorld(kind, NoiseModel() if noise else NoiseModel.off(), opponent, meshcat=meshcat)
     sim = WorldSimulation(world, seed=seed)
     player = load_agent(agent, kind, world.control_period, task)
     episodes = TaskEpisodes(task, kind, seed)
-    StartTaskEpisode(sim, chains["home"], episodes.start(episode), seed * 100_003 + episode)
+    StartTaskEpisode(sim, chain, episodes.start(episode), seed * 100_003 + episode)
     player.reset()
     observation = world.diagram.GetOutputPort("home_noisy_observation")
     n = robot_spec(kind).num_joints

@@ -23,6 +23,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Multiplexer
 
 from ..systems.atacom_layer import AtacomConfig, AtacomLayer
+from ..systems.challenge_observation import OPPONENT_EE_SIZE, split_observation
 from ..systems.diff_ik_constraint_layer import DiffIkConfig, DiffIkConstraintLayer
 from ..systems.observation_builder import ObservationBuilder
 from ..systems.puck_kalman_filter import KalmanConfig, PuckKalmanFilter
@@ -198,6 +199,11 @@ class DiagramAgent:
     """A plain-object agent: a small diagram with input ``observation`` and output ``command``,
     stepped by hand once per ``draw_action``. Records its step times.
 
+    ``draw_action`` takes either layout of SPEC section 5: 6 + 2n values, or for the iiwa 23 (a
+    two-robot world: the opponent's ee position appended). The diagram's ``observation`` input
+    gets the first 6 + 2n; the opponent's ee of the last observation (NaN when it had none) is
+    kept as :attr:`opponent_ee` and fed to the diagram's ``opponent_ee`` input, if it has one.
+
     ``reset(context, q)`` puts the agent's systems back at their start, with the layers holding
     ``q``. The first ``draw_action`` after ``reset()`` takes q from that observation (the robot
     need not start at q_home: the home task starts it elsewhere), so the first command continues
@@ -212,7 +218,9 @@ class DiagramAgent:
         self.context = self._simulator.get_mutable_context()
         self._observation = diagram.GetInputPort("observation")
         self._command = diagram.GetOutputPort("command")
+        self._opponent_port = diagram.GetInputPort("opponent_ee") if diagram.HasInputPort("opponent_ee") else None
         self._size = self._observation.size()
+        self.opponent_ee = np.full(OPPONENT_EE_SIZE, np.nan)
         self._steps = 0
         self.step_times = []
         self.reset()
@@ -221,19 +229,24 @@ class DiagramAgent:
         self.context.SetTime(0.0)
         self._reset(self.context)
         self._observation.FixValue(self.context, np.zeros(self._size))
+        self.opponent_ee = np.full(OPPONENT_EE_SIZE, np.nan)
+        if self._opponent_port is not None:
+            self._opponent_port.FixValue(self.context, self.opponent_ee)
         self._simulator.Initialize()
         self._steps = 0
 
     def draw_action(self, observation) -> np.ndarray:
-        """``[q_des; dq_des]`` (2n) for one observation in the challenge layout (6 + 2n values)."""
+        """``[q_des; dq_des]`` (2n) for one observation in the challenge layout (6 + 2n values, or
+        23 for the iiwa in a two-robot world)."""
         start = time.perf_counter()
-        observation = np.asarray(observation, float)
+        n = robot_spec(self.kind).num_joints
+        observation, self.opponent_ee = split_observation(observation, self.kind, n)
         if observation.shape != (self._size,):
-            raise ValueError(f"{self.kind} agent expects an observation of {self._size} values "
-                             f"(SPEC section 5 layout), got shape {observation.shape}")
+            raise ValueError(f"{self.kind} agent's diagram takes {self._size} observation values, not {observation.shape}")
         self._observation.FixValue(self.context, observation)
+        if self._opponent_port is not None:
+            self._opponent_port.FixValue(self.context, self.opponent_ee)
         if self._steps == 0:
-            n = robot_spec(self.kind).num_joints
             self._reset(self.context, observation[6:6 + n])
         command = self._step()
         self.step_times.append(time.perf_counter() - start)

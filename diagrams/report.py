@@ -99,7 +99,7 @@ def _plots(out: Path, results: dict, tournament: dict) -> list[str]:
 def _markdown(results: dict, tournament: dict, settings: dict, plots: list[str], replays: list[str]) -> str:
     lines = ["# Evaluation report", "",
              f"Settings: {settings['episodes']} episodes per task and agent, noise on, seed {settings['seed']}, "
-             f"iiwa; tournament {settings['games']} games of {settings['game_steps']} steps, sides alternating. "
+             f"iiwa, the hit task with its figure-8 opponent (SPEC section 7); tournament {settings['games']} games of {settings['game_steps']} steps, sides alternating. "
              f"Wall time {settings['wall_time_s']:.0f} s. Regenerate with `{settings['command']}`.", "",
              "| task | agent | success (95 % CI) | penalty points per 1000 episodes | class | episodes with joint_pos / joint_vel / ee / link / time | step ms mean / p99 / max | challenge baseline (SPEC 12): success, penalty per 100 episodes |",
              "|---|---|---|---|---|---|---|---|"]
@@ -162,17 +162,20 @@ def WriteReport(out: Path, *, quick: bool = False, episodes: int = 1000, games: 
     for agent in AGENTS:
         results[agent] = {}
         for task in REPORT_TASKS:
-            key = {"agent": agent, "task": task, "episodes": episodes, "seed": seed, "code": code}
+            # The hit task runs with its figure-8 opponent (Evaluate's default, SPEC section 7).
+            key = {"agent": agent, "task": task, "episodes": episodes, "seed": seed, "code": code,
+                   "opponent": task == "hit"}
             print(f"report: evaluating {agent} on {task} ({episodes} episodes)", file=sys.stderr, flush=True)
             results[agent][task] = cached(f"{agent}_{task}", key, lambda: Evaluate(
-                task, agent=agent, episodes=episodes, seed=seed, workers=workers, show_progress=False))
+                task, agent=agent, episodes=episodes, seed=seed, workers=workers, show_progress=False,
+                opponent=task == "hit"))
     print(f"report: tournament ({games} games of {game_steps} steps)", file=sys.stderr, flush=True)
     tournament = cached("tournament", {"games": games, "steps": game_steps, "seed": seed, "code": code}, lambda: Tournament(
         games=games, steps=game_steps, seed=seed, workers=min(workers, games), show_progress=False))
     replays = []
     for task in REPORT_TASKS:
         name = f"replay_{task}.html"
-        ReplayEpisode(task, out / name, seed=seed)
+        ReplayEpisode(task, out / name, seed=seed, opponent=task == "hit")
         replays.append(name)
     plots = _plots(out, results, tournament)
     command = "airhockey report --quick" if quick else (

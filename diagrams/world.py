@@ -11,12 +11,15 @@
 Exported ports, for each robot side ``home`` / ``away`` present in the scenario:
 
 - input ``<side>_command``: ``[q_des; dq_des]`` (2 n), the joint state wanted at the end of the step;
-- output ``<side>_observation``: the challenge layout of SPEC section 5 in that robot's frame;
+- output ``<side>_observation``: the challenge layout of SPEC section 5 in that robot's frame: 20
+  values for an iiwa, 12 for the planar arm; in a two-robot world an iiwa's observation has the
+  other robot's ee position (x, y, z, in the observer's frame) appended (23 values);
 - output ``<side>_state``: the robot's true ``[q; v]``;
 
 and ``puck_state`` (``[x, y, yaw, x_dot, y_dot, yaw_rate]`` in the table frame T), ``referee`` (the
-Referee's status vector, layout ``systems.referee.STATUS_FIELDS``), ``score`` and
-``contact_counts`` (rim bounces, mallet hits).
+Referee's status vector, layout ``systems.referee.STATUS_FIELDS``), ``score``,
+``contact_counts`` (rim bounces, mallet hits) and ``mallet_hits`` (per robot, in the order of the
+scenario's robots).
 
 Gravity is disabled for the robots' model instances (equivalent to perfect gravity compensation),
 so the tracking controller has no gravity term. Resets (the referee's serves, robots back to home)
@@ -112,6 +115,8 @@ class World:
         # embedding diagram connects the interpolators itself.
         self._command_ports = {}
         self.reset_hooks = []  # callables (root context, seed) run at the end of Reset
+        # Where ApplyPendingReset puts a robot ({side: q}); a side not named goes to q_home.
+        self.reset_configurations = {}
         self.robot_reset_hooks = []  # callables (root context, side, q) run by SetRobotState
         if diagram is not None:
             self.AttachDiagram(diagram)
@@ -154,7 +159,7 @@ class World:
             return None
         self.SetPuckState(context, serve)
         for side in self.robots:
-            self.SetRobotState(context, side, self.robots[side].q_home)
+            self.SetRobotState(context, side, self.reset_configurations.get(side, self.robots[side].q_home))
         self.referee.AcknowledgeReset(referee_context)
         return serve
 
@@ -239,9 +244,13 @@ class World:
         return self.referee.status(self.referee.GetMyContextFromRoot(context))
 
     def contact_counts(self, context: Context) -> dict:
-        port = self.puck_impacts.GetOutputPort("contact_counts")
-        rim, mallet = port.Eval(self.puck_impacts.GetMyContextFromRoot(context))
-        return {"rim_bounces": int(rim), "mallet_hits": int(mallet)}
+        """Rim bounces and mallet hits so far, and the mallet hits of each side's mallet
+        (``mallet_hits_by_side``; PuckImpacts attributes a hit to the nearest mallet)."""
+        impacts_context = self.puck_impacts.GetMyContextFromRoot(context)
+        rim, mallet = self.puck_impacts.GetOutputPort("contact_counts").Eval(impacts_context)
+        by_mallet = self.puck_impacts.GetOutputPort("mallet_hits").Eval(impacts_context)
+        return {"rim_bounces": int(rim), "mallet_hits": int(mallet),
+                "mallet_hits_by_side": {side: int(n) for side, n in zip(self.robots, by_mallet)}}
 
     def ee_position(self, context: Context, side: str) -> np.ndarray:
         """The ee (universal joint centre / mallet disk centre) of a robot, in its robot frame."""
@@ -312,6 +321,11 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
     plant.Finalize()
 
     nq, nv = plant.num_positions(), plant.num_velocities()
+    # Each robot's ee (body index, position in the body frame), for the other robot's observation.
+    ee_points = {}
+    for config, spec, frame, instance, *_ in added:
+        ee_frame = plant.GetFrameByName(spec.ee_frame, instance)
+        ee_points[config.side] = (int(ee_frame.body().index()), ee_frame.GetFixedPoseInBodyFrame().translation())
     robots = {}
     tracking_robots = []
     mallets = []
@@ -345,7 +359,12 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
         velocity_filter.set_name(f"{config.side}_velocity_filter")
         builder.Connect(plant.get_state_output_port(instance), velocity_filter.get_input_port())
 
-        observation = builder.AddSystem(ChallengeObservation(frame, n))
+        # SPEC section 5 defines the two-robot layout (23) for the iiwa only; the planar arm keeps 12.
+        others = [s for s in ee_points if s != config.side]
+        opponent_ee = ee_points[others[0]] if others and spec.kind == "iiwa" else None
+        observation = builder.AddSystem(ChallengeObservation(frame, n, opponent_ee))
+        if opponent_ee is not None:
+            builder.Connect(plant.get_body_poses_output_port(), observation.GetInputPort("body_poses"))
         builder.Connect(plant.get_state_output_port(puck), observation.GetInputPort("puck_state"))
         builder.Connect(plant.get_state_output_port(instance), observation.GetInputPort("robot_state"))
         builder.Connect(velocity_filter.get_output_port(), observation.GetInputPort("filtered_velocity"))
@@ -420,6 +439,7 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
     builder.Connect(switch.get_output_port(), plant.get_applied_generalized_force_input_port())
     if own_builder:
         builder.ExportOutput(impacts.GetOutputPort("contact_counts"), "contact_counts")
+        builder.ExportOutput(impacts.GetOutputPort("mallet_hits"), "mallet_hits")
 
     r = scenario.referee
     referee = builder.AddSystem(Referee(

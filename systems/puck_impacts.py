@@ -64,7 +64,11 @@ class PuckImpacts(LeafSystem):
     none is, its ``gate`` output selects a zero force in the world's PortSwitch, and this system is
     not called at 1 kHz. Gating changes nothing in the trajectory (tested bit for bit).
 
-    It also counts, once per control period, the rim bounces and mallet hits of the last period.
+    It also counts the rim bounces and mallet hits (each control period's, once at its end, and the
+    current period's so far in the outputs). A
+    mallet hit is credited to the mallet nearest the puck at the end of the period (``mallet_hits``,
+    one count per mallet): the robots' mallets stay on their own halves, so the nearest one is the
+    one that struck.
 
     .. pydrake_system::
 
@@ -77,6 +81,7 @@ class PuckImpacts(LeafSystem):
         - generalized_force
         - gate
         - contact_counts
+        - mallet_hits
     """
 
     MALLET_ACCEL_BOUND = 200.0  # [m/s^2] bound on ee acceleration used by the gate (conservative)
@@ -112,20 +117,20 @@ class PuckImpacts(LeafSystem):
             "body_spatial_velocities", Value[list[SpatialVelocity]]([]))
 
         # Discrete state groups: gate [active; mallet near flags], memory [puck state at the last
-        # tick; its time], counts [rim bounces; mallet hits].
+        # tick; its time], counts [rim bounces; mallet hits; mallet hits per mallet].
         nm = len(self._mallets)
         self._gate_index = self.DeclareDiscreteState(np.ones(1 + nm))
         self._memory_index = self.DeclareDiscreteState(np.zeros(7))  # puck state and its time
-        self._counts_index = self.DeclareDiscreteState(np.zeros(2))
+        self._counts_index = self.DeclareDiscreteState(np.zeros(2 + nm))
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._UpdatePeriod)
 
         self.DeclareVectorOutputPort("generalized_force", num_plant_velocities, self._CalcForce)
         self.DeclareAbstractOutputPort(
             "gate", lambda: AbstractValue.Make(InputPortIndex(0)), self._CalcGate,
             prerequisites_of_calc={self.discrete_state_ticket(self._gate_index)})
-        self.DeclareVectorOutputPort(
-            "contact_counts", 2, self._CalcCounts,
-            prerequisites_of_calc={self.discrete_state_ticket(self._counts_index)})
+        # The counts up to now: those of the past periods and the current one's so far.
+        self.DeclareVectorOutputPort("contact_counts", 2, self._CalcCounts)
+        self.DeclareVectorOutputPort("mallet_hits", nm, self._CalcMalletHits)
         # Port indices of the world's PortSwitch that the gate selects between.
         self.idle_switch_input = InputPortIndex(0)
         self.active_switch_input = InputPortIndex(1)
@@ -336,21 +341,36 @@ class PuckImpacts(LeafSystem):
             active, near = True, [True] * len(near)
         discrete_state.set_value(self._gate_index, np.array([float(active)] + [float(f) for f in near]))
 
-        # Count the impacts of the period that just ended: any velocity change beyond free damping.
+        pending = self._pending_counts(context)
+        if pending.any():
+            discrete_state.set_value(self._counts_index,
+                                     context.get_discrete_state(self._counts_index).get_value() + pending)
+        discrete_state.set_value(self._memory_index, np.concatenate([x, [context.get_time()]]))
+
+    def _pending_counts(self, context) -> np.ndarray:
+        """The counts' increments [rims; mallet hits; per mallet] since the last tick: any velocity
+        change beyond free damping is an impact, a rim bounce if a normal velocity reversed at a
+        rim, else a mallet hit."""
+        increments = np.zeros(2 + len(self._mallets))
+        x = self._puck_port.Eval(context)
         memory = context.get_discrete_state(self._memory_index).get_value()
         prev = memory[:6]
         steps = int(round((context.get_time() - memory[6]) / self._dt))
         b = context.get_numeric_parameter(self._params_index).GetAtIndex(4)
         decay = (self._m / (self._m + self._dt * b)) ** steps
-        if math.hypot(*(x[3:5] - decay * prev[3:5])) > 1e-6:
-            counts = context.get_discrete_state(self._counts_index).get_value().copy()
-            rims = self.rim_reversed(prev, x)
-            if rims:
-                counts[0] += rims
-            else:
-                counts[1] += 1
-            discrete_state.set_value(self._counts_index, counts)
-        discrete_state.set_value(self._memory_index, np.concatenate([x, [context.get_time()]]))
+        if math.hypot(*(x[3:5] - decay * prev[3:5])) <= 1e-6:
+            return increments
+        rims = self.rim_reversed(prev, x)
+        if rims:
+            increments[0] = rims
+        else:
+            increments[1] = 1
+            if self._mallets:
+                poses = self._poses_port.Eval(context)
+                gaps = [math.hypot(*(x[0:2] - poses[spec.body_index].multiply(spec.p_BE)[:2])) - spec.radius
+                        for spec in self._mallets]
+                increments[2 + int(np.argmin(gaps))] = 1
+        return increments
 
     def rim_reversed(self, before, after) -> int:
         """How many rims the puck bounced off between two control ticks (normal velocity reversed)."""
@@ -369,5 +389,11 @@ class PuckImpacts(LeafSystem):
         active = context.get_discrete_state(self._gate_index).get_value()[0] > 0.5
         output.set_value(self.active_switch_input if active else self.idle_switch_input)
 
+    def _counts_now(self, context) -> np.ndarray:
+        return context.get_discrete_state(self._counts_index).get_value() + self._pending_counts(context)
+
     def _CalcCounts(self, context, output: BasicVector):
-        output.SetFromVector(context.get_discrete_state(self._counts_index).get_value())
+        output.SetFromVector(self._counts_now(context)[:2])
+
+    def _CalcMalletHits(self, context, output: BasicVector):
+        output.SetFromVector(self._counts_now(context)[2:])

@@ -32,6 +32,50 @@ def test_plain_object_agents_speak_the_challenge_layout(make):
         agent.draw_action(np.zeros(12))
 
 
+@pytest.mark.parametrize("make", [HierarchicalAgent, BaselineAgent])
+def test_agents_take_20_or_23_values_and_name_the_layouts_otherwise(make):
+    """The two-robot layout (the opponent's ee appended) drives the agent exactly as the first 20
+    values alone; the opponent's ee is kept for later use. Other lengths name both layouts."""
+    rng = np.random.default_rng(1)
+    observations = [observation((rng.uniform(0.8, 1.3), rng.uniform(-0.3, 0.3)), (-0.5, 0.0)) for _ in range(10)]
+    plain, two_robot = make("iiwa"), make("iiwa")
+    for o in observations:
+        opponent_ee = np.array([2.3, rng.uniform(-0.16, 0.16), 0.1645])
+        assert np.array_equal(plain.draw_action(o), two_robot.draw_action(np.concatenate([o, opponent_ee])))
+        assert np.array_equal(two_robot.opponent_ee, opponent_ee)
+        assert np.all(np.isnan(plain.opponent_ee))
+    two_robot.reset()
+    assert np.all(np.isnan(two_robot.opponent_ee))
+    for size in (17, 21):
+        with pytest.raises(ValueError, match=r"expected 20 \(puck 6, q 7, dq 7\) or 23 .*opponent's ee .*got shape \(%d,\)" % size):
+            plain.draw_action(np.zeros(size))
+    planar = make("planar")
+    assert planar.draw_action(np.concatenate([[1.0, 0.1, 0, 0, 0, 0], robot_spec("planar").q_home, np.zeros(3)])).shape == (6,)
+    with pytest.raises(ValueError, match=r"expected 12 \(puck 6, q 3, dq 3\) values for the planar arm"):
+        planar.draw_action(np.zeros(15))
+
+
+def test_a_short_match_runs_with_23_value_observations():
+    """Each side's agent sees 23 values in the tournament world, the other's ee in its own frame."""
+    seen = {}
+
+    class Watching(HierarchicalAgent):
+        def draw_action(self, o):
+            seen.setdefault(self.side, []).append(np.asarray(o).copy())
+            return super().draw_action(o)
+
+    home, away = Watching("iiwa"), BaselineAgent("iiwa")
+    home.side = "home"
+    summary = RunMatch(load_scenario("iiwa_vs_iiwa"), {"home": home, "away": away}, steps=300, seed=2,
+                       show_progress=False, step_deadline=float("inf"))
+    assert sum(summary["skill_steps"]["home"].values()) == 300 and sum(summary["skill_steps"]["away"].values()) == 300
+    assert all(o.shape == (23,) for o in seen["home"])
+    # The baseline at the far end: its ee is about 2.37 m ahead of ours in our frame, at the ee height.
+    last = seen["home"][-1]
+    assert 2.0 < last[20] < 2.5 and abs(last[22] - 0.1645) < 0.03
+    assert np.all(np.isfinite(away.opponent_ee)) and 2.0 < away.opponent_ee[0] < 2.5
+
+
 def test_hierarchical_agent_is_deterministic_and_resets():
     rng = np.random.default_rng(0)
     observations = [observation((rng.uniform(0.8, 1.3), rng.uniform(-0.3, 0.3)), (-0.5, 0.0)) for _ in range(30)]

@@ -188,3 +188,84 @@ def test_report_parts_are_keyed_to_the_package_code(tmp_path):
     (tmp_path / "systems" / "hit_skill.py").write_text("strike_speed = 1.2\n")
     assert source_digest(tmp_path) not in (first, with_theta)
     assert len(source_digest()) == 64  # the installed package's own files
+
+
+class RecordingHitAgent:
+    """The hit task's hierarchical agent, keeping the commands of each episode."""
+
+    episodes = []
+
+    def __init__(self, kind):
+        from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
+
+        self.inner = HierarchicalAgent(kind, 0.02, HierarchicalAgentConfig.for_task("hit"))
+        self.command_replaced = self.inner.command_replaced
+
+    def reset(self):
+        self.inner.reset()
+        RecordingHitAgent.episodes.append([])
+
+    def draw_action(self, observation):
+        command = self.inner.draw_action(observation)
+        RecordingHitAgent.episodes[-1].append(np.asarray(command).copy())
+        return command
+
+
+def test_the_hit_task_without_its_opponent_is_the_single_robot_task_as_before():
+    """``opponent=False`` plays the single-robot hit task exactly as the code did before the
+    opponent came in: the per-episode successes, lengths and commands of a run recorded then
+    (tests/data/hit_no_opponent_reference.json: hierarchical agent, 8 episodes, seed 0, noise on,
+    1 ms agent steps). If the agent or the world is changed on purpose, record it anew."""
+    from pathlib import Path
+
+    reference = json.loads((Path(__file__).parent / "data" / "hit_no_opponent_reference.json").read_text())
+    RecordingHitAgent.episodes = []
+    result = Evaluate("hit", agent=RecordingHitAgent, episodes=8, seed=0, noise=True, show_progress=False,
+                      fixed_step_time=0.001, opponent=False)
+    assert result["opponent"] is False and result["opponent_touches"] == 0
+    assert result["successes"] == reference["successes"]
+    assert result["penalty_points"] == reference["penalty_points"]
+    played = RecordingHitAgent.episodes[-8:]
+    assert [len(e) for e in played] == reference["lengths"]
+    sums = [float(np.abs(np.array(e)).sum()) for e in played]
+    assert np.allclose(sums, reference["command_abs_sums"], rtol=1e-9, atol=0)
+
+
+def test_the_7dof_hit_task_has_its_opponent_by_default_and_counts_its_touches():
+    result = Evaluate("hit", agent="hold", episodes=2, noise=False, show_progress=False, fixed_step_time=0.001)
+    assert result["opponent"] is True and result["opponent_touches"] == 0  # the puck never reaches it
+    assert result["success_rate"] == 0.0 and result["penalty_points"] == 0.0  # the opponent is not monitored
+    planar = Evaluate("hit", agent="hold", kind="planar", episodes=1, noise=False, show_progress=False)
+    assert planar["opponent"] is False
+    with pytest.raises(ValueError, match="figure-8 opponent belongs to the 7-DoF hit task"):
+        Evaluate("hit", kind="planar", episodes=1, opponent=True)
+    with pytest.raises(ValueError, match="figure-8 opponent belongs to the 7-DoF hit task"):
+        Evaluate("defend", episodes=1, opponent=True)
+
+
+class ShotAtTheOpponent(TaskEpisodes):
+    """Hit episodes whose puck is already shot along +x at 1.6 m/s from where it reaches the
+    opponent's mallet front (T x ~ 0.78) after 52 steps, when the figure-8 is back at y = 0."""
+
+    def __init__(self):
+        super().__init__("hit", "iiwa", 0)
+
+    def start(self, episode):
+        from airhockey.systems.figure_eight_opponent import FigureEightPath
+        from airhockey.systems.robot_frame import RobotFrame
+
+        path, away = FigureEightPath(), RobotFrame("away")
+        k, speed = 52, 1.6  # t = pi/2 + 3.12: the ee near y = 0
+        front = away.point_to_table(path.ee_target(k))[0] - 0.03165 - 0.04815
+        x0 = front - speed * (1 - np.exp(-0.5 * k * 0.02)) / 0.5  # the puck's speed decays as exp(-0.5 t)
+        return TaskStart(np.array([x0, 0.0, 0.0, speed, 0.0, 0.0]))
+
+
+def test_a_shot_that_scores_without_the_opponent_is_stopped_and_counted_with_it():
+    """The shot scores without the opponent; with it, its mallet turns the puck back (the
+    episode ends: x > 0 coming back) and the episode counts as touched."""
+    off = Evaluate("hit", agent="hold", episodes=1, noise=False, show_progress=False, task_episodes=ShotAtTheOpponent(),
+                   opponent=False)
+    on = Evaluate("hit", agent="hold", episodes=1, noise=False, show_progress=False, task_episodes=ShotAtTheOpponent())
+    assert off["success_rate"] == 1.0 and off["opponent_touches"] == 0
+    assert on["opponent_touches"] == 1 and on["success_rate"] == 0.0

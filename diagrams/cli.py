@@ -111,11 +111,14 @@ def cmd_tournament(args) -> int:
                         seed=args.seed, noise=_noise_flag(args.noise), workers=args.workers)
     for g in result["games"]:
         print(f"game {g['game']}: {args.agent} at {g['our_side']}, score home {g['score']['home']} - away "
-              f"{g['score']['away']}, penalty home {g['penalty_points']['home']:.1f} away "
+              f"{g['score']['away']}, goals for {g['goals_for']} against {g['goals_against']}, shots on goal for "
+              f"{g['shots_for']} against {g['shots_against']}, penalty home {g['penalty_points']['home']:.1f} away "
               f"{g['penalty_points']['away']:.1f} (limit {g['penalty_limit']:.1f}): {g['result']}")
     tot = result["totals"]
     print(f"{args.agent} vs {args.opponent}: {tot['wins']} wins, {tot['draws']} draws, {tot['losses']} losses; "
-          f"win rate {tot['win_rate']:.2f}")
+          f"win rate {tot['win_rate']:.2f}; goals for {tot['goals_for']} against {tot['goals_against']} "
+          f"({tot['goals_per_game']['for']:.2f} / {tot['goals_per_game']['against']:.2f} per game); "
+          f"shots on goal for {tot['shots_for']} against {tot['shots_against']}")
     if args.json:
         WriteJson(result, Path(args.json))
         print(f"wrote {args.json}")

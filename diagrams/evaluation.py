@@ -310,7 +310,9 @@ def ReplayEpisode(task: str, html: Path, *, agent: str = "hierarchical", kind: s
 def Tournament(*, games: int, steps: int = 45_000, ours: str = "hierarchical", opponent: str = "baseline",
                seed: int = 0, noise: bool = True, workers: int = 1, show_progress: bool = True) -> dict:
     """Games under SPEC section 8, ``ours`` against ``opponent``, sides alternating (ours at home
-    in even games). Totals are from ``ours``' point of view."""
+    in even games). Per game and in the totals, from ``ours``' point of view: goals for and
+    against, and shots on goal for and against (``match.ShotCounter``: strikes whose free path
+    enters the goal mouth)."""
     if not isinstance(games, int) or games < 1:
         raise ValueError(f"games must be a positive integer, got {games!r}")
     jobs = [(g, steps, ours, opponent, seed, noise) for g in range(games)]
@@ -327,9 +329,12 @@ def Tournament(*, games: int, steps: int = 45_000, ours: str = "hierarchical", o
     wins = sum(r["result"] == "win" for r in results)
     draws = sum(r["result"] == "draw" for r in results)
     losses = sum(r["result"] == "loss" for r in results)
+    totals = {"wins": wins, "draws": draws, "losses": losses, "win_rate": wins / games}
+    for key in ("goals_for", "goals_against", "shots_for", "shots_against"):
+        totals[key] = sum(r[key] for r in results)
+    totals["goals_per_game"] = {"for": totals["goals_for"] / games, "against": totals["goals_against"] / games}
     return {"ours": ours, "opponent": opponent, "games": results, "steps_per_game": steps, "seed": seed,
-            "noise": noise, "totals": {"wins": wins, "draws": draws, "losses": losses, "win_rate": wins / games},
-            "wall_time_s": time.perf_counter() - start}
+            "noise": noise, "totals": totals, "wall_time_s": time.perf_counter() - start}
 
 
 def _play_game(job) -> dict:
@@ -341,7 +346,9 @@ def _play_game(job) -> dict:
     summary = RunMatch(load_scenario("iiwa_vs_iiwa"), {our_side: ours, other: opponent}, steps=steps,
                        seed=seed * 1000 + g, noise=NoiseModel() if noise else NoiseModel.off(), show_progress=False)
     result = "draw" if summary["winner"] == "draw" else ("win" if summary["winner"] == our_side else "loss")
-    keep = ("score", "goals", "faults", "winner", "penalty_points", "penalty_limit", "violation_steps",
-            "blocks_with_violation", "agent_step_ms", "skill_steps")
-    return {"game": g, "our_side": our_side, "result": result} | {key: summary[key] for key in keep}
+    keep = ("score", "goals", "shots_on_goal", "faults", "winner", "penalty_points", "penalty_limit",
+            "violation_steps", "blocks_with_violation", "agent_step_ms", "skill_steps")
+    ours_view = {"goals_for": summary["goals"][our_side], "goals_against": summary["goals"][other],
+                 "shots_for": summary["shots_on_goal"][our_side], "shots_against": summary["shots_on_goal"][other]}
+    return {"game": g, "our_side": our_side, "result": result} | ours_view | {key: summary[key] for key in keep}
 

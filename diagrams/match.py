@@ -20,6 +20,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from ..systems.constraint_monitor import VIOLATION_TYPES
 from ..systems.noise_injector import NoiseModel
+from ..systems.table_geometry import TableGeometry, shot_on_goal
 from .agent_chain import MakeNoisyWorld
 from .baseline_agent import AddBaselineAgent, BaselineAgent
 from .hierarchical_agent import AddHierarchicalAgent, HierarchicalAgent
@@ -54,6 +55,42 @@ def agent_mode(agent) -> str:
     if isinstance(agent, BaselineAgent):
         return agent.active_tactic.name
     return "HOLD"
+
+
+class ShotCounter:
+    """Shots on goal per side, counted once per strike.
+
+    A *strike* is a run of consecutive control steps each of which has a mallet hit (any mallet)
+    or a reversal of the puck's x velocity (a nonzero x velocity whose sign differs from the
+    previous step's). At every step of a strike the puck's free path is checked with
+    :func:`shot_on_goal` (straight, damped, long-rim bounces, no mallet in the way); a path into the
+    away goal is a shot by home, one into the home goal a shot by away, and a strike counts at most
+    one shot per side.
+    """
+
+    def __init__(self, table: TableGeometry, damping_rate: float, rim_restitution: float,
+                 rim_tangential_ratio: float):
+        self._law = dict(table=table, damping_rate=damping_rate, rim_restitution=rim_restitution,
+                         rim_tangential_ratio=rim_tangential_ratio)
+        self.shots = {"home": 0, "away": 0}
+        self._vx = 0.0
+        self._hits = None
+        self._counted = set()  # the sides credited in the current strike
+
+    def update(self, puck, mallet_hits: int) -> None:
+        """One control step: the puck (T) after it, and the world's mallet hit count so far."""
+        vx = float(puck[3])
+        hit = self._hits is not None and mallet_hits > self._hits
+        reversed_ = vx != 0.0 and self._vx != 0.0 and (vx > 0) != (self._vx > 0)
+        self._hits, self._vx = mallet_hits, (vx if vx != 0.0 else self._vx)
+        if not (hit or reversed_):
+            self._counted.clear()
+            return
+        goal = shot_on_goal(puck, **self._law)
+        side = {1: "home", -1: "away"}.get(goal)
+        if side is not None and side not in self._counted:
+            self.shots[side] += 1
+            self._counted.add(side)
 
 
 def winner(score: dict, penalty: dict, blocks: int) -> str:
@@ -132,6 +169,12 @@ def RunMatch(scenario: Scenario, agents: dict, *, steps: int = 3000, seed: int =
     violations = {side: {name: 0 for name in VIOLATION_TYPES} for side in world.sides}
     block_violations = {side: {name: 0 for name in VIOLATION_TYPES} for side in world.sides}
     blocks = 0
+    physics = world.puck_physics(sim.context)
+    table = scenario.table
+    shots = ShotCounter(TableGeometry(table.length / 2, table.width / 2, table.goal_width / 2, table.puck_radius),
+                        damping_rate=physics["linear_damping"] / world.plant.GetBodyByName("puck", world.puck_instance).default_mass(),
+                        rim_restitution=physics["rim_restitution"],
+                        rim_tangential_ratio=physics["rim_tangential_ratio"])
     start = time.perf_counter()
     for k in range(steps):
         commands = {}
@@ -155,6 +198,7 @@ def RunMatch(scenario: Scenario, agents: dict, *, steps: int = 3000, seed: int =
             if markers is not None:
                 markers.show(side, mode, sim.time)
         _, serve = sim.step(commands)
+        shots.update(world.puck_state(sim.context), world.contact_counts(sim.context)["mallet_hits"])
         if serve is not None:  # the robots went home with the serve: the agents start over
             for agent in players.values():
                 agent.reset()
@@ -184,6 +228,7 @@ def RunMatch(scenario: Scenario, agents: dict, *, steps: int = 3000, seed: int =
         "noise": noise.enabled,
         "score": score,
         "goals": {"home": int(status["goals_home"]), "away": int(status["goals_away"])},
+        "shots_on_goal": dict(shots.shots),
         "faults": {"home": int(status["faults_home"]), "away": int(status["faults_away"])},
         "winner": winner(score, penalty, blocks),
         "penalty_points": {side: float(p) for side, p in penalty.items()},

@@ -120,11 +120,12 @@ def _markdown(results: dict, tournament: dict, settings: dict, plots: list[str],
               f"(win rate {tot['win_rate']:.2f}) over {len(tournament['games'])} games of "
               f"{tournament['steps_per_game']} steps. RL3 Polimi reported a 50 % win rate in the final phase "
               "(SPEC section 12).", "",
-              "| game | ours at | score home - away | penalty home / away (limit) | ours: blocks with joint_pos / joint_vel / ee / link | result |",
-              "|---|---|---|---|---|---|"]
+              "| game | ours at | score home - away | ours: goals for - against | ours: shots on goal for - against | penalty home / away (limit) | ours: blocks with joint_pos / joint_vel / ee / link | result |",
+              "|---|---|---|---|---|---|---|---|"]
     for g in tournament["games"]:
         b = g["blocks_with_violation"][g["our_side"]]
         lines.append(f"| {g['game']} | {g['our_side']} | {g['score']['home']} - {g['score']['away']} | "
+                     f"{g['goals_for']} - {g['goals_against']} | {g['shots_for']} - {g['shots_against']} | "
                      f"{g['penalty_points']['home']:.1f} / {g['penalty_points']['away']:.1f} ({g['penalty_limit']:.1f}) | "
                      f"{b['joint_pos']} / {b['joint_vel']} / {b['ee']} / {b['link']} | {g['result']} |")
     lines += ["", "Targets: each skill >= 0.90 success with 0 joint_pos, ee and link violations; win rate >= 0.70.", ""]

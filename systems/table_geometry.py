@@ -28,3 +28,42 @@ def fold_between_rims(y_free: float, half: float) -> tuple[float, int]:
     y = (y_free + half) % (4 * half)
     y = y - half if y <= 2 * half else 3 * half - y
     return y, math.floor((y_free + half) / (2 * half))
+
+
+def shot_on_goal(puck, table: TableGeometry = TableGeometry(), damping_rate: float = 0.5,
+                 rim_restitution: float = 0.77, rim_tangential_ratio: float = 0.85, max_bounces: int = 8) -> int:
+    """The goal a free puck is headed into: +1 the away goal (x = +L in T), -1 the home goal, 0 neither.
+
+    ``puck`` is ``[x, y, yaw, x_dot, y_dot, yaw_rate]`` in T. The puck slides unobstructed (no
+    mallet) in a straight line, its velocity decaying as exp(-damping_rate t), so it travels at most
+    |v| / damping_rate. At a long rim (centre at |y| = half_width - puck_radius) it bounces with
+    the rim law's normal restitution and tangential ratio (spin left out), at most ``max_bounces``
+    times. It is headed into a goal when its centre reaches that goal line (|x| = half_length)
+    with |y| < goal_half_width; one that reaches the line outside the mouth hits the short rim,
+    and one that stops first is no shot.
+    """
+    x, y, vx, vy = (float(puck[i]) for i in (0, 1, 3, 4))
+    if vx == 0.0 or not all(math.isfinite(v) for v in (x, y, vx, vy)):
+        return 0
+    direction = 1 if vx > 0 else -1
+    line = direction * table.half_length
+    wall = table.half_width - table.puck_radius
+    k = float(damping_rate)
+    # With v(t) = v0 exp(-k t), the path is p0 + v0 u with u = (1 - exp(-k t)) / k < 1 / k, and
+    # the velocity at u is v0 (1 - k u).
+    u_max = math.inf if k <= 0.0 else 1.0 / k
+    for _ in range(max_bounces + 1):
+        u_line = (line - x) / vx
+        if u_line < 0.0:  # already beyond the goal line
+            return 0
+        u_wall = math.inf if vy == 0.0 else (math.copysign(wall, vy) - y) / vy
+        if u_line <= u_wall:
+            if u_line >= u_max:
+                return 0
+            return direction if abs(y + vy * u_line) < table.goal_half_width else 0
+        if u_wall >= u_max:
+            return 0
+        decay = 1.0 - k * u_wall
+        x, y = x + vx * u_wall, math.copysign(wall, vy)
+        vx, vy = rim_tangential_ratio * decay * vx, -rim_restitution * decay * vy
+    return 0

@@ -142,6 +142,13 @@ def test_tournament_alternates_sides_and_counts():
     tot = result["totals"]
     assert tot["wins"] + tot["draws"] + tot["losses"] == 2
     assert tot["win_rate"] == tot["wins"] / 2
+    for g in result["games"]:  # goals and shots on goal from ours' point of view
+        ours, other = g["our_side"], "away" if g["our_side"] == "home" else "home"
+        assert (g["goals_for"], g["goals_against"]) == (g["goals"][ours], g["goals"][other])
+        assert (g["shots_for"], g["shots_against"]) == (g["shots_on_goal"][ours], g["shots_on_goal"][other])
+    for key in ("goals_for", "goals_against", "shots_for", "shots_against"):
+        assert tot[key] == sum(g[key] for g in result["games"])
+    assert tot["goals_per_game"] == {"for": tot["goals_for"] / 2, "against": tot["goals_against"] / 2}
 
 
 @pytest.mark.slow

@@ -259,6 +259,8 @@ def MakeMatchDiagram(scenario: Scenario, agents: dict, noise: NoiseModel = Noise
     """The world with both agents embedded in one diagram (for rendering the full system graph).
 
     ``agents`` maps sides to ``hierarchical`` or ``baseline``. Returns (world, {side: systems}).
+    The agents' observation inputs take the NoiseInjector's 6 + 2n values; in a two-robot iiwa
+    world the opponent's ee is the chain's ``opponent_ee`` port, which no embedded agent reads yet.
     """
     embedded = {}
 

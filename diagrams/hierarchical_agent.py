@@ -202,7 +202,7 @@ class DiagramAgent:
     ``draw_action`` takes either layout of SPEC section 5: 6 + 2n values, or for the iiwa 23 (a
     two-robot world: the opponent's ee position appended). The diagram's ``observation`` input
     gets the first 6 + 2n; the opponent's ee of the last observation (NaN when it had none) is
-    kept as :attr:`opponent_ee` and fed to the diagram's ``opponent_ee`` input, if it has one.
+    kept as :attr:`opponent_ee`, for a skill that will choose its shot around it.
 
     ``reset(context, q)`` puts the agent's systems back at their start, with the layers holding
     ``q``. The first ``draw_action`` after ``reset()`` takes q from that observation (the robot
@@ -218,7 +218,6 @@ class DiagramAgent:
         self.context = self._simulator.get_mutable_context()
         self._observation = diagram.GetInputPort("observation")
         self._command = diagram.GetOutputPort("command")
-        self._opponent_port = diagram.GetInputPort("opponent_ee") if diagram.HasInputPort("opponent_ee") else None
         self._size = self._observation.size()
         self.opponent_ee = np.full(OPPONENT_EE_SIZE, np.nan)
         self._steps = 0
@@ -230,8 +229,6 @@ class DiagramAgent:
         self._reset(self.context)
         self._observation.FixValue(self.context, np.zeros(self._size))
         self.opponent_ee = np.full(OPPONENT_EE_SIZE, np.nan)
-        if self._opponent_port is not None:
-            self._opponent_port.FixValue(self.context, self.opponent_ee)
         self._simulator.Initialize()
         self._steps = 0
 
@@ -240,12 +237,11 @@ class DiagramAgent:
         23 for the iiwa in a two-robot world)."""
         start = time.perf_counter()
         n = robot_spec(self.kind).num_joints
-        observation, self.opponent_ee = split_observation(observation, self.kind, n)
+        observation, opponent_ee = split_observation(observation, self.kind, n)
+        self.opponent_ee = opponent_ee.copy()
         if observation.shape != (self._size,):
             raise ValueError(f"{self.kind} agent's diagram takes {self._size} observation values, not {observation.shape}")
         self._observation.FixValue(self.context, observation)
-        if self._opponent_port is not None:
-            self._opponent_port.FixValue(self.context, self.opponent_ee)
         if self._steps == 0:
             self._reset(self.context, observation[6:6 + n])
         command = self._step()

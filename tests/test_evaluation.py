@@ -61,7 +61,9 @@ def test_a_controlled_defence_counts_as_success_and_a_lost_one_does_not():
 
 
 def test_a_forced_joint_limit_excursion_costs_two_points_once_per_episode():
-    result = Evaluate("hit", agent=WristTwister, episodes=2, noise=False, show_progress=False)
+    # The agent step is taken as 1 ms: on a loaded machine a measured step of this trivial agent
+    # went over 20 ms (0.5 points), and the computation-time rule is not what this test is about.
+    result = Evaluate("hit", agent=WristTwister, episodes=2, noise=False, show_progress=False, fixed_step_time=0.001)
     assert result["violations"]["joint_pos"] == 2
     assert result["violations"]["ee"] == result["violations"]["link"] == result["violations"]["joint_vel"] == 0
     assert result["penalty_points"] == pytest.approx(4.0)
@@ -266,6 +268,23 @@ class ShotAtTheOpponent(TaskEpisodes):
         front = away.point_to_table(path.ee_target(k))[0] - 0.03165 - 0.04815
         x0 = front - speed * (1 - np.exp(-0.5 * k * 0.02)) / 0.5  # the puck's speed decays as exp(-0.5 t)
         return TaskStart(np.array([x0, 0.0, 0.0, speed, 0.0, 0.0]))
+
+
+class StraightShots(TaskEpisodes):
+    """Hit episodes whose puck is already shot along +x at 2 m/s at the middle of the goal mouth,
+    where the opponent's mallet is not when the puck gets there."""
+
+    def __init__(self):
+        super().__init__("hit", "iiwa", 0)
+
+    def start(self, episode):
+        return TaskStart(np.array([-0.3, 0.0, 0.0, 2.0, 0.0, 0.0]))
+
+
+def test_a_goal_past_the_opponent_is_a_success_counted_from_the_home_side():
+    result = Evaluate("hit", agent="hold", episodes=1, noise=False, show_progress=False, task_episodes=StraightShots())
+    assert result["opponent"] is True and result["opponent_touches"] == 0
+    assert result["success_rate"] == 1.0
 
 
 def test_a_shot_that_scores_without_the_opponent_is_stopped_and_counted_with_it():

@@ -98,7 +98,7 @@ def cmd_evaluate(args) -> int:
     result = Evaluate(args.task, agent=args.agent, kind=args.robot, episodes=args.episodes, seed=args.seed,
                       noise=_noise_flag(args.noise), workers=args.workers,
                       fixed_step_time=None if args.fixed_step_ms is None else args.fixed_step_ms / 1000.0,
-                      **_records_args(args))
+                      opponent=False if args.no_opponent else None, **_records_args(args))
     if result["episodes_resumed"]:
         print(f"resumed {result['episodes_resumed']} finished episodes from {result['records_file']}")
     lo, hi = result["success_ci95"]
@@ -110,6 +110,9 @@ def cmd_evaluate(args) -> int:
           f"episodes with joint_pos {v['joint_pos']}, joint_vel {v['joint_vel']}, ee {v['ee']}, link {v['link']}, "
           f"computation_time {v['computation_time']}; agent step mean {t['mean']:.2f} ms, p99 {t['p99']:.2f}, "
           f"max {t['max']:.2f}; {result['episodes_per_s']:.2f} episodes/s")
+    if result["opponent"]:
+        print(f"figure-8 opponent on: its mallet touched the puck in {result['opponent_touches']} of "
+              f"{result['episodes']} episodes")
     if args.json:
         WriteJson(result, Path(args.json))
         print(f"wrote {args.json}")
@@ -134,11 +137,14 @@ def cmd_tournament(args) -> int:
                         seed=args.seed, noise=_noise_flag(args.noise), workers=args.workers)
     for g in result["games"]:
         print(f"game {g['game']}: {args.agent} at {g['our_side']}, score home {g['score']['home']} - away "
-              f"{g['score']['away']}, penalty home {g['penalty_points']['home']:.1f} away "
+              f"{g['score']['away']}, goals for {g['goals_for']} against {g['goals_against']}, shots on goal for "
+              f"{g['shots_for']} against {g['shots_against']}, penalty home {g['penalty_points']['home']:.1f} away "
               f"{g['penalty_points']['away']:.1f} (limit {g['penalty_limit']:.1f}): {g['result']}")
     tot = result["totals"]
     print(f"{args.agent} vs {args.opponent}: {tot['wins']} wins, {tot['draws']} draws, {tot['losses']} losses; "
-          f"win rate {tot['win_rate']:.2f}")
+          f"win rate {tot['win_rate']:.2f}; goals for {tot['goals_for']} against {tot['goals_against']} "
+          f"({tot['goals_per_game']['for']:.2f} / {tot['goals_per_game']['against']:.2f} per game); "
+          f"shots on goal for {tot['shots_for']} against {tot['shots_against']}")
     if args.json:
         WriteJson(result, Path(args.json))
         print(f"wrote {args.json}")
@@ -372,6 +378,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fixed-step-ms", type=float, default=None,
                    help="take the agent's step as this many ms in the computation rule instead of timing it, so "
                         "that the result does not depend on the machine's load (default: timed, as the challenge)")
+    p.add_argument("--no-opponent", action="store_true",
+                   help="the 7-DoF hit task without its figure-8 opponent (the single-robot world); by default "
+                        "the hit task on the iiwa has the opponent on the away side (SPEC section 7)")
     p.add_argument("--json", default=None, help="write the JSON result here")
     p.add_argument("--records", default=None,
                    help="keep each episode's record here as it finishes (JSON Lines; default: beside --json, "

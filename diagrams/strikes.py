@@ -19,9 +19,9 @@ class StrikeRecorder:
     """Watches one robot through an episode, once per control step.
 
     - ``peak_ee_speed``: the largest planar ee speed of the episode [m/s];
-    - the first strike: the first step in which the world counts a mallet impact with this
-      robot's mallet the nearest (within the two radii plus ``margin`` plus the step's travel
-      of both, since a fast puck is not sampled at the touch), the ee speed then, and the puck
+    - the first strike: the first step in which the world counts an impact of this robot's
+      mallet (with its ee near the puck: within the two radii plus ``margin`` plus the step's
+      travel of both, since a fast puck is not sampled at the touch), the ee speed then, and the puck
       speed ``after_steps`` control steps later (0.1 s at 50 Hz: the puck has left a soft
       contact by then).
     """
@@ -45,7 +45,10 @@ class StrikeRecorder:
         self._strike_step = None
         self._ee_at_contact = None
         self._puck_after = None
-        self._hits = None if context is None else self._world.contact_counts(context)["mallet_hits"]
+        self._hits = None if context is None else self._count(context)
+
+    def _count(self, context) -> int:
+        return self._world.contact_counts(context)["mallet_hits_by_side"][self._side]
 
     def observe(self, context) -> None:
         self._step += 1
@@ -54,7 +57,7 @@ class StrikeRecorder:
         speed = math.hypot(v_ee[0], v_ee[1])
         self._peak = max(self._peak, speed)
         puck = self._world.puck_state(context)
-        hits = self._world.contact_counts(context)["mallet_hits"]
+        hits = self._count(context)
         if self._hits is None:
             self._hits = hits
         if self._strike_step is None and hits > self._hits:

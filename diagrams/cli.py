@@ -108,11 +108,19 @@ def cmd_evaluate(args) -> int:
           f"success {result['success_rate']:.3f} [{lo:.3f}, {hi:.3f}]; penalty {result['penalty_points']:.1f} "
           f"({result['penalty_points_per_1000']:.0f} per 1000 episodes: {result['deployability']}); "
           f"episodes with joint_pos {v['joint_pos']}, joint_vel {v['joint_vel']}, ee {v['ee']}, link {v['link']}, "
-          f"computation_time {v['computation_time']}; agent step mean {t['mean']:.2f} ms, p99 {t['p99']:.2f}, "
+          f"computation_time {v['computation_time']}; agent step median {t['median']:.2f} ms, mean {t['mean']:.2f}, "
+          f"p99 {t['p99']:.2f}, "
           f"max {t['max']:.2f}; {result['episodes_per_s']:.2f} episodes/s")
     if result["opponent"]:
         print(f"figure-8 opponent on: its mallet touched the puck in {result['opponent_touches']} of "
               f"{result['episodes']} episodes")
+    strikes = result["strikes"]
+    if strikes["episodes_struck"]:
+        contact, after, peak = strikes["ee_speed_at_contact"], strikes["puck_speed_after"], strikes["peak_ee_speed_struck"]
+        print(f"strikes in {strikes['episodes_struck']} episodes: ee at contact median {contact['median']:.2f} m/s "
+              f"(p90 {contact['p90']:.2f}), puck 0.1 s after "
+              + (f"median {after['median']:.2f} m/s (p90 {after['p90']:.2f})" if after else "-")
+              + f", peak ee speed median {peak['median']:.2f} m/s (p90 {peak['p90']:.2f})")
     if args.json:
         WriteJson(result, Path(args.json))
         print(f"wrote {args.json}")

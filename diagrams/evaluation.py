@@ -281,7 +281,7 @@ def Evaluate(task: str, *, agent: str = "hierarchical", kind: str = "iiwa", epis
         "deployability": deployability(per_1000),
         "violations": {name: sum(r["violated"][name] for r in records) for name in VIOLATION_TYPES}
         | {"computation_time": sum(r["computation_penalty"] > 0 for r in records)},
-        "agent_step_ms": {"mean": float(ms.mean()), "p99": float(np.percentile(ms, 99)), "max": float(ms.max())},
+        "agent_step_ms": {"mean": float(ms.mean()), "median": float(np.median(ms)), "p99": float(np.percentile(ms, 99)), "max": float(ms.max())},
         "agent_step_ms_histogram": _histogram(ms),
         "episode_length": {"mean": float(np.mean([r["length"] for r in records])),
                            "max": int(max(r["length"] for r in records))},

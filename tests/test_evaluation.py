@@ -311,3 +311,16 @@ def test_a_shot_that_scores_without_the_opponent_is_stopped_and_counted_with_it(
     on = Evaluate("hit", agent="hold", episodes=1, noise=False, show_progress=False, task_episodes=ShotAtTheOpponent())
     assert off["success_rate"] == 1.0 and off["opponent_touches"] == 0
     assert on["opponent_touches"] == 1 and on["success_rate"] == 0.0
+
+
+def test_evaluate_reports_the_strike_speeds_of_its_agent():
+    """The harness watches the agent's mallet: a smash of a resting puck meets it at speed, and
+    the puck leaves faster than the mallet came (restitution off a heavy mallet)."""
+    result = Evaluate("hit", agent="baseline", episodes=2, seed=7, noise=False, show_progress=False,
+                      fixed_step_time=0.001, opponent=False)
+    strikes = result["strikes"]
+    assert strikes["episodes_struck"] >= 1
+    assert strikes["ee_speed_at_contact"]["median"] > 0.5
+    assert strikes["puck_speed_after"]["median"] > strikes["ee_speed_at_contact"]["median"]
+    assert strikes["peak_ee_speed_struck"]["median"] >= strikes["ee_speed_at_contact"]["median"]
+    assert result["agent_step_ms"]["median"] > 0.0

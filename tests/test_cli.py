@@ -75,3 +75,19 @@ def test_help_lists_the_subcommands(capsys):
     text = capsys.readouterr().out
     for command in ("play", "simulate", "graph", "bench", "evaluate", "tournament", "report", "train", "harvest", "plot"):
         assert command in text
+
+
+def test_evaluate_hit_has_the_opponent_unless_no_opponent(tmp_path, capsys):
+    results = {}
+    for flags in ([], ["--no-opponent"]):
+        out = tmp_path / f"hit{len(flags)}.json"
+        assert main(["evaluate", "--task", "hit", "--agent", "hold", "--episodes", "1", "--noise", "off",
+                     "--fixed-step-ms", "1", "--json", str(out)] + flags) == 0
+        results[bool(flags)] = json.loads(out.read_text())
+    assert results[False]["opponent"] is True and results[True]["opponent"] is False
+    assert "figure-8 opponent on" in capsys.readouterr().out
+    # On a task without an opponent the flag changes nothing.
+    out = tmp_path / "defend.json"
+    assert main(["evaluate", "--task", "defend", "--episodes", "1", "--no-opponent", "--agent", "hold",
+                 "--noise", "off", "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["opponent"] is False

@@ -1132,7 +1132,8 @@ def test_hit_task_pucks_sliding_at_our_end_are_met_head_on_and_scored():
     m/s: met head-on, deeper than the old meeting line, they leave fast enough to score; with the
     head-on strike off, the old line (0.80 m) and the old 3 cm circle the mallet meets them at our
     end, and the slow shots (0.6 m/s) stop short. (With the 6 cm circle, whose run gives the
-    polar strike more speed, the old meeting rules score both as well.)"""
+    polar strike more speed, the old meeting rules score both as well.) The single-robot task: the
+    figure-8 opponent turns one of the two away."""
     import dataclasses
 
     from airhockey.diagrams.evaluation import Evaluate
@@ -1152,7 +1153,7 @@ def test_hit_task_pucks_sliding_at_our_end_are_met_head_on_and_scored():
     scores = {}
     for name, hit in (("head-on", HitConfig()), ("old", HitConfig(head_on_strike_run=None, meet_line_x=0.80, circle_clearance=0.03))):
         scores[name] = Evaluate("hit", agent=agent(hit), episodes=2, noise=False, show_progress=False,
-                                task_episodes=SlidingAtUs("hit", "iiwa", 0))["success_rate"]
+                                task_episodes=SlidingAtUs("hit", "iiwa", 0), opponent=False)["success_rate"]
     assert scores == {"head-on": 1.0, "old": 0.0}, scores
 
 

@@ -308,8 +308,9 @@ def test_the_hit_fitness_counts_a_goal_scored_after_the_shot_reading():
 
 
 def test_the_pgpe_fitness_scores_the_harness_episodes():
-    # PGPE tunes what `airhockey evaluate` measures: the same starts, world seeds and agent, so a
-    # goal in the fitness is a success in the harness, episode by episode.
+    # PGPE tunes what `airhockey evaluate --no-opponent` measures (its rig is the single-robot
+    # world): the same starts, world seeds and agent, so a goal in the fitness is a success in the
+    # harness, episode by episode.
     from airhockey.diagrams.evaluation import Evaluate
     from airhockey.diagrams.task_episodes import TaskEpisodes
     from airhockey.diagrams.skills import apply_shipped_tuning
@@ -317,7 +318,7 @@ def test_the_pgpe_fitness_scores_the_harness_episodes():
     from airhockey.systems.skill import Skill
     from airhockey.training.pgpe import _rig, episode_fitness
 
-    harness = Evaluate("hit", episodes=4, seed=3, show_progress=False)
+    harness = Evaluate("hit", episodes=4, seed=3, show_progress=False, opponent=False)
     rig = _rig("hit", "iiwa", True)
     # the config the harness's agent runs: the skill's defaults with the shipped tuning, if any
     rig.skill.config = apply_shipped_tuning(HitConfig(), "iiwa", Skill.HIT)

@@ -18,6 +18,7 @@ from pathlib import Path
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
+from ..systems.puck_impacts import ImpactLaw
 from .robots import ROBOT_SPECS
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "models" / "scenarios"
@@ -58,24 +59,48 @@ class TableConfig:
     """[m]"""
 
 
+_LAW = ImpactLaw()
+
+
 @dataclasses.dataclass
 class PuckPhysicsConfig:
-    """The analytic impact law and the puck's damping (SPEC section 2 defaults)."""
+    """The analytic impact law and the puck's damping; the law's fields mirror
+    ``systems.puck_impacts.ImpactLaw``, whose defaults (SPEC section 2) they take."""
 
-    rim_restitution: float = 0.77
-    """Normal restitution e_n of rim bounces."""
-    rim_tangential_ratio: float = 0.85
-    """Ratio of tangential speed after/before a rim bounce."""
-    rim_spin_ratio: float = 0.3
-    """After a rim bounce the puck spins in the rolling sense with omega * r = ratio * v_t."""
-    mallet_restitution: float = 0.45
-    """Restitution e of mallet hits (the mallet is treated as infinitely heavy)."""
+    rim_restitution: float = _LAW.rim_restitution
+    """Normal restitution e_n of rim bounces at puck speeds up to ``rim_slow_speed``."""
+    rim_restitution_drop: float = _LAW.rim_restitution_drop
+    """e_n is this much lower from ``rim_fast_speed`` on, linear in the speed in between."""
+    rim_slow_speed: float = _LAW.rim_slow_speed
+    """[m/s]"""
+    rim_fast_speed: float = _LAW.rim_fast_speed
+    """[m/s]"""
+    rim_tangential_ratio: float = _LAW.rim_tangential_ratio
+    """v_t' / v_t of a rim bounce without incoming spin; the impulse acts on the contact point's
+    slip v_t - omega r, so spin changes it (and the outgoing spin)."""
+    rim_friction: float = _LAW.rim_friction
+    """Coulomb bound of the rim's tangential impulse."""
+    mallet_restitution: float = _LAW.mallet_restitution
+    """Restitution e of mallet hits (an infinitely heavy mallet) from ``mallet_fast_speed`` on."""
+    mallet_restitution_drop: float = _LAW.mallet_restitution_drop
+    """e is this much lower up to ``mallet_slow_speed``, linear in between."""
+    mallet_slow_speed: float = _LAW.mallet_slow_speed
+    """[m/s] relative speed at the hit."""
+    mallet_fast_speed: float = _LAW.mallet_fast_speed
+    """[m/s]"""
+    contact_time: float = _LAW.contact_time
+    """[s] The soft mallet contact's duration: the law reads the mallet's velocity this much after
+    first touch, and squeezes a puck that would meet a rim and the mallet within it."""
     linear_damping: float = 0.005
     """Puck linear damping per axis [N s/m]; speed decays as exp(-damping / mass * t)."""
     yaw_damping: float = 2e-6
     """Puck yaw damping [N m s/rad]."""
     gate_contacts: bool = True
     """Skip the 1 kHz impact check in control steps where no contact can occur (exact; tested)."""
+
+    def impact_law(self) -> ImpactLaw:
+        """The law these fields set (for the world, the filter and the skills' predictions)."""
+        return ImpactLaw(**{f.name: getattr(self, f.name) for f in dataclasses.fields(ImpactLaw)})
 
 
 @dataclasses.dataclass
@@ -170,8 +195,12 @@ class Scenario:
         p = self.puck
         in_range("puck.rim_restitution", p.rim_restitution, 0.0, 1.0)
         in_range("puck.rim_tangential_ratio", p.rim_tangential_ratio, 0.0, 1.0)
-        in_range("puck.rim_spin_ratio", p.rim_spin_ratio, 0.0, 1.0)
         in_range("puck.mallet_restitution", p.mallet_restitution, 0.0, 1.0)
+        try:
+            p.impact_law().validate(prefix="puck.")
+        except ValueError as e:
+            field, _, message = str(e).partition(": ")
+            bad(field, message)
         in_range("puck.linear_damping", p.linear_damping, 0.0, 1.0)
         in_range("puck.yaw_damping", p.yaw_damping, 0.0, 1.0)
 

@@ -38,7 +38,7 @@ from pydrake.systems.primitives import ConstantVectorSource, LinearSystem, Multi
 from ..systems.challenge_observation import ChallengeObservation
 from ..systems.command_interpolator import CommandInterpolator
 from ..systems.joint_tracking import JointTracking
-from ..systems.puck_impacts import ImpactLaw, MalletSpec, PuckImpacts
+from ..systems.puck_impacts import MalletSpec, PuckImpacts
 from ..systems.table_geometry import TableGeometry
 from ..systems.referee import Referee, RefereeRules
 from ..systems.robot_frame import RobotFrame
@@ -170,9 +170,8 @@ class World:
     def SetPuckPhysics(self, context: Context, **values) -> None:
         """Changes the impact law and the puck's damping in ``context`` (e.g. per-episode mismatch).
 
-        Keys: ``rim_restitution``, ``rim_tangential_ratio``, ``rim_spin_ratio``,
-        ``mallet_restitution``, ``linear_damping``, ``yaw_damping``. The damping goes to both the
-        plant's puck joint and the impact law, which must agree.
+        Keys: PuckImpacts.PARAMETERS (the ImpactLaw fields, ``linear_damping``, ``yaw_damping``).
+        The damping goes to both the plant's puck joint and the impact law, which must agree.
         """
         impacts_context = self.puck_impacts.GetMyMutableContextFromRoot(context)
         self.puck_impacts.SetParameters(impacts_context, **values)
@@ -388,8 +387,7 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
     table = TableGeometry(t.length / 2, t.width / 2, t.goal_width / 2, t.puck_radius)
     impacts = builder.AddSystem(PuckImpacts(
         table=table,
-        law=ImpactLaw(scenario.puck.rim_restitution, scenario.puck.rim_tangential_ratio,
-                      scenario.puck.rim_spin_ratio, scenario.puck.mallet_restitution),
+        law=scenario.puck.impact_law(),
         mallets=mallets,
         puck_mass=puck_body.default_mass(),
         puck_inertia=puck_body.default_rotational_inertia().get_moments()[2],

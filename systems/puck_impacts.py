@@ -12,14 +12,102 @@ from pydrake.systems.framework import BasicVector, InputPortIndex, LeafSystem
 from .table_geometry import TableGeometry
 
 
+# Puck properties of SPEC section 2 (models/puck.sdf): the defaults of the law's helpers, for users
+# (the filter, the skills) that have no plant; the world passes its plant's values.
+PUCK_MASS = 0.010  # [kg]
+PUCK_YAW_INERTIA = 5e-6  # [kg m^2]
+
+
+def _ramp(speed: float, slow: float, fast: float) -> float:
+    """0 at or below ``slow``, 1 at or above ``fast``, linear in between."""
+    if speed <= slow:
+        return 0.0
+    if speed >= fast:
+        return 1.0
+    return (speed - slow) / (fast - slow)
+
+
 @dataclasses.dataclass(frozen=True)
 class ImpactLaw:
-    """Restitution and friction of the puck's impacts (defaults: SPEC section 2)."""
+    """Restitution and friction of the puck's impacts. Defaults: the challenge's world as measured
+    side by side (SPEC section 2); the fit of the rim's parameters is docs/impact_law_fit.py."""
 
-    rim_restitution: float = 0.77
+    rim_restitution: float = 0.7415
+    """Normal restitution e_n of rim bounces at impact speeds up to ``rim_slow_speed``."""
+    rim_restitution_drop: float = 0.021
+    """e_n is this much lower from ``rim_fast_speed`` on, linear in the speed in between."""
+    rim_slow_speed: float = 1.5
+    """[m/s] (the puck's speed at the bounce, not its normal part: the drop measured at 3 m/s held at
+    20-70 deg incidence, i.e. normal speeds of 1.0-2.8 m/s)."""
+    rim_fast_speed: float = 3.0
+    """[m/s]"""
     rim_tangential_ratio: float = 0.85
-    rim_spin_ratio: float = 0.3
+    """v_t' / v_t of a puck that meets a rim without spin. The rim's tangential impulse acts on the
+    contact point's slip u = v_t - omega r and removes the same fraction of m u whatever the spin,
+    so the spin changes both v_t' and omega' (omega' r = 0.30 v_t for a spinless puck)."""
+    rim_friction: float = 1.0
+    """Coulomb bound of the rim's tangential impulse (times the normal impulse). The measured
+    bounces never reach it (the reference's rim friction is 10 000); 1.0 binds only at grazing
+    incidence beyond about 85 deg."""
     mallet_restitution: float = 0.45
+    """Restitution e of mallet hits (an infinitely heavy mallet) at relative speeds from
+    ``mallet_fast_speed`` on."""
+    mallet_restitution_drop: float = 0.06
+    """e is this much lower up to ``mallet_slow_speed`` (a slow push: 1.32x the mallet's speed
+    0.1 s on), linear in between."""
+    mallet_slow_speed: float = 0.5
+    """[m/s] relative speed of the puck's centre and the mallet's at the hit."""
+    mallet_fast_speed: float = 1.0
+    """[m/s]"""
+    contact_time: float = 0.018
+    """[s] How long the reference's soft mallet contact lasts. The law reads the mallet's velocity
+    this much after first touch (v + a t: an accelerating strike gives more), and a puck that would
+    meet the rim and the mallet within it is squeezed between them (it does not rebound)."""
+
+    def validate(self, prefix: str = "") -> "ImpactLaw":
+        """Raises ValueError naming the first bad field (``prefix`` + name); returns self."""
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"{prefix}{f.name}: must be a finite number >= 0, got {value!r}")
+        for name in ("rim_restitution", "rim_tangential_ratio", "mallet_restitution"):
+            if getattr(self, name) > 1:
+                raise ValueError(f"{prefix}{name}: must be in [0, 1], got {getattr(self, name)!r}")
+        for drop, base in (("rim_restitution_drop", "rim_restitution"),
+                           ("mallet_restitution_drop", "mallet_restitution")):
+            if getattr(self, drop) > getattr(self, base):
+                raise ValueError(f"{prefix}{drop}: must not exceed {base} ({getattr(self, base)}), "
+                                 f"got {getattr(self, drop)!r}")
+        for slow, fast in (("rim_slow_speed", "rim_fast_speed"), ("mallet_slow_speed", "mallet_fast_speed")):
+            if not getattr(self, slow) < getattr(self, fast):
+                raise ValueError(f"{prefix}{slow}: must be below {fast} ({getattr(self, fast)}), "
+                                 f"got {getattr(self, slow)!r}")
+        if self.contact_time > 0.1:
+            raise ValueError(f"{prefix}contact_time: must be in [0, 0.1] s, got {self.contact_time!r}")
+        return self
+
+    def rim_e(self, speed: float) -> float:
+        """e_n of a rim bounce at the puck's speed ``speed``."""
+        return self.rim_restitution - self.rim_restitution_drop * _ramp(
+            speed, self.rim_slow_speed, self.rim_fast_speed)
+
+    def mallet_e(self, speed: float) -> float:
+        """e of a mallet hit at the relative speed ``speed``."""
+        return self.mallet_restitution - self.mallet_restitution_drop * (
+            1.0 - _ramp(speed, self.mallet_slow_speed, self.mallet_fast_speed))
+
+    def rim_bounce(self, v_n: float, v_t: float, omega: float, radius: float,
+                   mass: float = PUCK_MASS, inertia: float = PUCK_YAW_INERTIA) -> tuple[float, float, float]:
+        """(v_n', v_t', omega') of a bounce off a rim at rest: v_n < 0 the velocity along the rim's
+        inward normal n, v_t along t = z x n, omega the yaw rate. The contact point (at -r n) slips
+        at u = v_t - omega r; the impulse m (1 + e) |v_n| along n and -(1 - ratio) m u along t, the
+        latter bounded by rim_friction times the former."""
+        e = self.rim_e(math.hypot(v_n, v_t))
+        J_n = -mass * (1.0 + e) * v_n
+        u = v_t - omega * radius
+        bound = self.rim_friction * J_n
+        J_t = max(-bound, min(bound, -(1.0 - self.rim_tangential_ratio) * mass * u))
+        return -e * v_n, v_t + J_t / mass, omega - radius * J_t / inertia
 
 
 @dataclasses.dataclass(frozen=True)
@@ -47,17 +135,23 @@ class PuckImpacts(LeafSystem):
     one physics step early, and the puck never penetrates a rim or a mallet, at any speed for which it
     moves less than its radius per step (32 m/s at 1 ms).
 
-    Laws (n: contact normal into the puck, t = z x n):
+    Laws (n: contact normal into the puck, t = z x n; ``ImpactLaw`` holds the parameters):
 
-    - rims and posts: ``v_n' = -e_rim v_n``, ``v_t' = ratio v_t``; the puck then spins in the rolling
-      sense with ``omega' r = spin_ratio v_t``;
-    - mallets (infinitely heavy, moving with the ee velocity, striking while the ee is no higher than
-      ``MalletSpec.max_strike_height``): the relative normal velocity is
-      reversed and scaled by ``e_mallet``; a Coulomb friction impulse (coefficient per mallet, limited
-      by mu times the normal impulse) acts on the contact point's relative tangential velocity,
-      coupling the puck's spin;
-    - a puck squeezed between a mallet and a rim does not rebound (``_squeezed``): it slides along
-      the rim, or stops in a corner or when squeezed head-on.
+    - rims and posts: ``v_n' = -e_n(|v|) v_n``, e_n falling a little with the speed; a tangential
+      impulse on the contact point's slip ``u = v_t - omega r`` (a fixed fraction of the sticking
+      impulse, bounded by the rim's friction), so the incoming spin changes v_t' and omega';
+    - mallets (infinitely heavy, striking while the ee is no higher than
+      ``MalletSpec.max_strike_height``): the law reads the mallet's velocity a contact time after
+      first touch (``v_m + a_m contact_time``, a_m estimated from the mallet's velocity at the last
+      control ticks), as the reference's soft contact lasts that long and the mallet keeps
+      accelerating through it. The relative normal velocity is reversed and scaled by
+      ``e_mallet(relative speed)``; a Coulomb friction impulse (coefficient per mallet, limited by
+      mu times the normal impulse) acts on the contact point's relative tangential velocity, the
+      mallet's surface turning with the ee's yaw rate, coupling the puck's spin;
+    - a squeeze: a puck that would meet a rim and a mallet pushing it into that rim within one
+      contact time is not bounced between the two. It moves into the rim, or away from it, no
+      faster than the mallet does (``_pinned``); and when both touch it in the same step it slides
+      along the rim, or stops in a corner or when squeezed head-on (``_squeezed``).
 
     Contact gating: every control period this system also checks whether any contact is possible
     before the next one (the puck moves at most |v| T; a mallet at most |v_m| T + a_max T^2 / 2). If
@@ -99,12 +193,14 @@ class PuckImpacts(LeafSystem):
         self._T = control_period
         self._gate_contacts = gate_contacts
         self._posts = table.posts
+        law.validate()
+        self._law = law
+        self._damping = (linear_damping, yaw_damping)
 
         # The law and the puck's damping are parameters (changed per episode by model mismatch); the
         # damping must equal the plant's puck joint damping, which World.SetPuckPhysics keeps in sync.
-        self._params_index = self.DeclareNumericParameter(BasicVector(np.array([
-            law.rim_restitution, law.rim_tangential_ratio, law.rim_spin_ratio,
-            law.mallet_restitution, linear_damping, yaw_damping])))
+        self._params_index = self.DeclareNumericParameter(
+            BasicVector(self.parameter_vector(linear_damping=linear_damping, yaw_damping=yaw_damping)))
         self._puck_port = self.DeclareVectorInputPort("puck_state", 6)
         self._poses_port = self.DeclareAbstractInputPort(
             "body_poses", Value[list[RigidTransform]]([]))
@@ -117,6 +213,9 @@ class PuckImpacts(LeafSystem):
         self._gate_index = self.DeclareDiscreteState(np.ones(1 + nm))
         self._memory_index = self.DeclareDiscreteState(np.zeros(7))  # puck state and its time
         self._counts_index = self.DeclareDiscreteState(np.zeros(2))
+        # The mallets' (x, y) velocities at the last two control ticks, and the ticks' times (NaN:
+        # none yet): the law's estimate of their acceleration.
+        self._mallet_memory_index = self.DeclareDiscreteState(np.full(4 * nm + 2, np.nan))
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._UpdatePeriod)
 
         self.DeclareVectorOutputPort("generalized_force", num_plant_velocities, self._CalcForce)
@@ -137,14 +236,17 @@ class PuckImpacts(LeafSystem):
         context.SetDiscreteState(
             self._memory_index, np.concatenate([np.asarray(puck_state, float), [context.get_time()]]))
         context.SetDiscreteState(self._gate_index, np.ones(1 + len(self._mallets)))
+        context.SetDiscreteState(self._mallet_memory_index, np.full(4 * len(self._mallets) + 2, np.nan))
 
     # ---------------------------------------------------------------- the law
 
-    def _mallet_states(self, context, which, striking_only: bool):
-        """(MalletSpec, p_xy, v_xy) of the mallets in ``which``; with ``striking_only``, only those
-        low enough to strike the puck."""
+    def _mallet_states(self, context, which, striking_only: bool, with_acceleration: bool = False):
+        """(MalletSpec, p_xy, v_xy, a_xy, yaw rate) of the mallets in ``which``; with
+        ``striking_only``, only those low enough to strike the puck. Without ``with_acceleration``
+        a_xy is zero."""
         poses = self._poses_port.Eval(context)
         velocities = self._velocities_port.Eval(context)
+        memory = context.get_discrete_state(self._mallet_memory_index).get_value() if with_acceleration else None
         out = []
         for i in which:
             spec = self._mallets[i]
@@ -152,12 +254,38 @@ class PuckImpacts(LeafSystem):
             p = X.multiply(spec.p_BE)
             if striking_only and p[2] > spec.max_strike_height:
                 continue
-            v = velocities[spec.body_index].Shift(p - X.translation()).translational()
-            out.append((spec, p[:2], v[:2]))
+            V = velocities[spec.body_index]
+            v = V.Shift(p - X.translation()).translational()[:2]
+            a = self._acceleration(context.get_time(), i, v, memory) if with_acceleration else np.zeros(2)
+            out.append((spec, p[:2], v, a, float(V.rotational()[2])))
         return out
 
-    PARAMETERS = ("rim_restitution", "rim_tangential_ratio", "rim_spin_ratio", "mallet_restitution",
-                  "linear_damping", "yaw_damping")
+    def _acceleration(self, time, i, v, memory) -> np.ndarray:
+        """Mallet i's (x, y) acceleration: its velocity now against the latest control tick at
+        least half a period ago (a 10-30 ms backward difference), bounded by MALLET_ACCEL_BOUND."""
+        nm = len(self._mallets)
+        t_k, t_prev = memory[4 * nm], memory[4 * nm + 1]
+        if np.isfinite(t_k) and time - t_k >= 0.5 * self._T - 1e-9:
+            v_ref, t_ref = memory[4 * i:4 * i + 2], t_k
+        elif np.isfinite(t_prev):
+            v_ref, t_ref = memory[4 * i + 2:4 * i + 4], t_prev
+        else:
+            return np.zeros(2)
+        a = (v - v_ref) / (time - t_ref)
+        norm = math.hypot(a[0], a[1])
+        return a if norm <= self.MALLET_ACCEL_BOUND else a * (self.MALLET_ACCEL_BOUND / norm)
+
+    PARAMETERS = tuple(f.name for f in dataclasses.fields(ImpactLaw)) + ("linear_damping", "yaw_damping")
+
+    def parameter_vector(self, **values) -> np.ndarray:
+        """The parameter vector (order of PARAMETERS) of this system's law and damping, with
+        ``values`` replacing some entries (for ``resolve``)."""
+        current = dict(dataclasses.asdict(self._law), linear_damping=self._damping[0], yaw_damping=self._damping[1])
+        for name, value in values.items():
+            if name not in current:
+                raise ValueError(f"unknown puck physics parameter {name!r}; known: {list(self.PARAMETERS)}")
+            current[name] = float(value)
+        return np.array([current[n] for n in self.PARAMETERS], float)
 
     def GetParameters(self, context) -> dict:
         values = context.get_numeric_parameter(self._params_index).get_value()
@@ -172,25 +300,42 @@ class PuckImpacts(LeafSystem):
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
             current[name] = float(value)
+        n = len(self.PARAMETERS) - 2
+        ImpactLaw(*(current[k] for k in self.PARAMETERS[:n])).validate()
         context.get_mutable_numeric_parameter(self._params_index).SetFromVector(
             np.array([current[n] for n in self.PARAMETERS]))
 
     def resolve(self, puck_state: np.ndarray, mallets, params) -> tuple[np.ndarray, float, bool]:
         """Post-impact (v_xy, omega) for the coming step, and whether any impact occurred.
 
-        ``mallets`` is a list of (MalletSpec, p_xy, v_xy); ``params`` the parameter vector in the
-        order of PARAMETERS. Pure function of its arguments.
+        ``mallets`` is a list of (MalletSpec, p_xy, v_xy[, a_xy[, yaw rate]]) (acceleration and
+        yaw rate zero when left out); ``params`` the parameter vector in the order of PARAMETERS.
+        Pure function of its arguments.
         """
         dt, r = self._dt, self._table.puck_radius
         p = puck_state[0:2]
         v = puck_state[3:5].copy()
         w = puck_state[5]
-        e, ratio, spin, e_m, b, _ = params
+        n_law = len(self.PARAMETERS) - 2
+        law = ImpactLaw(*(float(x) for x in params[:n_law]))
+        b = params[n_law]
+        tau = law.contact_time
         decay = self._m / (self._m + dt * b)  # one implicit damping step
         hit = False
-        pushers = []  # (normal, mallet velocity, overlap correction) of the mallets that struck it
+        pushers = []  # (normal, mallet velocity, gap, overlap correction) of the mallets that struck it
 
-        for spec, p_m, v_m in mallets:
+        L, W, G = self._table.half_length, self._table.half_width, self._table.goal_half_width
+        # Rims: (inward normal, gap). The short rims exist only outside the goal mouths, and only for
+        # a puck still on the table: one that has crossed the goal line is in the goal.
+        contacts = [((0.0, -1.0), W - p[1] - r), ((0.0, 1.0), p[1] + W - r)]
+        if abs(p[1]) >= G and abs(p[0]) <= L:
+            contacts += [((-1.0, 0.0), L - p[0] - r), ((1.0, 0.0), p[0] + L - r)]
+
+        nearby = []  # (normal, mallet velocity, gap) of every mallet in reach, for the squeeze
+        for entry in mallets:
+            spec, p_m, v_m = entry[0], entry[1], entry[2]
+            a_m = entry[3] if len(entry) > 3 else None
+            w_m = entry[4] if len(entry) > 4 else 0.0
             d = p - p_m
             dist = math.hypot(d[0], d[1])
             if dist < 1e-12:
@@ -198,18 +343,29 @@ class PuckImpacts(LeafSystem):
             n = d / dist
             t = np.array([-n[1], n[0]])
             gap = dist - r - spec.radius
+            nearby.append((n, v_m, gap))
             # Relative velocity of the puck's contact point w.r.t. the mallet surface.
-            u = v - r * w * t - v_m
+            u = v - r * w * t - v_m - w_m * spec.radius * t
             u_n = float(u @ n)
             if u_n >= 0 or gap + dt * (decay * float(v @ n) - float(v_m @ n)) >= 0:
                 continue
             hit = True
+            # The soft contact pushes on for contact_time: the mallet's velocity by then.
+            v_c = v_m if a_m is None else v_m + tau * np.asarray(a_m)
+            u_c = v - r * w * t - v_c - w_m * spec.radius * t
+            if float(u_c @ n) < 0:
+                u = u_c
+            else:  # braking that hard it would have left the puck: the first touch's velocity
+                v_c = v_m
+            u_n = float(u @ n)
+            e_m = law.mallet_e(math.hypot(*(v - v_c)))
             J_n = -self._m * (1 + e_m) * u_n
             u_t = float(u @ t)
             J_t = -u_t / (1 / self._m + r * r / self._I)
             J_t = max(-spec.friction * J_n, min(spec.friction * J_n, J_t))
             v = v + (J_n * n + J_t * t) / self._m
             w = w - r * J_t / self._I
+            v = self._pinned_after_hit(v, n, v_c, contacts, tau)
             correction = np.zeros(2)
             if gap < 0:  # already overlapping: make sure the next step separates the bodies
                 rel_n = float((v - v_m) @ n)
@@ -218,12 +374,6 @@ class PuckImpacts(LeafSystem):
                     v = v + correction
             pushers.append((n, v_m, gap, correction))
 
-        L, W, G = self._table.half_length, self._table.half_width, self._table.goal_half_width
-        # Rims: (inward normal, gap). The short rims exist only outside the goal mouths, and only for
-        # a puck still on the table: one that has crossed the goal line is in the goal.
-        contacts = [((0.0, -1.0), W - p[1] - r), ((0.0, 1.0), p[1] + W - r)]
-        if abs(p[1]) >= G and abs(p[0]) <= L:
-            contacts += [((-1.0, 0.0), L - p[0] - r), ((1.0, 0.0), p[0] + L - r)]
         for post in self._posts:
             d = p - post
             dist = math.hypot(d[0], d[1])
@@ -236,16 +386,54 @@ class PuckImpacts(LeafSystem):
                 continue
             hit = True
             v_t = v[1] * nx - v[0] * ny  # t = z x n = (-ny, nx)
-            v_n_new = -e * v_n
+            v_n_new, v_t_new, w = law.rim_bounce(v_n, v_t, w, r, self._m, self._I)
             if gap < 0 and gap + dt * v_n_new < 0:
                 v_n_new = -gap / dt
-            v_t_new = ratio * v_t
             v = np.array([v_n_new * nx - v_t_new * ny, v_n_new * ny + v_t_new * nx])
-            w = spin * v_t / r
-            rims.append(np.array([nx, ny]))
+            n_r = np.array([nx, ny])
+            v = self._pinned_after_bounce(v, n_r, nearby, tau)
+            rims.append(n_r)
         if rims and pushers:
             v = self._squeezed(v, rims, pushers)
         return v, w, hit
+
+    # The squeeze over one contact time. MuJoCo's soft contacts hold the mallet and the rim on the
+    # puck for 17-19 ms and their damping takes its rebound: the reference stops a puck pushed into
+    # a rim (0.06 m/s), where bouncing it between the two rigid laws sent it back at 0.41 m/s.
+
+    @staticmethod
+    def _pinned_after_hit(v, n_m, v_m, rims, tau) -> np.ndarray:
+        """After a mallet hit (``n_m`` the mallet's normal into the puck, ``v_m`` its velocity): a
+        puck that would reach a rim (inward normal, gap) the mallet pushes it toward within ``tau``
+        moves into it no faster than the mallet does."""
+        for (nx, ny), gap in rims:
+            n_r = np.array([nx, ny])
+            if float(n_m @ n_r) >= 0.0:
+                continue  # the mallet does not push it toward this rim
+            approach = -float(v @ n_r)
+            if approach <= 0.0 or gap >= tau * approach:
+                continue
+            limit = min(0.0, float(v_m @ n_r))
+            if -approach < limit:
+                v = v + (limit + approach) * n_r
+        return v
+
+    @staticmethod
+    def _pinned_after_bounce(v, n_r, mallets, tau) -> np.ndarray:
+        """After a rim bounce (``n_r`` the rim's inward normal): a puck that would meet a mallet
+        (normal into the puck, velocity, gap) on the far side from the rim within ``tau`` leaves
+        the rim no faster than that mallet backs away."""
+        for n_m, v_m, gap in mallets:
+            if float(n_m @ n_r) >= 0.0:
+                continue  # the mallet is not across the puck from the rim
+            closing = -float((v - v_m) @ n_m)
+            if closing <= 0.0 or gap >= tau * closing:
+                continue
+            out = float(v @ n_r)
+            limit = max(0.0, float(v_m @ n_r))
+            if out > limit:
+                v = v + (limit - out) * n_r
+        return v
 
     # A squeezed puck slides out along the rim only when the mallet comes at it obliquely enough
     # (the cosine of the mallet's normal with the rim's tangent at least this): squeezed head-on it
@@ -291,12 +479,12 @@ class PuckImpacts(LeafSystem):
         x = self._puck_port.Eval(context)
         flags = context.get_discrete_state(self._gate_index).get_value()
         near = [i for i in range(len(self._mallets)) if flags[1 + i] > 0.5]
-        mallets = self._mallet_states(context, near, striking_only=True) if near else []
+        mallets = self._mallet_states(context, near, striking_only=True, with_acceleration=True) if near else []
         params = context.get_numeric_parameter(self._params_index).get_value()
         v_new, w_new, hit = self.resolve(x, mallets, params)
         force = np.zeros(self._nv)
         if hit:
-            dt, b, b_yaw = self._dt, params[4], params[5]
+            dt, b, b_yaw = self._dt, params[-2], params[-1]
             force[self._v0:self._v0 + 2] = ((self._m + dt * b) * v_new - self._m * x[3:5]) / dt
             force[self._v0 + 2] = ((self._I + dt * b_yaw) * w_new - self._I * x[5]) / dt
         output.SetFromVector(force)
@@ -306,8 +494,8 @@ class PuckImpacts(LeafSystem):
     def contact_possible(self, puck_state, mallets) -> tuple[bool, list[bool]]:
         """Whether the puck can touch a rim, a post or each mallet within one control period.
 
-        ``mallets`` is a list of (MalletSpec, p_xy, v_xy); ``v_xy`` may be None, in which case the
-        mallet is assumed to move at up to MALLET_SPEED_BOUND.
+        ``mallets`` is a list of (MalletSpec, p_xy, v_xy, ...); ``v_xy`` may be None, in which case
+        the mallet is assumed to move at up to MALLET_SPEED_BOUND.
         """
         T, r = self._T, self._table.puck_radius
         x, y, _, vx, vy, _ = puck_state.tolist()
@@ -315,7 +503,7 @@ class PuckImpacts(LeafSystem):
         # The posts lie on the short rims' line, so the short-rim test covers them too.
         rim = (self._table.half_width - abs(y) - r < reach) or (self._table.half_length - abs(x) - r < reach)
         near = []
-        for spec, p_m, v_m in mallets:
+        for spec, p_m, v_m, *_ in mallets:
             speed = self.MALLET_SPEED_BOUND if v_m is None else math.hypot(v_m[0], v_m[1])
             mallet_reach = speed * T + 0.5 * self.MALLET_ACCEL_BOUND * T * T
             gap = math.hypot(x - p_m[0], y - p_m[1]) - r - spec.radius
@@ -324,14 +512,18 @@ class PuckImpacts(LeafSystem):
 
     def _UpdatePeriod(self, context, discrete_state):
         x = self._puck_port.Eval(context)
-        # Every mallet, high or low: a lifted mallet may come down before the next tick. Positions
-        # first; velocities (a second port read) only when a mallet might be in reach.
-        poses = self._poses_port.Eval(context)
-        mallets = [(spec, poses[spec.body_index].multiply(spec.p_BE)[:2], None) for spec in self._mallets]
+        # Every mallet, high or low: a lifted mallet may come down before the next tick. Their
+        # velocities are read at every tick, as the law's acceleration estimate needs them.
+        mallets = self._mallet_states(context, range(len(self._mallets)), striking_only=False)
         active, near = self.contact_possible(x, mallets)
-        if any(near):
-            mallets = self._mallet_states(context, range(len(self._mallets)), striking_only=False)
-            active, near = self.contact_possible(x, mallets)
+        memory = context.get_discrete_state(self._mallet_memory_index).get_value()
+        nm = len(self._mallets)
+        updated = np.empty_like(memory)
+        for i, (_, _, v, *_) in enumerate(mallets):
+            updated[4 * i:4 * i + 2] = v
+            updated[4 * i + 2:4 * i + 4] = memory[4 * i:4 * i + 2]
+        updated[4 * nm], updated[4 * nm + 1] = context.get_time(), memory[4 * nm]
+        discrete_state.set_value(self._mallet_memory_index, updated)
         if not self._gate_contacts:
             active, near = True, [True] * len(near)
         discrete_state.set_value(self._gate_index, np.array([float(active)] + [float(f) for f in near]))
@@ -340,7 +532,7 @@ class PuckImpacts(LeafSystem):
         memory = context.get_discrete_state(self._memory_index).get_value()
         prev = memory[:6]
         steps = int(round((context.get_time() - memory[6]) / self._dt))
-        b = context.get_numeric_parameter(self._params_index).GetAtIndex(4)
+        b = context.get_numeric_parameter(self._params_index).GetAtIndex(len(self.PARAMETERS) - 2)
         decay = (self._m / (self._m + self._dt * b)) ** steps
         if math.hypot(*(x[3:5] - decay * prev[3:5])) > 1e-6:
             counts = context.get_discrete_state(self._counts_index).get_value().copy()

@@ -65,12 +65,8 @@ def ee_line_commands(world, side: str, start_R, velocity_R, ramp: float, duratio
     """Joint commands [q; dq] at each control tick moving the ee in a straight line in (x, y).
 
     The ee accelerates linearly from rest at ``start_R`` to ``velocity_R`` over ``ramp`` seconds,
-    then keeps that velocity until ``duration``, at the robot's desired ee height. Joint positions
-    come from Gauss-Newton steps with a null-space pull toward home (for redundant arms).
+    then keeps that velocity until ``duration``, at the robot's desired ee height.
     """
-    robot = world.robot(side)
-    kin = RobotKinematics(robot.spec.kind)  # base at the origin: results are in R
-    T = world.control_period
     vel = np.asarray(velocity_R, float)
     start = np.asarray(start_R, float)
 
@@ -79,6 +75,16 @@ def ee_line_commands(world, side: str, start_R, velocity_R, ramp: float, duratio
             return start + 0.5 * vel * t * t / ramp, vel * t / ramp
         return start + vel * (0.5 * ramp + (t - ramp)), vel
 
+    return ee_path_commands(world, side, path, duration)
+
+
+def ee_path_commands(world, side: str, path, duration: float):
+    """Joint commands [q; dq] at each control tick that follow ``path(t) -> (p_R, v_R)`` in (x, y)
+    at the robot's desired ee height. Joint positions come from Gauss-Newton steps with a
+    null-space pull toward home (for redundant arms)."""
+    robot = world.robot(side)
+    kin = RobotKinematics(robot.spec.kind)  # base at the origin: results are in R
+    T = world.control_period
     rows = slice(0, 2) if robot.num_joints < 7 else slice(0, 3)  # the planar arm's height is fixed
     q = robot.q_home.copy()
     commands = []
@@ -98,4 +104,3 @@ def ee_line_commands(world, side: str, start_R, velocity_R, ramp: float, duratio
         Jp = J.T @ np.linalg.inv(J @ J.T + 1e-10 * np.eye(J.shape[0]))
         commands.append(np.concatenate([q, Jp @ v_des]))
     return commands
-

@@ -10,6 +10,7 @@ from airhockey.diagrams.scenario import load_scenario
 from airhockey.diagrams.simulate import scenario_with_serve_speed
 from airhockey.diagrams.world import WorldSimulation
 from airhockey.systems.noise_injector import NoiseModel
+from airhockey.systems.puck_impacts import ImpactLaw
 
 
 def noisy_run(seed, noise=NoiseModel(), steps=120, scenario="iiwa"):
@@ -60,7 +61,7 @@ def test_finite_difference_velocity():
 def test_off_is_one_switch():
     noisy, clean, world, sim = noisy_run(3, NoiseModel.off(), steps=60)
     assert np.array_equal(noisy, clean)
-    assert world.puck_physics(sim.context)["rim_restitution"] == 0.77
+    assert world.puck_physics(sim.context)["rim_restitution"] == ImpactLaw().rim_restitution
 
 
 @pytest.mark.parametrize("field", ["puck_xy_std", "puck_yaw_std", "joint_std"])
@@ -80,7 +81,7 @@ def test_model_mismatch_is_drawn_per_episode_and_applied():
         sim.reset(seed)
         physics = world.puck_physics(sim.context)
         seen.append(physics["rim_restitution"])
-        assert abs(physics["rim_restitution"] - 0.77) <= 0.1
+        assert abs(physics["rim_restitution"] - ImpactLaw().rim_restitution) <= 0.1
         assert abs(physics["mallet_restitution"] - 0.45) <= 0.1
         assert 0.0025 <= physics["linear_damping"] <= 0.0075
         plant_context = world.plant.GetMyContextFromRoot(sim.context)

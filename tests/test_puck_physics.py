@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from conftest import make_sim, place_puck, record_puck_ms
+from airhockey.systems.puck_impacts import ImpactLaw
+from conftest import EeKinematics, advance_ms, ee_path_commands, make_sim, place_puck, record_puck_ms
 
 R = 0.03165
 W, L, G = 0.519, 0.974, 0.125
@@ -25,6 +26,37 @@ def first_reversal(states, axis):
     return states[k], states[k + 1]
 
 
+LAW = ImpactLaw()  # the world's default law (the scenarios do not override it)
+
+
+def bounce_off_top_rim(sim, speed, incidence_deg, spin=0.0, clearance=0.01, phase=0.0):
+    """Puck states just before and after its bounce off the +y rim, launched ``clearance`` from it
+    (so that it arrives with nearly its launch speed and spin) at ``incidence_deg`` from the
+    normal, moving in +x along the rim."""
+    a = math.radians(incidence_deg)
+    place_puck(sim, 0.0, W - R - clearance - phase, vx=speed * math.sin(a), vy=speed * math.cos(a),
+               yaw_rate=spin)
+    _, states = record_puck_ms(sim, 0.2)
+    return first_reversal(states, axis=1)
+
+
+@pytest.mark.parametrize("speed", [0.5, 1.0, 1.5])
+@pytest.mark.parametrize("incidence", [20, 45, 70])
+def test_rim_restitution_up_to_1_5_m_s_is_the_measured_0_740_to_0_743(sim, speed, incidence):
+    before, after = bounce_off_top_rim(sim, speed, incidence)
+    e = -after[4] / before[4]
+    assert abs(e - 0.7415) <= 0.01, e  # SPEC 2, side by side: 0.740-0.743
+    assert abs(e - LAW.rim_e(math.hypot(before[3], before[4]))) <= 1e-9
+
+
+@pytest.mark.parametrize("incidence", [20, 45, 70])
+def test_rim_restitution_at_3_m_s_is_the_measured_0_718_to_0_723(sim, incidence):
+    before, after = bounce_off_top_rim(sim, 3.0, incidence, clearance=0.01)
+    e = -after[4] / before[4]
+    assert abs(e - 0.7205) <= 0.01, e  # SPEC 2, side by side: 0.718-0.723
+    assert abs(e - LAW.rim_e(math.hypot(before[3], before[4]))) <= 1e-9
+
+
 @pytest.mark.parametrize("speed", [0.5, 1.0, 2.0, 4.0, 5.0])
 def test_normal_rim_bounce_follows_configured_restitution(sim, speed):
     for phase in range(4):  # different impact phases within the 1 ms step
@@ -32,28 +64,49 @@ def test_normal_rim_bounce_follows_configured_restitution(sim, speed):
         _, states = record_puck_ms(sim, 0.2 + 0.6 / speed)
         before, after = first_reversal(states, axis=1)
         e = -after[4] / before[4]
-        assert abs(e - 0.77) <= 0.02, (speed, phase, e)
+        assert abs(e - LAW.rim_e(abs(before[4]))) <= 0.02, (speed, phase, e)
         assert abs(after[3]) < 1e-9  # no tangential velocity appears
+        assert abs(after[5]) < 1e-9  # nor spin
 
 
 def test_restitution_is_a_parameter():
-    sim = make_sim("planar", "puck: {rim_restitution: 0.6}")
+    sim = make_sim("planar", "puck: {rim_restitution: 0.6, rim_restitution_drop: 0.0}")
     place_puck(sim, 0.4, 0.0, vy=2.0)
     _, states = record_puck_ms(sim, 0.5)
     before, after = first_reversal(states, axis=1)
     assert abs(-after[4] / before[4] - 0.6) <= 0.02
 
 
-def test_oblique_bounce_follows_tangential_law(sim):
-    speed = 2.0
-    place_puck(sim, 0.0, 0.0, vx=speed / math.sqrt(2), vy=speed / math.sqrt(2))
-    _, states = record_puck_ms(sim, 0.5)
-    before, after = first_reversal(states, axis=1)
-    assert abs(-after[4] / before[4] - 0.77) <= 0.02
-    assert abs(after[3] / before[3] - 0.85) <= 0.02
+@pytest.mark.parametrize("incidence", [20, 45, 70])
+@pytest.mark.parametrize("speed", [0.5, 1.5, 3.0])
+def test_spinless_oblique_bounce_keeps_0_85_and_spins_in_the_rolling_sense(sim, speed, incidence):
+    before, after = bounce_off_top_rim(sim, speed, incidence, clearance=0.003)
+    assert abs(before[5]) < 1e-12
+    assert abs(after[3] / before[3] - 0.8525) <= 0.03  # SPEC 2: 0.846-0.859
     # Rolling sense along the +y rim: the contact point (above the centre) is at rest when
-    # v_x - omega r = 0, so a puck moving in +x spins counter-clockwise, with omega r = 0.3 v_t.
-    assert abs(after[5] * R - 0.3 * before[3]) <= 0.02 * abs(before[3])
+    # v_x - omega r = 0, so a puck moving in +x spins counter-clockwise (omega > 0).
+    assert abs(after[5] * R / before[3] - 0.308) <= 0.03  # SPEC 2: 0.306-0.310
+
+
+@pytest.mark.parametrize("spin,ratio,spin_after", [(-10.0, 0.804, 3.2), (10.0, 0.897, 16.6)])
+def test_incoming_spin_changes_the_bounce_as_measured(sim, spin, ratio, spin_after):
+    """1.5 m/s at 45 deg with -10 / +10 rad/s (positive: the rolling sense of this bounce, which
+    SPEC's figures use): the challenge's world gives ratios 0.804 / 0.897 and spins 3.2 / 16.6."""
+    before, after = bounce_off_top_rim(sim, 1.5, 45.0, spin=spin, clearance=0.002)
+    assert abs(before[5] - spin) <= 0.05
+    assert abs(after[3] / before[3] - ratio) <= 0.03, after[3] / before[3]
+    assert abs(after[5] - spin_after) <= 1.0, after[5]
+    assert abs(-after[4] / before[4] - 0.7415) <= 0.01
+
+
+def test_rim_friction_bounds_the_tangential_impulse():
+    # A grazing bounce (89 deg) needs more tangential impulse than mu = 0.2 times the normal one.
+    sim = make_sim("planar", "puck: {rim_friction: 0.2}")
+    before, after = bounce_off_top_rim(sim, 2.0, 89.0, clearance=0.001)
+    J_n = 0.010 * (after[4] - before[4])
+    J_t = 0.010 * (after[3] - before[3])
+    assert abs(J_t) == pytest.approx(0.2 * abs(J_n), rel=1e-6)
+    assert after[3] / before[3] > 0.85
 
 
 @pytest.mark.parametrize("heading_deg", [90, 60, 30, 12, 0, -20, -45, -80, -100, -150, 170, 178])
@@ -96,7 +149,7 @@ def test_puck_physics_can_change_per_episode_in_the_context():
     before_bounce = states[:k][states[:k, 4] > 0]
     assert np.allclose(before_bounce[:, 4], np.exp(-0.75 * (times[:len(before_bounce)] - t0)), rtol=1e-3)
     before, after = first_reversal(states, axis=1)
-    assert abs(-after[4] / before[4] - 0.65) <= 0.02
+    assert abs(-after[4] / before[4] - (0.65 - 0.7415 + LAW.rim_e(1.0))) <= 0.02
     with pytest.raises(ValueError, match="unknown puck physics parameter"):
         sim.world.SetPuckPhysics(sim.context, restitution=0.5)
 
@@ -116,7 +169,7 @@ def test_a_puck_pressed_into_a_rim_by_a_mallet_stays_slow_and_on_the_table(case)
     impacts = world.puck_impacts
     mallet = impacts._mallets[0]
     contact = R + mallet.radius
-    params = np.array([0.77, 0.85, 0.3, 0.45, 0.005, 2e-6])
+    params = impacts.parameter_vector()
     puck, heading = {"end wall, head-on": ((-L + R, -0.2), 180.0),
                      "long rim, 30 deg": ((-0.5, -W + R), -60.0),
                      "corner, diagonal": ((-L + R, -W + R), -135.0)}[case]
@@ -143,3 +196,138 @@ def test_a_puck_pressed_into_a_rim_by_a_mallet_stays_slow_and_on_the_table(case)
         assert state[0] - puck[0] >= 0.09
     else:  # head-on or in a corner it has nowhere to go
         assert top <= 0.05, (case, top)
+
+
+def drive_mallet(scenario, path, duration, puck_T, side="home"):
+    """Runs the world with the ee following ``path(t) -> (p_R, v_R)`` and the puck at rest at
+    ``puck_T``; returns per ms (mallet velocity before the step, puck state after it)."""
+    sim = make_sim(scenario)
+    world = sim.world
+    robot = world.robot(side)
+    commands = ee_path_commands(world, side, path, duration)
+    place_puck(sim, puck_T[0], puck_T[1])
+    frame = world.plant.GetFrameByName(robot.spec.ee_frame, robot.model_instance)
+    plant_context = world.plant.GetMyContextFromRoot(sim.context)
+    mallet_v, puck = [], []
+    for command in commands:
+        world.SetCommand(sim.context, side, command)
+        for _ in range(world.scenario.steps_per_control):
+            mallet_v.append(frame.CalcSpatialVelocityInWorld(plant_context).translational()[:2])
+            advance_ms(sim)
+            puck.append(world.puck_state(sim.context))
+    return np.array(mallet_v), np.array(puck)
+
+
+def strike_ratio(scenario, accel, touch_speed, top_speed, coast=0.0, lateral=0.0):
+    """Puck speed 0.1 s after first touch over the mallet's speed at first touch, and the puck's
+    spin then: the ee accelerates at ``accel`` along +x (R) from home to ``top_speed``; the puck
+    waits where the mallet has ``touch_speed`` (``coast`` s after reaching it at constant speed),
+    ``lateral`` off the line of motion."""
+    sim = make_sim(scenario)
+    robot = sim.world.robot("home")
+    start = EeKinematics(sim.world, "home").position_R(robot.q_home)[:2]
+    t_top = top_speed / accel
+
+    def path(t):
+        if t < t_top:
+            return start + np.array([0.5 * accel * t * t, 0.0]), np.array([accel * t, 0.0])
+        return start + np.array([0.5 * accel * t_top ** 2 + top_speed * (t - t_top), 0.0]), np.array([top_speed, 0.0])
+
+    t_touch = touch_speed / accel + coast
+    x_touch = path(t_touch)[0][0]
+    puck_R = np.array([x_touch + robot.spec.mallet_radius + R, start[1] + lateral])
+    mallet_v, puck = drive_mallet(scenario, path, t_touch + 0.3, robot.frame.point_to_table(puck_R))
+    k = int(np.argmax(np.hypot(puck[:, 3], puck[:, 4]) > 1e-9))
+    assert k > 0, "the mallet never reached the puck"
+    touch = float(np.linalg.norm(mallet_v[k]))
+    assert abs(touch - touch_speed) <= 0.05 * touch_speed, touch  # the arm drove as asked
+    later = puck[k + 100]
+    return float(np.hypot(later[3], later[4])) / touch, float(later[5])
+
+
+@pytest.mark.parametrize("scenario", ["planar", "iiwa"])
+def test_accelerating_central_strike_gives_1_53_times_the_first_touch_speed(scenario):
+    """SPEC 2: the reference's soft contact lasts 17-19 ms while the mallet keeps accelerating
+    (about 11 % on a strike); 0.1 s after first touch the puck moves at 1.53x the mallet's speed at
+    first touch. Here the mallet touches at 1 m/s accelerating at 6 m/s^2 (11 % over 18 ms)."""
+    ratio, spin = strike_ratio(scenario, accel=6.0, touch_speed=1.0, top_speed=1.3)
+    assert abs(ratio - 1.53) <= 0.03, ratio
+    assert abs(spin) < 0.05
+
+
+@pytest.mark.parametrize("scenario", ["planar", "iiwa"])
+@pytest.mark.parametrize("speed", [0.2, 0.3, 0.45])
+def test_slow_push_gives_1_32_times_the_mallet_speed(scenario, speed):
+    """SPEC 2: a slow push (here at constant speed, 0.1 s after the ramp) gives 1.32x."""
+    ratio, _ = strike_ratio(scenario, accel=3.0, touch_speed=speed, top_speed=speed, coast=0.1)
+    assert abs(ratio - 1.32) <= 0.03, ratio
+
+
+def test_the_mallets_yaw_rate_turns_the_puck_through_friction():
+    """The iiwa's mallet (friction 1) turns with the ee's yaw rate: a central push across the
+    table, where the arm swings, leaves spin; the frictionless planar arm leaves none. The sticking
+    impulse gives the puck's contact point the mallet surface's speed R_m omega_m."""
+    for scenario, spins in (("iiwa", True), ("planar", False)):
+        sim = make_sim(scenario)
+        world, robot = sim.world, sim.world.robot("home")
+        start = EeKinematics(world, "home").position_R(robot.q_home)[:2]
+        d = np.array([0.0, -1.0])
+
+        def path(t):
+            if t < 0.1:
+                return start + d * 1.5 * t * t, d * 3.0 * t
+            return start + d * (0.015 + 0.3 * (t - 0.1)), d * 0.3
+
+        puck_R = start + d * (0.015 + 0.03 + robot.spec.mallet_radius + R)
+        mallet_v, puck = drive_mallet(scenario, path, 0.45, robot.frame.point_to_table(puck_R))
+        k = int(np.argmax(np.hypot(puck[:, 3], puck[:, 4]) > 1e-9))
+        assert k > 0
+        if spins:
+            assert 0.2 <= abs(puck[k, 5]) <= 1.0, puck[k, 5]
+        else:
+            assert puck[k, 5] == 0.0
+
+
+def prepare_push(angle_deg, gap=0.02, peak=0.45, end=0.2):
+    """The baseline's PREPARE (SPEC 10): the iiwa pushes a resting puck ``gap`` from the -y long
+    rim toward it (``angle_deg`` off the rim's normal), accelerating to ``peak`` and slowing to
+    ``end`` m/s where the puck would touch the rim, then backs off. Puck states per ms."""
+    sim = make_sim("iiwa")
+    robot = sim.world.robot("home")
+    home = EeKinematics(sim.world, "home").position_R(robot.q_home)[:2]
+    puck_T = np.array([-0.6, -W + R + gap])
+    a = math.radians(-90.0 + angle_deg)
+    d = np.array([math.cos(a), math.sin(a)])
+    start = robot.frame.point_to_robot(np.append(puck_T - d * (robot.spec.mallet_radius + R + 0.1), 0.0))[:2]
+    length = 0.1 + gap
+    t0, t_acc = 0.6, 0.1
+    t_dec = 2 * (length - 0.5 * peak * t_acc) / (peak + end)
+
+    def path(t):
+        if t < t0:  # to the start, then wait
+            s = min(t / (t0 - 0.1), 1.0)
+            return home + (start - home) * (3 * s * s - 2 * s ** 3), np.zeros(2)
+        t -= t0
+        if t < t_acc:
+            return start + d * 0.5 * peak * t * t / t_acc, d * peak * t / t_acc
+        t -= t_acc
+        if t < t_dec:
+            acc = (end - peak) / t_dec
+            return start + d * (0.5 * peak * t_acc + peak * t + 0.5 * acc * t * t), d * (peak + acc * t)
+        back = min(t - t_dec, 0.15)
+        return start + d * (length - 0.3 * back), (-0.3 * d if t - t_dec < 0.15 else np.zeros(2))
+
+    _, puck = drive_mallet("iiwa", path, t0 + t_acc + t_dec + 0.6, puck_T)
+    return puck
+
+
+@pytest.mark.parametrize("angle", [0.0, 20.0])
+def test_a_puck_pushed_into_the_long_rim_stops_there(angle):
+    """SPEC 2: a puck squeezed by the mallet against a rim stops there (0.06 m/s in the reference);
+    the rigid laws one after the other bounced it between the two and it came back at 0.36 m/s
+    (this push at 20 deg, before the squeeze held over the contact time)."""
+    puck = prepare_push(angle)
+    end = puck[-1]
+    assert np.max(np.hypot(puck[:, 3], puck[:, 4])) > 0.25  # it was pushed
+    assert math.hypot(end[3], end[4]) <= 0.1, end
+    assert end[1] - (-W + R) <= 0.01, end  # at the rim

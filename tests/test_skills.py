@@ -140,7 +140,7 @@ def test_hit_aim_sends_a_resting_puck_at_the_goal_through_the_world_impact_law(a
         puck_T = puck_R - np.array([BASE_X, 0.0])
         state = np.array([puck_T[0], puck_T[1], 0.0, 0.0, 0.0, 0.0])
         v, _, hit = impacts.resolve(state, [(mallet, puck_T - n * (contact - 1e-4), approach)],
-                                    np.array([0.77, 0.85, 0.3, 0.45, 0.005, 2e-6]))
+                                    impacts.parameter_vector())
         assert hit
         return math.degrees(math.remainder(math.atan2(v[1], v[0]) - goal_angle, 2 * math.pi))
 
@@ -181,7 +181,7 @@ def test_hit_meeting_normal_sends_a_moving_puck_at_the_goal_through_the_world_im
         p_T = point - np.array([BASE_X, 0.0])
         state = np.array([p_T[0], p_T[1], 0.0, v_puck[0], v_puck[1], 0.0])
         v, _, hit = impacts.resolve(state, [(mallet, p_T - normal * (contact - 1e-4), config.strike_speed * normal)],
-                                    np.array([0.77, 0.85, 0.3, 0.45, 0.0, 2e-6]))
+                                    impacts.parameter_vector(linear_damping=0.0))
         assert hit
         return math.degrees(math.remainder(math.atan2(v[1], v[0]) - goal_angle, 2 * math.pi))
 
@@ -1069,7 +1069,7 @@ def test_hit_strike_normal_for_a_mallet_coming_from_the_ee_sends_the_puck_at_the
         p_T = point - np.array([BASE_X, 0.0])
         state = np.array([p_T[0], p_T[1], 0.0, v[0], v[1], 0.0])
         out, _, hit = impacts.resolve(state, [(mallet, p_T - n * (contact - 1e-4), u)],
-                                      np.array([0.77, 0.85, 0.3, 0.45, 0.0, 2e-6]))
+                                      impacts.parameter_vector(linear_damping=0.0))
         assert hit
         return math.degrees(math.remainder(math.atan2(out[1], out[0]) - goal_angle, 2 * math.pi))
 

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from airhockey.systems.puck_impacts import ImpactLaw
 from conftest import EeKinematics, advance_ms, ee_line_commands, make_sim, place_puck, step_control
 
 
@@ -88,9 +89,11 @@ def test_mallet_through_resting_puck_gives_configured_speed_ratio(scenario, spee
     mallet, mallet_v, puck, puck_v = log[k]
     assert abs(np.linalg.norm(mallet_v) - speed) < 0.15 * speed  # the arm drove at about that speed
     ratio = np.linalg.norm(puck_v) / np.linalg.norm(mallet_v)
-    assert abs(ratio - 1.45) <= 0.03 * 1.45, ratio
+    # At constant speed the law's look-ahead (v + a contact_time) adds nothing: 1 + e(speed).
+    expected = 1.0 + ImpactLaw().mallet_e(np.linalg.norm(mallet_v))
+    assert abs(ratio - expected) <= 0.03 * expected, (ratio, expected)
     # The puck leaves along the line of centres (the mallet's small lateral tracking error tilts it).
     normal = (puck - mallet) / np.linalg.norm(puck - mallet)
-    assert abs(puck_v @ normal / (mallet_v @ normal) - 1.45) <= 0.01
+    assert abs(puck_v @ normal / (mallet_v @ normal) - expected) <= 0.01
     direction = puck_v / np.linalg.norm(puck_v)
     assert abs(normal[0] * direction[1] - normal[1] * direction[0]) < 0.03

@@ -69,6 +69,7 @@ def AddAgentChain(builder: DiagramBuilder, world: World, side: str, noise: Noise
     builder.Connect(robot.observation.get_output_port(), injector.GetInputPort("observation"))
     builder.Connect(injector.GetOutputPort("delayed_command"), robot.interpolator.get_input_port())
     puck_filter = builder.AddSystem(PuckKalmanFilter(kalman, num_joints=n, control_period=T,
+                                                     impact_law=world.scenario.puck.impact_law(),
                                                      name=f"{side}_puck_filter"))
     builder.Connect(injector.GetOutputPort("noisy_observation"), puck_filter.GetInputPort("observation"))
     observation = builder.AddSystem(ObservationBuilder(robot.spec.kind, use_commanded_joints=use_commanded_joints,

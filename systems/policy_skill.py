@@ -16,6 +16,7 @@ import numpy as np
 from .atacom_layer import AtacomConfig, AtacomLayer
 from .observation_builder import agent_state_bounds, scale_agent_state
 from .policy_network import PolicyNetwork
+from .puck_impacts import ImpactLaw
 from .robot_frame import BASE_X
 from .skill import Skill
 from .skill_controller import SkillController
@@ -200,13 +201,14 @@ def intercept_target(view, s, config: InterceptConfig, mallet_radius: float, tab
 
 
 def predict_path_to_line(puck, velocity, line_x: float, table: TableGeometry = TableGeometry(), *,
-                         damping: float = 0.5, rim_restitution: float = 0.77, rim_tangential: float = 0.85,
+                         damping: float = 0.5, law: ImpactLaw = ImpactLaw(), spin: float = 0.0,
                          max_bounces: int = 4):
     """Where, when and how a puck reaches the line x = ``line_x``, bouncing off the side rims:
     ((x, y), time, velocity there), or None when it does not get there.
 
-    Each rim bounce keeps ``rim_tangential`` of the speed along the rim and reverses
-    ``rim_restitution`` of the speed into it (the world's impact law, SPEC section 2). The speed
+    Each rim bounce follows the world's impact law ``law`` (its speed-dependent e_n and the
+    tangential impulse on the contact point's slip, with the puck's ``spin`` [rad/s]; the agent
+    state carries no spin, hence 0 by default; the spin's slow decay is left out). The speed
     decays as e^(-``damping`` t), which leaves the path's shape alone: along the path the speed
     falls linearly with the distance (dv/ds = -c), so a leg of length L started at speed u takes
     -ln(1 - c L / u) / c, and the puck stops after u / c.
@@ -232,7 +234,10 @@ def predict_path_to_line(puck, velocity, line_x: float, table: TableGeometry = T
         vx, vy = vx * scale, vy * scale
         if tau_line <= tau_rim:
             return np.array([line_x, y]), t, np.array([vx, vy])
-        vx, vy = rim_tangential * vx, -rim_restitution * vy
+        # The rim at +half has inward normal -y and tangent t = z x n = +x; the one at -half, +y and -x.
+        side = 1.0 if vy > 0 else -1.0
+        v_n, v_t, spin = law.rim_bounce(-side * vy, side * vx, spin, table.puck_radius)
+        vx, vy = side * v_t, -side * v_n
     return None
 
 

@@ -6,6 +6,7 @@ import math
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from .puck_impacts import PUCK_MASS, PUCK_YAW_INERTIA, ImpactLaw
 from .robot_frame import BASE_X
 from .table_geometry import TableGeometry
 from .tickets import untimed
@@ -28,12 +29,10 @@ class KalmanConfig:
     damping_rate_std: float = 0.15  # prior standard deviation of the rate [1/s]; 0 fixes it
     damping_rate_walk: float = 0.002  # random walk of the rate per step [1/s]
     damping_rate_bounds: tuple = (0.0, 2.0)  # the estimate is kept inside [1/s]
-    rim_restitution: float = 0.77  # bounce model: v_n' = -e v_n
-    rim_tangential_ratio: float = 0.85  # v_t' = ratio v_t
-    # Added velocity uncertainty at a bounce, per m/s of v_n: the evaluation's +-0.1 uniform mismatch
+    # The bounce model is the world's impact law, given to the filter (PuckKalmanFilter's
+    # ``impact_law``). Added velocity uncertainty at a bounce, per m/s of v_n: the evaluation's +-0.1 uniform mismatch
     # of the rim restitution has a standard deviation of 0.058.
     bounce_velocity_std: float = 0.06
-    rim_spin_ratio: float = 0.3  # bounce model: the spin after a bounce, omega' r = ratio v_t
     impact_tick: float = 0.001  # [s] the world's physics step: it tests for and resolves impacts at each tick's start
     # Near a rim whether the puck bounces in this step is uncertain, and getting it wrong flips v_n.
     # When the straight prediction ends within this many of its standard deviations of a rim line,
@@ -65,8 +64,9 @@ class PuckKalmanFilter(LeafSystem):
     Model: constant velocity with the puck's exponential damping, the rims and the goal posts. The
     damping rate is a fifth state, estimated online (an extended Kalman filter: the motion is
     nonlinear in it). A prediction that crosses a rim line (outside the goal mouths) is reflected
-    with the configured law (``v_n' = -e v_n``, ``v_t' = ratio v_t``), its covariance carried through
-    the same linear map and inflated by ``bounce_velocity_std * |v_n|`` along the normal; a path
+    with the world's impact law (``ImpactLaw.rim_bounce``: e_n at the predicted speed, the tangential
+    impulse on the contact point's slip with the component's yaw rate), its covariance carried
+    through the law's linear map and inflated by ``bounce_velocity_std * |v_n|`` along the normal; a path
     that meets a goal post (a circle of the puck's radius around it, for the centre) bounces off
     the circle's normal by the same law, its covariance carried by the map's Jacobian.
 
@@ -75,8 +75,8 @@ class PuckKalmanFilter(LeafSystem):
     line (or the circle's edge) into "crossed" and "not crossed" truncated Gaussians, and up to
     ``MAX_COMPONENTS`` components are carried between steps (pairs merged by the least loss,
     Runnalls' cost; light ones dropped), so the next measurement settles what this one could not.
-    The yaw joins the weighing: the world's law spins the puck at a bounce
-    (``omega' r = rim_spin_ratio v_t``), so a bounce shows in the yaw at once. The estimate is the
+    The yaw joins the weighing: the world's law spins the puck at a bounce, so a bounce shows in
+    the yaw at once. The estimate is the
     mixture's mean and covariance.
 
     Measurements: the noisy puck position (and yaw) of the challenge observation. A measurement
@@ -103,10 +103,14 @@ class PuckKalmanFilter(LeafSystem):
     """
 
     def __init__(self, config: KalmanConfig = KalmanConfig(), *, num_joints: int, control_period: float,
-                 table: TableGeometry = TableGeometry(), name: str = "puck_kalman_filter"):
+                 table: TableGeometry = TableGeometry(), impact_law: ImpactLaw = ImpactLaw(),
+                 name: str = "puck_kalman_filter"):
+        """``impact_law``: the bounce model; the world's scenario gives it (PuckPhysicsConfig
+        .impact_law()), the default is the world's default law."""
         super().__init__()
         self.set_name(name)
         self._c = config
+        self._law = impact_law.validate()
         self._T = T = control_period
         self._table = table
         lo, hi = config.damping_rate_bounds
@@ -133,7 +137,8 @@ class PuckKalmanFilter(LeafSystem):
         self._x_hi = BASE_X + table.half_length - r
         self._y_hi = table.half_width - r
         self._posts = [np.array([BASE_X + px, py]) for px, py in table.posts]
-        self._spin_gain = config.rim_spin_ratio / table.puck_radius  # omega' per m/s of v_t at a bounce
+        # d omega' / d v_t of a bounce, while the rim's friction bound does not bind.
+        self._spin_gain = (1.0 - impact_law.rim_tangential_ratio) * PUCK_MASS * table.puck_radius / PUCK_YAW_INERTIA
         self._n = num_joints
         self._obs_port = self.DeclareVectorInputPort("observation", 6 + 2 * num_joints)
         self._index = self.DeclareDiscreteState(STATE_SIZE)
@@ -173,7 +178,7 @@ class PuckKalmanFilter(LeafSystem):
         F[2:4, 4] = -T * a * v
         return x_next, F
 
-    def predict_components(self, x: np.ndarray, P: np.ndarray) -> list:
+    def predict_components(self, x: np.ndarray, P: np.ndarray, spin: float = 0.0, spin_var: float = 0.0) -> list:
         """One step of the motion model with rim reflections, as a Gaussian mixture.
 
         Returns a list of (weight, x, P, bounce), where bounce is None or, for a component that
@@ -183,7 +188,8 @@ class PuckKalmanFilter(LeafSystem):
         line the straight prediction is split at the line into two truncated Gaussians, "crossed"
         and "not crossed", each replaced by its moments (the rest of the state follows through its
         correlation with the normal position); the crossed part is then reflected. The measurement
-        weighs the two (``step``).
+        weighs the two (``step``). ``spin`` (variance ``spin_var``) is the puck's yaw rate, which the
+        bounce law reads.
         """
         x_from = x
         xs, F = self.transition(x)
@@ -203,7 +209,7 @@ class PuckKalmanFilter(LeafSystem):
                 # "Above": the straight path ends past the line, so the puck crossed it.
                 for above, p, xt, Pt in self._split(xc, Pc, direction, sign * line):
                     if above:
-                        split.append((w * p, *self._reflect(xt, Pt, axis, line)))
+                        split.append((w * p, *self._reflect(xt, Pt, axis, line, spin, spin_var)))
                     else:
                         split.append((w * p, xt, Pt, bounce))
             components = split
@@ -223,7 +229,7 @@ class PuckKalmanFilter(LeafSystem):
                 if above:
                     split.append((w * p, xt, Pt, bounce))
                 else:
-                    split.append((w * p, *self._post_bounce(xt, Pt, c)))
+                    split.append((w * p, *self._post_bounce(xt, Pt, c, spin, spin_var)))
         return split
 
     def _split(self, x, P, direction, threshold) -> list:
@@ -280,9 +286,10 @@ class PuckKalmanFilter(LeafSystem):
                 return c, lateral, offset
         return None
 
-    def _post_map(self, x, c):
-        """The step ending at x (straight) redone with a bounce off the post c: (x after, time since
-        the bounce, v_t before it, speed of approach), or None when the path does not touch it."""
+    def _post_map(self, x, c, spin=0.0):
+        """The step ending at x (straight) redone with a bounce off the post c, the puck spinning at
+        ``spin``: (x after, time since the bounce, v_t before it, speed of approach, normal, spin
+        after), or None when the path does not touch it."""
         T, r = self._T, self._table.puck_radius
         rate = float(np.clip(x[4], *self._c.damping_rate_bounds))
 
@@ -310,26 +317,26 @@ class PuckKalmanFilter(LeafSystem):
         p_hit = c + d[j]
         t = np.array([-n[1], n[0]])
         v_t = float(v @ t)
-        e, ratio = self._c.rim_restitution, self._c.rim_tangential_ratio
-        v_after = -e * v_n * n + ratio * v_t * t
+        v_n_after, v_t_after, spin_after = self._law.rim_bounce(v_n, v_t, spin, r)
+        v_after = v_n_after * n + v_t_after * t
         x_after = x.copy()
         x_after[:2] = p_hit + v_after * travel(T - t_hit)
         x_after[2:4] = v_after * math.exp(-rate * (T - t_hit))
-        return x_after, T - t_hit, v_t, -v_n, n
+        return x_after, T - t_hit, v_t, -v_n, n, spin_after
 
-    def _post_bounce(self, x, P, c):
+    def _post_bounce(self, x, P, c, spin=0.0, spin_var=0.0):
         """(x, P, bounce) of a straight prediction whose path hits the post c: the law applied at
         the contact (as on a rim, with the circle's normal), P carried by the map's Jacobian."""
-        mapped = self._post_map(x, c)
+        mapped = self._post_map(x, c, spin)
         if mapped is None:
             return x, P, None
-        x_after, t_after, v_t, v_approach, n = mapped
+        x_after, t_after, v_t, v_approach, n, spin_after = mapped
         J = np.eye(5)
         h = 1e-6
         for i in range(4):
             dx = np.zeros(5)
             dx[i] = h
-            plus, minus = self._post_map(x + dx, c), self._post_map(x - dx, c)
+            plus, minus = self._post_map(x + dx, c, spin), self._post_map(x - dx, c, spin)
             if plus is None or minus is None:
                 continue
             J[:, i] = (plus[0] - minus[0]) / (2 * h)
@@ -341,17 +348,18 @@ class PuckKalmanFilter(LeafSystem):
         k = self._spin_gain
         tangent = np.array([-n[1], n[0]])
         var_v_t = float(tangent @ P[2:4, 2:4] @ tangent)
-        return x_after, 0.5 * (P_after + P_after.T), (t_after, var_t_after, k * v_t, k * k * var_v_t)
+        var_spin = k * k * var_v_t + (1.0 - k * self._table.puck_radius) ** 2 * spin_var
+        return x_after, 0.5 * (P_after + P_after.T), (t_after, var_t_after, spin_after, var_spin)
 
-    def _reflect(self, x, P, axis, line):
+    def _reflect(self, x, P, axis, line, spin=0.0, spin_var=0.0):
         """(x, P) of a straight prediction that crossed a rim line, reflected about it with the bounce
-        law and the bounce's added uncertainty, and the bounce's (time since, its variance, spin
-        after, its variance).
+        law (the puck spinning at ``spin``, variance ``spin_var``) and the bounce's added
+        uncertainty, and the bounce's (time since, its variance, spin after, its variance).
 
-        The spin: the world's law sets omega' r = spin_ratio v_t, v_t the velocity along
-        t = z x n (n the rim's inward normal) before the bounce, so the yaw tells a bounce apart.
+        The law acts along n, the rim's inward normal, and t = z x n; the spin after it tells a
+        bounce apart in the yaw.
         """
-        c = self._c
+        c, r = self._c, self._table.puck_radius
         v_n = x[2 + axis]
         sign = 1.0 if v_n > 0 else -1.0  # +1: the rim at the high line (inward normal -axis)
         overshoot = (x[axis] - line) * sign
@@ -360,19 +368,23 @@ class PuckKalmanFilter(LeafSystem):
         var_t_after = P[axis, axis] / speed_n ** 2
         # t = z x n: n = (0, -sign) on a side rim gives t = (sign, 0); n = (-sign, 0) on an end rim
         # gives t = (0, -sign).
-        if axis == 1:
-            v_t, var_v_t = sign * x[2], P[2, 2]
-        else:
-            v_t, var_v_t = -sign * x[3], P[3, 3]
+        t_sign = sign if axis == 1 else -sign
+        v_t, var_v_t = t_sign * x[3 - axis], P[3 - axis, 3 - axis]
+        along_n, along_t, spin_after = self._law.rim_bounce(-abs(v_n), v_t, spin, r)
         k = self._spin_gain
-        bounce = (t_after, var_t_after, k * v_t, k * k * var_v_t)
-        e, ratio = c.rim_restitution, c.rim_tangential_ratio
+        bounce = (t_after, var_t_after, spin_after, k * k * var_v_t + (1.0 - k * r) ** 2 * spin_var)
+        e = along_n / abs(v_n) if v_n != 0.0 else self._law.rim_e(0.0)
+        # The tangential map's slope: the law's ratio, or 1 where the friction bound holds it.
+        ratio = self._law.rim_tangential_ratio
+        sticking = v_t - (1.0 - ratio) * (v_t - spin * r)
+        slope = ratio if abs(along_t - sticking) <= 1e-12 * max(1.0, abs(v_t)) else 1.0
         M = np.eye(5)
         M[axis, axis] = -e
         M[2 + axis, 2 + axis] = -e
-        M[3 - axis, 3 - axis] = ratio
+        M[3 - axis, 3 - axis] = slope
         offset = np.zeros(5)
         offset[axis] = (1 + e) * line
+        offset[3 - axis] = t_sign * along_t - slope * x[3 - axis]
         x = M @ x + offset
         P = M @ P @ M.T
         P[2 + axis, 2 + axis] += (c.bounce_velocity_std * v_n) ** 2
@@ -398,10 +410,10 @@ class PuckKalmanFilter(LeafSystem):
         cov = sum(c[0] * (c[2] + np.outer(c[1] - mean, c[1] - mean)) for c in components) / total
         return mean, 0.5 * (cov + cov.T)
 
-    def predict(self, x: np.ndarray, P: np.ndarray):
+    def predict(self, x: np.ndarray, P: np.ndarray, spin: float = 0.0):
         """One step of the motion model with rim reflections, merged into one Gaussian;
         returns (x, P, bounced), bounced when the bounce is the likelier outcome."""
-        components = self.predict_components(x, P)
+        components = self.predict_components(x, P, spin)
         p_bounce = sum(c[0] for c in components if c[3] is not None)
         x, P = self.merge(components)
         return x, P, p_bounce > 0.5
@@ -450,7 +462,7 @@ class PuckKalmanFilter(LeafSystem):
         predicted = []  # (weight, x, P, yaw, P_yaw)
         p_bounce = 0.0
         for w, x, P, yaw, P_yaw in self.components(s):
-            for wc, xc, Pc, bounce in self.predict_components(x, P):
+            for wc, xc, Pc, bounce in self.predict_components(x, P, float(yaw[1]), float(P_yaw[1, 1])):
                 predicted.append((w * wc, xc, Pc, *self._yaw_prediction(yaw, P_yaw, bounce)))
                 p_bounce += w * wc if bounce is not None else 0.0
         s[_STATS.start + 3] += p_bounce > 0.5

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from airhockey.diagrams.filter_evaluation import EvaluatePuckFilter
+from airhockey.systems.puck_impacts import ImpactLaw
 from airhockey.systems.puck_kalman_filter import STATE_SIZE, STATS_INDEX, KalmanConfig, PuckKalmanFilter
 
 R = 0.03165
@@ -44,9 +45,22 @@ def test_prediction_reflects_off_a_rim_with_the_law(kf):
     x_new, _, bounced = kf.predict(x, np.eye(5) * 1e-6)
     assert bounced
     assert x_new[1] < Y_LINE  # back inside
-    v_free = 2.0 * np.exp(-0.5 * 0.02)
-    assert x_new[3] == pytest.approx(-0.77 * v_free)
-    assert x_new[2] == pytest.approx(0.85 * 0.5 * np.exp(-0.5 * 0.02))
+    decay = np.exp(-0.5 * 0.02)
+    v_free = 2.0 * decay
+    law = ImpactLaw()  # the filter's default law, the world's
+    assert x_new[3] == pytest.approx(-law.rim_e(np.hypot(0.5 * decay, v_free)) * v_free)
+    assert x_new[2] == pytest.approx(0.85 * 0.5 * decay)  # no spin: the spinless ratio
+
+
+def test_prediction_reads_the_spin_at_a_bounce(kf):
+    """The law's tangential impulse acts on the contact point's slip v_t - omega r: a puck
+    spinning in the rolling sense keeps more of its v_t, as in the world."""
+    x = np.array([1.2, Y_LINE - 0.01, 0.5, 2.0, 0.5])
+    decay = np.exp(-0.5 * 0.02)
+    for spin in (-10.0, 10.0):
+        x_new, _, _ = kf.predict(x, np.eye(5) * 1e-6, spin=spin)
+        _, v_t, _ = ImpactLaw().rim_bounce(-2.0 * decay, 0.5 * decay, spin, 0.03165)
+        assert x_new[2] == pytest.approx(v_t)
 
 
 def test_no_reflection_through_the_goal_mouth(kf):
@@ -197,7 +211,7 @@ def test_an_ambiguous_bounce_keeps_both_hypotheses_until_a_measurement_decides(k
     assert len(components) == 2
     assert {np.sign(c[1][3]) for c in components} == {-1.0, 1.0}
     # The puck comes back: one step later it is a rebound's travel inside the line.
-    v_after = -0.77 * vel[1]
+    v_after = -ImpactLaw().rim_e(np.hypot(*vel)) * vel[1]
     s = kf.step(s, np.array([p[0] + g * 0.85 * vel[0], Y_LINE + g * v_after, 0.0]))
     v_after *= a
     # Left: "bounced" (a step ago, or at this step's start); "not yet" is gone.

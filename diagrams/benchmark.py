@@ -74,6 +74,7 @@ def BenchmarkLayers(kind: str = "iiwa", calls: int = 500, seed: int = 0) -> dict
     """
     from ..systems.atacom_layer import AtacomLayer
     from ..systems.diff_ik_constraint_layer import DiffIkConstraintLayer
+    from ..systems.puck_impacts import ImpactLaw
     from ..systems.puck_kalman_filter import STATE_SIZE, PuckKalmanFilter
 
     if calls < 1:
@@ -105,7 +106,7 @@ def BenchmarkLayers(kind: str = "iiwa", calls: int = 500, seed: int = 0) -> dict
     for _ in range(calls):  # a puck bouncing between the long rims
         p = p + 0.02 * v
         if abs(p[1]) > 0.487:
-            v[1] = -0.77 * v[1]
+            v[1] = -ImpactLaw().rim_e(float(np.hypot(*v))) * v[1]
             p[1] = np.clip(p[1], -0.487, 0.487)
         if p[0] > 2.3 or p[0] < 0.7:
             v[0] = -v[0]

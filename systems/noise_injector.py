@@ -19,7 +19,9 @@ class NoiseModel:
     joint_std: float = 0.001  # [rad]
     dropout_probability: float = 0.02  # a dropout starts at each step with this probability
     dropout_steps: tuple = (1, 10)  # its length, uniform (inclusive)
-    rim_restitution_spread: float = 0.1  # per episode: e_n + U[-spread, spread]
+    # Per episode: e_n + U[-spread, spread]. The world's e_n falls with the speed from
+    # rim_restitution by rim_restitution_drop, so this shifts the whole curve (likewise the mallet's).
+    rim_restitution_spread: float = 0.1
     puck_damping_spread: float = 0.5  # per episode: damping * (1 + U[-spread, spread])
     mallet_restitution_spread: float = 0.1  # per episode: e + U[-spread, spread]
     command_delay_steps: tuple = (0, 1)  # per episode, drawn uniformly from these

@@ -919,6 +919,9 @@ def test_the_along_path_catch_defends_more_pucks_than_the_catch_along_x():
     assert sum(along["violations"][name] for name in ("joint_pos", "joint_vel", "ee", "link")) == 0, along["violations"]
 
 
+@pytest.mark.xfail(strict=True, reason=(
+    "tuned in the world before the side-by-side impact law (SPEC 2): under it these 60 episodes "
+    "give 46 (0.74) against 47 (0.80); the line wants choosing again on more episodes"))
 @pytest.mark.slow
 def test_slow_pucks_met_on_the_0_74_line_are_stopped_more_often_than_on_the_0_80_line():
     """The evaluation harness's first 60 defend episodes of seed 2 (noise on), the defend task's

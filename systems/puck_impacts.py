@@ -196,6 +196,7 @@ class PuckImpacts(LeafSystem):
         law.validate()
         self._law = law
         self._damping = (linear_damping, yaw_damping)
+        self._law_key, self._law_of_key = None, None
 
         # The law and the puck's damping are parameters (changed per episode by model mismatch); the
         # damping must equal the plant's puck joint damping, which World.SetPuckPhysics keeps in sync.
@@ -267,9 +268,9 @@ class PuckImpacts(LeafSystem):
         t_k, t_prev = memory[4 * nm], memory[4 * nm + 1]
         if np.isfinite(t_k) and time - t_k >= 0.5 * self._T - 1e-9:
             v_ref, t_ref = memory[4 * i:4 * i + 2], t_k
-        elif np.isfinite(t_prev):
-            v_ref, t_ref = memory[4 * i + 2:4 * i + 4], t_prev
         else:
+            v_ref, t_ref = memory[4 * i + 2:4 * i + 4], t_prev
+        if not (np.isfinite(t_ref) and np.all(np.isfinite(v_ref))):
             return np.zeros(2)
         a = (v - v_ref) / (time - t_ref)
         norm = math.hypot(a[0], a[1])
@@ -317,7 +318,10 @@ class PuckImpacts(LeafSystem):
         v = puck_state[3:5].copy()
         w = puck_state[5]
         n_law = len(self.PARAMETERS) - 2
-        law = ImpactLaw(*(float(x) for x in params[:n_law]))
+        key = tuple(float(x) for x in params[:n_law])
+        if key != self._law_key:  # the law's object, rebuilt only when the parameters change
+            self._law_key, self._law_of_key = key, ImpactLaw(*key)
+        law = self._law_of_key
         b = params[n_law]
         tau = law.contact_time
         decay = self._m / (self._m + dt * b)  # one implicit damping step
@@ -512,18 +516,28 @@ class PuckImpacts(LeafSystem):
 
     def _UpdatePeriod(self, context, discrete_state):
         x = self._puck_port.Eval(context)
-        # Every mallet, high or low: a lifted mallet may come down before the next tick. Their
-        # velocities are read at every tick, as the law's acceleration estimate needs them.
-        mallets = self._mallet_states(context, range(len(self._mallets)), striking_only=False)
+        # Every mallet, high or low: a lifted mallet may come down before the next tick. Positions
+        # first; velocities (a second port read) only when a mallet might be in reach. The law's
+        # acceleration estimate keeps them; far mallets leave NaN (no estimate, none needed: a
+        # mallet reaches the puck at least 0.1 s after it first comes into reach).
+        poses = self._poses_port.Eval(context)
+        mallets = [(spec, poses[spec.body_index].multiply(spec.p_BE)[:2], None) for spec in self._mallets]
         active, near = self.contact_possible(x, mallets)
+        velocities = [None] * len(self._mallets)
+        if any(near):
+            mallets = self._mallet_states(context, range(len(self._mallets)), striking_only=False)
+            velocities = [v for _, _, v, *_ in mallets]
+            active, near = self.contact_possible(x, mallets)
         memory = context.get_discrete_state(self._mallet_memory_index).get_value()
         nm = len(self._mallets)
-        updated = np.empty_like(memory)
-        for i, (_, _, v, *_) in enumerate(mallets):
-            updated[4 * i:4 * i + 2] = v
-            updated[4 * i + 2:4 * i + 4] = memory[4 * i:4 * i + 2]
-        updated[4 * nm], updated[4 * nm + 1] = context.get_time(), memory[4 * nm]
-        discrete_state.set_value(self._mallet_memory_index, updated)
+        # With every mallet far now and at the last two ticks there is nothing to remember.
+        if any(v is not None for v in velocities) or np.isfinite(memory[:4 * nm]).any():
+            updated = np.empty_like(memory)
+            for i, v in enumerate(velocities):
+                updated[4 * i:4 * i + 2] = np.nan if v is None else v
+                updated[4 * i + 2:4 * i + 4] = memory[4 * i:4 * i + 2]
+            updated[4 * nm], updated[4 * nm + 1] = context.get_time(), memory[4 * nm]
+            discrete_state.set_value(self._mallet_memory_index, updated)
         if not self._gate_contacts:
             active, near = True, [True] * len(near)
         discrete_state.set_value(self._gate_index, np.array([float(active)] + [float(f) for f in near]))

@@ -142,6 +142,10 @@ class Scenario:
     """Command period [s]; must be a whole number of physics steps."""
     discrete_contact_approximation: str = "lagged"
     """The plant's discrete solver (``lagged`` or ``sap``); the world has no plant contacts."""
+    gravity_compensation: str = "perfect"
+    """``perfect``: no gravity on the robots (a perfect compensation). ``challenge``: the iiwa's
+    mallet feels gravity, as the challenge's controller leaves the mallet out of its gravity model
+    (its arm sits about 2.5 mm low, SPEC section 2)."""
 
     def validate(self):
         """Checks every value; raises ScenarioError naming the first bad field. Returns self."""
@@ -223,6 +227,8 @@ class Scenario:
         steps = self.control_period / self.time_step
         if abs(steps - round(steps)) > 1e-9 or round(steps) < 1:
             bad("control_period", f"{self.control_period} is not a whole number of time_step {self.time_step}")
+        if self.gravity_compensation not in ("perfect", "challenge"):
+            bad("gravity_compensation", f"{self.gravity_compensation!r} is not one of perfect, challenge")
         if self.discrete_contact_approximation not in ("lagged", "sap", "similar"):
             bad("discrete_contact_approximation", f"{self.discrete_contact_approximation!r} is not one of lagged, sap, similar")
         return self

@@ -19,7 +19,8 @@ Referee's status vector, layout ``systems.referee.STATUS_FIELDS``), ``score`` an
 ``contact_counts`` (rim bounces, mallet hits).
 
 Gravity is disabled for the robots' model instances (equivalent to perfect gravity compensation),
-so the tracking controller has no gravity term. Resets (the referee's serves, robots back to home)
+so the tracking controller has no gravity term; with ``gravity_compensation: challenge`` the iiwa's
+mallet alone feels it. Resets (the referee's serves, robots back to home)
 are applied to the Context between control steps by :class:`World`, the way a Drake user resets a
 simulation; the Referee requests them and waits until they are done.
 """
@@ -299,7 +300,8 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
                 plant.GetFrameByName("mallet", mallet),
                 RigidTransform(RotationMatrix.MakeYRotation(IIWA_MALLET_WELD_PITCH)),
             )
-            plant.set_gravity_enabled(mallet, False)
+            # The challenge's controller models the arm's gravity but not the mallet's.
+            plant.set_gravity_enabled(mallet, scenario.gravity_compensation == "challenge")
         kp = np.asarray(config.kp if config.kp is not None else spec.kp, float)
         kd = np.asarray(config.kd if config.kd is not None else spec.kd, float)
         joints = [plant.GetJointByName(name, instance) for name in spec.joint_names]

@@ -65,6 +65,7 @@ def test_unknown_key_in_a_scenario_file(tmp_path):
     ("puck: {mallet_restitution_drop: 0.5}", r"puck\.mallet_restitution_drop: must not exceed mallet_restitution"),
     ("puck: {contact_time: 0.5}", r"puck\.contact_time: must be in \[0, 0.1\]"),
     ("puck: {rim_spin_ratio: 0.3}", r"puck\.rim_spin_ratio: unknown key"),
+    ("gravity_compensation: none", r"gravity_compensation: 'none' is not one of perfect, challenge"),
 ])
 def test_bad_scenario_value_names_the_field(override, message):
     with pytest.raises(ScenarioError, match=message):

@@ -97,3 +97,23 @@ def test_mallet_through_resting_puck_gives_configured_speed_ratio(scenario, spee
     assert abs(puck_v @ normal / (mallet_v @ normal) - expected) <= 0.01
     direction = puck_v / np.linalg.norm(puck_v)
     assert abs(normal[0] * direction[1] - normal[1] * direction[0]) < 0.03
+
+
+def test_challenge_gravity_compensation_leaves_the_iiwa_sitting_low_as_measured():
+    """SPEC 2: the challenge's controller leaves the mallet out of its gravity model, and its arm
+    holds home 1.8 mm back and 2.5 mm low of the set-point (q2 +1.3, q4 -1.7, q6 +0.9 mrad)."""
+    for mode in ("perfect", "challenge"):
+        sim = make_sim("iiwa", f"gravity_compensation: {mode}")
+        robot = sim.world.robot("home")
+        kin = EeKinematics(sim.world, "home")
+        hold = np.concatenate([robot.q_home, np.zeros(robot.num_joints)])
+        for _ in range(100):  # 2 s: settled
+            step_control(sim, {"home": hold})
+        dq = 1000 * (sim.world.robot_state(sim.context, "home")[:robot.num_joints] - robot.q_home)
+        offset = 1000 * (sim.world.ee_position(sim.context, "home") - kin.position_R(robot.q_home))
+        if mode == "perfect":
+            assert np.max(np.abs(offset)) < 0.01 and np.max(np.abs(dq)) < 0.01, (offset, dq)
+        else:
+            assert abs(offset[0] + 1.8) <= 0.5 and abs(offset[2] + 2.5) <= 0.5 and abs(offset[1]) < 0.1, offset
+            assert np.allclose(dq[[1, 3, 5]], [1.3, -1.7, 0.9], atol=0.3), dq
+            assert np.max(np.abs(dq[[0, 2, 4, 6]])) < 0.1, dq

@@ -464,7 +464,7 @@ def test_a_hand_over_env_ends_the_skills_episode_where_its_done_rule_fires():
     config = EnvConfig(task="defend", residual=0.3, hand_over=True, noise=False, horizon=500)
     env = AirHockeySkillEnv(config)
     plain = AirHockeySkillEnv(dataclasses.replace(config, hand_over=False))
-    for seed in (1, 2):
+    for seed in (2, 4):  # starts where the task goes on past the skill's done (seed 1 now ends there)
         env.reset(seed=seed)
         plain.reset(seed=seed)
         agent_steps, seen_coming, done_before = 0, False, False

@@ -241,13 +241,11 @@ class PuckImpacts(LeafSystem):
 
     # ---------------------------------------------------------------- the law
 
-    def _mallet_states(self, context, which, striking_only: bool, with_acceleration: bool = False):
-        """(MalletSpec, p_xy, v_xy, a_xy, yaw rate) of the mallets in ``which``; with
-        ``striking_only``, only those low enough to strike the puck. Without ``with_acceleration``
-        a_xy is zero."""
+    def _mallet_states(self, context, which, striking_only: bool):
+        """(index, MalletSpec, p_xy, v_xy) of the mallets in ``which``; with ``striking_only``, only
+        those low enough to strike the puck."""
         poses = self._poses_port.Eval(context)
         velocities = self._velocities_port.Eval(context)
-        memory = context.get_discrete_state(self._mallet_memory_index).get_value() if with_acceleration else None
         out = []
         for i in which:
             spec = self._mallets[i]
@@ -255,10 +253,8 @@ class PuckImpacts(LeafSystem):
             p = X.multiply(spec.p_BE)
             if striking_only and p[2] > spec.max_strike_height:
                 continue
-            V = velocities[spec.body_index]
-            v = V.Shift(p - X.translation()).translational()[:2]
-            a = self._acceleration(context.get_time(), i, v, memory) if with_acceleration else np.zeros(2)
-            out.append((spec, p[:2], v, a, float(V.rotational()[2])))
+            v = velocities[spec.body_index].Shift(p - X.translation()).translational()
+            out.append((i, spec, p[:2], v[:2]))
         return out
 
     def _acceleration(self, time, i, v, memory) -> np.ndarray:
@@ -270,9 +266,9 @@ class PuckImpacts(LeafSystem):
             v_ref, t_ref = memory[4 * i:4 * i + 2], t_k
         else:
             v_ref, t_ref = memory[4 * i + 2:4 * i + 4], t_prev
-        if not (np.isfinite(t_ref) and np.all(np.isfinite(v_ref))):
+        if not (math.isfinite(t_ref) and math.isfinite(v_ref[0]) and math.isfinite(v_ref[1])):
             return np.zeros(2)
-        a = (v - v_ref) / (time - t_ref)
+        a = (np.asarray(v) - v_ref) / (time - t_ref)
         norm = math.hypot(a[0], a[1])
         return a if norm <= self.MALLET_ACCEL_BOUND else a * (self.MALLET_ACCEL_BOUND / norm)
 
@@ -318,9 +314,9 @@ class PuckImpacts(LeafSystem):
         v = puck_state[3:5].copy()
         w = puck_state[5]
         n_law = len(self.PARAMETERS) - 2
-        key = tuple(float(x) for x in params[:n_law])
+        key = np.asarray(params, float).tobytes()
         if key != self._law_key:  # the law's object, rebuilt only when the parameters change
-            self._law_key, self._law_of_key = key, ImpactLaw(*key)
+            self._law_key, self._law_of_key = key, ImpactLaw(*(float(x) for x in params[:n_law]))
         law = self._law_of_key
         b = params[n_law]
         tau = law.contact_time
@@ -483,7 +479,17 @@ class PuckImpacts(LeafSystem):
         x = self._puck_port.Eval(context)
         flags = context.get_discrete_state(self._gate_index).get_value()
         near = [i for i in range(len(self._mallets)) if flags[1 + i] > 0.5]
-        mallets = self._mallet_states(context, near, striking_only=True, with_acceleration=True) if near else []
+        mallets = []
+        for i, spec, p_m, v_m in (self._mallet_states(context, near, striking_only=True) if near else []):
+            # The acceleration and the yaw rate matter only at a hit: only for a mallet about to touch.
+            gap = math.hypot(x[0] - p_m[0], x[1] - p_m[1]) - self._table.puck_radius - spec.radius
+            if gap < self._dt * (math.hypot(x[3], x[4]) + math.hypot(v_m[0], v_m[1])) + 1e-3:
+                memory = context.get_discrete_state(self._mallet_memory_index).get_value()
+                V = self._velocities_port.Eval(context)[spec.body_index]
+                mallets.append((spec, p_m, v_m, self._acceleration(context.get_time(), i, v_m, memory),
+                                float(V.rotational()[2])))
+            else:
+                mallets.append((spec, p_m, v_m))
         params = context.get_numeric_parameter(self._params_index).get_value()
         v_new, w_new, hit = self.resolve(x, mallets, params)
         force = np.zeros(self._nv)
@@ -525,8 +531,8 @@ class PuckImpacts(LeafSystem):
         active, near = self.contact_possible(x, mallets)
         velocities = [None] * len(self._mallets)
         if any(near):
-            mallets = self._mallet_states(context, range(len(self._mallets)), striking_only=False)
-            velocities = [v for _, _, v, *_ in mallets]
+            mallets = [m[1:] for m in self._mallet_states(context, range(len(self._mallets)), striking_only=False)]
+            velocities = [v for _, _, v in mallets]
             active, near = self.contact_possible(x, mallets)
         memory = context.get_discrete_state(self._mallet_memory_index).get_value()
         nm = len(self._mallets)

@@ -529,18 +529,22 @@ class PuckImpacts(LeafSystem):
         poses = self._poses_port.Eval(context)
         mallets = [(spec, poses[spec.body_index].multiply(spec.p_BE)[:2], None) for spec in self._mallets]
         active, near = self.contact_possible(x, mallets)
-        velocities = [None] * len(self._mallets)
+        velocities = None
         if any(near):
             mallets = [m[1:] for m in self._mallet_states(context, range(len(self._mallets)), striking_only=False)]
             velocities = [v for _, _, v in mallets]
             active, near = self.contact_possible(x, mallets)
         memory = context.get_discrete_state(self._mallet_memory_index).get_value()
         nm = len(self._mallets)
-        # With every mallet far now and at the last two ticks there is nothing to remember.
-        if any(v is not None for v in velocities) or np.isfinite(memory[:4 * nm]).any():
+        # With every mallet far now and at the last two ticks there is nothing to remember (a
+        # NaN is the only value unequal to itself).
+        remembered = False
+        for i in range(nm):
+            remembered = remembered or memory[4 * i] == memory[4 * i] or memory[4 * i + 2] == memory[4 * i + 2]
+        if velocities is not None or remembered:
             updated = np.empty_like(memory)
-            for i, v in enumerate(velocities):
-                updated[4 * i:4 * i + 2] = np.nan if v is None else v
+            for i in range(nm):
+                updated[4 * i:4 * i + 2] = np.nan if velocities is None else velocities[i]
                 updated[4 * i + 2:4 * i + 4] = memory[4 * i:4 * i + 2]
             updated[4 * nm], updated[4 * nm + 1] = context.get_time(), memory[4 * nm]
             discrete_state.set_value(self._mallet_memory_index, updated)

@@ -331,3 +331,25 @@ def test_a_puck_pushed_into_the_long_rim_stops_there(angle):
     assert np.max(np.hypot(puck[:, 3], puck[:, 4])) > 0.25  # it was pushed
     assert math.hypot(end[3], end[4]) <= 0.1, end
     assert end[1] - (-W + R) <= 0.01, end  # at the rim
+
+
+@pytest.mark.parametrize("scenario", ["planar", "iiwa"])
+@pytest.mark.parametrize("offset", [0.0, 0.04, -0.07])
+def test_no_tunnelling_through_a_mallet_at_10_m_s(scenario, offset):
+    sim = make_sim(scenario)
+    world, robot = sim.world, sim.world.robot("home")
+    frame = world.plant.GetFrameByName(robot.spec.ee_frame, robot.model_instance)
+    plant_context = world.plant.GetMyContextFromRoot(sim.context)
+    mallet = frame.CalcPoseInWorld(plant_context).translation()[:2]
+    place_puck(sim, mallet[0] + 0.5, mallet[1] + offset, vx=-10.0)
+    hold = robot.hold_home_command
+    closest = np.inf
+    for _ in range(5):
+        world.SetCommand(sim.context, "home", hold)
+        for _ in range(world.scenario.steps_per_control):
+            advance_ms(sim)
+            p_m = frame.CalcPoseInWorld(plant_context).translation()[:2]
+            p = world.puck_state(sim.context)[:2]
+            closest = min(closest, float(np.hypot(*(p - p_m))))
+    assert closest >= R + robot.spec.mallet_radius - 0.002, closest
+    assert world.puck_state(sim.context)[3] > 0  # it bounced back

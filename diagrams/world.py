@@ -22,7 +22,8 @@ Referee's status vector, layout ``systems.referee.STATUS_FIELDS``), ``score``,
 scenario's robots).
 
 Gravity is disabled for the robots' model instances (equivalent to perfect gravity compensation),
-so the tracking controller has no gravity term. Resets (the referee's serves, robots back to home)
+so the tracking controller has no gravity term; with ``gravity_compensation: challenge`` the iiwa's
+mallet alone feels it. Resets (the referee's serves, robots back to home)
 are applied to the Context between control steps by :class:`World`, the way a Drake user resets a
 simulation; the Referee requests them and waits until they are done.
 """
@@ -41,7 +42,7 @@ from pydrake.systems.primitives import ConstantVectorSource, LinearSystem, Multi
 from ..systems.challenge_observation import ChallengeObservation
 from ..systems.command_interpolator import CommandInterpolator
 from ..systems.joint_tracking import JointTracking
-from ..systems.puck_impacts import ImpactLaw, MalletSpec, PuckImpacts
+from ..systems.puck_impacts import MalletSpec, PuckImpacts
 from ..systems.table_geometry import TableGeometry
 from ..systems.referee import Referee, RefereeRules
 from ..systems.robot_frame import RobotFrame
@@ -175,9 +176,8 @@ class World:
     def SetPuckPhysics(self, context: Context, **values) -> None:
         """Changes the impact law and the puck's damping in ``context`` (e.g. per-episode mismatch).
 
-        Keys: ``rim_restitution``, ``rim_tangential_ratio``, ``rim_spin_ratio``,
-        ``mallet_restitution``, ``linear_damping``, ``yaw_damping``. The damping goes to both the
-        plant's puck joint and the impact law, which must agree.
+        Keys: PuckImpacts.PARAMETERS (the ImpactLaw fields, ``linear_damping``, ``yaw_damping``).
+        The damping goes to both the plant's puck joint and the impact law, which must agree.
         """
         impacts_context = self.puck_impacts.GetMyMutableContextFromRoot(context)
         self.puck_impacts.SetParameters(impacts_context, **values)
@@ -309,7 +309,8 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
                 plant.GetFrameByName("mallet", mallet),
                 RigidTransform(RotationMatrix.MakeYRotation(IIWA_MALLET_WELD_PITCH)),
             )
-            plant.set_gravity_enabled(mallet, False)
+            # The challenge's controller models the arm's gravity but not the mallet's.
+            plant.set_gravity_enabled(mallet, scenario.gravity_compensation == "challenge")
         kp = np.asarray(config.kp if config.kp is not None else spec.kp, float)
         kd = np.asarray(config.kd if config.kd is not None else spec.kd, float)
         joints = [plant.GetJointByName(name, instance) for name in spec.joint_names]
@@ -407,8 +408,7 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
     table = TableGeometry(t.length / 2, t.width / 2, t.goal_width / 2, t.puck_radius)
     impacts = builder.AddSystem(PuckImpacts(
         table=table,
-        law=ImpactLaw(scenario.puck.rim_restitution, scenario.puck.rim_tangential_ratio,
-                      scenario.puck.rim_spin_ratio, scenario.puck.mallet_restitution),
+        law=scenario.puck.impact_law(),
         mallets=mallets,
         puck_mass=puck_body.default_mass(),
         puck_inertia=puck_body.default_rotational_inertia().get_moments()[2],

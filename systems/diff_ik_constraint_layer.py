@@ -68,8 +68,9 @@ class DiffIkConstraintLayer(JointCommandLayer):
     The joint state it integrates is its own previous command (not the noisy measurement), so the
     commands are smooth. The commanded ee velocity is scaled down when its least-norm joint
     velocities would come close to the limits. When the QP has no solution (a sharp change of
-    target), a second one slows the ee down along its current direction; when that fails too, or
-    the target is not finite, the arm brakes: each joint decelerates at its acceleration limit. ``status`` counts such steps (``[last status, non-finite targets, failed solves]``,
+    target), a second one slows the ee down along its current direction, and a third asks for
+    the ee velocity of the joint brake (each joint decelerating at its acceleration limit), which
+    the joints can deliver; when that fails too, or the target is not finite, the arm brakes so. ``status`` counts such steps (``[last status, non-finite targets, failed solves]``,
     status 0 ok, 1 no solution, 2 stuck, 3 bad target).
 
     As every JointCommandLayer, its output for a target set between two simulator steps takes
@@ -229,6 +230,17 @@ class DiffIkConstraintLayer(JointCommandLayer):
             speed = np.linalg.norm(v_ee)
             V_brake[:2] = v_ee * (max(0.0, speed - self._max_ee_acceleration * T) / speed if speed > 0 else 0.0)
             result = DoDifferentialInverseKinematics(q, v, V_brake, J, self._params)
+        if result.status == DifferentialInverseKinematicsStatus.kNoSolutionFound:
+            # Third try: the task velocity of the joint brake itself, which the joints can deliver
+            # (a stretched arm cannot always slow the ee along its line at the ee's rate).
+            braked = self.brake(state)[n:2 * n]
+            result = DoDifferentialInverseKinematics(q, v, J @ braked, J, self._params)
+            if result.status != DifferentialInverseKinematicsStatus.kNoSolutionFound and result.joint_velocities is not None:
+                v_next = np.asarray(result.joint_velocities).reshape(-1)
+                out[:n] = q + T * v_next
+                out[n:2 * n] = v_next
+                out[2 * n] = 1
+                return out
         if result.status == DifferentialInverseKinematicsStatus.kNoSolutionFound or result.joint_velocities is None:
             out = self.brake(state)
             out[2 * n], out[2 * n + 2] = 1, state[2 * n + 2] + 1

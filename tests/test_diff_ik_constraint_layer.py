@@ -153,3 +153,24 @@ def test_a_bad_clip_run_is_rejected():
 
     with pytest.raises(ValueError, match="clip_along_min_run"):
         DiffIkConfig(clip_along_min_run=-0.01)
+
+
+def test_a_stretched_arm_asked_to_turn_back_is_slowed_by_a_solve_not_by_the_joint_brake():
+    """A state from a game: the hit skill's arm near its reach, moving out at 0.63 m/s, is given
+    a target behind the ee. Neither the task nor a slow-down along the ee's line is within the
+    joints' acceleration limits; the layer still finds a QP solution (the joint brake's own ee
+    velocity), so no failed solve is counted, and the ee slows down."""
+    from airhockey.diagrams.skills import SKILLS_DIFF_IK
+
+    layer = DiffIkConstraintLayer("iiwa", 0.02, SKILLS_DIFF_IK)
+    k = layer.kinematics
+    q = np.array([0.09352, 0.70596, 0.06469, -1.27034, 0.08457, 0.16489, 0.00097])
+    v = np.array([-0.00568, 1.20718, -0.06611, 1.08498, -0.03366, -0.79295, -0.00049])
+    state = layer.initial_state(q)
+    state[7:14] = v
+    v_ee = k.ee_jacobian(q) @ v
+    assert v_ee[0] > 0.6 and k.ee_position(q)[0] > 1.18
+    out = layer.step(state, np.array([1.1597, 0.1914]))
+    assert out[14] == 1 and out[16] == 0  # the task had no solution; no failed solve
+    assert np.linalg.norm(k.ee_jacobian(q) @ out[7:14]) < np.linalg.norm(v_ee)
+    assert np.all(np.abs(out[7:14]) <= 0.85 * k.v_max + 1e-9)

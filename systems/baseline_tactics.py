@@ -362,9 +362,9 @@ class TacticMachine:
         elif tactic == Tactic.DEFEND:
             target, velocity = defend_target(m.predicted[:2], self.mallet_radius, c)
         else:
-            ok, posture = self.qp.hitting_posture(
-                np.append(smash_target(m.predicted[:2], self.mallet_radius, 1.0, c)[0], self.spec.ee_height),
-                np.append(smash_target(m.predicted[:2], self.mallet_radius, 1.0, c)[1], 0.0), m.anchor)
+            hit_point, direction = smash_target(m.predicted[:2], self.mallet_radius, 1.0, c)
+            ok, posture = self.qp.hitting_posture(np.append(hit_point, self.spec.ee_height),
+                                                  np.append(direction, 0.0), m.anchor)
             if ok:
                 m.anchor = posture
             target, velocity = smash_target(m.predicted[:2], self.mallet_radius, m.hit_speed, c)

@@ -200,9 +200,9 @@ class BezierPlan:
             run = min(self.replan_min_run / h23, 1.0)
             _, p2_new = closest_between_segments(self.points[0], self.points[1], p3 - v3 * h23, p3,
                                                  (0.0, 1.0), (0.0, 1.0 - run))
-        p0, p1, p2, p_end = self.points
+        _, p1, p2, p_end = self.points
         u = 1.0 - z
-        q0 = u ** 3 * p0 + 3 * u * u * z * p1 + 3 * u * z * z * p2 + z ** 3 * p_end
+        q0 = self.path(z)[0]
         q1 = u * u * p1 + 2 * u * z * p2 + z * z * p_end
         self.points = np.array([q0, q1, u * p2_new + z * p3, p3])
         self.t_final = self._round(duration)

@@ -28,6 +28,7 @@ from ..systems.diff_ik_constraint_layer import DiffIkConfig, DiffIkConstraintLay
 from ..systems.observation_builder import ObservationBuilder
 from ..systems.puck_kalman_filter import KalmanConfig, PuckKalmanFilter
 from ..systems.robot_frame import BASE_X
+from ..systems.shot_selection import SHOTS
 from ..systems.skill import Skill
 from ..systems.skill_fsm import SkillFsm
 from ..systems.skill_selector import ACTION_SKILLS, TARGET_SKILLS, SkillSelector
@@ -48,7 +49,9 @@ TASK_SKILLS = {"hit": ("home", "hit", "prepare"), "defend": ("home", "defend"), 
 class HierarchicalAgentConfig:
     kalman: KalmanConfig = KalmanConfig()
     skills: SkillConfigs = SkillConfigs()
-    rules: SwitcherRules = SwitcherRules()
+    # The game's rules also attack a puck that slides away but will stop on our half (a task's
+    # agent, ``for_task``, keeps SPEC section 11's rules).
+    rules: SwitcherRules = SwitcherRules(slowing_damping_rate=0.5)
     diff_ik: DiffIkConfig = SKILLS_DIFF_IK
     atacom: AtacomConfig = AtacomConfig()
     # The skills see the agent's own previous command as the joint state instead of the measured
@@ -113,6 +116,7 @@ class AgentSystems:
     atacom: AtacomLayer
     selector: SkillSelector
     observation_inputs: list  # input ports to feed the challenge-layout observation
+    opponent_input: object = None  # the opponent's ee (3, in R; NaN: none), read by the hit skill's shot selection
 
     def Reset(self, root_context, q=None) -> None:
         """Home skill, filter cleared, layers and selector holding ``q`` (default q_home)."""
@@ -168,6 +172,7 @@ def AddHierarchicalAgent(builder: DiagramBuilder, kind: str, control_period: flo
         skills[skill] = system
     assert set(ACTION_SKILLS) | set(TARGET_SKILLS) == set(Skill)
     builder.Connect(selector.GetOutputPort("ee_target"), diff_ik.GetInputPort("ee_target"))
+    builder.Connect(skills[Skill.HIT].GetOutputPort("strike_direction"), diff_ik.GetInputPort("strike_direction"))
     builder.Connect(selector.GetOutputPort("action"), atacom.GetInputPort("action"))
     builder.Connect(diff_ik.GetOutputPort("command"), selector.GetInputPort("diff_ik_command"))
     builder.Connect(atacom.GetOutputPort("command"), selector.GetInputPort("atacom_command"))
@@ -179,11 +184,16 @@ def AddHierarchicalAgent(builder: DiagramBuilder, kind: str, control_period: flo
     return AgentSystems(kind=kind, filter=puck_filter, observation=observation, switcher=switcher, fsm=fsm,
                         skills=skills, diff_ik=diff_ik, atacom=atacom, selector=selector,
                         observation_inputs=[puck_filter.GetInputPort("observation"),
-                                            observation.GetInputPort("observation")])
+                                            observation.GetInputPort("observation")],
+                        opponent_input=skills[Skill.HIT].GetInputPort("opponent_ee"))
 
 
-def BuildAgentDiagram(builder: DiagramBuilder, observation_inputs, command_port, name: str, extra_outputs=()):
-    """Exports ``observation`` (feeding every port of ``observation_inputs``) and ``command``."""
+def BuildAgentDiagram(builder: DiagramBuilder, observation_inputs, command_port, name: str, extra_outputs=(),
+                      opponent_input=None):
+    """Exports ``observation`` (feeding every port of ``observation_inputs``), ``command``, and
+    with ``opponent_input`` an ``opponent_ee`` input."""
+    if opponent_input is not None:
+        builder.ExportInput(opponent_input, "opponent_ee")
     builder.ExportInput(observation_inputs[0], "observation")
     for port in observation_inputs[1:]:
         builder.ConnectInput("observation", port)
@@ -202,7 +212,8 @@ class DiagramAgent:
     ``draw_action`` takes either layout of SPEC section 5: 6 + 2n values, or for the iiwa 23 (a
     two-robot world: the opponent's ee position appended). The diagram's ``observation`` input
     gets the first 6 + 2n; the opponent's ee of the last observation (NaN when it had none) is
-    kept as :attr:`opponent_ee`, for a skill that will choose its shot around it.
+    kept as :attr:`opponent_ee` and fed to the diagram's ``opponent_ee`` input where it has one
+    (the hit skill chooses its shot around it).
 
     ``reset(context, q)`` puts the agent's systems back at their start, with the layers holding
     ``q``. The first ``draw_action`` after ``reset()`` takes q from that observation (the robot
@@ -217,6 +228,7 @@ class DiagramAgent:
         self._simulator = Simulator(diagram)
         self.context = self._simulator.get_mutable_context()
         self._observation = diagram.GetInputPort("observation")
+        self._opponent = diagram.GetInputPort("opponent_ee") if diagram.HasInputPort("opponent_ee") else None
         self._command = diagram.GetOutputPort("command")
         self._size = self._observation.size()
         self.opponent_ee = np.full(OPPONENT_EE_SIZE, np.nan)
@@ -229,6 +241,8 @@ class DiagramAgent:
         self._reset(self.context)
         self._observation.FixValue(self.context, np.zeros(self._size))
         self.opponent_ee = np.full(OPPONENT_EE_SIZE, np.nan)
+        if self._opponent is not None:
+            self._opponent.FixValue(self.context, self.opponent_ee)
         self._simulator.Initialize()
         self._steps = 0
 
@@ -242,6 +256,8 @@ class DiagramAgent:
         if observation.shape != (self._size,):
             raise ValueError(f"{self.kind} agent's diagram takes {self._size} observation values, not {observation.shape}")
         self._observation.FixValue(self.context, observation)
+        if self._opponent is not None:
+            self._opponent.FixValue(self.context, self.opponent_ee)
         if self._steps == 0:
             self._reset(self.context, observation[6:6 + n])
         command = self._step()
@@ -265,7 +281,9 @@ class HierarchicalAgent(DiagramAgent):
         systems = AddHierarchicalAgent(builder, kind, control_period, config)
         diagram = BuildAgentDiagram(builder, systems.observation_inputs, systems.selector.GetOutputPort("command"),
                                     f"hierarchical_agent_{kind}",
-                                    [(systems.fsm.GetOutputPort("active_skill"), "active_skill")])
+                                    [(systems.fsm.GetOutputPort("active_skill"), "active_skill"),
+                                     (systems.skills[Skill.HIT].GetOutputPort("shot"), "shot")],
+                                    opponent_input=systems.opponent_input)
         self.systems = systems
         self.config = config
         self._sent = None  # the command the world is taken to have used at the last step
@@ -287,6 +305,13 @@ class HierarchicalAgent(DiagramAgent):
     def active_skill(self) -> Skill:
         """The skill that produced the last command."""
         return self.systems.active_skill(self.context)
+
+    @property
+    def shot(self) -> dict:
+        """The hit skill's chosen shot: ``name`` (shot_selection.SHOTS), ``aim`` (x, y in R) and
+        ``margin`` [s] (its predicted lead over the opponent's mallet; inf without an opponent)."""
+        value = self.diagram.GetOutputPort("shot").Eval(self.context)
+        return {"name": SHOTS[int(round(value[0]))], "aim": value[1:3].copy(), "margin": float(value[3])}
 
     def command_replaced(self, command) -> None:
         """The world did not use the last command of :meth:`draw_action` but ``command`` (a late

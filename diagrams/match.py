@@ -138,6 +138,7 @@ class SkillMarkers:
 
         self._meshcat = meshcat
         self._last = {}
+        self._shots = set()
         for side in sides:
             x = -1.2 if side == "home" else 1.2
             for mode, rgb in SKILL_COLOURS.items():
@@ -147,6 +148,21 @@ class SkillMarkers:
 
                 meshcat.SetTransform(path, RigidTransform([x, -0.75, 0.15]))
                 meshcat.SetProperty(path, "visible", False, 0.0)
+
+    def show_shot(self, side: str, aim_T, t: float) -> None:
+        """A small sphere at the aim point (table frame T) of the side's chosen shot, hidden
+        while it has none."""
+        from pydrake.geometry import Rgba, Sphere
+        from pydrake.math import RigidTransform
+
+        path = f"/shots/{side}"
+        if side not in self._shots:
+            self._meshcat.SetObject(path, Sphere(0.025), Rgba(1.0, 0.85, 0.1, 0.9))
+            self._shots.add(side)
+        visible = aim_T is not None
+        if visible:
+            self._meshcat.SetTransform(path, RigidTransform([float(aim_T[0]), float(aim_T[1]), 0.02]), t)
+        self._meshcat.SetProperty(path, "visible", visible, t)
 
     def show(self, side: str, mode: str, t: float) -> None:
         if self._last.get(side) == mode or mode not in SKILL_COLOURS:
@@ -253,6 +269,11 @@ def RunMatch(scenario: Scenario, agents: dict, *, steps: int = 3000, seed: int =
             last_mode[side] = mode
             if markers is not None:
                 markers.show(side, mode, sim.time)
+                shot = getattr(agent, "shot", None)
+                aim = None
+                if mode == "HIT" and shot is not None and np.all(np.isfinite(shot["aim"])):
+                    aim = world.robot(side).frame.point_to_table(shot["aim"])
+                markers.show_shot(side, aim, sim.time)
         _, serve = sim.step(commands)
         played = k + 1
         shots.update(world.puck_state(sim.context), world.contact_counts(sim.context)["mallet_hits"])
@@ -324,7 +345,8 @@ def MakeMatchDiagram(scenario: Scenario, agents: dict, noise: NoiseModel = Noise
 
     ``agents`` maps sides to ``hierarchical`` or ``baseline``. Returns (world, {side: systems}).
     The agents' observation inputs take the NoiseInjector's 6 + 2n values; in a two-robot iiwa
-    world the opponent's ee is the chain's ``opponent_ee`` port, which no embedded agent reads yet.
+    world the opponent's ee is the chain's ``opponent_ee`` port, which feeds the hierarchical
+    agent's shot selection.
     """
     embedded = {}
 
@@ -342,6 +364,9 @@ def MakeMatchDiagram(scenario: Scenario, agents: dict, noise: NoiseModel = Noise
                 raise ValueError(f"cannot embed agent {name!r}; expected 'hierarchical' or 'baseline'")
             for port in systems.observation_inputs:
                 builder.Connect(chain.noise.GetOutputPort("noisy_observation"), port)
+            opponent_input = getattr(systems, "opponent_input", None)
+            if opponent_input is not None and chain.opponent_ee is not None:
+                builder.Connect(chain.opponent_ee, opponent_input)
             builder.Connect(command, chain.noise.GetInputPort("command"))
             embedded[side] = systems
         return list(agents)

@@ -41,10 +41,19 @@ class DiffIkConfig:
     # point (``clip_target``), which turns a strike aimed past the reach or a long wall.
     clip_along_line: bool = True
     clip_along_min_run: float = 0.05  # [m] a shorter run to the border: the nearest allowed point (slide along it)
+    # With a strike direction given (input ``strike_direction``), the null space is pulled at this
+    # gain [1/s] toward a posture ``strike_posture_step`` [rad] up the gradient of the directional
+    # manipulability |d^T J|^2: the arm turns to where its joint speeds give the most ee speed
+    # along the strike (SPEC section 10's hitting posture, step by step). 0: off.
+    strike_posture_gain: float = 0.0
+    strike_posture_step: float = 0.2
 
     def __post_init__(self):
         if not (math.isfinite(self.box_braking_fraction) and 0.0 < self.box_braking_fraction <= 1.0):
             raise ValueError(f"box_braking_fraction must lie in (0, 1], got {self.box_braking_fraction!r}")
+        for name in ("strike_posture_gain", "strike_posture_step"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
+                raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)!r}")
         if not (math.isfinite(self.clip_along_min_run) and self.clip_along_min_run >= 0.0):
             raise ValueError(f"clip_along_min_run must be finite and >= 0, got {self.clip_along_min_run!r}")
 
@@ -82,6 +91,9 @@ class DiffIkConstraintLayer(JointCommandLayer):
         name: DiffIkConstraintLayer
         input_ports:
         - ee_target
+        - previous_command
+        - enabled
+        - strike_direction
         output_ports:
         - command
         - status
@@ -94,6 +106,9 @@ class DiffIkConstraintLayer(JointCommandLayer):
                          num_status=3, control_period=control_period)
         self._kin = k
         self._c = config
+        # The strike's direction (x, y in R; zero or unconnected: none), for the posture pull.
+        self._direction_port = self.DeclareVectorInputPort("strike_direction", 2)
+        self._direction = None
         self._T = control_period
         self._n = n = k.n
         spec = k.spec
@@ -175,8 +190,51 @@ class DiffIkConstraintLayer(JointCommandLayer):
         out[n:2 * n] = v_next
         return out
 
-    def step(self, state: np.ndarray, target: np.ndarray) -> np.ndarray:
-        """The next state vector [q_cmd; dq_cmd; status...] for ``target`` (pure function)."""
+    def _next(self, context) -> np.ndarray:
+        port = self._direction_port
+        self._direction = port.Eval(context) if port.HasValue(context) else None
+        return super()._next(context)
+
+    def manipulability_gradient(self, q, direction) -> np.ndarray:
+        """d |d^T J(q)|^2 / dq for the ee position Jacobian J and the unit planar ``direction``."""
+        d = np.array([direction[0], direction[1], 0.0])[:3 if self._spatial else 2]
+        rows = d.shape[0]
+        f0 = d @ self._kin.ee_jacobian(q)[:rows]
+        m0 = float(f0 @ f0)
+        h = 1e-6
+        g = np.empty(self._n)
+        for i in range(self._n):
+            dq = q.copy()
+            dq[i] += h
+            f = d @ self._kin.ee_jacobian(dq)[:rows]
+            g[i] = (float(f @ f) - m0) / h
+        return g
+
+    def step(self, state: np.ndarray, target: np.ndarray, direction=None) -> np.ndarray:
+        """The next state vector [q_cmd; dq_cmd; status...] for ``target`` (pure function of its
+        arguments; ``direction``: the strike's, default the ``strike_direction`` input's)."""
+        direction = self._direction if direction is None else direction
+        c = self._c
+        pull = (c.strike_posture_gain > 0 and direction is not None and np.all(np.isfinite(direction))
+                and np.hypot(direction[0], direction[1]) > 1e-6 and np.all(np.isfinite(target)))
+        if not pull:
+            return self._step(state, target)
+        q = state[:self._n]
+        d = np.asarray(direction, float) / np.hypot(direction[0], direction[1])
+        g = self.manipulability_gradient(q, d)
+        norm = np.linalg.norm(g)
+        if norm < 1e-9:
+            return self._step(state, target)
+        params = self._params
+        params.set_nominal_joint_position(q + c.strike_posture_step * g / norm)
+        params.set_joint_centering_gain(c.strike_posture_gain * np.eye(self._n))
+        try:
+            return self._step(state, target)
+        finally:
+            params.set_nominal_joint_position(self._kin.spec.q_home)
+            params.set_joint_centering_gain(c.nominal_gain * np.eye(self._n))
+
+    def _step(self, state: np.ndarray, target: np.ndarray) -> np.ndarray:
         n, T, c, k = self._n, self._T, self._c, self._kin
         q, v = state[:n], state[n:2 * n]
         if not np.all(np.isfinite(target)):

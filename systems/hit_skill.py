@@ -4,11 +4,15 @@ import dataclasses
 import math
 
 import numpy as np
+from pydrake.systems.framework import BasicVector
 
+from .puck_impacts import ImpactLaw
 from .robot_frame import BASE_X
+from .shot_selection import DIRECT, ShotConfig, choose_shot
 from .skill import Skill
 from .skill_controller import SkillController
 from .table_geometry import TableGeometry, fold_between_rims
+from .tickets import untimed
 
 # Submitted theta of the reference team (SPEC section 11).
 DEFAULT_HIT_THETA = (9.82e-3, 3.01e-2, 2.96e-4, 8.82e-5)
@@ -128,12 +132,25 @@ class HitConfig:
     # models/theta/iiwa/hit.json).
     wall_wait_y: float = 0.5
     wall_wait_speed: float = 0.02
+    # The strike aims its target follow_through past the puck from its first step, so the DiffIK
+    # drives the ee at its speed and acceleration caps over the run-up (False: the polar law's ds ramp).
+    strike_burst: bool = False
+    # Shot selection (systems/shot_selection.py): with the opponent's ee seen (input
+    # ``opponent_ee``), the strike aims the direct or one-rim bank shot that the opponent's mallet
+    # covers least, chosen every ``shot_every`` steps while circling or waiting and kept through
+    # the strike. Without it, or without an opponent, the aim is ``goal``.
+    shot_selection: bool = True
+    shots: ShotConfig = ShotConfig()
+    shot_every: int = 5
     adjust_timeout_steps: int = 75  # [control steps]  # adjustment longer than this: accelerate anyway
     accelerate_timeout_steps: int = 75  # no contact within this: give up (done)
 
     def __post_init__(self):
         if len(self.theta) != 4 or not all(math.isfinite(v) for v in self.theta):
             raise ValueError(f"hit theta must be 4 finite numbers, got {self.theta!r}")
+        if not isinstance(self.shots, ShotConfig) or not (isinstance(self.shot_every, int) and self.shot_every >= 1):
+            raise ValueError(f"hit shots must be a ShotConfig and shot_every an integer >= 1, "
+                             f"got {self.shots!r}, {self.shot_every!r}")
         if (self.final_steps < 0 or self.min_adjust_steps < 0 or self.brake_max_steps < 0
                 or self.adjust_timeout_steps < 1 or self.accelerate_timeout_steps < 1):
             raise ValueError("hit step counts must be non-negative (final_steps, min_adjust_steps, brake_max_steps) "
@@ -212,10 +229,20 @@ class HitSkill(SkillController):
 
     def __init__(self, num_joints: int, mallet_radius: float, control_period: float,
                  config: HitConfig = HitConfig(), table: TableGeometry = TableGeometry(), name: str = "hit_skill",
-                 *, mallet_friction: float = 0.0):
-        # memory: [phase, r (WAIT / STRIKE: time to the meeting), phi, ds, ticks in phase, target_x, target_y]
+                 *, mallet_friction: float = 0.0, impact_law: ImpactLaw = ImpactLaw()):
+        # memory: [phase, r (WAIT / STRIKE: time to the meeting), phi, ds, ticks in phase, target_x, target_y,
+        #          shot, shot margin, aim_x, aim_y]
         super().__init__(Skill.HIT, num_joints=num_joints, output_name="ee_target", output_size=2,
-                         memory_size=7, control_period=control_period, name=name)
+                         memory_size=11, control_period=control_period, name=name)
+        # The opponent's ee (x, y, z in R; NaN: none seen). Left unconnected: no opponent.
+        self._opponent_port = self.DeclareVectorInputPort("opponent_ee", 3)
+        self.DeclareVectorOutputPort("shot", 4, self._CalcShot, prerequisites_of_calc=untimed(self))
+        # Unit (x, y) from the puck to the aim while circling, waiting or striking; zero otherwise
+        # (the DiffIkConstraintLayer's posture pull).
+        self.DeclareVectorOutputPort("strike_direction", 2, self._CalcDirection, prerequisites_of_calc=untimed(self))
+        self._opponent = np.full(3, np.nan)
+        self._aim = np.asarray(config.goal, float)
+        self._law = impact_law
         self.config = config
         self._contact = table.puck_radius + mallet_radius
         self._table = table
@@ -227,7 +254,8 @@ class HitSkill(SkillController):
     def start(self, s):
         d = self.view.ee(s) - self.view.puck(s)
         e = self.view.ee(s)
-        return np.array([ADJUST, math.hypot(d[0], d[1]), math.atan2(d[1], d[0]), 0.0, 0.0, e[0], e[1]])
+        return np.array([ADJUST, math.hypot(d[0], d[1]), math.atan2(d[1], d[0]), 0.0, 0.0, e[0], e[1],
+                         DIRECT, math.inf, *self.config.goal])
 
     def idle_output(self, s):
         return self.view.ee(s).copy()
@@ -242,11 +270,48 @@ class HitSkill(SkillController):
 
     def correction(self, puck, phi: float):
         """(correction in degrees, direction of phi that reduces it)."""
-        g = self._goal - puck
+        g = self._aim - puck
         beta = wrap_degrees(math.degrees(phi - math.atan2(g[1], g[0])))
         return abs(180.0 - beta), (1.0 if beta < 180.0 else -1.0)
 
+    def _next(self, context):
+        port = self._opponent_port
+        self._opponent = port.Eval(context) if port.HasValue(context) else np.full(3, np.nan)
+        return super()._next(context)
+
+    def _CalcShot(self, context, output: BasicVector):
+        """[shot (an index into shot_selection.SHOTS), aim x, aim y, margin [s]] of the current strike."""
+        memory = self._next_port.Eval(context)[2:2 + 11]
+        output.SetFromVector([memory[7], memory[9], memory[10], memory[8]])
+
+    def _CalcDirection(self, context, output: BasicVector):
+        x = self._next_port.Eval(context)
+        direction = np.zeros(2)
+        if x[0] > 0.5 and x[2] != FINAL:
+            w = x[2 + 9:2 + 11] - self.view.puck(self._state_port.Eval(context))
+            norm = np.linalg.norm(w)
+            if norm > 1e-9:
+                direction = w / norm
+        output.SetFromVector(direction)
+
     def act(self, memory, steps, s):
+        """One step; ``memory`` without the shot entries (its first 7) starts with the direct shot."""
+        c = self.config
+        if len(memory) == 7:
+            memory = np.concatenate([memory, [DIRECT, math.inf, *c.goal]])
+        shot, margin, aim = memory[7], memory[8], memory[9:11]
+        if (c.shot_selection and memory[0] in (ADJUST, WAIT) and steps % c.shot_every == 0
+                and np.all(np.isfinite(self._opponent[:2]))):
+            choice = choose_shot(self.predicted_puck(s), self._opponent[:2], int(shot), c.shots, self._table, self._law)
+            if choice is not None:
+                shot, aim, margin = choice
+                if shot == DIRECT:
+                    aim = np.asarray(c.goal, float)
+        self._aim = np.asarray(aim, float)
+        memory, steps, target = self._act(memory[:7], steps, s)
+        return np.concatenate([memory[:7], [shot, margin], self._aim]), steps, target
+
+    def _act(self, memory, steps, s):
         c, T = self.config, self.control_period
         th0, th1, th2, th3 = c.theta
         phase, r, phi, ds, t = memory[0], memory[1], memory[2], memory[3], int(memory[4])
@@ -302,7 +367,8 @@ class HitSkill(SkillController):
             w = contact_point - ee
             if np.linalg.norm(w) > AIM_FREEZE_DISTANCE:
                 phi = math.atan2(w[1], w[0])
-            target = contact_point + (self._contact - r) * np.array([math.cos(phi), math.sin(phi)])
+            run = self._contact + c.follow_through if c.strike_burst else self._contact - r
+            target = contact_point + run * np.array([math.cos(phi), math.sin(phi)])
         return np.array([phase, r, phi, ds, t, *target]), steps, target
 
     def meet(self, memory, steps, s):
@@ -351,7 +417,7 @@ class HitSkill(SkillController):
             steps = steps + 1 if new_phase == phase else 0
             return np.array([new_phase, tau, *memory[2:5], *target]), steps, target
         if phase == STRIKE:  # the meeting is past: strike on at the last aim point
-            return np.array([phase, memory[1] - self.control_period, *memory[2:]]), steps + 1, memory[5:7].copy()
+            return np.array([phase, memory[1] - self.control_period, *memory[2:7]]), steps + 1, memory[5:7].copy()
         return None
 
     def strike_profile(self, v_meet, normal) -> tuple:
@@ -394,7 +460,7 @@ class HitSkill(SkillController):
         point = np.array([x, y])
         if abs(y) > c.wall_wait_y:
             return None  # no strike from behind it there (HitConfig.wall_wait_y)
-        g = self._goal - point
+        g = self._aim - point
         g = g / max(np.linalg.norm(g), 1e-9)
         if abs(v_meet[1] * g[0] - v_meet[0] * g[1]) > c.meet_max_lateral:
             return None  # across the strike, the contact point would move with the timing error
@@ -421,7 +487,7 @@ class HitSkill(SkillController):
         (``approach`` once within 3 cm of it). The puck's own velocity is left out: accounting for
         it (with the estimated or the ee's measured velocities) lowered the success on moving pucks.
         """
-        g = self._goal - puck
+        g = self._aim - puck
         goal_dir = g / max(np.linalg.norm(g), 1e-9)
         c = self.config
         if not c.aim_for_friction or self._friction == 0.0:

@@ -30,6 +30,11 @@ class SwitcherRules:
     fast_speed: float = 0.3  # approaching faster than this: the fast-approach skill
     fast_approach_skill: str = "counter_attack"  # or "defend", or "hit" (which meets a moving puck)
     slow_away_speed: float = 0.2  # moving away slower than this: hit or prepare
+    # A puck moving away faster than that which will still come to rest on our half (its free
+    # slide's end, x + v_x / damping_rate, short of ``home_x``) is attacked too, instead of
+    # waited for at home. None: off (SPEC section 11's rules); the game agent turns it on with
+    # the free slide's decay, 0.5 1/s (SPEC section 2).
+    slowing_damping_rate: float | None = None  # [1/s]
     wall_clearance: float = 0.068  # closer to a long wall or our short wall: prepare, not hit
     defend_done_speed: float = 0.2  # defend / counter-attack are done below this puck speed
     # The contact flag ends defend (DefendConfig.done_on_contact, which must agree); it always
@@ -56,6 +61,9 @@ class SwitcherRules:
                                          and self.prepare_outside[2] > 0):
             raise ValueError(f"prepare_outside must be (x_min, x_max, half_width) with x_min < x_max and "
                              f"half_width > 0, got {self.prepare_outside!r}")
+        if self.slowing_damping_rate is not None and not (math.isfinite(self.slowing_damping_rate)
+                                                          and self.slowing_damping_rate > 0):
+            raise ValueError(f"slowing_damping_rate must be None or finite and > 0, got {self.slowing_damping_rate!r}")
         for name in ("home_x", "fast_speed", "slow_away_speed", "wall_clearance", "defend_done_speed", "home_tolerance"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)!r}")
@@ -84,6 +92,8 @@ def _propose(rules: SwitcherRules, puck_xy, puck_v, table: TableGeometry) -> Ski
     if approaching and speed > rules.fast_speed:
         return Skill[rules.fast_approach_skill.upper()]
     if approaching or speed < rules.slow_away_speed:
+        return Skill.HIT if room else Skill.PREPARE
+    if rules.slowing_damping_rate is not None and x + vx / rules.slowing_damping_rate < rules.home_x:
         return Skill.HIT if room else Skill.PREPARE
     return Skill.HOME
 

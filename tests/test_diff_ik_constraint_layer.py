@@ -174,3 +174,36 @@ def test_a_stretched_arm_asked_to_turn_back_is_slowed_by_a_solve_not_by_the_join
     assert out[14] == 1 and out[16] == 0  # the task had no solution; no failed solve
     assert np.linalg.norm(k.ee_jacobian(q) @ out[7:14]) < np.linalg.norm(v_ee)
     assert np.all(np.abs(out[7:14]) <= 0.85 * k.v_max + 1e-9)
+
+
+def test_a_strike_direction_turns_the_arm_in_its_null_space_to_more_ee_speed_along_it():
+    """Holding the ee still with a strike direction given, the posture pull raises the directional
+    manipulability |d^T J|^2 while the ee stays put; without one the posture stays at home."""
+    from airhockey.systems.diff_ik_constraint_layer import DiffIkConfig
+
+    layer = DiffIkConstraintLayer("iiwa", 0.02, DiffIkConfig(strike_posture_gain=6.0))
+    k = layer.kinematics
+    state0 = layer.initial_state(k.spec.q_home)
+    target = k.ee_position(k.spec.q_home)[:2]
+    d = np.array([0.8, -0.6])
+
+    def manipulability(q):
+        f = np.array([d[0], d[1], 0.0]) @ k.ee_jacobian(q)
+        return float(f @ f)
+
+    pulled, held = state0.copy(), state0.copy()
+    for _ in range(50):
+        pulled = layer.step(pulled, target, direction=d)
+        held = layer.step(held, target)
+    q_pulled, q_held = pulled[:7], held[:7]
+    assert manipulability(q_pulled) > 1.1 * manipulability(k.spec.q_home)
+    assert np.linalg.norm(k.ee_position(q_pulled)[:2] - target) < 0.01
+    assert np.allclose(q_held, k.spec.q_home, atol=1e-3)
+    assert np.all(np.abs(pulled[7:14]) <= 0.85 * k.v_max + 1e-9)
+
+
+def test_a_bad_strike_posture_gain_is_rejected():
+    from airhockey.systems.diff_ik_constraint_layer import DiffIkConfig
+
+    with pytest.raises(ValueError, match="strike_posture_gain"):
+        DiffIkConfig(strike_posture_gain=-1.0)

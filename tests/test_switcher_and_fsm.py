@@ -58,6 +58,17 @@ def test_a_fast_approaching_puck_beyond_home_x_starts_the_fast_skill_at_once():
     assert not HierarchicalAgentConfig.for_task(None).rules.fast_approach_beyond_home_x
 
 
+def test_a_puck_sliding_away_that_will_stop_on_our_half_is_attacked_with_the_game_rule():
+    game = SwitcherRules(slowing_damping_rate=0.5)
+    assert propose(RULES, [1.00, 0.0], [0.15, 0.15]) == H  # SPEC section 11's rules wait at home
+    assert propose(game, [1.00, 0.0], [0.15, 0.15]) == HIT  # comes to rest at x = 1.30 < 1.36
+    assert propose(game, [1.00, 0.47], [0.15, 0.0]) == P  # the same at a long wall: prepare
+    assert propose(game, [1.00, 0.0], [0.5, 0.0]) == H  # would slide on to x = 2.0: the opponent's
+    assert propose(game, [1.20, 0.0], [0.1, 0.0]) == HIT  # slower than 0.2: hit either way
+    with pytest.raises(ValueError, match="slowing_damping_rate"):
+        SwitcherRules(slowing_damping_rate=0.0)
+
+
 def test_thresholds_are_parameters():
     assert propose(SwitcherRules(home_x=1.0), [1.1, 0.0], [0.0, 0.0]) == H
     assert propose(SwitcherRules(fast_speed=1.0), [1.0, 0.0], [-0.5, 0.0]) == HIT

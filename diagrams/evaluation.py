@@ -386,6 +386,7 @@ def _play_game(job) -> dict:
             "violation_steps", "blocks_with_violation", "agent_step_ms", "skill_steps")
     keep += ("agent_errors", "stopped")  # failed agent steps (RunMatch): played as late steps
     ours_view = {"goals_for": summary["goals"][our_side], "goals_against": summary["goals"][other],
-                 "shots_for": summary["shots_on_goal"][our_side], "shots_against": summary["shots_on_goal"][other]}
+                 "shots_for": summary["shots_on_goal"][our_side], "shots_against": summary["shots_on_goal"][other],
+                 "shot_speed_for": summary["shot_speeds"][our_side], "shot_speed_against": summary["shot_speeds"][other]}
     return {"game": g, "our_side": our_side, "result": result} | ours_view | {key: summary[key] for key in keep}
 

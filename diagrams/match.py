@@ -19,6 +19,7 @@ played.
 ``airhockey graph --agents``.
 """
 
+import math
 import time
 from collections import Counter
 from pathlib import Path
@@ -34,6 +35,7 @@ from .baseline_agent import AddBaselineAgent, BaselineAgent
 from .hierarchical_agent import AddHierarchicalAgent, HierarchicalAgent
 from .scenario import Scenario
 from .simulate import HoldHomeAgent, MakeReplayMeshcat, WriteReplay, late_step_command, progress
+from .strikes import percentiles
 from .world import WorldSimulation
 
 AGENTS = ("hierarchical", "baseline", "hold")
@@ -102,6 +104,7 @@ class ShotCounter:
         self._law = dict(table=table, damping_rate=damping_rate, rim_restitution=rim_restitution,
                          rim_tangential_ratio=rim_tangential_ratio)
         self.shots = {"home": 0, "away": 0}
+        self.speeds = {"home": [], "away": []}  # the puck's speed [m/s] at the step each shot was counted
         self._vx = 0.0
         self._hits = None
         self._counted = set()  # the sides credited in the current strike
@@ -119,6 +122,7 @@ class ShotCounter:
         side = {1: "home", -1: "away"}.get(goal)
         if side is not None and side not in self._counted:
             self.shots[side] += 1
+            self.speeds[side].append(math.hypot(float(puck[3]), float(puck[4])))
             self._counted.add(side)
 
 
@@ -312,6 +316,7 @@ def RunMatch(scenario: Scenario, agents: dict, *, steps: int = 3000, seed: int =
         "score": score,
         "goals": {"home": int(status["goals_home"]), "away": int(status["goals_away"])},
         "shots_on_goal": dict(shots.shots),
+        "shot_speeds": {side: percentiles(shots.speeds[side]) for side in shots.speeds},
         "faults": {"home": int(status["faults_home"]), "away": int(status["faults_away"])},
         "winner": winner(score, penalty, blocks),
         "penalty_points": {side: float(p) for side, p in penalty.items()},

@@ -27,7 +27,11 @@ POLICY_DIR = MODELS_DIR / "policies"
 # QP still keeps every joint within 0.85 of them): the strikes leave faster (median puck speed
 # 1.12 against 0.95 m/s) and a shot aimed in reaches the goal against the episode's damping; the
 # hit skill alone scored 114 against 100 of 200 noise-on starts (seed 0), with no violation.
-SKILLS_DIFF_IK = DiffIkConfig(speed_headroom=0.95)
+# The planar arm's ee turns onto the strike line at 8 m/s^2 as the iiwa's does (at the layer's
+# 2.5 the strike curved and the puck left up to 7 deg off the aim), but brakes at the box faces
+# at no more than its joints deliver.
+SKILLS_DIFF_IK = DiffIkConfig(speed_headroom=0.95, max_ee_acceleration={"iiwa": 8.0, "planar": 8.0},
+                              box_braking_limit={"iiwa": math.inf, "planar": 1.28})
 THETA_DIR = MODELS_DIR / "theta"
 
 

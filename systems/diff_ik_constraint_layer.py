@@ -28,6 +28,8 @@ class DiffIkConfig:
     # acceleration limits are 4-5 times lower than the iiwa's)
     max_ee_acceleration: dict = dataclasses.field(default_factory=lambda: {"iiwa": 8.0, "planar": 2.5})
     box_braking_fraction: float = 0.5  # of max_ee_acceleration, for the stop at the box faces
+    # [m/s^2] and at most this, per robot: the planar arm's joints brake the ee at about 1.3
+    box_braking_limit: dict = dataclasses.field(default_factory=lambda: {"iiwa": math.inf, "planar": math.inf})
     height_gain: float = 0.5  # fraction of the ee height error corrected per step
     nominal_gain: float = 0.5  # [1/s] pull of the null space toward q_home
     link_z_guard: float = 0.32  # [m] below this the elbow / wrist height joins the task ...
@@ -47,11 +49,16 @@ class DiffIkConfig:
     # along the strike (SPEC section 10's hitting posture, step by step). 0: off.
     strike_posture_gain: float = 0.0
     strike_posture_step: float = 0.2
+    # [m] and the ee is held this much above its height meanwhile: a fast strike sags by up to
+    # 2 cm under the arm's dynamics, the evaluator's tolerance.
+    strike_height_offset: float = 0.0
 
     def __post_init__(self):
         if not (math.isfinite(self.box_braking_fraction) and 0.0 < self.box_braking_fraction <= 1.0):
             raise ValueError(f"box_braking_fraction must lie in (0, 1], got {self.box_braking_fraction!r}")
-        for name in ("strike_posture_gain", "strike_posture_step"):
+        if not all(isinstance(v, (int, float)) and v > 0 for v in self.box_braking_limit.values()):
+            raise ValueError(f"box_braking_limit must map robot kinds to decelerations > 0, got {self.box_braking_limit!r}")
+        for name in ("strike_posture_gain", "strike_posture_step", "strike_height_offset"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
                 raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)!r}")
         if not (math.isfinite(self.clip_along_min_run) and self.clip_along_min_run >= 0.0):
@@ -132,6 +139,7 @@ class DiffIkConstraintLayer(JointCommandLayer):
         self._ee_height = spec.ee_height
         self._reach = config.reach[kind]
         self._max_ee_acceleration = config.max_ee_acceleration[kind]
+        self._box_braking_limit = config.box_braking_limit[kind]
         # State: [q command (n); dq command (n); last status; bad targets; failed solves].
 
     @property
@@ -228,9 +236,12 @@ class DiffIkConstraintLayer(JointCommandLayer):
         params = self._params
         params.set_nominal_joint_position(q + c.strike_posture_step * g / norm)
         params.set_joint_centering_gain(c.strike_posture_gain * np.eye(self._n))
+        height = self._ee_height
+        self._ee_height = height + c.strike_height_offset
         try:
             return self._step(state, target)
         finally:
+            self._ee_height = height
             params.set_nominal_joint_position(self._kin.spec.q_home)
             params.set_joint_centering_gain(c.nominal_gain * np.eye(self._n))
 
@@ -263,7 +274,7 @@ class DiffIkConstraintLayer(JointCommandLayer):
         # braking at a part of the ee acceleration cap: the joints' acceleration limits do not
         # always deliver the full cap (measured: a hit circling into our end's face at 0.66 m/s
         # braked at 2.5-6.5 m/s^2 and crossed it by 1.2 cm with the full 8 m/s^2).
-        a = self._max_ee_acceleration * c.box_braking_fraction
+        a = min(self._max_ee_acceleration * c.box_braking_fraction, self._box_braking_limit)
         for axis, lo, hi in ((0, self._x_min, self._x_max), (1, -self._y_max, self._y_max)):
             room = (hi - ee[axis]) if V[axis] > 0 else (ee[axis] - lo)
             room = max(room, 0.0)

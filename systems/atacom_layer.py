@@ -25,29 +25,26 @@ class AtacomConfig:
     link_margin: float = 0.05  # ... plus this margin
     slack_beta: float = 4.0  # soft-corner slack: s = log(1 + exp(beta mu)) / beta (single integrator)
     # The double integrator's: with the normalised gain below its actions are about five times
-    # stronger, and a softer corner makes the constraints take hold earlier (measured: 4 and 2 let
-    # a full push into joint 5 exceed the velocity constraint; 1 keeps every test bound).
+    # stronger, and a softer corner makes the constraints take hold earlier (a sharper one let a
+    # full push overshoot the velocity constraint).
     double_integrator_slack_beta: float = 1.0
     slack_tolerance: float = 1e-6  # smallest slack (a violated constraint)
     # The double integrator's smallest slack. With the slack at a vanishing floor a constraint on
     # its boundary has ds/dmu ~ 0: the orthonormal tangent basis then damps motion along its normal
     # both ways, inward too, and the error correction only brings it back to the boundary, so the
-    # arm stays pinned there (measured: Return home from an ee left beyond the ee box's margins in
-    # our back corner wandered for the whole episode, joint 4 held at its bound; the fallback
-    # reached home from 87 of 100 `RimHomeEpisodes` starts). At 0.05 (ds/dmu >= 0.049, the rest
-    # boundary psi = rate * c = -0.05, c <= -6 mm) the arm leaves: 100 of 100, and defend /
-    # counter-attack through the harness (400 episodes each) 370 -> 371 and 266 -> 265 successes.
+    # arm stays pinned there. At 0.05 (ds/dmu >= 0.049; the rest boundary psi = rate * c = -0.05,
+    # c <= -6 mm) the arm leaves it.
     double_integrator_slack_floor: float = 0.05
     # s = scale log(1 + exp(beta mu)) / beta: far from a constraint ds/dmu -> scale. With scale 1
     # every inactive constraint still takes its share of the action's norm in the orthonormal
     # tangent basis: a full action gives a fraction of the acceleration limit (about a fifth on
-    # the iiwa). Larger scales free the action but, measured, let the ee box leak; kept at 1.
+    # the iiwa). Larger scales free the action but let the ee box leak; kept at 1.
     slack_scale: float = 1.0
     # Double integrator: multiply the action by A_0 = I + J^T J, the tangent metric with every
     # slack far from its constraint (ds = 1): away from the constraints a full action is then the
     # full acceleration (without it, about a fifth on the iiwa), and an active constraint
-    # (ds -> 0) still closes. (Measured on the single integrator: 200 of 200 random-action
-    # episodes violated a bound with it, so that mode keeps the plain basis.)
+    # (ds -> 0) still closes. The single integrator keeps the plain basis: with the gain its
+    # random actions broke the bounds.
     free_gain_normalised: bool = True
     approach_rate: float = 8.0  # [1/s] double integrator: psi = dc/dt + rate * c <= 0
     error_gain: float = 0.5  # fraction of a constraint error corrected per control step

@@ -52,8 +52,8 @@ class PgpeConfig:
     sigma_init: float = 0.3  # relative to the default theta
     sigma_min: float = 0.02
     sigma_max: float = 1.0
-    # With the update normalised by the fitness spread, lr_mu 0.2 moved theta by about 1 % a
-    # generation (a 6-generation prepare run: under 4 % in all); 1.0 moves it 2-5 %.
+    # With the update normalised by the fitness spread, a small lr_mu hardly moves theta within
+    # a run of a few generations; 1.0 moves it by a few percent a generation.
     lr_mu: float = 1.0
     lr_sigma: float = 0.1
     noise: bool = True

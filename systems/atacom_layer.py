@@ -89,7 +89,10 @@ class AtacomLayer(JointCommandLayer):
         name: AtacomLayer
         input_ports:
         - action
+        - previous_command (optional)
+        - enabled (optional)
         output_ports:
+        - next_state
         - command
         - status
     """

@@ -24,6 +24,17 @@ class CounterAttackSkill(InterceptSkill):
     the mallet strikes forward at ``meet_speed`` times the puck's speed (at least
     ``meet_min_speed``): the puck goes back at about 1.45 times the mallet's speed plus 0.45 times
     its own. ``done`` as SPEC section 11.
+
+    .. pydrake_system::
+
+        name: CounterAttackSkill
+        input_ports:
+        - agent_state
+        - active_skill
+        output_ports:
+        - next_state
+        - action
+        - done
     """
 
     def __init__(self, kind: str, control_period: float, config: CounterAttackConfig = CounterAttackConfig(), *,

@@ -37,6 +37,17 @@ class DefendSkill(InterceptSkill):
     ``-meet_speed`` times its speed, so that the impact is central and takes most of the puck's
     speed (with e = 0.45, a mallet giving way at 0.31 times the puck's speed stops it). ``done``
     as SPEC section 11: on a hit, when the puck moves away, or when it is slower than ``done_speed``.
+
+    .. pydrake_system::
+
+        name: DefendSkill
+        input_ports:
+        - agent_state
+        - active_skill
+        output_ports:
+        - next_state
+        - action
+        - done
     """
 
     def __init__(self, kind: str, control_period: float, config: DefendConfig = DefendConfig(), *,

@@ -82,7 +82,10 @@ class DiffIkConstraintLayer(JointCommandLayer):
         name: DiffIkConstraintLayer
         input_ports:
         - ee_target
+        - previous_command (optional)
+        - enabled (optional)
         output_ports:
+        - next_state
         - command
         - status
     """

@@ -19,6 +19,18 @@ class JointCommandLayer(LeafSystem):
     actually sent, so the layer it switches to continues from there without a jump. An optional
     input ``enabled`` (1 or 0) skips the work while the layer is not the one in use: a disabled
     layer outputs that previous command unchanged.
+
+    .. pydrake_system::
+
+        name: JointCommandLayer
+        input_ports:
+        - <input> (ee_target or action)
+        - previous_command (optional)
+        - enabled (optional)
+        output_ports:
+        - next_state
+        - command
+        - status
     """
 
     def __init__(self, *, name: str, input_name: str, input_size: int, q_initial, num_status: int,

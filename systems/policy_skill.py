@@ -50,7 +50,19 @@ class TaskSpaceGains:
 
 
 class PolicySkill(SkillController):
-    """Base: ``action`` from the policy if there is one, else from :meth:`fallback`."""
+    """Base: ``action`` from the policy if there is one, else from :meth:`fallback`.
+
+    .. pydrake_system::
+
+        name: PolicySkill
+        input_ports:
+        - agent_state
+        - active_skill
+        output_ports:
+        - next_state
+        - action
+        - done
+    """
 
     def __init__(self, skill: Skill, kind: str, control_period: float, *, policy: PolicyNetwork | None,
                  atacom: AtacomConfig = AtacomConfig(), gains: TaskSpaceGains = TaskSpaceGains(),
@@ -281,6 +293,17 @@ class InterceptSkill(PolicySkill):
 
     Subclasses give a config with ``intercept`` (an InterceptConfig), ``done_speed`` and ``gains``
     (the fallback's TaskSpaceGains).
+
+    .. pydrake_system::
+
+        name: InterceptSkill
+        input_ports:
+        - agent_state
+        - active_skill
+        output_ports:
+        - next_state
+        - action
+        - done
     """
 
     def __init__(self, skill: Skill, kind: str, control_period: float, config, *, policy, atacom, table, name):

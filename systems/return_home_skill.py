@@ -23,7 +23,19 @@ class ReturnHomeSkill(PolicySkill):
     """Action toward q_home: the trained home policy if given, else a PD in acceleration that moves
     the ee straight to its home position at the desired height, with a PD toward q_home in the null
     space, mapped through the AtacomLayer (which keeps the ee on the table and the links up on the
-    way). ``done`` when the ee is within ``home_tolerance`` of home."""
+    way). ``done`` when the ee is within ``home_tolerance`` of home.
+
+    .. pydrake_system::
+
+        name: ReturnHomeSkill
+        input_ports:
+        - agent_state
+        - active_skill
+        output_ports:
+        - next_state
+        - action
+        - done
+    """
 
     def __init__(self, kind: str, control_period: float, config: ReturnHomeConfig = ReturnHomeConfig(), *,
                  policy: PolicyNetwork | None = None, atacom: AtacomConfig = AtacomConfig(),

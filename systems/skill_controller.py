@@ -60,6 +60,17 @@ class SkillController(LeafSystem):
 
     Subclasses implement ``start`` (memory at activation), ``act`` (memory, steps, state) ->
     (memory, steps, output), ``idle_output`` (output while inactive) and ``finished``.
+
+    .. pydrake_system::
+
+        name: SkillController
+        input_ports:
+        - agent_state
+        - active_skill
+        output_ports:
+        - next_state
+        - ee_target or action
+        - done
     """
 
     def __init__(self, skill: Skill, *, num_joints: int, output_name: str, output_size: int,

@@ -19,6 +19,26 @@ class SkillSelector(LeafSystem):
     ``previous_command`` (the command sent at the previous step, from state: both layers continue
     from it, so a switch between them is seamless), and ``diff_ik_enabled`` / ``atacom_enabled``
     (only the layer in use computes). ``Reset(q)`` holds q at rest.
+
+    .. pydrake_system::
+
+        name: SkillSelector
+        input_ports:
+        - active_skill
+        - hit_target
+        - prepare_target
+        - home_action
+        - defend_action
+        - counter_attack_action
+        - diff_ik_command
+        - atacom_command
+        output_ports:
+        - ee_target
+        - action
+        - command
+        - previous_command
+        - diff_ik_enabled
+        - atacom_enabled
     """
 
     def __init__(self, num_joints: int, control_period: float, q_initial, name: str = "skill_selector"):

@@ -237,12 +237,6 @@ class Scenario:
     def steps_per_control(self) -> int:
         return int(round(self.control_period / self.time_step))
 
-    def robot_on(self, side: str) -> RobotConfig | None:
-        for robot in self.robots:
-            if robot.side == side:
-                return robot
-        return None
-
 
 def scenario_names() -> list[str]:
     return sorted(p.name[: -len(".yaml")] for p in SCENARIO_DIR.glob("*.yaml"))

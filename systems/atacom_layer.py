@@ -24,7 +24,7 @@ class AtacomConfig:
     link_z_min: float = 0.25  # evaluator's link height bound ...
     link_margin: float = 0.05  # ... plus this margin
     slack_beta: float = 4.0  # soft-corner slack: s = log(1 + exp(beta mu)) / beta (single integrator)
-    # The double integrator's: with the normalised gain below its actions are about five times
+    # The double integrator's: with its normalised free gain its actions are about five times
     # stronger, and a softer corner makes the constraints take hold earlier (a sharper one let a
     # full push overshoot the velocity constraint).
     double_integrator_slack_beta: float = 1.0
@@ -40,12 +40,6 @@ class AtacomConfig:
     # tangent basis: a full action gives a fraction of the acceleration limit (about a fifth on
     # the iiwa). Larger scales free the action but let the ee box leak; kept at 1.
     slack_scale: float = 1.0
-    # Double integrator: multiply the action by A_0 = I + J^T J, the tangent metric with every
-    # slack far from its constraint (ds = 1): away from the constraints a full action is then the
-    # full acceleration (without it, about a fifth on the iiwa), and an active constraint
-    # (ds -> 0) still closes. The single integrator keeps the plain basis: with the gain its
-    # random actions broke the bounds.
-    free_gain_normalised: bool = True
     approach_rate: float = 8.0  # [1/s] double integrator: psi = dc/dt + rate * c <= 0
     error_gain: float = 0.5  # fraction of a constraint error corrected per control step
 
@@ -114,7 +108,12 @@ class AtacomLayer(JointCommandLayer):
         self._q_lo = config.position_limit_fraction * k.q_min + config.joint_margin
         self._v_max = config.velocity_limit_fraction * k.v_max
         self._a_max = config.acceleration_fraction * spec.acceleration_limits
-        self._normalised = config.free_gain_normalised and mode == "double_integrator"
+        # Double integrator: the action is multiplied by A_0 = I + J^T J, the tangent metric with
+        # every slack far from its constraint (ds = 1): away from the constraints a full action is
+        # then the full acceleration (without it, about a fifth on the iiwa), and an active
+        # constraint (ds -> 0) still closes. The single integrator keeps the plain basis: with the
+        # gain its random actions broke the bounds.
+        self._normalised = mode == "double_integrator"
         self._u_limit = spec.acceleration_limits if mode == "double_integrator" else k.v_max
         self._x_min = 0.58415 + config.ee_margin
         self._y_max = 0.47085 - config.ee_margin

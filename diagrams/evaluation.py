@@ -24,10 +24,13 @@ from ..systems.constraint_monitor import VIOLATION_TYPES
 from ..systems.figure_eight_opponent import FigureEightOpponent
 from ..systems.noise_injector import NoiseModel
 from .agent_chain import MakeNoisyWorld
+from .baseline_agent import BaselineAgent, BaselineAgentConfig
+from .episode_records import EpisodeRecords, append_record
+from .hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
+from .match import RunMatch
 from .robots import robot_spec
 from .scenario import load_scenario
-from .episode_records import EpisodeRecords, append_record
-from .simulate import HoldHomeAgent, late_step_command, progress
+from .simulate import HoldHomeAgent, MakeReplayMeshcat, WriteReplay, late_step_command, progress
 from .strikes import StrikeRecorder, strike_summary
 from .task_episodes import HORIZON, TASKS, TaskEpisodes
 from .world import WorldSimulation
@@ -69,13 +72,9 @@ def load_agent(spec: str, kind: str, control_period: float = 0.02, task: str | N
     if callable(spec):
         return spec(kind)
     if spec in ("hierarchical", "hierarchical-full"):
-        from .hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
-
         return HierarchicalAgent(kind, control_period,
                                  HierarchicalAgentConfig.for_task(None if spec.endswith("-full") else task))
     if spec in ("baseline", "baseline-full"):
-        from .baseline_agent import BaselineAgent, BaselineAgentConfig
-
         return BaselineAgent(kind, control_period, BaselineAgentConfig.for_task(None if spec.endswith("-full") else task))
     if spec == "hold":
         spec_ = robot_spec(kind)
@@ -318,8 +317,6 @@ def ReplayEpisode(task: str, html: Path, *, agent: str = "hierarchical", kind: s
                   seed: int = 0, noise: bool = True, opponent: bool | None = None) -> Path:
     """One episode of ``task`` recorded as a self-contained Meshcat replay (``opponent``: as in
     :func:`Evaluate`)."""
-    from .simulate import MakeReplayMeshcat, WriteReplay
-
     opponent = task_opponent(task, kind, opponent)
     meshcat = MakeReplayMeshcat()
     world, chain = MakeTaskWorld(kind, NoiseModel() if noise else NoiseModel.off(), opponent, meshcat=meshcat)
@@ -374,8 +371,6 @@ def Tournament(*, games: int, steps: int = 45_000, ours: str = "hierarchical", o
 
 
 def _play_game(job) -> dict:
-    from .match import RunMatch
-
     g, steps, ours, opponent, seed, noise = job
     our_side = "home" if g % 2 == 0 else "away"
     other = "away" if our_side == "home" else "home"

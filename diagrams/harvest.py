@@ -16,7 +16,7 @@ from .robots import robot_spec
 from .scenario import load_scenario
 from .simulate import progress
 from .skill_rig import MakeSkillRig
-from .task_episodes import TaskEpisodes
+from .task_episodes import LoadHarvest, TaskEpisodes  # noqa: F401  (LoadHarvest: the reader, kept here too)
 
 SOURCE_TASKS = ("defend", "counter_attack", "hit", "prepare")
 
@@ -53,16 +53,3 @@ def WriteHarvest(data: dict, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(path, **data)
     return path
-
-
-def LoadHarvest(path) -> tuple[np.ndarray, np.ndarray]:
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"no harvested configurations at {path}")
-    data = np.load(path)
-    for key in ("q", "v"):
-        if key not in data:
-            raise ValueError(f"{path} has no {key!r} array (not an airhockey harvest file)")
-    if len(data["q"]) == 0:
-        raise ValueError(f"{path} holds no configurations")
-    return data["q"], data["v"]

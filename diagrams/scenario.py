@@ -19,9 +19,9 @@ import yaml
 from pydrake.common.yaml import yaml_load_typed
 
 from ..systems.puck_impacts import ImpactLaw
-from .robots import ROBOT_SPECS
+from ..systems.robot_specs import ROBOT_SPECS, model_path
 
-SCENARIO_DIR = Path(__file__).resolve().parent.parent / "models" / "scenarios"
+SCENARIO_DIR = model_path("scenarios")
 SIDES = ("home", "away")
 
 

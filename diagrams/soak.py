@@ -17,6 +17,7 @@ import numpy as np
 
 from ..systems.noise_injector import NoiseModel
 from .hierarchical_agent import HierarchicalAgent
+from .match import RunMatch
 from .scenario import load_scenario
 
 RSS_GROWTH_LIMIT_MB = 50.0  # the bound on growth after the warm-up
@@ -48,8 +49,6 @@ def RunSoak(*, steps: int = 45_000, seed: int = 0, warmup: int = 5_000, sample_e
         raise ValueError(f"warmup must be an integer in (0, steps = {steps}), got {warmup!r}")
     if not isinstance(sample_every, int) or sample_every < 1:
         raise ValueError(f"sample_every must be a positive integer, got {sample_every!r}")
-    from .match import RunMatch
-
     samples = [(0, resident_mb())]
     failures = {}
     last_count = {}

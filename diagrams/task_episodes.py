@@ -9,6 +9,7 @@ initial state of episode k depends only on (seed, k).
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -16,6 +17,9 @@ from ..systems.diff_ik_constraint_layer import DiffIkConstraintLayer
 from ..systems.noise_injector import NoiseModel
 from ..systems.seeding import check_seed
 from .robots import robot_spec
+from .scenario import load_scenario
+from .skill_rig import MakeSkillRig
+from .skills import SkillConfigs
 
 TASKS = ("hit", "defend", "prepare", "counter_attack", "home")
 HIT_WIDTH = 0.519 - 0.03165 - 2 * 0.04815  # 0.39105
@@ -47,8 +51,6 @@ class TaskEpisodes:
         self._ik = DiffIkConstraintLayer(kind, 0.02) if task == "home" else None
         self._harvest = None
         if home_starts is not None:
-            from .harvest import LoadHarvest
-
             self._harvest = LoadHarvest(home_starts)
 
     def start(self, episode: int) -> TaskStart:
@@ -152,10 +154,6 @@ def RunSkillEpisodes(task: str, *, episodes: int, seed: int = 0, kind: str = "ii
                      noise: NoiseModel = NoiseModel(), configs=None, task_episodes=None) -> dict:
     """The task's skill alone (rule-based or shipped policy) over seeded episodes; returns rates.
     ``task_episodes`` replaces the task's start generator (an object like ``TaskEpisodes``)."""
-    from .scenario import load_scenario
-    from .skill_rig import MakeSkillRig
-    from .skills import SkillConfigs
-
     gen = task_episodes or TaskEpisodes(task, kind, seed)
     rig = MakeSkillRig(load_scenario(kind), task, noise=noise, configs=configs or SkillConfigs())
     world, sim = rig.world, rig.simulation
@@ -190,3 +188,17 @@ def RunSkillEpisodes(task: str, *, episodes: int, seed: int = 0, kind: str = "ii
             # control steps until the skill said it was done (episodes where it did)
             "done_episodes": len(done_steps), "done_step_median": float(np.median(done_steps)) if done_steps else None,
             "done_step_mean": float(np.mean(done_steps)) if done_steps else None}
+
+
+def LoadHarvest(path) -> tuple[np.ndarray, np.ndarray]:
+    """The ``q`` and ``v`` arrays of an ``airhockey harvest`` file (``diagrams/harvest.py`` writes it)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"no harvested configurations at {path}")
+    data = np.load(path)
+    for key in ("q", "v"):
+        if key not in data:
+            raise ValueError(f"{path} has no {key!r} array (not an airhockey harvest file)")
+    if len(data["q"]) == 0:
+        raise ValueError(f"{path} holds no configurations")
+    return data["q"], data["v"]

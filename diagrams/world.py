@@ -43,11 +43,11 @@ from ..systems.challenge_observation import ChallengeObservation
 from ..systems.command_interpolator import CommandInterpolator
 from ..systems.joint_tracking import JointTracking
 from ..systems.puck_impacts import MalletSpec, PuckImpacts
-from ..systems.table_geometry import TableGeometry
 from ..systems.referee import Referee, RefereeRules
 from ..systems.robot_frame import RobotFrame
 from ..systems.robot_kinematics import RobotKinematics
-from .robots import IIWA_MALLET_WELD_PITCH, MODELS_DIR, RobotSpec, robot_spec
+from ..systems.robot_specs import IIWA_MALLET_WELD_PITCH, RobotSpec, model_path, robot_spec
+from ..systems.table_geometry import TableGeometry
 from .scenario import RobotConfig, Scenario
 
 # A mallet strikes the puck only while its ee is at most this far above the desired ee height (the
@@ -286,9 +286,9 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
     )
     plant.set_name("plant")
 
-    (table,) = Parser(plant, "table").AddModels(str(MODELS_DIR / "table.sdf"))
+    (table,) = Parser(plant, "table").AddModels(str(model_path("table.sdf")))
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("table", table))
-    (puck,) = Parser(plant, "puck").AddModels(str(MODELS_DIR / "puck.sdf"))
+    (puck,) = Parser(plant, "puck").AddModels(str(model_path("puck.sdf")))
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("puck_base", puck))
     puck_joint = plant.GetJointByName("puck_planar", puck)
     puck_joint.set_default_damping_vector(

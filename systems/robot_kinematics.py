@@ -6,7 +6,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from ..diagrams.robots import IIWA_MALLET_WELD_PITCH, robot_spec
+from .robot_specs import IIWA_MALLET_WELD_PITCH, robot_spec
 
 # Points whose height the link constraint watches (SPEC section 6): elbow and wrist of the iiwa.
 IIWA_LINK_BODIES = ("iiwa_link_4", "iiwa_link_7")

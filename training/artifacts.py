@@ -20,6 +20,7 @@ import yaml
 
 from ..diagrams.robots import robot_spec
 from ..diagrams.skills import MakeSkill, SkillConfigs, default_policy_path, default_theta_path, load_tuning
+from ..systems.policy_network import artifact_error
 from ..systems.skill import Skill
 
 RECORD = ("config.yaml", "progress.csv", "learning_curve.png", "summary.json")
@@ -69,8 +70,6 @@ def validate_artifact(path, skill: Skill, robot: str) -> None:
         load_tuning(path, skill)
         data = json.loads(path.read_text())
         if data.get("robot", robot) != robot:
-            from ..systems.policy_network import artifact_error
-
             raise artifact_error(path, f"is a theta file of the {data['robot']!r} robot", f"one of {robot!r}")
         return
     MakeSkill(skill, robot, 0.02, SkillConfigs(policies={skill.name.lower(): str(path)}))

@@ -33,8 +33,13 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from ..diagrams.agent_chain import MakeNoisyWorld
+from ..diagrams.evaluation import RunTaskEpisode, load_agent
+from ..diagrams.scenario import load_scenario
 from ..diagrams.task_episodes import HIT_REGION_X, HIT_WIDTH, HORIZON, TaskEpisodes
+from ..diagrams.world import WorldSimulation
 from ..systems.hit_skill import DEFAULT_HIT_THETA, HitConfig
+from ..systems.noise_injector import NoiseModel
 from ..systems.prepare_skill import DEFAULT_PREPARE_THETA, PrepareConfig
 from ..systems.skill import Skill
 from .envs import hit_triangle_reward
@@ -164,12 +169,6 @@ _RIGS = {}
 def _rig(skill: str, robot: str, noise: bool) -> FitnessRig:
     key = (skill, robot, noise)
     if key not in _RIGS:
-        from ..diagrams.agent_chain import MakeNoisyWorld
-        from ..diagrams.evaluation import load_agent
-        from ..diagrams.scenario import load_scenario
-        from ..diagrams.world import WorldSimulation
-        from ..systems.noise_injector import NoiseModel
-
         world, chains = MakeNoisyWorld(load_scenario(robot), NoiseModel() if noise else NoiseModel.off())
         agent = load_agent("hierarchical", robot, world.control_period, task=skill)
         _RIGS[key] = FitnessRig(WorldSimulation(world), chains["home"], agent,
@@ -186,8 +185,6 @@ def episode_fitness(skill: str, rig: FitnessRig, gen: TaskEpisodes, k: int, hori
     10 for the task's success, -10 for a puck lost across the midline, the centre line or by a
     re-serve, else minus its distance from the success region at the end. ``horizon`` cuts the
     episode short of the harness's (smoke runs)."""
-    from ..diagrams.evaluation import RunTaskEpisode
-
     world = rig.simulation.world
     start = gen.start(k)
     speed0 = math.hypot(*start.puck[3:5])

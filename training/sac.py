@@ -18,8 +18,11 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from ..systems.counter_attack_skill import CounterAttackConfig
+from ..systems.defend_skill import DefendConfig
+from ..systems.policy_network import PolicyNetwork
 from .curriculum import CurriculumConfig, LevelConfig, level_at
-from .envs import EnvConfig, RewardConfig
+from .envs import AirHockeySkillEnv, EnvConfig, RewardConfig
 
 SAC_TASKS = ("defend", "counter_attack", "home")
 
@@ -120,8 +123,6 @@ def _make_env(config: EnvConfig, rank: int):
     def build():
         from stable_baselines3.common.monitor import Monitor
 
-        from .envs import AirHockeySkillEnv
-
         env = AirHockeySkillEnv(dataclasses.replace(config, seed=config.seed * 1000 + rank))
         return Monitor(env, info_keywords=("success",))
     return build
@@ -135,9 +136,6 @@ def policy_file_config(config, total_steps: int) -> dict:
     if getattr(config, "residual_fade", 0.0) > 0.0:
         out["residual_fade"] = float(config.residual_fade)
     if config.residual > 0.0 and config.task in ("defend", "counter_attack"):
-        from ..systems.counter_attack_skill import CounterAttackConfig
-        from ..systems.defend_skill import DefendConfig
-
         skill_config = DefendConfig() if config.task == "defend" else CounterAttackConfig()
         out["intercept"] = dataclasses.asdict(skill_config.intercept)
     return out
@@ -183,8 +181,6 @@ def load_checkpoint(run_dir: Path, env=None):
 def export_policy(model, path: Path, config: dict) -> Path:
     """Writes the SAC actor's deterministic policy as a PolicyNetwork file."""
     import torch
-
-    from ..systems.policy_network import PolicyNetwork
 
     actor = model.policy.actor
     linears = [m for m in actor.latent_pi if isinstance(m, torch.nn.Linear)] + [actor.mu]

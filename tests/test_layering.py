@@ -1,0 +1,117 @@
+"""The import direction of the package: training -> diagrams -> systems, and no import cycles.
+
+Every module's imports are read with ``ast``, function-local ones included: ``systems`` imports
+nothing from ``diagrams`` or ``training``, ``diagrams`` nothing from ``training`` (but for the
+entry points below), and no project module reaches itself through its imports.
+"""
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGES = ("systems", "diagrams", "training", "models")
+# Entry points that run training on the user's command (``airhockey train``, ``ship``, ``plot``;
+# the benchmark's env throughput): they sit on top of everything, so they may import training.
+ENTRY_POINTS = {"diagrams.cli", "diagrams.benchmark"}
+
+
+def project_modules() -> dict[str, Path]:
+    """{'systems.referee': path, 'diagrams': path of its __init__, ...}"""
+    modules = {}
+    for package in PACKAGES:
+        for path in sorted((ROOT / package).glob("*.py")):
+            name = package if path.stem == "__init__" else f"{package}.{path.stem}"
+            modules[name] = path
+    return modules
+
+
+def imports_of(name: str, path: Path, modules: dict) -> set[str]:
+    """The project modules that module ``name`` imports, anywhere in its body."""
+    package = name if path.stem == "__init__" else name.rpartition(".")[0]
+    found = set()
+
+    def add(target: str) -> None:
+        target = target.removeprefix("airhockey.")
+        while target and target not in modules:
+            target = target.rpartition(".")[0]
+        if target and target != name:
+            found.add(target)
+
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                if alias.name == "airhockey" or alias.name.startswith("airhockey."):
+                    add(alias.name)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[:len(package.split(".")) - (node.level - 1)] if package else []
+                base = ".".join(base)
+            elif node.module == "airhockey" or (node.module or "").startswith("airhockey."):
+                base = ""
+            else:
+                continue
+            module = ".".join(p for p in (base, node.module) if p)
+            for alias in node.names:  # ``from . import x`` imports the module x
+                candidate = f"{module}.{alias.name}".removeprefix("airhockey.")
+                add(candidate if candidate in modules else module)
+    return found
+
+
+def import_graph() -> dict[str, set[str]]:
+    modules = project_modules()
+    return {name: imports_of(name, path, modules) for name, path in modules.items()}
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components with more than one module (Tarjan)."""
+    index, low, stack, on_stack, result = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                result.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return result
+
+
+def test_the_graph_sees_the_known_imports():
+    graph = import_graph()
+    assert "systems.robot_specs" in graph["systems.robot_kinematics"]
+    assert "diagrams.world" in graph["diagrams.match"]
+    assert "training.sac" in graph["diagrams.cli"]  # a function-local import
+
+
+def test_systems_import_nothing_from_diagrams_or_training():
+    bad = {name: sorted(t for t in targets if t.split(".")[0] in ("diagrams", "training"))
+           for name, targets in import_graph().items() if name.split(".")[0] == "systems"}
+    assert not {k: v for k, v in bad.items() if v}
+
+
+def test_diagrams_import_training_only_in_the_entry_points():
+    bad = {name: sorted(t for t in targets if t.split(".")[0] == "training")
+           for name, targets in import_graph().items()
+           if name.split(".")[0] == "diagrams" and name not in ENTRY_POINTS}
+    assert not {k: v for k, v in bad.items() if v}
+
+
+def test_no_import_cycles():
+    assert cycles(import_graph()) == []

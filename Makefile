@@ -6,7 +6,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: setup run simulate test bench graph clean .graphviz
+.PHONY: setup run simulate test test-fast lint bench graph clean .graphviz
 
 setup: $(STAMP) .graphviz
 
@@ -31,8 +31,17 @@ run: setup
 simulate: setup
 	$(BIN)/airhockey simulate --html replay.html --summary summary.json
 
-test: setup
-	$(BIN)/python -m pytest -q
+# The whole suite (CI: .ci/run), after the linter; the 15 slowest tests are listed at the end.
+test: setup lint
+	$(BIN)/python -m pytest -q --durations=15
+
+# Every system's unit tests, without the end-to-end ones marked slow (harness episodes, training,
+# matches, the soak): a few minutes.
+test-fast: setup
+	$(BIN)/python -m pytest -q -m "not slow"
+
+lint: setup
+	$(BIN)/ruff check .
 
 bench: setup
 	$(BIN)/airhockey bench --json bench.json

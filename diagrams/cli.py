@@ -259,8 +259,7 @@ def cmd_graph(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .benchmark import (BenchmarkEnvs, BenchmarkEvaluationScaling, BenchmarkLayers, BenchmarkMatch,
-                            BenchmarkScenario)
+    from .benchmark import BenchmarkEnvs, BenchmarkEvaluationScaling, BenchmarkLayers, BenchmarkMatch, BenchmarkScenario
 
     names = args.scenarios or scenario_names()
     results = {}

@@ -137,7 +137,7 @@ class AtacomLayer(JointCommandLayer):
         """(c, J, b): constraint values c(q) <= 0, their Jacobian and J_dot v, stacked."""
         n, k = self._n, self._kin
         p, J_ee, b_ee, z, J_z, b_z = k.task_kinematics(q, v)
-        I = np.eye(n)
+        I = np.eye(n)  # noqa: E741 (the identity, as in the formulas)
         c = [q - self._q_hi, self._q_lo - q, [self._x_min - p[0], p[1] - self._y_max, -self._y_max - p[1]]]
         J = [I, -I, np.vstack([-J_ee[0], J_ee[1], -J_ee[1]])]
         b = [np.zeros(n), np.zeros(n), [-b_ee[0], b_ee[1], -b_ee[1]]]

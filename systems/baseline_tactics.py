@@ -9,8 +9,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from .anchored_qp import AnchoredQp, AnchoredQpConfig, spline_velocities
-from .bezier_plan import BezierPlan, MalletBox
 from .baseline_puck_tracker import PuckModel, TrackerModel
+from .bezier_plan import BezierPlan, MalletBox
 from .robot_frame import BASE_X
 from .robot_kinematics import RobotKinematics
 from .table_geometry import TableGeometry

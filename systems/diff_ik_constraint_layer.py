@@ -4,9 +4,12 @@ import dataclasses
 import math
 
 import numpy as np
-from pydrake.multibody.inverse_kinematics import (DifferentialInverseKinematicsParameters,
-                                                   DifferentialInverseKinematicsStatus,
-                                                   DoDifferentialInverseKinematics)
+from pydrake.multibody.inverse_kinematics import (
+    DifferentialInverseKinematicsParameters,
+    DifferentialInverseKinematicsStatus,
+    DoDifferentialInverseKinematics,
+)
+
 from .joint_command_layer import JointCommandLayer
 from .robot_frame import BASE_X
 from .robot_kinematics import RobotKinematics

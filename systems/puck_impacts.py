@@ -11,7 +11,6 @@ from pydrake.systems.framework import BasicVector, InputPortIndex, LeafSystem
 
 from .table_geometry import TableGeometry
 
-
 # Puck properties of SPEC section 2 (models/puck.sdf): the defaults of the law's helpers, for users
 # (the filter, the skills) that have no plant; the world passes its plant's values.
 PUCK_MASS = 0.010  # [kg]

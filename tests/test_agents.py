@@ -53,6 +53,7 @@ def test_agents_take_20_or_23_values_and_name_the_layouts_otherwise(make):
         planar.draw_action(np.zeros(15))
 
 
+@pytest.mark.slow
 def test_a_short_match_runs_with_23_value_observations():
     """Each side's agent sees 23 values in the tournament world, the other's ee in its own frame."""
     seen = {}
@@ -130,6 +131,7 @@ def test_match_diagram_embeds_both_agents():
         RunMatch(load_scenario("iiwa"), {"home": "random"}, steps=10, show_progress=False)
 
 
+@pytest.mark.slow
 def test_play_cli_writes_the_summary(tmp_path):
     out = tmp_path / "summary.json"
     html = tmp_path / "replay.html"

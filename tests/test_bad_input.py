@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
+from conftest import make_sim
 
 from airhockey.diagrams.cli import main
 from airhockey.diagrams.scenario import Scenario, ScenarioError, load_scenario
-from conftest import make_sim
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,5 @@
 """The challenge baseline's parts (SPEC section 10): tracker, triggers, targets, plans, the anchored QP."""
 
-import math
-
 import numpy as np
 import pytest
 
@@ -9,9 +7,20 @@ from airhockey.diagrams.baseline_agent import BaselineAgent, BaselineAgentConfig
 from airhockey.diagrams.robots import robot_spec
 from airhockey.systems.anchored_qp import AnchoredQp, AnchoredQpConfig, spline_velocities
 from airhockey.systems.baseline_puck_tracker import BaselinePuckTracker, PuckModel, TrackerModel
-from airhockey.systems.baseline_tactics import (BaselineConfig, Tactic, TacticMachine, TacticMemory, can_smash,
-                                                count_puck, defend_target, prepare_target, puck_stuck,
-                                                ready_time, should_defend, smash_target)
+from airhockey.systems.baseline_tactics import (
+    BaselineConfig,
+    Tactic,
+    TacticMachine,
+    TacticMemory,
+    can_smash,
+    count_puck,
+    defend_target,
+    prepare_target,
+    puck_stuck,
+    ready_time,
+    should_defend,
+    smash_target,
+)
 from airhockey.systems.bezier_plan import BezierPlan, MalletBox
 
 R_PUCK, R_MALLET = 0.03165, 0.04815

@@ -50,6 +50,7 @@ def test_graph_writes_dot_source(tmp_path):
     assert out.read_text().startswith("digraph")
 
 
+@pytest.mark.slow
 def test_bench_reports_the_documented_keys(tmp_path, capsys):
     out = tmp_path / "bench.json"
     assert main(["bench", "--scenarios", "planar", "iiwa", "--steps", "40", "--repeats", "2", "--layer-calls", "50",
@@ -77,6 +78,7 @@ def test_help_lists_the_subcommands(capsys):
         assert command in text
 
 
+@pytest.mark.slow
 def test_evaluate_hit_has_the_opponent_unless_no_opponent(tmp_path, capsys):
     results = {}
     for flags in ([], ["--no-opponent"]):

@@ -36,6 +36,7 @@ def test_an_env_built_directly_names_its_task_and_a_wrong_shape_is_still_rejecte
         env.step(np.zeros(3))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", ["defend", "hit"])
 def test_a_finite_action_outside_the_box_is_clipped_into_it(task):
     def rollout(scale):
@@ -85,6 +86,7 @@ def _check_finite(task: str, episodes: int, horizon: int, seed: int) -> int:
     return steps
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", sorted(set(TASKS.values())))
 def test_observations_and_rewards_stay_finite_under_hostile_actions(task):
     assert _check_finite(task, episodes=len(KINDS), horizon=40, seed=0) > len(KINDS)

@@ -55,6 +55,7 @@ def _evaluate(agent, records, resume=False, workers=1):
                     show_progress=False, records_file=records, resume=resume)
 
 
+@pytest.mark.slow
 def test_an_interrupted_evaluation_resumed_equals_an_uninterrupted_one(tmp_path, monkeypatch):
     agent = tmp_path / "interruptible.py"
     agent.write_text(AGENT)
@@ -75,6 +76,7 @@ def test_an_interrupted_evaluation_resumed_equals_an_uninterrupted_one(tmp_path,
     assert {k: v for k, v in resumed.items() if k not in TIMINGS} == {k: v for k, v in whole.items() if k not in TIMINGS}
 
 
+@pytest.mark.slow
 def test_a_last_line_cut_short_is_played_again_and_a_finished_run_plays_nothing(tmp_path):
     whole = _evaluate("baseline", tmp_path / "whole.jsonl")
     text = (tmp_path / "whole.jsonl").read_text()

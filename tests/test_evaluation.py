@@ -39,6 +39,7 @@ class RestingPuck(TaskEpisodes):
         return TaskStart(np.array([self.place[0], self.place[1], 0, 0, 0, 0.0]))
 
 
+@pytest.mark.slow
 def test_an_agent_that_never_moves_scores_no_hit():
     # The agent step is taken as 1 ms: measured, a step of this trivial agent can still exceed
     # 20 ms on a loaded machine (0.5 points once in a full suite run), and the computation-time
@@ -76,6 +77,7 @@ def test_a_task_is_scored_at_its_last_step_whatever_ended_it():
     assert status([0.01, 0.2, 0, 0.3, 0.0, 0]) == (True, False)
 
 
+@pytest.mark.slow
 def test_a_forced_joint_limit_excursion_costs_two_points_once_per_episode():
     # The agent step is taken as 1 ms: on a loaded machine a measured step of this trivial agent
     # went over 20 ms (0.5 points), and the computation-time rule is not what this test is about.
@@ -87,6 +89,7 @@ def test_a_forced_joint_limit_excursion_costs_two_points_once_per_episode():
     assert result["deployability"] == "not deployable"
 
 
+@pytest.mark.slow
 def test_parallel_workers_give_the_same_result():
     """With the agent's step taken as 1 ms (a late step on a loaded machine would reuse the
     previous command and change the episode), one and two workers play the same episodes; the
@@ -183,6 +186,7 @@ def test_quick_report_is_written(tmp_path):
     assert set(data["tasks"]) == {"hierarchical", "baseline"}
 
 
+@pytest.mark.slow
 def test_the_home_task_through_the_harness_starts_the_agent_from_where_the_arm_is():
     """The home task starts the arm away from q_home; the agent's first command continues from the
     observed joints (it used to continue from q_home, a jump that cost joint_vel and ee points in
@@ -236,6 +240,7 @@ class RecordingHitAgent:
         return command
 
 
+@pytest.mark.slow
 def test_the_hit_task_without_its_opponent_is_the_single_robot_task_as_before():
     """``opponent=False`` plays the single-robot hit task exactly as the single-robot world does:
     the per-episode successes, lengths and commands of a run recorded on it
@@ -257,6 +262,7 @@ def test_the_hit_task_without_its_opponent_is_the_single_robot_task_as_before():
     assert np.allclose(sums, reference["command_abs_sums"], rtol=1e-9, atol=0)
 
 
+@pytest.mark.slow
 def test_the_7dof_hit_task_has_its_opponent_by_default_and_counts_its_touches():
     result = Evaluate("hit", agent="hold", episodes=2, noise=False, show_progress=False, fixed_step_time=0.001)
     assert result["opponent"] is True and result["opponent_touches"] == 0  # the puck never reaches it
@@ -304,6 +310,7 @@ def test_a_goal_past_the_opponent_is_a_success_counted_from_the_home_side():
     assert result["success_rate"] == 1.0
 
 
+@pytest.mark.slow
 def test_a_shot_that_scores_without_the_opponent_is_stopped_and_counted_with_it():
     """The shot scores without the opponent; with it, its mallet turns the puck back (the
     episode ends: x > 0 coming back) and the episode counts as touched."""
@@ -314,6 +321,7 @@ def test_a_shot_that_scores_without_the_opponent_is_stopped_and_counted_with_it(
     assert on["opponent_touches"] == 1 and on["success_rate"] == 0.0
 
 
+@pytest.mark.slow
 def test_evaluate_reports_the_strike_speeds_of_its_agent():
     """The harness watches the agent's mallet: a smash of a resting puck meets it at speed, and
     the puck leaves faster than the mallet came (restitution off a heavy mallet)."""

@@ -7,8 +7,12 @@ import pytest
 
 from airhockey.diagrams.evaluation import MakeTaskWorld
 from airhockey.diagrams.world import WorldSimulation
-from airhockey.systems.figure_eight_opponent import (FigureEightOpponent, FigureEightPath, figure_eight_point,
-                                                      solve_position_ik)
+from airhockey.systems.figure_eight_opponent import (
+    FigureEightOpponent,
+    FigureEightPath,
+    figure_eight_point,
+    solve_position_ik,
+)
 from airhockey.systems.noise_injector import NoiseModel
 from airhockey.systems.robot_frame import RobotFrame
 from airhockey.systems.robot_kinematics import RobotKinematics

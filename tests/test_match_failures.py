@@ -65,6 +65,7 @@ def _match(home, steps=30, **kwargs):
                                           ("shape", r"command has shape \(5,\), expected \(14,\)"),
                                           ("nan", r"command has non-finite entries at \[2\]"),
                                           ("text", r"command is not an array of numbers \(str: ")])
+@pytest.mark.slow
 def test_a_failed_step_is_played_as_a_late_step_and_counted(how, message):
     agent = FaultyAgent(how, bad=[5, 6, 20])
     summary = _match(agent)
@@ -108,6 +109,7 @@ def test_tournament_games_record_agent_failures():
     assert game["stopped"] is None
 
 
+@pytest.mark.slow
 def test_the_hierarchical_agent_continues_after_a_step_that_raised():
     from airhockey.diagrams.hierarchical_agent import HierarchicalAgent
 

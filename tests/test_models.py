@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
+from conftest import EeKinematics, make_sim
 
 from airhockey.diagrams.robots import robot_spec
-from conftest import EeKinematics, make_sim
 
 
 @pytest.fixture(scope="module")

@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
+from conftest import advance_ms, make_sim
 
 from airhockey.systems.robot_frame import RobotFrame
 from airhockey.systems.robot_kinematics import RobotKinematics
-from conftest import advance_ms, make_sim
 
 
 def test_each_robot_sees_the_puck_in_its_own_frame():

@@ -4,9 +4,9 @@ import math
 
 import numpy as np
 import pytest
+from conftest import EeKinematics, advance_ms, ee_path_commands, make_sim, place_puck, record_puck_ms
 
 from airhockey.systems.puck_impacts import ImpactLaw
-from conftest import EeKinematics, advance_ms, ee_path_commands, make_sim, place_puck, record_puck_ms
 
 R = 0.03165
 W, L, G = 0.519, 0.974, 0.125

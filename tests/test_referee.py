@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
+from conftest import make_sim, place_puck
 
 from airhockey.systems.referee import RefereeEvent
-from conftest import make_sim, place_puck
 
 
 def run_until_event(sim, max_steps):

@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
+from conftest import make_sim, place_puck
 
 from airhockey.diagrams.match import ShotCounter
 from airhockey.systems.table_geometry import TableGeometry, shot_on_goal
-from conftest import make_sim, place_puck
 
 
 def puck(x, y, vx, vy):

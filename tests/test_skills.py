@@ -254,6 +254,7 @@ def test_hit_theta_is_validated():
     HitConfig(head_on_strike_run=None, brake_speed=None)  # the head-on strike and the brake off
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("start", [(-0.64, -0.45), (-0.49, -0.45), (-0.82, 0.36)])
 def test_prepare_moves_a_wall_puck_into_the_success_region(start):
     """SPEC section 7: -0.8 < x <= -0.2, |y| < 0.39105, x_dot < 0.1, without crossing the midline,
@@ -324,6 +325,7 @@ def test_the_prepare_push_reaches_a_corner_puck_past_the_rim_clearance():
         PrepareConfig(rim_touch_depth=-0.01)
 
 
+@pytest.mark.slow
 def test_the_prepare_agent_brings_more_back_band_pucks_forward_with_the_end_wall_push():
     """The harness's first 16 back-band prepare episodes of seeds 0 and 1 (noise on, the prepare
     task's agent, agent step fixed at 1 ms, the shipped tuning off): 27 of 32 succeed with the
@@ -358,6 +360,7 @@ def test_the_prepare_agent_brings_more_back_band_pucks_forward_with_the_end_wall
     assert successes[True] >= successes[False] + 8, successes
 
 
+@pytest.mark.slow
 def test_the_end_wall_push_backs_off_before_it_squeezes_the_puck_against_our_end_wall():
     """Two back-band pucks 2 cm off our end wall (noise off, the prepare task's agent, the shipped
     tuning off): backing off once the puck has moved 2.5 cm, the mallet was still pushing when the
@@ -376,6 +379,7 @@ def test_the_end_wall_push_backs_off_before_it_squeezes_the_puck_against_our_end
     "the world's squeeze (SPEC 2: the reference's soft contacts stop a puck pressed into a rim) "
     "holds a puck that starts under 1 cm off our end wall there: the touch's back-off comes too "
     "late for a rebound, as in the challenge's world; the prepare skill needs another way out"))
+@pytest.mark.slow
 def test_the_end_wall_push_backs_off_at_the_touch_of_a_puck_that_starts_by_our_end_wall():
     """Back-band pucks starting under 1 cm off where a puck rests against our end wall (noise off,
     the prepare task's agent, the shipped tuning off): the puck meets the wall before it has moved
@@ -498,6 +502,7 @@ def harvested_configuration(target, steps=40):
     return state[:7], state[7:14]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("policy", [None, "default"])  # the fallback, the shipped residual policy
 @pytest.mark.parametrize("target", [(0.96, 0.41), (1.13, 0.03), (0.98, -0.43), (0.7, 0.4)])
 def test_return_home_reaches_q_home(target, policy):
@@ -1134,6 +1139,7 @@ def test_hit_meets_a_puck_sliding_at_our_end_deeper_than_the_old_meeting_line():
             assert target[0] >= 0.59 and np.isclose(target[0], point[0] - 0.03165 - 0.04815 - config.head_on_strike_run)
 
 
+@pytest.mark.slow
 def test_hit_task_pucks_sliding_at_our_end_are_met_head_on_and_scored():
     """Two hit-task starts (episodes 9 and 131 of seed 0, noise off) slide at our end at 0.32-0.37
     m/s: met head-on, deeper than the old meeting line, they leave fast enough to score; with the

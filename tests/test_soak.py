@@ -6,6 +6,7 @@ from airhockey.diagrams.cli import main
 from airhockey.diagrams.soak import RSS_GROWTH_LIMIT_MB, RunSoak, resident_mb
 
 
+@pytest.mark.slow
 def test_a_short_soak_records_memory_solver_failures_and_state():
     result = RunSoak(steps=120, warmup=60, sample_every=30, show_progress=False)
     assert 10.0 < result["rss_mb"]["start"] <= result["rss_mb"]["max"]

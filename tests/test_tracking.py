@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
+from conftest import EeKinematics, advance_ms, ee_line_commands, make_sim, place_puck, step_control
 
 from airhockey.systems.puck_impacts import ImpactLaw
-from conftest import EeKinematics, advance_ms, ee_line_commands, make_sim, place_puck, step_control
 
 
 def joint_cubic(q0, q1, duration, T):

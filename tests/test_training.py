@@ -15,6 +15,7 @@ ENVS = ["AirHockeyDefend-v0", "AirHockeyCounterAttack-v0", "AirHockeyHome-v0", "
         "AirHockeyPrepare-v0"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ENVS)
 def test_envs_pass_the_gymnasium_and_sb3_checkers(name):
     from gymnasium.utils.env_checker import check_env
@@ -184,8 +185,9 @@ def test_bad_env_config_is_rejected():
         env.step(np.zeros(7))
 
 
+@pytest.mark.slow
 def test_sac_smoke_checkpoint_and_resume(tmp_path):
-    from airhockey.training.sac import SacConfig, TrainSac, load_checkpoint, next_update_checksum, PlotRun
+    from airhockey.training.sac import PlotRun, SacConfig, TrainSac, load_checkpoint, next_update_checksum
 
     config = SacConfig.smoke("defend")
     summary = TrainSac(config, tmp_path / "run", show_progress=False)
@@ -292,6 +294,7 @@ def test_pgpe_step_moves_mu_toward_the_better_side_and_adapts_sigma():
         PgpeConfig(skill="defend")
 
 
+@pytest.mark.slow
 def test_the_hit_fitness_counts_a_goal_scored_after_the_shot_reading():
     # A resting puck on the goal line is struck straight in; the goal comes over a second after
     # the contact, well after the 0.3 s triangle reading, and must still give the goal's 100.
@@ -307,13 +310,14 @@ def test_the_hit_fitness_counts_a_goal_scored_after_the_shot_reading():
     assert episode_fitness("hit", rig, StraightShot("hit", "iiwa", 0), 0, 20, 0) == (-1.0, 20)  # no contact yet
 
 
+@pytest.mark.slow
 def test_the_pgpe_fitness_scores_the_harness_episodes():
     # PGPE tunes what `airhockey evaluate --no-opponent` measures (its rig is the single-robot
     # world): the same starts, world seeds and agent, so a goal in the fitness is a success in the
     # harness, episode by episode.
     from airhockey.diagrams.evaluation import Evaluate
-    from airhockey.diagrams.task_episodes import TaskEpisodes
     from airhockey.diagrams.skills import apply_shipped_tuning
+    from airhockey.diagrams.task_episodes import TaskEpisodes
     from airhockey.systems.hit_skill import HitConfig
     from airhockey.systems.skill import Skill
     from airhockey.training.pgpe import _rig, episode_fitness
@@ -355,6 +359,7 @@ def test_pgpe_can_keep_theta_at_its_default_and_search_named_parameters_only(tmp
     assert "wall_wait_y" in header and "sigma_wall_wait_y" in header and "theta0" not in header
 
 
+@pytest.mark.slow
 def test_pgpe_can_start_a_parameter_off_its_default_and_still_tracks_the_default(tmp_path):
     """A rule that is off by default (its field None) is searched from ``start``; the tracked
     default is the skill config's own, so the default's fitness is the one the default config
@@ -393,6 +398,7 @@ def test_pgpe_generation_on_local_ray_matches_the_process_pool(tmp_path):
         (tmp_path / "local" / "progress.csv").read_text().splitlines()[1].split(",")[1:4]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("argv", [["train", "sac", "--smoke"], ["train", "pgpe", "--smoke"]])
 def test_training_entry_points_run_in_smoke_mode(tmp_path, argv):
     import subprocess
@@ -414,6 +420,7 @@ def test_training_entry_points_run_in_smoke_mode(tmp_path, argv):
         assert (target.parent / "hit_training" / "summary.json").is_file()
 
 
+@pytest.mark.slow
 def test_harvested_configurations_feed_the_home_task(tmp_path):
     from airhockey.diagrams.harvest import HarvestConfigurations, LoadHarvest, WriteHarvest
     from airhockey.diagrams.task_episodes import TaskEpisodes

@@ -46,7 +46,10 @@ class CurriculumConfig:
     @property
     def medium(self) -> LevelConfig:
         e, h = self.easy, self.hard
-        mid = lambda u, v: tuple(0.5 * (np.asarray(u) + np.asarray(v)))
+
+        def mid(u, v):
+            return tuple(0.5 * (np.asarray(u) + np.asarray(v)))
+
         return LevelConfig(x=mid(e.x, h.x), y=0.5 * (e.y + h.y), speed=mid(e.speed, h.speed),
                            heading=0.5 * (e.heading + h.heading))
 

@@ -19,7 +19,9 @@ import yaml
 from pydrake.common.yaml import yaml_load_typed
 
 from ..systems.puck_impacts import ImpactLaw
+from ..systems.referee import RefereeRules
 from ..systems.robot_specs import ROBOT_SPECS, model_path
+from ..systems.table_geometry import TableGeometry
 
 SCENARIO_DIR = model_path("scenarios")
 SIDES = ("home", "away")
@@ -45,18 +47,26 @@ class RobotConfig:
     """Coulomb coefficient of mallet-puck impacts; default 1.0 on the iiwa, 0.0 on the planar arm."""
 
 
+_TABLE = TableGeometry()
+
+
 @dataclasses.dataclass
 class TableConfig:
-    """Table geometry (SPEC section 2); the frame T is centred on the playing surface."""
+    """Table geometry (SPEC section 2); the frame T is centred on the playing surface. The
+    defaults are ``systems.table_geometry.TableGeometry``'s, which holds half of each length."""
 
-    length: float = 1.948
+    length: float = 2 * _TABLE.half_length
     """Distance between the short rims' inner faces [m] (rims at x = +-length/2)."""
-    width: float = 1.038
+    width: float = 2 * _TABLE.half_width
     """Distance between the long rims' inner faces [m] (rims at y = +-width/2)."""
-    goal_width: float = 0.25
+    goal_width: float = 2 * _TABLE.goal_half_width
     """Width of each goal mouth [m], centred on y = 0."""
-    puck_radius: float = 0.03165
+    puck_radius: float = _TABLE.puck_radius
     """[m]"""
+
+    def geometry(self) -> TableGeometry:
+        """The geometry these fields set (for the impact law, the referee and the shot counter)."""
+        return TableGeometry(self.length / 2, self.width / 2, self.goal_width / 2, self.puck_radius)
 
 
 _LAW = ImpactLaw()
@@ -103,28 +113,38 @@ class PuckPhysicsConfig:
         return ImpactLaw(**{f.name: getattr(self, f.name) for f in dataclasses.fields(ImpactLaw)})
 
 
+_RULES = RefereeRules()
+
+
 @dataclasses.dataclass
 class RefereeConfig:
-    """Tournament rules (SPEC section 8)."""
+    """Tournament rules (SPEC section 8); the fields and defaults of
+    ``systems.referee.RefereeRules``, which takes the table from the scenario's."""
 
-    fault_time: float = 15.0
+    fault_time: float = _RULES.fault_time
     """A fault is called when the puck stays on one side longer than this [s] with |x| >= neutral_zone."""
-    neutral_zone: float = 0.15
+    neutral_zone: float = _RULES.neutral_zone
     """Half-width of the central band [m] for the fault and stall rules."""
-    stall_speed: float = 0.025
+    stall_speed: float = _RULES.stall_speed
     """The puck is stalled (and re-served, no fault) when |x| < neutral_zone and |x_dot| < this [m/s]."""
-    faults_per_point: int = 3
+    faults_per_point: int = _RULES.faults_per_point
     """Every n-th fault of a robot gives a point to its opponent."""
-    serve_x: list[float] = dataclasses.field(default_factory=lambda: [0.2, 0.7])
+    serve_x: list[float] = dataclasses.field(default_factory=lambda: list(_RULES.serve_x))
     """Serve distance from the centre line [m], uniform, on the serving side."""
-    serve_y: float = 0.39105
+    serve_y: float = _RULES.serve_y
     """Serve |y| bound [m], uniform in [-serve_y, serve_y]."""
-    serve_speed: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0])
+    serve_speed: list[float] = dataclasses.field(default_factory=lambda: list(_RULES.serve_speed))
     """Serve speed range [m/s]; the tournament serves at rest. Heading is uniform over all angles."""
-    first_serve: str = "random"
+    first_serve: str = _RULES.first_serve
     """``random``, ``home`` or ``away``: the side of the first serve."""
-    end_episode_on_goal: bool = False
+    end_episode_on_goal: bool = _RULES.end_episode_on_goal
     """Stop the simulator (ReachedTermination) when a goal is scored."""
+
+    def rules(self, table: TableGeometry) -> RefereeRules:
+        """The referee's rules these fields set, on ``table``."""
+        values = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        values.update(serve_x=tuple(self.serve_x), serve_speed=tuple(self.serve_speed))
+        return RefereeRules(table=table, **values)
 
 
 @dataclasses.dataclass

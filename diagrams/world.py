@@ -43,11 +43,10 @@ from ..systems.challenge_observation import ChallengeObservation
 from ..systems.command_interpolator import CommandInterpolator
 from ..systems.joint_tracking import JointTracking
 from ..systems.puck_impacts import MalletSpec, PuckImpacts
-from ..systems.referee import Referee, RefereeRules
+from ..systems.referee import Referee
 from ..systems.robot_frame import RobotFrame
 from ..systems.robot_kinematics import RobotKinematics
 from ..systems.robot_specs import IIWA_MALLET_WELD_PITCH, RobotSpec, model_path, robot_spec
-from ..systems.table_geometry import TableGeometry
 from .scenario import RobotConfig, Scenario
 
 # A mallet strikes the puck only while its ee is at most this far above the desired ee height (the
@@ -404,8 +403,7 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
     builder.Connect(joint_tracking.get_output_port(), plant.get_actuation_input_port())
 
     puck_body = plant.GetBodyByName("puck", puck)
-    t = scenario.table
-    table = TableGeometry(t.length / 2, t.width / 2, t.goal_width / 2, t.puck_radius)
+    table = scenario.table.geometry()
     impacts = builder.AddSystem(PuckImpacts(
         table=table,
         law=scenario.puck.impact_law(),
@@ -441,14 +439,7 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
         builder.ExportOutput(impacts.GetOutputPort("contact_counts"), "contact_counts")
         builder.ExportOutput(impacts.GetOutputPort("mallet_hits"), "mallet_hits")
 
-    r = scenario.referee
-    referee = builder.AddSystem(Referee(
-        RefereeRules(
-            table=table, fault_time=r.fault_time, neutral_zone=r.neutral_zone,
-            stall_speed=r.stall_speed, faults_per_point=r.faults_per_point,
-            serve_x=tuple(r.serve_x), serve_y=r.serve_y, serve_speed=tuple(r.serve_speed),
-            first_serve=r.first_serve, end_episode_on_goal=r.end_episode_on_goal),
-        scenario.control_period))
+    referee = builder.AddSystem(Referee(scenario.referee.rules(table), scenario.control_period))
     builder.Connect(plant.get_state_output_port(puck), referee.get_input_port())
     if own_builder:
         builder.ExportOutput(referee.GetOutputPort("status"), "referee")

@@ -1,10 +1,16 @@
 """Models against SPEC sections 2-3: kinematics, masses, limits, damping; robot frames."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from conftest import EeKinematics, make_sim
 
 from airhockey.diagrams.robots import robot_spec
+from airhockey.diagrams.scenario import PuckPhysicsConfig, RefereeConfig, TableConfig
+from airhockey.systems.puck_impacts import ImpactLaw
+from airhockey.systems.referee import RefereeRules
+from airhockey.systems.table_geometry import TableGeometry
 
 
 @pytest.fixture(scope="module")
@@ -88,3 +94,15 @@ def test_robots_are_gravity_free_and_bases_where_spec_says(two_iiwas):
         sim.step()
     for side, robot in world.robots.items():
         assert np.allclose(world.robot_state(sim.context, side)[:7], robot.q_home, atol=1e-6)
+
+
+def test_scenario_sections_take_their_fields_and_defaults_from_the_systems():
+    """One source per parameter: the YAML-facing configs mirror the systems' own dataclasses."""
+    law = {f.name: f.default for f in dataclasses.fields(ImpactLaw)}
+    puck = PuckPhysicsConfig()
+    assert {name: getattr(puck, name) for name in law} == law
+    assert puck.impact_law() == ImpactLaw()
+    assert TableConfig().geometry() == TableGeometry()
+    rules = RefereeRules()
+    assert RefereeConfig().rules(rules.table) == rules
+    assert {f.name for f in dataclasses.fields(RefereeConfig)} == {f.name for f in dataclasses.fields(RefereeRules)} - {"table"}

@@ -37,6 +37,7 @@ from ..systems.noise_injector import NoiseModel
 from ..systems.policy_skill import residual_action, residual_fade
 from ..systems.robot_frame import BASE_X
 from ..systems.skill import Skill
+from ..systems.table_geometry import TableGeometry
 from .curriculum import CurriculumConfig, level_start
 
 LAYER = {"defend": "atacom_double", "counter_attack": "atacom_double", "home": "atacom_double",
@@ -157,7 +158,7 @@ class AirHockeySkillEnv(gym.Env):
             self._skill = self._fallback or _fallback_skill(config.task, config.robot, self._world.control_period)
             # the agent's return-home skill, with its shipped policy
             self._home = MakeSkill(Skill.HOME, config.robot, self._world.control_period)
-        self._x_range = (0.58415, BASE_X + 0.974)
+        self._x_range = (0.58415, BASE_X + TableGeometry().half_length)
         self._y_max = 0.47085
 
     # ---------------------------------------------------------------- curriculum
@@ -366,7 +367,7 @@ class AirHockeySkillEnv(gym.Env):
 def hit_triangle_reward(puck, v, b: float) -> float:
     """After the hit: b + |v| inside the triangle (puck, goal posts), else minus the angle between
     the puck's velocity and the nearest border of that triangle (robot frame R)."""
-    goal_x = BASE_X + 0.974
+    goal_x = BASE_X + TableGeometry().half_length
     left, right = np.array([goal_x, 0.125]), np.array([goal_x, -0.125])
     heading = math.atan2(v[1], v[0])
     a_left = math.atan2(left[1] - puck[1], left[0] - puck[0])

@@ -38,7 +38,6 @@ from .simulate import late_step_command
 from .skills import SKILLS_DIFF_IK, MakeSkill, SkillConfigs
 from .task_episodes import HIT_REGION_X, HIT_WIDTH
 
-
 # The skills an agent evaluated on one task may use (SPEC section 7 scores one task at a time: a
 # prepared puck must stay put, a defended one must not be counter-attacked).
 TASK_SKILLS = {"hit": ("home", "hit", "prepare"), "defend": ("home", "defend"), "prepare": ("home", "prepare"),

@@ -225,6 +225,24 @@ class HitSkill(SkillController):
 
     ``done`` also when the acceleration or the strike times out, or the puck leaves our half
     without a hit. r_puck + r_mallet normalises the acceleration term (the reference gives "r + r_mallet").
+
+    Input ``opponent_ee`` (optional): the opponent's ee in R, for the shot selection. Outputs
+    ``shot`` ([shot index, aim x, aim y, margin]) and ``strike_direction`` (for the DiffIK's
+    posture pull).
+
+    .. pydrake_system::
+
+        name: HitSkill
+        input_ports:
+        - agent_state
+        - active_skill
+        - opponent_ee (optional)
+        output_ports:
+        - next_state
+        - ee_target
+        - done
+        - shot
+        - strike_direction
     """
 
     def __init__(self, num_joints: int, mallet_radius: float, control_period: float,

@@ -128,6 +128,17 @@ class PrepareSkill(SkillController):
     - final: after contact (the puck ``moved_distance`` from its start, ``back_moved_distance``
       for a back-band puck) the mallet backs off along the puck->mallet direction, out of the
       puck's way; ``done`` after ``final_steps``.
+
+    .. pydrake_system::
+
+        name: PrepareSkill
+        input_ports:
+        - agent_state
+        - active_skill
+        output_ports:
+        - next_state
+        - ee_target
+        - done
     """
 
     def __init__(self, num_joints: int, mallet_radius: float, control_period: float,

@@ -15,7 +15,7 @@ from airhockey.systems.noise_injector import NoiseModel
 
 SYSTEMS = Path(__file__).resolve().parent.parent / "systems"
 # Files another change owns for now; their blocks are still to be written.
-WITHOUT_BLOCK = {"HitSkill", "PrepareSkill"}
+WITHOUT_BLOCK = set()
 
 
 def documented_ports(cls) -> tuple[set, set] | None:

@@ -10,9 +10,21 @@ from airhockey.systems.hit_skill import HitConfig, HitSkill
 from airhockey.systems.observation_builder import agent_state_layout
 from airhockey.systems.puck_impacts import ImpactLaw
 from airhockey.systems.robot_frame import BASE_X
-from airhockey.systems.shot_selection import (BANK_LEFT, BANK_RIGHT, DIRECT, DIRECT_LEFT, DIRECT_RIGHT, SHOTS,
-                                              ShotConfig, aim_point, bank_aim, choose_shot, evaluate_shots,
-                                              shot_margin, trace_shot)
+from airhockey.systems.shot_selection import (
+    BANK_LEFT,
+    BANK_RIGHT,
+    DIRECT,
+    DIRECT_LEFT,
+    DIRECT_RIGHT,
+    SHOTS,
+    ShotConfig,
+    aim_point,
+    bank_aim,
+    choose_shot,
+    evaluate_shots,
+    shot_margin,
+    trace_shot,
+)
 from airhockey.systems.table_geometry import TableGeometry
 
 TABLE = TableGeometry()

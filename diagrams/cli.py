@@ -137,6 +137,10 @@ def _records_args(args) -> dict:
     return {"records_file": path, "resume": args.resume}
 
 
+def _speed(percentiles) -> str:
+    return "-" if percentiles is None else f"{percentiles['median']:.2f}"
+
+
 def cmd_tournament(args) -> int:
     from .evaluation import Tournament
     from .simulate import WriteJson
@@ -146,13 +150,16 @@ def cmd_tournament(args) -> int:
     for g in result["games"]:
         print(f"game {g['game']}: {args.agent} at {g['our_side']}, score home {g['score']['home']} - away "
               f"{g['score']['away']}, goals for {g['goals_for']} against {g['goals_against']}, shots on goal for "
-              f"{g['shots_for']} against {g['shots_against']}, penalty home {g['penalty_points']['home']:.1f} away "
+              f"{g['shots_for']} against {g['shots_against']} (median speed {_speed(g['shot_speed_for'])} / "
+              f"{_speed(g['shot_speed_against'])} m/s), HOME {g['home_share']:.0%} of our steps, "
+              f"penalty home {g['penalty_points']['home']:.1f} away "
               f"{g['penalty_points']['away']:.1f} (limit {g['penalty_limit']:.1f}): {g['result']}")
     tot = result["totals"]
     print(f"{args.agent} vs {args.opponent}: {tot['wins']} wins, {tot['draws']} draws, {tot['losses']} losses; "
           f"win rate {tot['win_rate']:.2f}; goals for {tot['goals_for']} against {tot['goals_against']} "
           f"({tot['goals_per_game']['for']:.2f} / {tot['goals_per_game']['against']:.2f} per game); "
-          f"shots on goal for {tot['shots_for']} against {tot['shots_against']}")
+          f"shots on goal for {tot['shots_for']} against {tot['shots_against']}; HOME {tot['home_share']:.0%} of our "
+          f"steps; {tot['drawn_on_our_penalty']} goal leads of ours drawn on penalty")
     if args.json:
         WriteJson(result, Path(args.json))
         print(f"wrote {args.json}")

@@ -366,6 +366,8 @@ def Tournament(*, games: int, steps: int = 45_000, ours: str = "hierarchical", o
     for key in ("goals_for", "goals_against", "shots_for", "shots_against"):
         totals[key] = sum(r[key] for r in results)
     totals["goals_per_game"] = {"for": totals["goals_for"] / games, "against": totals["goals_against"] / games}
+    totals["home_share"] = float(np.mean([r["home_share"] for r in results]))
+    totals["drawn_on_our_penalty"] = sum(r["drawn_on_penalty"]["ours"] for r in results)
     return {"ours": ours, "opponent": opponent, "games": results, "steps_per_game": steps, "seed": seed,
             "noise": noise, "totals": totals, "wall_time_s": time.perf_counter() - start}
 
@@ -383,5 +385,11 @@ def _play_game(job) -> dict:
     ours_view = {"goals_for": summary["goals"][our_side], "goals_against": summary["goals"][other],
                  "shots_for": summary["shots_on_goal"][our_side], "shots_against": summary["shots_on_goal"][other],
                  "shot_speed_for": summary["shot_speeds"][our_side], "shot_speed_against": summary["shot_speeds"][other]}
+    steps_by_skill = summary["skill_steps"][our_side]
+    ours_view["home_share"] = steps_by_skill.get("HOME", 0) / max(1, sum(steps_by_skill.values()))
+    # a goal lead that the penalty rule turned into a draw (SPEC section 8)
+    score = summary["score"]
+    ours_view["drawn_on_penalty"] = {"ours": result == "draw" and score[our_side] > score[other],
+                                     "theirs": result == "draw" and score[other] > score[our_side]}
     return {"game": g, "our_side": our_side, "result": result} | ours_view | {key: summary[key] for key in keep}
 

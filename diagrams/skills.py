@@ -30,8 +30,10 @@ POLICY_DIR = MODELS_DIR / "policies"
 # The planar arm's ee turns onto the strike line at 8 m/s^2 as the iiwa's does (at the layer's
 # 2.5 the strike curved and the puck left up to 7 deg off the aim), but brakes at the box faces
 # at no more than its joints deliver.
+# While the hit skill circles and strikes, the null space turns the arm toward more ee speed
+# along the strike (DiffIkConfig.strike_posture_gain).
 SKILLS_DIFF_IK = DiffIkConfig(speed_headroom=0.95, max_ee_acceleration={"iiwa": 8.0, "planar": 8.0},
-                              box_braking_limit={"iiwa": math.inf, "planar": 1.28})
+                              box_braking_limit={"iiwa": math.inf, "planar": 1.28}, strike_posture_gain=6.0)
 THETA_DIR = MODELS_DIR / "theta"
 
 

@@ -52,16 +52,13 @@ class DiffIkConfig:
     # along the strike (SPEC section 10's hitting posture, step by step). 0: off.
     strike_posture_gain: float = 0.0
     strike_posture_step: float = 0.2
-    # [m] and the ee is held this much above its height meanwhile: a fast strike sags by up to
-    # 2 cm under the arm's dynamics, the evaluator's tolerance.
-    strike_height_offset: float = 0.0
 
     def __post_init__(self):
         if not (math.isfinite(self.box_braking_fraction) and 0.0 < self.box_braking_fraction <= 1.0):
             raise ValueError(f"box_braking_fraction must lie in (0, 1], got {self.box_braking_fraction!r}")
         if not all(isinstance(v, (int, float)) and v > 0 for v in self.box_braking_limit.values()):
             raise ValueError(f"box_braking_limit must map robot kinds to decelerations > 0, got {self.box_braking_limit!r}")
-        for name in ("strike_posture_gain", "strike_posture_step", "strike_height_offset"):
+        for name in ("strike_posture_gain", "strike_posture_step"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
                 raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)!r}")
         if not (math.isfinite(self.clip_along_min_run) and self.clip_along_min_run >= 0.0):
@@ -240,12 +237,9 @@ class DiffIkConstraintLayer(JointCommandLayer):
         params = self._params
         params.set_nominal_joint_position(q + c.strike_posture_step * g / norm)
         params.set_joint_centering_gain(c.strike_posture_gain * np.eye(self._n))
-        height = self._ee_height
-        self._ee_height = height + c.strike_height_offset
         try:
             return self._step(state, target)
         finally:
-            self._ee_height = height
             params.set_nominal_joint_position(self._kin.spec.q_home)
             params.set_joint_centering_gain(c.nominal_gain * np.eye(self._n))
 

@@ -232,8 +232,7 @@ def RunMatch(scenario: Scenario, agents: dict, *, steps: int = 3000, seed: int =
     block_violations = {side: {name: 0 for name in VIOLATION_TYPES} for side in world.sides}
     blocks = 0
     physics = world.puck_physics(sim.context)
-    table = scenario.table
-    shots = ShotCounter(TableGeometry(table.length / 2, table.width / 2, table.goal_width / 2, table.puck_radius),
+    shots = ShotCounter(scenario.table.geometry(),
                         damping_rate=physics["linear_damping"] / world.plant.GetBodyByName("puck", world.puck_instance).default_mass(),
                         rim_restitution=physics["rim_restitution"],
                         rim_tangential_ratio=physics["rim_tangential_ratio"])

@@ -7,15 +7,13 @@ import time
 from pathlib import Path
 
 from .evaluation import Evaluate, ReplayEpisode, Tournament
-from .robots import MODELS_DIR
+from .robots import model_path
 
 REPORT_TASKS = ("hit", "defend", "prepare")
 AGENTS = ("hierarchical", "baseline")
 # SPEC section 12: the challenge's baseline agent, official evaluator, 100 episodes per task
 # (7-DoF; penalty points over those 100 episodes). Quoted, not measured here.
 CHALLENGE_BASELINE = {"hit": (0.40, 21.0), "defend": (0.71, 10.5), "prepare": (0.77, 7.5)}
-CHALLENGE_THROUGHPUT = {"7dof-hit (two iiwas), hold home": 88, "7dof-defend, hold home": 189,
-                        "tournament, baseline agents": 71}
 
 
 # What an evaluation's result depends on besides its settings: the package's code, models,
@@ -28,7 +26,7 @@ def source_digest(root: Path | None = None) -> str:
     """A SHA-256 of the package's source and model files under ``root`` (default: where this
     package lives), by relative path and content; a cached report part is reused only while it
     is unchanged."""
-    root = MODELS_DIR.parent if root is None else Path(root)
+    root = model_path("__init__.py").parent.parent if root is None else Path(root)
     digest = hashlib.sha256()
     for folder in SOURCE_FOLDERS:
         for path in sorted((root / folder).rglob("*")):

@@ -13,14 +13,14 @@ from ..systems.policy_network import MissingArtifactError, PolicyNetwork, artifa
 from ..systems.prepare_skill import PrepareConfig, PrepareSkill
 from ..systems.return_home_skill import ReturnHomeConfig, ReturnHomeSkill
 from ..systems.skill import Skill
-from .robots import MODELS_DIR, robot_spec
+from .robots import model_path, robot_spec
 
 # Hit and prepare move the ee through the DiffIkConstraintLayer; the others act on joint
 # accelerations through the AtacomLayer (double integrator).
 SKILL_LAYER = {Skill.HOME: "atacom_double", Skill.HIT: "diff_ik", Skill.PREPARE: "diff_ik",
                Skill.DEFEND: "atacom_double", Skill.COUNTER_ATTACK: "atacom_double"}
 POLICY_SKILLS = (Skill.HOME, Skill.DEFEND, Skill.COUNTER_ATTACK)
-POLICY_DIR = MODELS_DIR / "policies"
+POLICY_DIR = model_path("policies")
 
 # The DiffIkConstraintLayer under the ee skills (hit, prepare) of our agent and of the skill rig.
 # Its speed headroom is 0.95 of the joint velocity limits instead of the layer's default 0.8 (the
@@ -32,7 +32,7 @@ POLICY_DIR = MODELS_DIR / "policies"
 # at no more than its joints deliver.
 SKILLS_DIFF_IK = DiffIkConfig(speed_headroom=0.95, max_ee_acceleration={"iiwa": 8.0, "planar": 8.0},
                               box_braking_limit={"iiwa": math.inf, "planar": 1.28})
-THETA_DIR = MODELS_DIR / "theta"
+THETA_DIR = model_path("theta")
 
 
 def default_policy_path(kind: str, skill: Skill) -> Path:

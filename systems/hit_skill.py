@@ -60,7 +60,6 @@ class HitConfig:
     # the mallet turned from the contact normal toward the mallet's motion (a solid disc takes a
     # third of the tangential relative velocity). The aim solves for the normal that sends the
     # puck at the goal (``HitSkill.strike_normal``), with the mallet's restitution.
-    aim_for_friction: bool = True
     mallet_restitution: float = 0.45
     # A moving puck (faster than ``meet_min_speed``) is met, not chased: the mallet waits
     # ``strike_run`` behind the contact point at the puck's predicted place at a meeting time
@@ -508,7 +507,7 @@ class HitSkill(SkillController):
         g = self._aim - puck
         goal_dir = g / max(np.linalg.norm(g), 1e-9)
         c = self.config
-        if not c.aim_for_friction or self._friction == 0.0:
+        if self._friction == 0.0:
             return goal_dir
         goal_angle = math.atan2(goal_dir[1], goal_dir[0])
         n = goal_dir

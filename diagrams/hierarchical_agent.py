@@ -56,12 +56,10 @@ class HierarchicalAgentConfig:
     # The skills see the agent's own previous command as the joint state instead of the measured
     # one (ObservationBuilder.use_commanded_joints): free of the joint noise, and the command delay
     # (0 or 1 step, SPEC section 9) drops out of the skills' feedback loops. The defend and hit
-    # tasks' agents use it (harness, 200 episodes each, noise on, seeds 0 / 1 / 2: defend 0.810 /
-    # 0.850 / 0.790 against 0.775 / 0.810 / 0.785 with measured joints, hit 0.660 / 0.625 / 0.650
-    # against 0.600 / 0.575 / 0.615, seed 3 0.620 against 0.605; no violation with it, two with the
-    # measured joints on seed 3). Prepare and counter-attack gained
-    # nothing beyond the noise (0.430 / 0.555 against 0.425 / 0.530, seed 0), and games were not
-    # measured with it, so those agents keep the measured joints.
+    # tasks' agents use it: both scored higher with it, with no more violations. Prepare and
+    # counter-attack gained nothing beyond the noise, and games were not measured with it, so
+    # those agents keep the measured joints (figures: docs/experiments.md,
+    # "diagrams/hierarchical_agent.py").
     commanded_joints: bool = False
     # [s] With a deadline the agent times its own ``draw_action``; a step slower than it sends
     # the late-step command itself (its previous command at rest, the world's rule, SPEC section
@@ -87,8 +85,8 @@ class HierarchicalAgentConfig:
             return cls()
         if task not in TASK_SKILLS:
             raise ValueError(f"unknown task {task!r}; expected one of {sorted(TASK_SKILLS)}")
-        # The hit task has no counter-attack: its fast approaching pucks are met by the hit skill
-        # (harness, 200 episodes, seed 0: 0.485 against 0.455 with the arm left at home for them).
+        # The hit task has no counter-attack: its fast approaching pucks are met by the hit skill,
+        # which scores more of them than the arm left at home.
         fast = {"defend": "defend", "hit": "hit"}.get(task, "counter_attack")
         # Without the hit skill, a slow puck the rules would hit but which lies outside the hit
         # region (SPEC section 7's prepare success region, in R) is prepared instead of left alone.
@@ -317,11 +315,10 @@ class HierarchicalAgent(DiagramAgent):
         step: the previous command with its velocity zeroed, SPEC section 8). The layers continue
         from the command sent, so without this the next command would start where the discarded
         one ended, moving, while the world's command is at rest one step behind: the world's cubic
-        then makes up two steps of motion in one from rest (measured: a late step forced every 37
-        steps of 5000-step games, 135 per game, seeds 1-3: 53, 52 and 65 steps with a joint_vel or
-        ee violation without this, none with it). The harnesses
-        (``RunTaskEpisode``, ``RunMatch``) call it; in a harness that does not, set
-        ``HierarchicalAgentConfig.late_step_deadline`` and the agent times its own step."""
+        then makes up two steps of motion in one from rest, which exceeds the joint velocity and
+        ee limits. The harnesses (``RunTaskEpisode``, ``RunMatch``) call it; in a harness that
+        does not, set ``HierarchicalAgentConfig.late_step_deadline`` and the agent times its own
+        step."""
         command = np.asarray(command, float).reshape(-1)
         n = robot_spec(self.kind).num_joints
         if command.shape != (2 * n,) or not np.all(np.isfinite(command)):

@@ -27,7 +27,8 @@ class HitConfig:
     Units: the law is written for the reference's 1 kHz simulation tick: ``t`` counts the ticks
     of the current phase and ``dt`` is the tick (``tick`` s), so ``t * dt`` is the phase time in
     seconds, and dbeta and ds are per tick. The skill integrates the law over the ticks of each
-    control step. Angles are degrees, distances metres.
+    control step. Angles are degrees, distances metres. The runs behind the fixed rules are in
+    docs/experiments.md ("systems/hit_skill.py").
     """
 
     theta: tuple = DEFAULT_HIT_THETA
@@ -36,12 +37,8 @@ class HitConfig:
     aligned_deg: float = 2.5  # adjustment ends at a correction this small
     # [m] while adjusting, the ee circles at least this far off the puck; the strike then has this
     # run to the contact point. The run straightens the strike: the ee leaves the circle moving
-    # sideways, and the DiffIK's acceleration cap (shared by turning and speeding up) had not
-    # turned it onto the line by the contact (one step before it, the ee's velocity pointed 19 deg
-    # off the puck, standard deviation). Harness hit loop, agent step fixed at 1 ms, 200 episodes,
-    # noise on, seeds 0-3: 0.06 gave 161 / 163 / 159 / 162 = 645 / 800 (the polar strikes' aim
-    # error 3.39 deg standard deviation, 0.914 of them scored) against 164 / 159 / 153 / 159 = 635
-    # for 0.03 (4.23 deg, 0.884); 0.045: 643, 0.09: 633.
+    # sideways, and the DiffIK's acceleration cap (shared by turning and speeding up) needs the
+    # run to turn it onto the line before the contact; a longer run costs reach.
     circle_clearance: float = 0.06
     follow_through: float = 0.25  # [m] the aim point runs at most this far past the puck centre
     final_steps: int = 5  # follow-through steps after contact, then done
@@ -81,20 +78,15 @@ class HitConfig:
     # A puck coming at the mallet along the strike (its velocity against the normal at the
     # meeting faster than ``meet_min_speed``) brings its own speed to the contact: the mallet
     # waits ``head_on_strike_run`` behind the contact point and strikes ``head_on_strike_lead``
-    # before the meeting (None: as any other). With it such pucks are met as deep as
-    # ``meet_line_x`` instead of running into the circling mallet at our end, where shots of
-    # 0.5-0.7 m/s stopped short (with the DiffIK's clipping along the line, harness, hit task,
-    # 200 episodes, noise on, seeds 0-3: 0.800 / 0.735 / 0.770 / 0.770 against 0.745 / 0.660 /
-    # 0.705 / 0.650 with neither and meet_line_x 0.80, for a run of 6 cm, a lead of 0.15 s and
-    # meet_line_x 0.74). A puck starting within 0.3 m of our end and sliding at us still lost
-    # half its episodes: the mallet had no wait point 6 cm behind a meeting at 0.74 or further
-    # out in time, and circled it into our end. A 4 cm run struck 0.12 s before, the line at 0.68
-    # and the reach at 0.59 (the ee box ends at 0.594): 164 / 160 / 153 / 159 (636 / 800) against
-    # 166 / 151 / 154 / 157 (628 / 800); 5 cm and 0.13 s: 634 / 800.
+    # before the meeting (None: as any other). Such pucks are then met as deep as ``meet_line_x``
+    # instead of running into the circling mallet at our end, where their shots stopped short.
+    # The short run, with the line and ``meet_reach_x`` near the ee box's end, leaves a wait point
+    # for a puck that starts near our end and slides at us; with a longer one the mallet found
+    # none and circled the puck into our end.
     head_on_strike_run: float | None = 0.04  # [m]
     head_on_strike_lead: float = 0.12  # [s]
-    # [m/s] the mallet's assumed speed at contact, for the aim (with the skills' speed headroom
-    # 0.95; noise on: 120 / 200 (seed 0) and 166 / 300 (seed 5) against 114 and 160 for 1.0)
+    # [m/s] the mallet's assumed speed at contact, for the aim: with the skills' DiffIK speed
+    # headroom (SKILLS_DIFF_IK) the mallet arrives faster than 1 m/s
     strike_speed: float = 1.3
     meet_reach_x: float = 0.59  # [m, R] the wait point lies no nearer our end than this
     reposition_speed: float = 0.8  # [m/s]
@@ -106,29 +98,25 @@ class HitConfig:
     meet_preferred_x: float | None = 0.95
     # The strike runs from where the ee is through the contact point, re-aimed each step, and the
     # contact normal is solved for a mallet coming along that line (``meet_plan(..., ee=)``);
-    # False: along the planned normal from the wait point. With both (harness, hit task, 200
-    # episodes, noise on, seeds 0-3): 0.745 / 0.660 / 0.705 / 0.650 against 0.660 / 0.625 /
-    # 0.650 / 0.620 without.
+    # False: along the planned normal from the wait point. The ee is rarely exactly at the wait
+    # point, and re-aiming from where it is keeps the contact where the aim needs it.
     strike_through_contact: bool = True
     # A contact while the mallet still circles or waits (the puck ran into it) starts the
-    # follow-through only with this on; off, the skill plans on from the puck's new motion (the
-    # harness's hit loop with a fixed 1 ms agent step, 200 episodes, noise on, seeds 0 / 1: 162 /
-    # 149 against 160 / 147).
+    # follow-through only with this on; off, the skill plans on from the puck's new motion, which
+    # did a little better.
     unplanned_follow_through: bool = False
     # A puck slower than ``min_adjust_speed`` [m/s] is struck no earlier than ``min_adjust_steps``
-    # control steps into the adjustment: the filter's estimate of its place has more samples
-    # (with the line above: 166 / 150; 60 steps: 163 / 138, the mallet circling close for longer
-    # starts its strike with a shorter run).
+    # control steps into the adjustment: the filter's estimate of its place has more samples. A
+    # longer wait is worse: the mallet, circling close for longer, starts its strike with a
+    # shorter run.
     min_adjust_speed: float = 0.2
     min_adjust_steps: int = 40
     # A puck nearer a long rim than ``wall_wait_y`` [m, its centre's |y|] is not struck while it
     # drifts off the rim faster than ``wall_wait_speed`` [m/s] (the polar law keeps adjusting, up
     # to ``adjust_timeout_steps``), and no meeting is planned there: the contact point behind
     # such a puck on the line to the goal lies past the ee box, and the strike, clipped, lands
-    # off-centre (harness hit loop, agent step fixed at 1 ms, noise on, seeds 4-7, 800 episodes:
-    # the strikes at |y| >= 0.45 scored 4 of 34, those at |y| < 0.44 0.86). The default, past the
-    # rim line (0.4874), never waits (the reference's law); PGPE tunes it (the shipped tuning,
-    # models/theta/iiwa/hit.json).
+    # off-centre and seldom scores. The default, past the rim line (0.4874), never waits (the
+    # reference's law); PGPE tunes it (the shipped tuning, models/theta/iiwa/hit.json).
     wall_wait_y: float = 0.5
     wall_wait_speed: float = 0.02
     # The strike aims its target follow_through past the puck from its first step, so the DiffIK
@@ -217,10 +205,8 @@ class HitSkill(SkillController):
     step, and follow through as above. A puck coming at the mallet along the strike is waited
     for nearer the contact point and struck later (``strike_profile``): it brings its own speed.
     The plan is checked again every step; when it fails, the polar law takes over from where the
-    ee is. With the SPEC hit starts (puck up to 0.5 m/s),
-    noise on, 200 episodes (seed 0) of the skill alone scored 100 with the meeting and 90 without
-    (DiffIK speed headroom 0.8, strike_speed 1.0; with the skills' headroom 0.95 and
-    strike_speed 1.3: 120; both before the preferred meeting x and the strike from the ee).
+    ee is. Of the SPEC hit starts (puck up to 0.5 m/s), the skill scores more meeting moving pucks
+    than chasing them.
 
     ``done`` also when the acceleration or the strike times out, or the puck leaves our half
     without a hit. r_puck + r_mallet normalises the acceleration term (the reference gives "r + r_mallet").
@@ -457,7 +443,7 @@ class HitSkill(SkillController):
         """(the puck's place, the contact normal) for a meeting ``tau`` s from now, or None
         when the puck is slow, moving across the strike, or off the meeting region then. It is
         checked again every step while the mallet waits or strikes, and a plan that fails is
-        dropped (keeping a plan through estimate noise scored 88 / 200 against 100 / 200)."""
+        dropped: a plan kept through the estimate's noise scored fewer goals."""
         plan = self._meet_plan(s, tau, ee)
         return None if plan is None else plan[:2]
 

@@ -17,7 +17,8 @@ ADJUST, ACCELERATE, FINAL = 0, 1, 2
 
 @dataclasses.dataclass(frozen=True)
 class PrepareConfig:
-    """The prepare law's parameters; units as in HitConfig (per control step, degrees, metres)."""
+    """The prepare law's parameters; units as in HitConfig (per control step, degrees, metres).
+    The runs behind the fixed rules are in docs/experiments.md ("systems/prepare_skill.py")."""
 
     theta: tuple = DEFAULT_PREPARE_THETA
     aligned_deg: float = 2.5  # adjustment ends at a correction this small
@@ -33,11 +34,9 @@ class PrepareConfig:
     # corner. With ``end_wall_push`` it sits on the puck's forward side instead and pushes it into
     # our end wall, whose rebound brings it forward out of the band; a puck more than
     # ``end_tilt_y`` [m] off the centre line is pushed ``end_tilt_deg`` toward the centre, so that
-    # it also leaves the long wall. Harness prepare loop (agent step fixed at 1 ms), 200 episodes,
-    # noise on, seeds 0 / 1: 128 / 128 against 110 / 117 (back-band starts 135 / 191 against
-    # 104 / 191); 25 deg: 124 on seed 0; unclipped into the wall (the mallet past the rim
-    # clearance): 117; backing off sideways (toward the long wall, out of the rebound's path)
-    # instead of away from the puck: 94 / 95, diagonally (forward and toward the long wall): 114.
+    # it also leaves the long wall. The push stays clipped at the rim clearance and the mallet
+    # backs off straight away from the puck: a steeper tilt, an unclipped push and sideways or
+    # diagonal retreats all did worse.
     end_wall_push: bool = True
     end_tilt_deg: float = 15.0
     end_tilt_y: float = 0.30  # [m]
@@ -56,23 +55,18 @@ class PrepareConfig:
     # [m] the same for a back-band puck (None: moved_distance). The end-wall push drives the puck
     # into our end wall; a puck starting within a few cm of it rebounds before it has moved
     # 2.5 cm, into a mallet still pushing, and is squeezed against the wall, where it stays (the
-    # world's squeeze law). Backing off after 1 cm leaves the rebound free. Harness prepare,
-    # `airhockey evaluate --task prepare --episodes 200 --seed S --workers 2`, seeds 0-3: 137 /
-    # 141 / 138 / 135 = 551 / 800 against 129 / 131 / 125 / 128 = 513 / 800 with 2.5 cm; on seed 4
-    # (the harness's loop with the agent step fixed at 1 ms, for choosing) 145 against 134; 7 mm:
-    # 139, 1.5 cm: 143; 1.5 cm for side pucks too: 144. A puck starting within about 1 cm of the
-    # wall still meets the mallet (noise off, from x_T -0.93 and -0.935).
+    # world's squeeze law). Backing off after 1 cm leaves the rebound free; side pucks keep the
+    # longer distance. A puck starting within about 1 cm of the wall still meets the mallet (see
+    # ``end_touch_gap``).
     back_moved_distance: float | None = 0.01
     # A back-band puck starting within ``end_touch_gap`` [m] of our end wall (its centre to where
     # it would rest against the wall) cannot move ``back_moved_distance`` before it meets the wall:
     # the mallet kept pushing and squeezed it there. For such a puck the push also ends once the
     # ee comes within the contact distance plus ``end_touch_margin`` [m] of it, so that the mallet
     # backs off at the touch and the wall's rebound is free. None: the moved distance alone (the
-    # shipped PGPE tuning, models/theta/iiwa/prepare.json, sets about 3 cm). Harness prepare loop
-    # (agent step fixed at 1 ms), noise on, the starts of seeds 0-3 with x_T < -0.92 (under 2.2 cm
-    # off): 52 / 60 with the gap 3 cm and the margin 2.5 mm against 13 / 60 without; margin 0: 50,
-    # 5 mm: 41, 8 mm: 16, 1.5 cm: 1 (the mallet backs off before it touches). Starts x_T -0.92 to
-    # -0.86 of seeds 0 / 1, which the moved distance serves: 78 / 87 with the gap 8 cm against 84.
+    # shipped PGPE tuning, models/theta/iiwa/prepare.json, sets about 3 cm). A larger margin
+    # backs off before the mallet touches; a larger gap takes over pucks the moved distance
+    # already serves.
     end_touch_gap: float | None = None
     end_touch_margin: float = 0.0025
     # The target stays this far [m] beyond a puck's diameter plus the mallet radius from the rims:

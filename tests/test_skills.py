@@ -609,6 +609,27 @@ def test_the_path_prediction_rejects_a_puck_that_stops_or_moves_away():
     assert predict_path_to_line([0.5, 0.0], [-0.3, 0.0], -0.5, damping=0.0) is not None
 
 
+def test_the_defend_catch_waits_on_its_configured_lines():
+    """The defend catch (along the path) waits at rest where the puck's path crosses
+    ``slow_line_x`` for a puck at or below ``slow_speed`` and ``line_x`` for one at or above
+    ``fast_speed``: the configured lines are where the defend catches."""
+    from airhockey.systems.defend_skill import DefendConfig
+    from airhockey.systems.policy_skill import intercept_target
+
+    class View:
+        def __init__(self, puck, velocity, ee):
+            self.puck = lambda s: np.array(puck, float)
+            self.puck_velocity = lambda s: np.array(velocity, float)
+            self.ee = lambda s: np.array(ee, float)
+
+    config = DefendConfig().intercept
+    assert config.along_path and config.slow_line_x != config.line_x
+    for speed, line in ((0.8 * config.slow_speed, config.slow_line_x), (1.1 * config.fast_speed, config.line_x)):
+        target, velocity = intercept_target(View([1.6, 0.05], [-speed, 0.0], [0.6, 0.0]), None, config, 0.04815)
+        assert target == pytest.approx([line, 0.05]), speed
+        assert np.allclose(velocity, 0.0), speed
+
+
 @pytest.mark.parametrize("heading", [0.3, -0.45])
 def test_the_defend_catch_along_the_path_takes_the_speed_of_an_angled_puck(heading):
     """An angled 1.8 m/s puck: the mallet meets it on its path moving along with it, so the
@@ -943,7 +964,6 @@ def test_slow_pucks_met_on_the_0_74_line_are_stopped_more_often_than_on_the_0_80
     from airhockey.systems.defend_skill import DefendConfig
 
     default = DefendConfig().intercept
-    assert default.slow_line_x == 0.74
     agent = lambda slow_line_x: defend_task_agent_with_catch(dataclasses.replace(default, slow_line_x=slow_line_x),
                                                              early_start=False)
     new = Evaluate("defend", agent=agent(0.74), episodes=60, seed=2, show_progress=False)
@@ -1116,12 +1136,12 @@ def test_hit_head_on_strike_profile_for_a_puck_coming_at_the_mallet():
 def test_hit_meets_a_puck_sliding_at_our_end_deeper_than_the_old_meeting_line():
     """A puck 0.17 m in front of the mallet at home, sliding at it at 0.3 m/s, can only be met
     0.3 s out, at R x 0.736: past the old meeting line (0.74) and, with the old 6 cm run, with
-    the wait point too near our end (0.60). With the line at 0.68, the reach at 0.59 and the
-    head-on run of 4 cm, the skill waits for it there instead of circling it into our end."""
+    the wait point too near our end (0.60). With the default line, reach and head-on run, the
+    skill waits for it there, within the meeting region and the reach, instead of circling it
+    into our end."""
     from airhockey.systems.robot_frame import BASE_X
 
     config = HitConfig()
-    assert (config.meet_line_x, config.meet_reach_x, config.head_on_strike_run) == (0.68, 0.59, 0.04)
     old = HitConfig(meet_line_x=0.74, meet_reach_x=0.60, head_on_strike_run=0.06, head_on_strike_lead=0.15)
     puck, v, ee = [0.82, 0.0], [-0.3, 0.0], [0.65, 0.0]
     assert puck[0] < BASE_X
@@ -1135,13 +1155,14 @@ def test_hit_meets_a_puck_sliding_at_our_end_deeper_than_the_old_meeting_line():
             memory, _, target = met
             assert memory[0] == phase and abs(memory[1] - 0.3) < 1e-9
             point, _ = skill.meet_plan(s, memory[1])
-            assert 0.68 <= point[0] < 0.74
-            assert target[0] >= 0.59 and np.isclose(target[0], point[0] - 0.03165 - 0.04815 - config.head_on_strike_run)
+            assert config.meet_line_x <= point[0] < old.meet_line_x
+            assert target[0] >= config.meet_reach_x
+            assert np.isclose(target[0], point[0] - 0.03165 - 0.04815 - config.head_on_strike_run)
 
 
 @pytest.mark.slow
 def test_hit_task_pucks_sliding_at_our_end_are_met_head_on_and_scored():
-    """Two hit-task starts (episodes 9 and 131 of seed 0, noise off) slide at our end at 0.32-0.37
+    """Two hit-task starts (noise off), pucks in the hit region sliding at our end at 0.32-0.37
     m/s: met head-on, deeper than the old meeting line, they leave fast enough to score; with the
     head-on strike off, the old line (0.80 m) and the old 3 cm circle the mallet meets them at our
     end, and the slow shots (0.6 m/s) stop short. (With the 6 cm circle, whose run gives the
@@ -1151,11 +1172,14 @@ def test_hit_task_pucks_sliding_at_our_end_are_met_head_on_and_scored():
 
     from airhockey.diagrams.evaluation import Evaluate
     from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
-    from airhockey.diagrams.task_episodes import TaskEpisodes
+    from airhockey.diagrams.task_episodes import TaskEpisodes, TaskStart
+
+    # the puck in T: x, y, yaw, x_dot, y_dot, yaw rate
+    starts = ([-0.5854, -0.0720, 0.0, -0.3743, 0.0111, -0.4636], [-0.5905, -0.2242, 0.0, -0.3160, 0.0024, -1.898])
 
     class SlidingAtUs(TaskEpisodes):
         def start(self, episode):
-            return super().start((9, 131)[episode])
+            return TaskStart(np.array(starts[episode]))
 
     def agent(hit):
         def make(kind):

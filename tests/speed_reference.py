@@ -28,13 +28,14 @@ class Hasher:
 
 
 def _world_step_state(world, context, sides) -> list:
+    """What the world and the harness see after a step (the chain's own agent state is left out:
+    a match or a task evaluation need not build it; the envs' rollouts cover it)."""
     plant = world.plant
     parts = [plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(context)),
              world.diagram.GetOutputPort("referee").Eval(context) if world.diagram.HasOutputPort("referee")
              else world.referee.GetOutputPort("status").Eval(world.referee.GetMyContextFromRoot(context))]
     for side in sides:
         parts.append(world.diagram.GetOutputPort(f"{side}_noisy_observation").Eval(context))
-        parts.append(world.diagram.GetOutputPort(f"{side}_agent_state_raw").Eval(context))
         parts.append(world.diagram.GetOutputPort(f"{side}_violations").Eval(context)[:4])
     return parts
 

@@ -270,6 +270,11 @@ def cmd_bench(args) -> int:
     match = BenchmarkMatch(steps=args.match_steps) if args.match_steps > 0 else None
     envs = BenchmarkEnvs(steps=args.env_steps) if args.env_steps > 0 else None
     scaling = BenchmarkEvaluationScaling(episodes=args.scaling_episodes) if args.scaling_episodes > 0 else None
+    profile = None
+    if args.profile:
+        from .profile import ProfileMatch
+
+        profile = ProfileMatch(steps=args.profile_steps)
     report = {
         "benchmark": "world control steps per second, hold-home agents in the loop, puck served at 1-3 m/s",
         "machine": {"python": platform.python_version(), "processor": platform.processor() or platform.machine()},
@@ -282,6 +287,8 @@ def cmd_bench(args) -> int:
         report["gym_envs"] = envs
     if scaling is not None:
         report["evaluation_scaling"] = scaling
+    if profile is not None:
+        report["profile"] = profile
     print(f"{'scenario':<18} {'steps/s (median)':>17} {'real-time':>10} {'challenge ref':>14} {'ratio':>7}")
     for name, r in results.items():
         ref = r.get("challenge_reference", {}).get("control_steps_per_s")
@@ -306,6 +313,10 @@ def cmd_bench(args) -> int:
         print(f"\n{'evaluate hit, hierarchical: workers':<38} {'episodes/s':>10} {'speedup':>8}")
         for w, r in scaling["workers"].items():
             print(f"{w:<38} {r['episodes_per_s']:>10.2f} {r['speedup']:>7.2f}x")
+    if profile is not None:
+        from .profile import PrintProfile
+
+        PrintProfile(profile)
     text = json.dumps(report, indent=2)
     if args.json:
         Path(args.json).write_text(text + "\n")
@@ -477,6 +488,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="hit episodes per worker count in the parallel-evaluation table (default 8; 0 skips it)")
     p.add_argument("--match-steps", type=int, default=1500,
                    help="control steps of the match that times both agents (default 1500; 0 skips it)")
+    p.add_argument("--profile", action="store_true",
+                   help="add the match step's profile: ms per control step of each Python system callback, "
+                        "by region (world step, each agent, match loop) and rate")
+    p.add_argument("--profile-steps", type=int, default=1000, help="control steps of the profiled match (default 1000)")
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("soak", help="the long game: a full-length match watched for memory growth, solver "

@@ -53,8 +53,8 @@ _INPUTS = {"command": "command", "diff_ik": "ee_target", "atacom_double": "actio
 class AgentChain:
     side: str
     noise: NoiseInjector
-    filter: PuckKalmanFilter
-    observation: ObservationBuilder
+    filter: PuckKalmanFilter | None  # None without the chain's agent state (``agent_state=False``)
+    observation: ObservationBuilder | None
     layer: DiffIkConstraintLayer | AtacomLayer | None
     monitor: ConstraintMonitor
     input_name: str  # the exported input the agent drives
@@ -71,8 +71,10 @@ class AgentChain:
 def AddAgentChain(builder: DiagramBuilder, world: World, side: str, noise: NoiseModel,
                   kalman: KalmanConfig = KalmanConfig(), layer: str = "command",
                   diff_ik: DiffIkConfig = DiffIkConfig(), use_commanded_joints: bool = False,
-                  atacom: AtacomConfig = AtacomConfig()) -> AgentChain:
-    """Adds one robot's chain, connected to ``world``; the agent-side ports are left unexported."""
+                  atacom: AtacomConfig = AtacomConfig(), agent_state: bool = True) -> AgentChain:
+    """Adds one robot's chain, connected to ``world``; the agent-side ports are left unexported.
+    Without ``agent_state`` the chain has no puck filter and ObservationBuilder (an agent that
+    reads the noisy observation and filters it itself, as in a match, needs neither)."""
     if layer not in LAYERS:
         raise ValueError(f"unknown layer {layer!r}; expected one of {list(LAYERS)}")
     robot = world.robot(side)
@@ -93,15 +95,17 @@ def AddAgentChain(builder: DiagramBuilder, world: World, side: str, noise: Noise
         noisy_observation = joined.get_output_port()
     builder.Connect(world_observation, injector.GetInputPort("observation"))
     builder.Connect(injector.GetOutputPort("delayed_command"), robot.interpolator.get_input_port())
-    puck_filter = builder.AddSystem(PuckKalmanFilter(kalman, num_joints=n, control_period=T,
-                                                     impact_law=world.scenario.puck.impact_law(),
-                                                     name=f"{side}_puck_filter"))
-    builder.Connect(injector.GetOutputPort("noisy_observation"), puck_filter.GetInputPort("observation"))
-    observation = builder.AddSystem(ObservationBuilder(robot.spec.kind, use_commanded_joints=use_commanded_joints,
-                                                       name=f"{side}_observation_builder"))
-    builder.Connect(injector.GetOutputPort("noisy_observation"), observation.GetInputPort("observation"))
-    builder.Connect(puck_filter.GetOutputPort("estimate"), observation.GetInputPort("puck_estimate"))
-    builder.Connect(injector.GetOutputPort("previous_command"), observation.GetInputPort("previous_command"))
+    puck_filter = observation = None
+    if agent_state:
+        puck_filter = builder.AddSystem(PuckKalmanFilter(kalman, num_joints=n, control_period=T,
+                                                         impact_law=world.scenario.puck.impact_law(),
+                                                         name=f"{side}_puck_filter"))
+        builder.Connect(injector.GetOutputPort("noisy_observation"), puck_filter.GetInputPort("observation"))
+        observation = builder.AddSystem(ObservationBuilder(robot.spec.kind, use_commanded_joints=use_commanded_joints,
+                                                           name=f"{side}_observation_builder"))
+        builder.Connect(injector.GetOutputPort("noisy_observation"), observation.GetInputPort("observation"))
+        builder.Connect(puck_filter.GetOutputPort("estimate"), observation.GetInputPort("puck_estimate"))
+        builder.Connect(injector.GetOutputPort("previous_command"), observation.GetInputPort("previous_command"))
     monitor = builder.AddSystem(ConstraintMonitor(robot.spec.kind, T))
     monitor.set_name(f"{side}_constraint_monitor")
     builder.Connect(world_observation, monitor.GetInputPort("observation"))
@@ -122,7 +126,7 @@ def MakeNoisyWorld(scenario: Scenario, noise: NoiseModel = NoiseModel(),
                    kalman: KalmanConfig = KalmanConfig(), *, layers: dict | None = None,
                    diff_ik: DiffIkConfig = DiffIkConfig(), use_commanded_joints: bool = False,
                    atacom: AtacomConfig = AtacomConfig(), meshcat=None,
-                   connect=None, scripted: dict | None = None) -> tuple[World, dict]:
+                   connect=None, scripted: dict | None = None, agent_state: bool = True) -> tuple[World, dict]:
     """The world with an agent chain per robot; returns (world, {side: AgentChain}).
 
     ``scripted`` maps a side to a scripted robot: a system with a ``command`` output
@@ -133,6 +137,10 @@ def MakeNoisyWorld(scenario: Scenario, noise: NoiseModel = NoiseModel(),
     ``layers`` maps a side to one of LAYERS (default ``"command"``). ``connect(builder, world,
     chains)``, if given, runs before the diagram is built: it may add systems (a skill, an agent)
     that drive chains' agent inputs, and returns the sides it drove; their inputs are not exported.
+
+    ``agent_state=False`` leaves out every chain's puck filter and ObservationBuilder and their
+    outputs (``puck_estimate``, ``agent_state``, ``agent_state_raw``, ``challenge_observation``):
+    the world and the noisy observations are the same, one filter update a step cheaper per robot.
     """
     layers = layers or {}
     builder = DiagramBuilder()
@@ -149,7 +157,7 @@ def MakeNoisyWorld(scenario: Scenario, noise: NoiseModel = NoiseModel(),
         builder.Connect(system.GetOutputPort("command"), world.robot(side).interpolator.get_input_port())
         world.reset_configurations[side] = system.initial_q
     chains = {side: AddAgentChain(builder, world, side, noise, kalman, layers.get(side, "command"),
-                                  diff_ik, use_commanded_joints, atacom)
+                                  diff_ik, use_commanded_joints, atacom, agent_state)
               for side in world.robots if side not in scripted}
     driven = set(connect(builder, world, chains) or ()) if connect is not None else set()
     for side, chain in chains.items():
@@ -160,9 +168,10 @@ def MakeNoisyWorld(scenario: Scenario, noise: NoiseModel = NoiseModel(),
         else:
             builder.ExportInput(chain.layer.get_input_port(0), chain.input_name)
         builder.ExportOutput(chain.noisy_observation, f"{side}_noisy_observation")
-        builder.ExportOutput(chain.filter.GetOutputPort("estimate"), f"{side}_puck_estimate")
-        for port in ("agent_state", "agent_state_raw", "challenge_observation"):
-            builder.ExportOutput(chain.observation.GetOutputPort(port), f"{side}_{port}")
+        if chain.filter is not None:
+            builder.ExportOutput(chain.filter.GetOutputPort("estimate"), f"{side}_puck_estimate")
+            for port in ("agent_state", "agent_state_raw", "challenge_observation"):
+                builder.ExportOutput(chain.observation.GetOutputPort(port), f"{side}_{port}")
         builder.ExportInput(chain.monitor.GetInputPort("agent_step_time"), f"{side}_agent_step_time")
         builder.ExportOutput(chain.monitor.GetOutputPort("violations"), f"{side}_violations")
     diagram = builder.Build()
@@ -180,7 +189,8 @@ def MakeNoisyWorld(scenario: Scenario, noise: NoiseModel = NoiseModel(),
         for side, chain in chains.items():
             robot = world.robot(side)
             chain.noise.Reset(chain.noise.GetMyMutableContextFromRoot(context), seed, robot.hold_home_command)
-            chain.filter.Reset(chain.filter.GetMyMutableContextFromRoot(context))
+            if chain.filter is not None:
+                chain.filter.Reset(chain.filter.GetMyMutableContextFromRoot(context))
             chain.monitor.Reset(chain.monitor.GetMyMutableContextFromRoot(context))
             if chain.layer is not None:
                 chain.layer.Reset(chain.layer.GetMyMutableContextFromRoot(context))
@@ -203,7 +213,8 @@ def MakeNoisyWorld(scenario: Scenario, noise: NoiseModel = NoiseModel(),
             system.Reset(system.GetMyMutableContextFromRoot(context))
             return
         chain = chains[side]
-        chain.filter.Reset(chain.filter.GetMyMutableContextFromRoot(context))
+        if chain.filter is not None:
+            chain.filter.Reset(chain.filter.GetMyMutableContextFromRoot(context))
         n = len(q)
         chain.noise.SetHeldCommand(chain.noise.GetMyMutableContextFromRoot(context),
                                    np.concatenate([q, np.zeros(n)]))

@@ -115,15 +115,16 @@ def task_opponent(task: str, kind: str, opponent: bool | None) -> bool:
     return bool(opponent)
 
 
-def MakeTaskWorld(kind: str, noise: NoiseModel, opponent: bool = False, meshcat=None):
+def MakeTaskWorld(kind: str, noise: NoiseModel, opponent: bool = False, meshcat=None, agent_state: bool = False):
     """(world, home chain) of a task evaluation: the single-robot world, or with ``opponent`` the
-    two-robot world with the FigureEightOpponent driving the away iiwa."""
+    two-robot world with the FigureEightOpponent driving the away iiwa. The agent filters the
+    noisy observation itself, so the chain has no agent state unless ``agent_state`` asks for it."""
     if not opponent:
-        world, chains = MakeNoisyWorld(load_scenario(kind), noise, meshcat=meshcat)
+        world, chains = MakeNoisyWorld(load_scenario(kind), noise, meshcat=meshcat, agent_state=agent_state)
         return world, chains["home"]
     scenario = load_scenario("iiwa_vs_iiwa")
     scripted = {"away": FigureEightOpponent(scenario.control_period, name="away_figure_eight_opponent")}
-    world, chains = MakeNoisyWorld(scenario, noise, meshcat=meshcat, scripted=scripted)
+    world, chains = MakeNoisyWorld(scenario, noise, meshcat=meshcat, scripted=scripted, agent_state=agent_state)
     return world, chains["home"]
 
 
@@ -134,7 +135,8 @@ def StartTaskEpisode(sim: WorldSimulation, chain, start, episode_seed: int) -> N
     if start.q is not None:
         sim.world.SetRobotState(sim.context, chain.side, start.q, start.v)
     sim.world.SetPuckState(sim.context, start.puck)
-    chain.filter.Reset(chain.filter.GetMyMutableContextFromRoot(sim.context))
+    if chain.filter is not None:
+        chain.filter.Reset(chain.filter.GetMyMutableContextFromRoot(sim.context))
 
 
 def RunTaskEpisode(sim: WorldSimulation, chain, agent, episodes, k: int, seed: int, *,

@@ -175,7 +175,8 @@ def RunMatch(scenario: Scenario, agents: dict, *, steps: int = 3000, seed: int =
     if not isinstance(max_agent_errors_in_a_row, int) or max_agent_errors_in_a_row < 1:
         raise ValueError(f"max_agent_errors_in_a_row must be a positive integer, got {max_agent_errors_in_a_row!r}")
     meshcat = MakeReplayMeshcat() if html is not None else None
-    world, chains = MakeNoisyWorld(scenario, noise, meshcat=meshcat)
+    # The agents filter their noisy observations themselves: the chains need no agent state.
+    world, chains = MakeNoisyWorld(scenario, noise, meshcat=meshcat, agent_state=False)
     missing = set(world.sides) - set(agents)
     if missing or set(agents) - set(world.sides):
         raise ValueError(f"agents must name exactly the sides {world.sides}, got {sorted(agents)}")

@@ -42,6 +42,9 @@ class RobotKinematics:
         self.q_max = np.array([j.position_upper_limits()[0] for j in joints])
         self.v_max = np.array([j.velocity_upper_limits()[0] for j in joints])
         self.n = spec.num_joints
+        # The bytes of the q and v last set: a call with the same values keeps the Context's
+        # cached kinematics (several callers ask about the same q in one step).
+        self._q_bytes = self._v_bytes = None
 
     @property
     def num_links(self) -> int:
@@ -51,7 +54,17 @@ class RobotKinematics:
         q = np.asarray(q, float)
         if q.shape != (self.n,):
             raise ValueError(f"expected {self.n} joint positions, got shape {q.shape}")
-        self.plant.SetPositions(self._context, q)
+        key = q.tobytes()
+        if key != self._q_bytes:
+            self.plant.SetPositions(self._context, q)
+            self._q_bytes = key
+
+    def _set_velocities(self, v) -> None:
+        v = np.asarray(v, float)
+        key = v.tobytes()
+        if key != self._v_bytes:
+            self.plant.SetVelocities(self._context, v)
+            self._v_bytes = key
 
     def ee_position(self, q) -> np.ndarray:
         """ee (universal joint centre, or the planar arm's mallet centre) in R."""
@@ -71,7 +84,7 @@ class RobotKinematics:
         where the link entries are the z components of the elbow and wrist origins.
         """
         self._set(q)
-        self.plant.SetVelocities(self._context, np.asarray(v, float))
+        self._set_velocities(v)
         ctx, kv, world, zero = self._context, JacobianWrtVariable.kV, self._world, np.zeros(3)
         p_ee = self._ee.CalcPoseInWorld(ctx).translation().copy()
         J_ee = self.plant.CalcJacobianTranslationalVelocity(ctx, kv, self._ee, zero, world, world)

@@ -105,7 +105,7 @@ class NoiseInjector(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
         # The noisy observation does not depend on the command: an agent may close the loop
         # observation -> command through this system.
-        self.DeclareVectorOutputPort("noisy_observation", 6 + 2 * n, self._CalcObservation,
+        self._noisy_port = self.DeclareVectorOutputPort("noisy_observation", 6 + 2 * n, self._CalcObservation,
                                      prerequisites_of_calc={self._obs_port.ticket(), self.xd_ticket(),
                                                             self.time_ticket()})
         self.DeclareVectorOutputPort("delayed_command", 2 * n, self._CalcCommand)
@@ -197,7 +197,8 @@ class NoiseInjector(LeafSystem):
     def _Update(self, context, discrete_state):
         x = context.get_discrete_state(self._index).get_value().copy()
         if self._model.enabled:
-            x[3:9] = self.noisy(context)[0:6]  # the entries the agent saw at this step
+            # The entries the agent saw at this step: the output's cached value (the same function).
+            x[3:9] = self._noisy_port.Eval(context)[0:6]
         x[2] = self._step(context)
         x[9:] = self._command_port.Eval(context)
         discrete_state.set_value(self._index, x)

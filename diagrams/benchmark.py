@@ -13,6 +13,17 @@ from .world import MakeWorld, WorldSimulation
 # column (control steps per second, single process). Quoted, not measured here.
 CHALLENGE_HOLD_HOME = {"iiwa": ("7dof-defend", 189.0), "iiwa_vs_iiwa": ("7dof-hit (two iiwas)", 88.0),
                        "planar": ("3dof-hit", 347.0)}
+# SPEC section 12, "baseline agent" columns: the tournament with both baseline agents (control
+# steps/s and both agents' step), the 7dof-defend task with the agent (steps/s; an episode of 500
+# steps at that rate is the episodes/s figure) and the 7dof-hit agent step.
+CHALLENGE_MATCH = 71.0
+CHALLENGE_MATCH_AGENTS_MS = 4.3
+CHALLENGE_AGENT_STEP_MS = 2.9
+CHALLENGE_DEFEND_STEPS = 133.0
+EPISODE_STEPS = 500
+# The speed targets (issue 33): quiet-machine medians.
+TARGETS = {"match_control_steps_per_s": 500.0, "match_over_world": 0.6, "hierarchical_median_ms": 0.5,
+           "hierarchical_p99_ms": 2.0, "env_steps_per_s": 1000.0, "defend_episodes_per_s": 4.0}
 
 
 def BenchmarkScenario(name: str, *, steps: int, repeats: int, seed: int = 0) -> dict:
@@ -131,7 +142,9 @@ def BenchmarkMatch(steps: int = 1500, seed: int = 0) -> dict:
     per_side = summary["agent_step_ms"]["per_side"]
     return {"steps": steps, "control_steps_per_s": summary["control_steps_per_s"],
             "hierarchical_step_ms": per_side["home"], "baseline_step_ms": per_side["away"],
-            "targets": {"hierarchical_median_ms": 1.0, "hierarchical_max_ms": 5.0}}
+            "targets": {"hierarchical_median_ms": TARGETS["hierarchical_median_ms"],
+                        "hierarchical_p99_ms": TARGETS["hierarchical_p99_ms"],
+                        "control_steps_per_s": TARGETS["match_control_steps_per_s"]}}
 
 
 def BenchmarkEnvs(steps: int = 300, seed: int = 0) -> dict:
@@ -190,3 +203,65 @@ def BenchmarkEvaluationScaling(episodes: int = 8, workers=(1, 2), seed: int = 0)
     for row in rows.values():
         row["speedup"] = row["episodes_per_s"] / base if base else None
     return {"episodes": episodes, "workers": rows, "cpu_count": os.cpu_count()}
+
+
+def BenchmarkEvaluate(task: str = "defend", episodes: int = 6, seed: int = 0) -> dict:
+    """Episodes per second of one worker of ``airhockey evaluate --task`` (hierarchical, noise on),
+    the world and agent built before the clock starts, as in a long run."""
+    from .evaluation import MakeTaskWorld, RunTaskEpisode, load_agent, task_opponent
+    from .task_episodes import TaskEpisodes
+    from ..systems.noise_injector import NoiseModel
+
+    if episodes < 1:
+        raise ValueError(f"evaluation benchmark needs episodes >= 1, got {episodes}")
+    world, chain = MakeTaskWorld("iiwa", NoiseModel(), task_opponent(task, "iiwa", None))
+    sim = WorldSimulation(world, seed=seed)
+    agent = load_agent("hierarchical", "iiwa", world.control_period, task)
+    starts = TaskEpisodes(task, "iiwa", seed)
+    steps = 0
+    start = time.perf_counter()
+    for k in range(episodes):
+        steps += RunTaskEpisode(sim, chain, agent, starts, k, seed)["length"]
+    wall = time.perf_counter() - start
+    return {"task": task, "episodes": episodes, "episodes_per_s": episodes / wall,
+            "control_steps_per_s": steps / wall, "mean_episode_steps": steps / episodes}
+
+
+def _target_row(name, value, target, *, higher_is_better=True, challenge=None, world=None) -> dict:
+    met = value >= target if higher_is_better else value <= target
+    # How far off: the factor the figure must still improve by (1.0 when met).
+    factor = (target / value if higher_is_better else value / target) if value > 0 else float("inf")
+    row = {"figure": name, "value": value, "target": target, "met": bool(met),
+           "missed_by": None if met else f"{100 * (factor - 1):.0f} % ({factor:.2f}x to go)"}
+    if challenge is not None:
+        row["vs_challenge"] = (value / challenge) if higher_is_better else (challenge / value)
+    if world is not None:
+        row["vs_world_alone"] = value / world
+    return row
+
+
+def TargetTable(report: dict) -> list:
+    """Each speed target against the same run's figures: met or missed by how much, the ratio to
+    the challenge's SPEC section 12 figure (> 1: faster here) and to the world alone."""
+    rows = []
+    world = report.get("scenarios", {}).get("iiwa_vs_iiwa", {}).get("control_steps_per_s")
+    match = report.get("match_agents")
+    if match is not None:
+        rate = match["control_steps_per_s"]
+        rows.append(_target_row("match control steps/s", rate, TARGETS["match_control_steps_per_s"],
+                                challenge=CHALLENGE_MATCH, world=world))
+        if world:
+            rows.append(_target_row("match / world alone (two iiwas)", rate / world, TARGETS["match_over_world"]))
+        h = match["hierarchical_step_ms"]
+        rows.append(_target_row("hierarchical step median ms", h["median"], TARGETS["hierarchical_median_ms"],
+                                higher_is_better=False, challenge=CHALLENGE_AGENT_STEP_MS))
+        rows.append(_target_row("hierarchical step p99 ms", h["p99"], TARGETS["hierarchical_p99_ms"],
+                                higher_is_better=False, challenge=CHALLENGE_AGENT_STEP_MS))
+    for name, r in (report.get("gym_envs") or {}).items():
+        rows.append(_target_row(f"{name} env steps/s", r["env_steps_per_s"], TARGETS["env_steps_per_s"],
+                                challenge=CHALLENGE_DEFEND_STEPS))
+    evaluate = report.get("evaluate")
+    if evaluate is not None:
+        rows.append(_target_row(f"evaluate {evaluate['task']} episodes/s (1 worker)", evaluate["episodes_per_s"],
+                                TARGETS["defend_episodes_per_s"], challenge=CHALLENGE_DEFEND_STEPS / EPISODE_STEPS))
+    return rows

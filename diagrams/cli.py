@@ -259,8 +259,8 @@ def cmd_graph(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .benchmark import (BenchmarkEnvs, BenchmarkEvaluationScaling, BenchmarkLayers, BenchmarkMatch,
-                            BenchmarkScenario)
+    from .benchmark import (BenchmarkEnvs, BenchmarkEvaluate, BenchmarkEvaluationScaling, BenchmarkLayers,
+                            BenchmarkMatch, BenchmarkScenario, TargetTable)
 
     names = args.scenarios or scenario_names()
     results = {}
@@ -269,6 +269,7 @@ def cmd_bench(args) -> int:
     layers = BenchmarkLayers("iiwa", calls=args.layer_calls)
     match = BenchmarkMatch(steps=args.match_steps) if args.match_steps > 0 else None
     envs = BenchmarkEnvs(steps=args.env_steps) if args.env_steps > 0 else None
+    evaluate = BenchmarkEvaluate(episodes=args.evaluate_episodes) if args.evaluate_episodes > 0 else None
     scaling = BenchmarkEvaluationScaling(episodes=args.scaling_episodes) if args.scaling_episodes > 0 else None
     profile = None
     if args.profile:
@@ -285,6 +286,8 @@ def cmd_bench(args) -> int:
         report["match_agents"] = match
     if envs is not None:
         report["gym_envs"] = envs
+    if evaluate is not None:
+        report["evaluate"] = evaluate
     if scaling is not None:
         report["evaluation_scaling"] = scaling
     if profile is not None:
@@ -303,8 +306,7 @@ def cmd_bench(args) -> int:
         for name in ("hierarchical", "baseline"):
             r = match[f"{name}_step_ms"]
             print(f"{name:<38} {r['median']:>10.3f} {r['p99']:>8.3f} {r['max']:>8.3f}")
-        print(f"(targets for the hierarchical agent: median < 1 ms, max < 5 ms; match loop "
-              f"{match['control_steps_per_s']:.0f} control steps/s)")
+        print(f"(match loop {match['control_steps_per_s']:.0f} control steps/s; the targets are in the table below)")
     if envs is not None:
         print(f"\n{'gym env (its skill in the loop)':<38} {'env steps/s':>12}")
         for name, r in envs.items():
@@ -313,6 +315,17 @@ def cmd_bench(args) -> int:
         print(f"\n{'evaluate hit, hierarchical: workers':<38} {'episodes/s':>10} {'speedup':>8}")
         for w, r in scaling["workers"].items():
             print(f"{w:<38} {r['episodes_per_s']:>10.2f} {r['speedup']:>7.2f}x")
+    if evaluate is not None:
+        print(f"\nevaluate {evaluate['task']}, hierarchical, one worker: {evaluate['episodes_per_s']:.2f} episodes/s "
+              f"({evaluate['control_steps_per_s']:.0f} control steps/s)")
+    report["targets"] = TargetTable(report)
+    if report["targets"]:
+        print(f"\n{'target (issue 33)':<40} {'value':>9} {'target':>8} {'vs challenge':>13} {'vs world':>9}  result")
+        for row in report["targets"]:
+            challenge = f"{row['vs_challenge']:.1f}x" if row.get("vs_challenge") is not None else "-"
+            world = f"{row['vs_world_alone']:.2f}" if row.get("vs_world_alone") is not None else "-"
+            result = "met" if row["met"] else f"missed by {row['missed_by']}"
+            print(f"{row['figure']:<40} {row['value']:>9.2f} {row['target']:>8.2f} {challenge:>13} {world:>9}  {result}")
     if profile is not None:
         from .profile import PrintProfile
 
@@ -488,6 +501,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="hit episodes per worker count in the parallel-evaluation table (default 8; 0 skips it)")
     p.add_argument("--match-steps", type=int, default=1500,
                    help="control steps of the match that times both agents (default 1500; 0 skips it)")
+    p.add_argument("--evaluate-episodes", type=int, default=6,
+                   help="defend episodes of the one-worker evaluation rate (default 6; 0 skips it)")
     p.add_argument("--profile", action="store_true",
                    help="add the match step's profile: ms per control step of each Python system callback, "
                         "by region (world step, each agent, match loop) and rate")

@@ -53,7 +53,8 @@ def test_graph_writes_dot_source(tmp_path):
 def test_bench_reports_the_documented_keys(tmp_path, capsys):
     out = tmp_path / "bench.json"
     assert main(["bench", "--scenarios", "planar", "iiwa", "--steps", "40", "--repeats", "2", "--layer-calls", "50",
-                 "--match-steps", "60", "--env-steps", "20", "--scaling-episodes", "2", "--json", str(out)]) == 0
+                 "--match-steps", "60", "--env-steps", "20", "--scaling-episodes", "2", "--evaluate-episodes", "1",
+                 "--json", str(out)]) == 0
     data = json.loads(out.read_text())
     for name in ("planar", "iiwa"):
         entry = data["scenarios"][name]
@@ -66,6 +67,8 @@ def test_bench_reports_the_documented_keys(tmp_path, capsys):
     assert set(data["gym_envs"]) == {"AirHockeyDefend-v0", "AirHockeyCounterAttack-v0", "AirHockeyHome-v0",
                                      "AirHockeyHit-v0", "AirHockeyPrepare-v0"}
     assert data["evaluation_scaling"]["workers"]["1"]["speedup"] == pytest.approx(1.0)
+    assert data["evaluate"]["episodes_per_s"] > 0
+    assert {row["figure"] for row in data["targets"]} >= {"match control steps/s", "evaluate defend episodes/s (1 worker)"}
 
 
 def test_help_lists_the_subcommands(capsys):

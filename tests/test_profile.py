@@ -25,3 +25,22 @@ def test_profile_charges_every_callback_to_a_region_and_a_rate():
     assert "50 Hz" in rates and "on demand" in rates
     assert {"1 kHz", "50 Hz"} <= set(profile["python_callbacks_ms_per_step_by_rate"])
     assert all(row["ms_per_step"] >= 0 for r in regions.values() for row in r["callbacks"])
+
+
+def test_target_table_says_met_or_by_how_much_it_is_missed():
+    from airhockey.diagrams.benchmark import TargetTable
+
+    report = {"scenarios": {"iiwa_vs_iiwa": {"control_steps_per_s": 800.0}},
+              "match_agents": {"control_steps_per_s": 400.0,
+                               "hierarchical_step_ms": {"median": 0.4, "p99": 3.0, "max": 5.0}},
+              "gym_envs": {"AirHockeyDefend-v0": {"env_steps_per_s": 1200.0}},
+              "evaluate": {"task": "defend", "episodes_per_s": 2.0}}
+    rows = {row["figure"]: row for row in TargetTable(report)}
+    match = rows["match control steps/s"]
+    assert not match["met"] and match["missed_by"].startswith("25 %")  # 500 / 400
+    assert match["vs_challenge"] == 400.0 / 71.0 and match["vs_world_alone"] == 0.5
+    assert not rows["match / world alone (two iiwas)"]["met"]
+    assert rows["hierarchical step median ms"]["met"] and rows["hierarchical step median ms"]["missed_by"] is None
+    assert rows["hierarchical step p99 ms"]["missed_by"].startswith("50 %")  # 3 ms against 2
+    assert rows["AirHockeyDefend-v0 env steps/s"]["met"]
+    assert rows["evaluate defend episodes/s (1 worker)"]["missed_by"].startswith("100 %")

@@ -406,7 +406,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=100, help="episodes (default 100)")
     p.add_argument("--seed", type=int, default=0, help="seed of the initial states and the noise (default 0)")
     p.add_argument("--noise", default="on", choices=["on", "off"], help="evaluation noise (default on)")
-    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes (default: one per idle core, at least 25 episodes each)")
     p.add_argument("--fixed-step-ms", type=float, default=None,
                    help="take the agent's step as this many ms in the computation rule instead of timing it, so "
                         "that the result does not depend on the machine's load (default: timed, as the challenge)")
@@ -428,7 +429,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--opponent", default="baseline", choices=["hierarchical", "baseline", "hold"])
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--noise", default="on", choices=["on", "off"])
-    p.add_argument("--workers", type=int, default=1, help="games in parallel (default 1)")
+    p.add_argument("--workers", type=int, default=None, help="games in parallel (default: one per idle core)")
     p.add_argument("--json", default=None, help="write the JSON result here")
     p.set_defaults(func=cmd_tournament)
 

@@ -15,6 +15,7 @@ import importlib
 import importlib.util
 import math
 import multiprocessing
+import os
 import time
 from pathlib import Path
 
@@ -34,6 +35,29 @@ from .world import WorldSimulation
 
 BUILTIN_AGENTS = ("hierarchical", "baseline", "hold", "hierarchical-full", "baseline-full")
 STEP_DEADLINE = 0.02  # [s] a slower agent step: the previous command, at rest (SPEC section 8)
+# A worker costs a process start and its own world and agent (seconds): below this many episodes
+# each, a second worker does not pay for itself.
+EPISODES_PER_WORKER = 25
+
+
+def idle_cores() -> int:
+    """The cores this process may run on, less those other processes keep busy (the 1-minute load
+    average, this process counted as one); at least 1. A core shared with another job gives a
+    worker no speed-up."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        cores = os.cpu_count() or 1
+    try:
+        busy = max(0.0, os.getloadavg()[0] - 1.0)
+    except (AttributeError, OSError):
+        busy = 0.0
+    return max(1, min(cores, int(cores - busy + 0.5)))
+
+
+def default_workers(jobs: int, jobs_per_worker: int = 1) -> int:
+    """Workers for ``jobs`` independent jobs: one per idle core, with at least ``jobs_per_worker`` jobs each."""
+    return max(1, min(idle_cores(), jobs // max(1, jobs_per_worker)))
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
@@ -208,7 +232,7 @@ def _run_episodes(args) -> list[dict]:
 
 
 def Evaluate(task: str, *, agent: str = "hierarchical", kind: str = "iiwa", episodes: int = 100, seed: int = 0,
-             noise: bool = True, workers: int = 1, show_progress: bool = True, task_episodes=None,
+             noise: bool = True, workers: int | None = None, show_progress: bool = True, task_episodes=None,
              fixed_step_time: float | None = None, opponent: bool | None = None, records_file=None,
              resume: bool = False) -> dict:
     """Scores ``agent`` on ``task`` over ``episodes`` seeded episodes; returns the JSON-ready result.
@@ -227,6 +251,9 @@ def Evaluate(task: str, *, agent: str = "hierarchical", kind: str = "iiwa", epis
     result equals an uninterrupted run's but for the timings (``wall_time_s``, ``episodes_per_s``,
     the agent step times of the episodes played in each part) and ``episodes_resumed``. A file
     written with other arguments is refused.
+
+    ``workers``: processes playing the episodes; None (the default) takes one per idle core, with
+    at least ``EPISODES_PER_WORKER`` episodes each. The result does not depend on it.
     """
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; expected one of {list(TASKS)}")
@@ -236,7 +263,7 @@ def Evaluate(task: str, *, agent: str = "hierarchical", kind: str = "iiwa", epis
         raise ValueError("the prepare task is 7-DoF only (SPEC section 7)")
     if not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
-    if not isinstance(workers, int) or workers < 1:
+    if workers is not None and (not isinstance(workers, int) or workers < 1):
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
     if fixed_step_time is not None and not (math.isfinite(fixed_step_time) and fixed_step_time > 0.0):
         raise ValueError(f"fixed_step_time must be None or a positive number of seconds, got {fixed_step_time!r}")
@@ -249,6 +276,8 @@ def Evaluate(task: str, *, agent: str = "hierarchical", kind: str = "iiwa", epis
     sink = str(store.path) if store is not None else None
     start = time.perf_counter()
     indices = [k for k in range(episodes) if k not in done]
+    if workers is None:
+        workers = default_workers(len(indices), EPISODES_PER_WORKER)
     if not indices:
         records = []
     elif workers == 1:
@@ -346,14 +375,20 @@ def ReplayEpisode(task: str, html: Path, *, agent: str = "hierarchical", kind: s
 
 
 def Tournament(*, games: int, steps: int = 45_000, ours: str = "hierarchical", opponent: str = "baseline",
-               seed: int = 0, noise: bool = True, workers: int = 1, show_progress: bool = True) -> dict:
+               seed: int = 0, noise: bool = True, workers: int | None = None, show_progress: bool = True,
+               step_deadline: float = STEP_DEADLINE) -> dict:
     """Games under SPEC section 8, ``ours`` against ``opponent``, sides alternating (ours at home
     in even games). Per game and in the totals, from ``ours``' point of view: goals for and
     against, and shots on goal for and against (``match.ShotCounter``: strikes whose free path
-    enters the goal mouth)."""
+    enters the goal mouth). ``workers``: games in parallel; None (the default) plays one per
+    idle core. The result does not depend on it. ``step_deadline``: RunMatch's late-step rule."""
     if not isinstance(games, int) or games < 1:
         raise ValueError(f"games must be a positive integer, got {games!r}")
-    jobs = [(g, steps, ours, opponent, seed, noise) for g in range(games)]
+    if workers is None:
+        workers = default_workers(games)
+    if not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    jobs = [(g, steps, ours, opponent, seed, noise, step_deadline) for g in range(games)]
     start = time.perf_counter()
     if workers == 1:
         results = []
@@ -378,11 +413,12 @@ def Tournament(*, games: int, steps: int = 45_000, ours: str = "hierarchical", o
 def _play_game(job) -> dict:
     from .match import RunMatch
 
-    g, steps, ours, opponent, seed, noise = job
+    g, steps, ours, opponent, seed, noise, step_deadline = job
     our_side = "home" if g % 2 == 0 else "away"
     other = "away" if our_side == "home" else "home"
     summary = RunMatch(load_scenario("iiwa_vs_iiwa"), {our_side: ours, other: opponent}, steps=steps,
-                       seed=seed * 1000 + g, noise=NoiseModel() if noise else NoiseModel.off(), show_progress=False)
+                       seed=seed * 1000 + g, noise=NoiseModel() if noise else NoiseModel.off(), show_progress=False,
+                       step_deadline=step_deadline)
     result = "draw" if summary["winner"] == "draw" else ("win" if summary["winner"] == our_side else "loss")
     keep = ("score", "goals", "shots_on_goal", "faults", "winner", "penalty_points", "penalty_limit",
             "violation_steps", "blocks_with_violation", "agent_step_ms", "skill_steps")

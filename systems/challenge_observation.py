@@ -5,7 +5,7 @@ from pydrake.common.value import Value
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from .robot_frame import RobotFrame
+from .robot_frame import BASE_X, RobotFrame, wrap_angle
 
 OPPONENT_EE_SIZE = 3  # the opponent's ee position (x, y, z) in the observer's frame
 
@@ -62,6 +62,7 @@ class ChallengeObservation(LeafSystem):
         super().__init__()
         self.set_name(f"{frame.side}_observation")
         self._frame = frame
+        self._sign, self._yaw = frame.sign, frame.yaw
         self._n = num_joints
         self._poses_port = None
         self._puck_port = self.DeclareVectorInputPort("puck_state", 6)
@@ -81,10 +82,13 @@ class ChallengeObservation(LeafSystem):
         return self._opponent is not None
 
     def _Calc(self, context, output: BasicVector):
-        puck = self._frame.puck_to_robot(self._puck_port.Eval(context))
-        q = self._state_port.Eval(context)[: self._n]
-        parts = [puck, q, self._dq_port.Eval(context)]
+        # Written into the output in place (RobotFrame.puck_to_robot's arithmetic, entry by entry).
+        out = output.get_mutable_value()
+        x, y, yaw, vx, vy, w = self._puck_port.Eval(context).tolist()
+        k, n = self._sign, self._n
+        out[0:6] = (k * x + BASE_X, k * y, wrap_angle(yaw - self._yaw), k * vx, k * vy, w)
+        out[6:6 + n] = self._state_port.Eval(context)[:n]
+        out[6 + n:6 + 2 * n] = self._dq_port.Eval(context)
         if self._opponent is not None:
             body_index, p_BE = self._opponent
-            parts.append(self._frame.point_to_robot(self._poses_port.Eval(context)[body_index].multiply(p_BE)))
-        output.SetFromVector(np.concatenate(parts))
+            out[6 + 2 * n:] = self._frame.point_to_robot(self._poses_port.Eval(context)[body_index].multiply(p_BE))

@@ -80,6 +80,9 @@ class ConstraintMonitor(LeafSystem):
         self._bounds = bounds
         n = self._kin.n
         self._n = n
+        # The scaled limits, as violations() computes them.
+        self._q_lo, self._q_hi = bounds.limit_fraction * self._kin.q_min, bounds.limit_fraction * self._kin.q_max
+        self._v_hi = bounds.limit_fraction * self._kin.v_max
         self._obs_port = self.DeclareVectorInputPort("observation", 6 + 2 * n)
         self._time_port = self.DeclareVectorInputPort("agent_step_time", 1)
         # State: [steps; violation steps per type (4); step-time sum; step-time max; timed steps].
@@ -90,30 +93,28 @@ class ConstraintMonitor(LeafSystem):
 
     def violations(self, q, dq) -> dict:
         """Which constraints the state (q, dq) violates, as {type: bool}."""
-        b, k = self._bounds, self._kin
-        q, dq = np.asarray(q, float), np.asarray(dq, float)
-        ee = k.ee_position(q)
-        z = k.spec.ee_height
-        ee_bad = (ee[0] < b.ee_x_min or abs(ee[1]) > b.ee_y_abs_max or abs(ee[2] - z) > b.ee_z_tolerance)
-        links = k.link_heights(q)
-        return {
-            "joint_pos": bool(np.any(q < b.limit_fraction * k.q_min) or np.any(q > b.limit_fraction * k.q_max)),
-            "joint_vel": bool(np.any(np.abs(dq) > b.limit_fraction * k.v_max)),
-            "ee": bool(ee_bad),
-            "link": bool(links.size and np.any(links <= b.link_z_min)),
-        }
+        flags = self._flags(np.asarray(q, float), np.asarray(dq, float))
+        return {name: bool(flag) for name, flag in zip(VIOLATION_TYPES, flags)}
 
     def Reset(self, context) -> None:
         context.SetDiscreteState(self._index, np.zeros(8))
 
+    def _flags(self, q, dq) -> tuple:
+        """:meth:`violations` as a tuple in the order of VIOLATION_TYPES (the 50 Hz update's form)."""
+        b, k = self._bounds, self._kin
+        ee = k.ee_position(q)
+        ee_bad = (ee[0] < b.ee_x_min or abs(ee[1]) > b.ee_y_abs_max or abs(ee[2] - k.spec.ee_height) > b.ee_z_tolerance)
+        links = k.link_heights(q)
+        return ((q < self._q_lo).any() or (q > self._q_hi).any(), (np.abs(dq) > self._v_hi).any(), ee_bad,
+                bool(links.size) and (links <= b.link_z_min).any())
+
     def _Update(self, context, discrete_state):
         obs = self._obs_port.Eval(context)
         n = self._n
-        flags = self.violations(obs[6:6 + n], obs[6 + n:6 + 2 * n])
+        flags = self._flags(obs[6:6 + n], obs[6 + n:6 + 2 * n])
         x = context.get_discrete_state(self._index).get_value().copy()
         x[0] += 1
-        for i, name in enumerate(VIOLATION_TYPES):
-            x[1 + i] += flags[name]
+        x[1:5] += flags
         step_time = float(self._time_port.Eval(context)[0]) if self._time_port.HasValue(context) else 0.0
         if not np.isfinite(step_time) or step_time < 0:
             raise ValueError(f"agent_step_time must be a finite time >= 0 s, got {step_time}")

@@ -256,7 +256,7 @@ def RunMatch(scenario: Scenario, agents: dict, *, steps: int = 3000, seed: int =
                 markers.show(side, mode, sim.time)
         _, serve = sim.step(commands)
         played = k + 1
-        shots.update(world.puck_state(sim.context), world.contact_counts(sim.context)["mallet_hits"])
+        shots.update(world.puck_state(sim.context), world.mallet_hit_count(sim.context))
         if serve is not None:  # the robots went home with the serve: the agents start over
             for agent in players.values():
                 agent.reset()

@@ -252,6 +252,11 @@ class World:
         return {"rim_bounces": int(rim), "mallet_hits": int(mallet),
                 "mallet_hits_by_side": {side: int(n) for side, n in zip(self.robots, by_mallet)}}
 
+    def mallet_hit_count(self, context: Context) -> int:
+        """The mallet hits so far (``contact_counts``' second entry), without the per-side split."""
+        impacts_context = self.puck_impacts.GetMyContextFromRoot(context)
+        return int(self.puck_impacts.GetOutputPort("contact_counts").Eval(impacts_context)[1])
+
     def ee_position(self, context: Context, side: str) -> np.ndarray:
         """The ee (universal joint centre / mallet disk centre) of a robot, in its robot frame."""
         robot = self.robot(side)

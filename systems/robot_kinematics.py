@@ -45,6 +45,7 @@ class RobotKinematics:
         # The bytes of the q and v last set: a call with the same values keeps the Context's
         # cached kinematics (several callers ask about the same q in one step).
         self._q_bytes = self._v_bytes = None
+        self._task_key = self._task = None  # the last task_kinematics result and its (q, v)
 
     @property
     def num_links(self) -> int:
@@ -85,6 +86,11 @@ class RobotKinematics:
         """
         self._set(q)
         self._set_velocities(v)
+        key = (self._q_bytes, self._v_bytes)
+        # A second caller at the same state (a skill, then its layer) gets copies of the last
+        # result; the copies keep each array's memory order, which decides BLAS's summation order.
+        if self._task_key == key:
+            return tuple(a.copy(order="K") for a in self._task)
         ctx, kv, world, zero = self._context, JacobianWrtVariable.kV, self._world, np.zeros(3)
         p_ee = self._ee.CalcPoseInWorld(ctx).translation().copy()
         J_ee = self.plant.CalcJacobianTranslationalVelocity(ctx, kv, self._ee, zero, world, world)
@@ -95,7 +101,9 @@ class RobotKinematics:
             J.append(self.plant.CalcJacobianTranslationalVelocity(ctx, kv, frame, zero, world, world)[2])
             b.append(self.plant.CalcBiasTranslationalAcceleration(ctx, kv, frame, zero, world, world)[2, 0])
         m = len(self._links)
-        return p_ee, J_ee, b_ee, np.array(z), np.array(J).reshape(m, self.n), np.array(b)
+        self._task = (p_ee, J_ee, b_ee, np.array(z), np.array(J).reshape(m, self.n), np.array(b))
+        self._task_key = key
+        return tuple(a.copy(order="K") for a in self._task)
 
     def link_heights(self, q) -> np.ndarray:
         """z of the watched link origins (iiwa: elbow, wrist) in R; empty for the planar arm."""

@@ -1,5 +1,7 @@
 """RobotKinematics: forward kinematics and Jacobians of one robot, in its own robot frame R."""
 
+import functools
+
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import Parser
@@ -12,8 +14,26 @@ from ..diagrams.robots import IIWA_MALLET_WELD_PITCH, robot_spec
 IIWA_LINK_BODIES = ("iiwa_link_4", "iiwa_link_7")
 
 
+@functools.lru_cache(maxsize=None)
+def _robot_plant(kind: str):
+    """(plant, robot instance) of ``kind``, built once per process: a finalized plant is read-only,
+    and every RobotKinematics keeps its own Context of it."""
+    spec = robot_spec(kind)
+    plant = MultibodyPlant(0.0)
+    (instance,) = Parser(plant).AddModels(str(spec.model_file))
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(spec.base_link, instance))
+    if spec.mallet_model_file is not None:
+        (mallet,) = Parser(plant, "tool").AddModels(str(spec.mallet_model_file))
+        plant.WeldFrames(plant.GetFrameByName(spec.ee_frame, instance),
+                         plant.GetFrameByName("mallet", mallet),
+                         RigidTransform(RotationMatrix.MakeYRotation(IIWA_MALLET_WELD_PITCH)))
+    plant.Finalize()
+    return plant, instance
+
+
 class RobotKinematics:
-    """A robot-only MultibodyPlant with its base at the origin, so that every result is in R.
+    """A robot-only MultibodyPlant with its base at the origin, so that every result is in R (the
+    plant is shared by the instances of one kind; each has its own Context).
 
     Agents and evaluators use it for the ee and link positions from (possibly noisy) joint angles,
     without touching the world's plant. It keeps one scratch Context, overwritten by every call: it
@@ -22,15 +42,7 @@ class RobotKinematics:
 
     def __init__(self, kind: str):
         self.spec = spec = robot_spec(kind)
-        self.plant = plant = MultibodyPlant(0.0)
-        (instance,) = Parser(plant).AddModels(str(spec.model_file))
-        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(spec.base_link, instance))
-        if spec.mallet_model_file is not None:
-            (mallet,) = Parser(plant, "tool").AddModels(str(spec.mallet_model_file))
-            plant.WeldFrames(plant.GetFrameByName(spec.ee_frame, instance),
-                             plant.GetFrameByName("mallet", mallet),
-                             RigidTransform(RotationMatrix.MakeYRotation(IIWA_MALLET_WELD_PITCH)))
-        plant.Finalize()
+        self.plant, instance = plant, instance = _robot_plant(kind)
         self.instance = instance
         self._context = plant.CreateDefaultContext()
         self._ee = plant.GetFrameByName(spec.ee_frame, instance)

@@ -161,17 +161,24 @@ class PuckModel:
         """(state, time): the puck ``horizon`` seconds ahead, or the last state before its centre
         crosses x = ``stop_line`` (R) toward our end, with the time it takes to get there; a puck
         that is at rest (below 1 cm/s now and next) keeps the whole horizon."""
-        x = np.asarray(x, float).copy()
+        # The state as a list of floats: ``advance``'s arithmetic on Python floats (the same IEEE
+        # operations) without a numpy scalar per entry; a bounce goes through ``step``.
+        x = np.asarray(x, float).tolist()
+        dt, (cx, cy) = self.model.dt, self.model.damping
         elapsed = 0.0
-        for _ in range(int(round(horizon / self.model.dt))):
-            x_next = self.advance(x)
+        for _ in range(int(round(horizon / dt))):
+            if self.status(x) == "table" and self.crossing(x) is None:
+                yaw = (x[4] + dt * x[5] + math.pi) % (2 * math.pi) - math.pi
+                x_next = [x[0] + dt * x[2], x[1] + dt * x[3], x[2] * (1.0 - dt * cx), x[3] * (1.0 - dt * cy), yaw, x[5]]
+            else:
+                x_next = self.step(np.array(x))[0].tolist()
             if x_next[0] < stop_line:
                 break
             if math.hypot(x[2], x[3]) < 1e-2 and math.hypot(x_next[2], x_next[3]) < 1e-2:
-                return x, horizon
-            elapsed += self.model.dt
+                return np.array(x), horizon
+            elapsed += dt
             x = x_next
-        return x, elapsed
+        return np.array(x), elapsed
 
 
 class BaselinePuckTracker(LeafSystem):

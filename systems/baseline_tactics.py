@@ -101,7 +101,9 @@ class TacticMemory:
     fallbacks: int = 0  # steps that found no command and held the last one
 
     def copy(self) -> "TacticMemory":
-        other = dataclasses.replace(self)
+        # A shallow copy of the fields (dataclasses.replace without its per-field work), then the arrays.
+        other = object.__new__(type(self))
+        other.__dict__.update(self.__dict__)
         for name in ("q_cmd", "dq_cmd", "x_cmd", "v_cmd", "estimate", "predicted", "buffer", "anchor"):
             value = getattr(self, name)
             if value is not None:

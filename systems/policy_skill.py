@@ -23,6 +23,11 @@ from .skill_controller import SkillController
 from .table_geometry import TableGeometry, fold_between_rims
 
 
+def _clip(value: float, lo: float, hi: float) -> float:
+    """np.clip of one float (min of max, as np.clip), without numpy's call overhead."""
+    return min(max(value, lo), hi)
+
+
 def residual_action(base, learned, scale: float) -> np.ndarray:
     """The action of a residual policy: the fallback's ``base`` plus ``scale`` times the learned
     output, clipped to the layer's action box [-1, 1]."""
@@ -192,10 +197,10 @@ def intercept_target(view, s, config: InterceptConfig, mallet_radius: float, tab
         return _along_path_target(view, s, puck, v, config, mallet_radius, table)
     crossing = predict_crossing_y(puck, v, line + table.puck_radius + mallet_radius, table)
     if crossing is None or v[0] >= 0.0:
-        y = float(np.clip(puck[1], -config.max_y, config.max_y))
+        y = _clip(float(puck[1]), -config.max_y, config.max_y)
         return np.array([line, y]), np.zeros(2)
     y, t = crossing
-    y = float(np.clip(y, -config.max_y, config.max_y))
+    y = _clip(float(y), -config.max_y, config.max_y)
     if t >= config.meet_time:
         return np.array([line, y]), np.zeros(2)
     speed = config.meet_speed * math.hypot(v[0], v[1])
@@ -258,18 +263,18 @@ def _along_path_target(view, s, puck, v, config: InterceptConfig, mallet_radius:
     meet_speed = config.meet_speed if config.fast_meet_speed == 0.0 else by_speed(config.meet_speed, config.fast_meet_speed)
     arrival = predict_path_to_line(puck, v, line, table, damping=config.damping) if v[0] < 0.0 else None
     if arrival is None:
-        y = float(np.clip(puck[1], -config.max_y, config.max_y))
+        y = _clip(float(puck[1]), -config.max_y, config.max_y)
         return np.array([line, y]), np.zeros(2)
     point, t, v_line = arrival
     speed = float(np.linalg.norm(v_line))
-    y_line = float(np.clip(point[1], -config.max_y, config.max_y))
+    y_line = _clip(float(point[1]), -config.max_y, config.max_y)
     if t - reach / speed >= config.meet_time:  # the contact comes a reach before the line
         return np.array([line, y_line]), np.zeros(2)
     d = v_line / speed
     # The path near the line: through ``point`` along d; the target is the ee's foot on it.
     ee = view.ee(s)[:2]
     foot = point + d * float(np.dot(ee - point, d))
-    foot[1] = float(np.clip(foot[1], -config.max_y, config.max_y))
+    foot[1] = _clip(float(foot[1]), -config.max_y, config.max_y)
     velocity = -meet_speed * speed * d  # meet_speed < 0: the mallet gives way along the path
     if config.meet_min_speed > 0.0 and np.linalg.norm(velocity) < config.meet_min_speed:
         velocity = math.copysign(config.meet_min_speed, -meet_speed) * d

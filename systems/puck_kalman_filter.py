@@ -58,6 +58,11 @@ STATS_INDEX = {"updates": _STATS.start, "rejections": _STATS.start + 1, "coasted
                "bounces": _STATS.start + 3}
 
 
+def _clip(value: float, lo: float, hi: float) -> float:
+    """np.clip of one float (min of max, as np.clip), without numpy's call overhead."""
+    return min(max(value, lo), hi)
+
+
 class PuckKalmanFilter(LeafSystem):
     """Estimates the puck's [x, y, x_dot, y_dot, yaw, yaw_rate] in the robot frame at 50 Hz.
 
@@ -162,7 +167,7 @@ class PuckKalmanFilter(LeafSystem):
     def transition(self, x: np.ndarray):
         """The free motion over one step from x = [p, v, rate]: (next x, its Jacobian F)."""
         T = self._T
-        rate = float(np.clip(x[4], *self._c.damping_rate_bounds))
+        rate = _clip(float(x[4]), *self._c.damping_rate_bounds)
         a = math.exp(-rate * T)
         if rate > 1e-6:
             g = (1 - a) / rate
@@ -291,7 +296,7 @@ class PuckKalmanFilter(LeafSystem):
         ``spin``: (x after, time since the bounce, v_t before it, speed of approach, normal, spin
         after), or None when the path does not touch it."""
         T, r = self._T, self._table.puck_radius
-        rate = float(np.clip(x[4], *self._c.damping_rate_bounds))
+        rate = _clip(float(x[4]), *self._c.damping_rate_bounds)
 
         def travel(t):  # distance factor of the damped slide over t: (1 - exp(-rate t)) / rate
             return (1.0 - np.exp(-rate * t)) / rate if rate > 1e-6 else t

@@ -62,6 +62,7 @@ class JointTracking(LeafSystem):
         self._act = _as_slice(np.concatenate([r["actuator_indices"] for r in robots]))
         self._kp = np.concatenate([r["kp"] for r in robots]).astype(float)
         self._tau_max = np.concatenate([r["tau_max"] for r in robots]).astype(float)
+        self._tau_min = -self._tau_max
         self._plant_state_port = self.DeclareVectorInputPort(
             "plant_state", num_plant_positions + num_plant_velocities)
         self._feeds_port = self.DeclareVectorInputPort("tracking_feeds", offset)
@@ -74,7 +75,7 @@ class JointTracking(LeafSystem):
         if j > self._steps:
             j = self._steps
         u = feeds[self._index[j]] - self._kp * x[self._q]
-        np.maximum(u, -self._tau_max, out=u)
+        np.maximum(u, self._tau_min, out=u)
         np.minimum(u, self._tau_max, out=u)
         output.get_mutable_value()[self._act] = u
 

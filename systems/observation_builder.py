@@ -88,7 +88,9 @@ class ObservationBuilder(LeafSystem):
         self._puck_port = self.DeclareVectorInputPort("puck_estimate", 6)
         self._command_port = self.DeclareVectorInputPort("previous_command", 2 * n)
         self.DeclareVectorOutputPort("agent_state", size, self._CalcScaled, prerequisites_of_calc=untimed(self))
-        self.DeclareVectorOutputPort("agent_state_raw", size, self._CalcRaw, prerequisites_of_calc=untimed(self))
+        # The scaled state reads the raw one's cached value: an env reads both every step.
+        self._raw_port = self.DeclareVectorOutputPort("agent_state_raw", size, self._CalcRaw,
+                                                      prerequisites_of_calc=untimed(self))
         self.DeclareVectorOutputPort("challenge_observation", 6 + 2 * n, self._CalcChallenge,
                                      prerequisites_of_calc=untimed(self))
 
@@ -117,7 +119,7 @@ class ObservationBuilder(LeafSystem):
         return np.concatenate([puck[0:4], q, dq, ee[0:2], v_ee[0:2], [touching]])
 
     def _CalcScaled(self, context, output: BasicVector):
-        output.SetFromVector(self.scale(self.raw(context)))
+        output.SetFromVector(self.scale(self._raw_port.Eval(context)))
 
     def _CalcRaw(self, context, output: BasicVector):
         output.SetFromVector(self.raw(context))

@@ -492,6 +492,7 @@ class WorldSimulation:
         self.world = world
         self.simulator = Simulator(world.diagram)
         self.context = self.simulator.get_mutable_context()
+        self._input_ports = {}  # by name, looked up once
         self.steps = 0
         self.reset(seed)
 
@@ -519,7 +520,9 @@ class WorldSimulation:
             self.world.SetCommand(self.context, side, command)
         for name, value in (inputs or {}).items():
             value = np.asarray(value, float)
-            port = self.world.diagram.GetInputPort(name)
+            port = self._input_ports.get(name)
+            if port is None:
+                port = self._input_ports[name] = self.world.diagram.GetInputPort(name)
             if value.shape != (port.size(),):
                 raise ValueError(f"{name} takes {port.size()} values, got shape {value.shape}")
             port.FixValue(self.context, value)

@@ -139,18 +139,22 @@ def ProfileMatch(steps: int = 1000, seed: int = 0) -> dict:
         with profiler.in_region("world step"):
             return original_step(sim, *args, **kwargs)
 
-    def on_step(k, sim, players):
-        if not sides:
-            sides.update({id(agent): f"{side} ({agents[side]})" for side, agent in players.items()})
+    original_make = match_module.MakeAgent
+    order = iter(agents)
 
-    match_module.draw_checked, WorldSimulation.step = draw_checked, step
+    def make_agent(*args, **kwargs):  # RunMatch makes the agents in the order of ``agents``
+        agent = original_make(*args, **kwargs)
+        side = next(order)
+        sides[id(agent)] = f"{side} ({agents[side]})"
+        return agent
+
+    match_module.draw_checked, WorldSimulation.step, match_module.MakeAgent = draw_checked, step, make_agent
     try:
         with profiler.instrument():
-            # The players are named on the first step; reset() and the first draw are warm-up.
-            summary = match_module.RunMatch(scenario, agents, steps=steps, seed=seed, show_progress=False,
-                                            on_step=on_step)
+            summary = match_module.RunMatch(scenario, agents, steps=steps, seed=seed, show_progress=False)
     finally:
         match_module.draw_checked, WorldSimulation.step = original_draw, original_step
+        match_module.MakeAgent = original_make
     played = summary["steps"]
     wall_ms = 1e3 * summary["wall_time_s"] / played
     regions = {name: 1e3 * t / played for name, t in profiler.region_time.items()}

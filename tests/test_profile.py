@@ -17,7 +17,7 @@ def test_profile_charges_every_callback_to_a_region_and_a_rate():
     profile = ProfileMatch(steps=30)
     assert LeafSystem.DeclareVectorOutputPort is declare  # the timers are gone after the run
     regions = profile["regions"]
-    assert {"world step", "agent home (hierarchical)", "agent away (baseline)", "match loop"} <= set(regions)
+    assert set(regions) == {"world step", "agent home (hierarchical)", "agent away (baseline)", "match loop"}
     assert sum(r["ms_per_step"] for r in regions.values()) == pytest.approx(profile["ms_per_step"])
     tracking = [row for row in regions["world step"]["callbacks"] if row["system"].startswith("joint_tracking")]
     assert tracking and tracking[0]["calls_per_step"] == pytest.approx(20.0)  # the 1 kHz PD

@@ -7,8 +7,8 @@ figure-8 opponent on the away side (SPEC section 7; the agent then gets the 23-v
 The same initial states for every agent (``TaskEpisodes``), the ConstraintMonitor's violations and
 penalty points per episode (with the computation-time rule on the measured agent step), success
 with a Wilson 95 % interval, penalty scaled to 1000 episodes and its deployability class. Episodes
-run in worker processes when asked; each builds its own world and agent from picklable arguments,
-and the result does not depend on the number of workers.
+run in worker processes (by default one per idle core); each builds its own world and agent from
+picklable arguments, and the result does not depend on the number of workers.
 """
 
 import importlib

@@ -266,7 +266,8 @@ def cmd_graph(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .benchmark import BenchmarkEnvs, BenchmarkEvaluationScaling, BenchmarkLayers, BenchmarkMatch, BenchmarkScenario
+    from .benchmark import (BenchmarkEnvs, BenchmarkEvaluate, BenchmarkEvaluationScaling, BenchmarkLayers,
+                            BenchmarkMatch, BenchmarkScenario, TargetTable)
 
     names = args.scenarios or scenario_names()
     results = {}
@@ -275,7 +276,13 @@ def cmd_bench(args) -> int:
     layers = BenchmarkLayers("iiwa", calls=args.layer_calls)
     match = BenchmarkMatch(steps=args.match_steps) if args.match_steps > 0 else None
     envs = BenchmarkEnvs(steps=args.env_steps) if args.env_steps > 0 else None
+    evaluate = BenchmarkEvaluate(episodes=args.evaluate_episodes) if args.evaluate_episodes > 0 else None
     scaling = BenchmarkEvaluationScaling(episodes=args.scaling_episodes) if args.scaling_episodes > 0 else None
+    profile = None
+    if args.profile:
+        from .profile import ProfileMatch
+
+        profile = ProfileMatch(steps=args.profile_steps)
     report = {
         "benchmark": "world control steps per second, hold-home agents in the loop, puck served at 1-3 m/s",
         "machine": {"python": platform.python_version(), "processor": platform.processor() or platform.machine()},
@@ -286,8 +293,12 @@ def cmd_bench(args) -> int:
         report["match_agents"] = match
     if envs is not None:
         report["gym_envs"] = envs
+    if evaluate is not None:
+        report["evaluate"] = evaluate
     if scaling is not None:
         report["evaluation_scaling"] = scaling
+    if profile is not None:
+        report["profile"] = profile
     print(f"{'scenario':<18} {'steps/s (median)':>17} {'real-time':>10} {'challenge ref':>14} {'ratio':>7}")
     for name, r in results.items():
         ref = r.get("challenge_reference", {}).get("control_steps_per_s")
@@ -302,8 +313,7 @@ def cmd_bench(args) -> int:
         for name in ("hierarchical", "baseline"):
             r = match[f"{name}_step_ms"]
             print(f"{name:<38} {r['median']:>10.3f} {r['p99']:>8.3f} {r['max']:>8.3f}")
-        print(f"(targets for the hierarchical agent: median < 1 ms, max < 5 ms; match loop "
-              f"{match['control_steps_per_s']:.0f} control steps/s)")
+        print(f"(match loop {match['control_steps_per_s']:.0f} control steps/s; the targets are in the table below)")
     if envs is not None:
         print(f"\n{'gym env (its skill in the loop)':<38} {'env steps/s':>12}")
         for name, r in envs.items():
@@ -312,6 +322,21 @@ def cmd_bench(args) -> int:
         print(f"\n{'evaluate hit, hierarchical: workers':<38} {'episodes/s':>10} {'speedup':>8}")
         for w, r in scaling["workers"].items():
             print(f"{w:<38} {r['episodes_per_s']:>10.2f} {r['speedup']:>7.2f}x")
+    if evaluate is not None:
+        print(f"\nevaluate {evaluate['task']}, hierarchical, one worker: {evaluate['episodes_per_s']:.2f} episodes/s "
+              f"({evaluate['control_steps_per_s']:.0f} control steps/s)")
+    report["targets"] = TargetTable(report)
+    if report["targets"]:
+        print(f"\n{'target (issue 33)':<40} {'value':>9} {'target':>8} {'vs challenge':>13} {'vs world':>9}  result")
+        for row in report["targets"]:
+            challenge = f"{row['vs_challenge']:.1f}x" if row.get("vs_challenge") is not None else "-"
+            world = f"{row['vs_world_alone']:.2f}" if row.get("vs_world_alone") is not None else "-"
+            result = "met" if row["met"] else f"missed by {row['missed_by']}"
+            print(f"{row['figure']:<40} {row['value']:>9.2f} {row['target']:>8.2f} {challenge:>13} {world:>9}  {result}")
+    if profile is not None:
+        from .profile import PrintProfile
+
+        PrintProfile(profile)
     text = json.dumps(report, indent=2)
     if args.json:
         Path(args.json).write_text(text + "\n")
@@ -388,7 +413,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=100, help="episodes (default 100)")
     p.add_argument("--seed", type=int, default=0, help="seed of the initial states and the noise (default 0)")
     p.add_argument("--noise", default="on", choices=["on", "off"], help="evaluation noise (default on)")
-    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes (default: one per idle core, at least 25 episodes each)")
     p.add_argument("--fixed-step-ms", type=float, default=None,
                    help="take the agent's step as this many ms in the computation rule instead of timing it, so "
                         "that the result does not depend on the machine's load (default: timed, as the challenge)")
@@ -410,7 +436,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--opponent", default="baseline", choices=["hierarchical", "baseline", "hold"])
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--noise", default="on", choices=["on", "off"])
-    p.add_argument("--workers", type=int, default=1, help="games in parallel (default 1)")
+    p.add_argument("--workers", type=int, default=None, help="games in parallel (default: one per idle core)")
     p.add_argument("--json", default=None, help="write the JSON result here")
     p.set_defaults(func=cmd_tournament)
 
@@ -483,6 +509,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="hit episodes per worker count in the parallel-evaluation table (default 8; 0 skips it)")
     p.add_argument("--match-steps", type=int, default=1500,
                    help="control steps of the match that times both agents (default 1500; 0 skips it)")
+    p.add_argument("--evaluate-episodes", type=int, default=6,
+                   help="defend episodes of the one-worker evaluation rate (default 6; 0 skips it)")
+    p.add_argument("--profile", action="store_true",
+                   help="add the match step's profile: ms per control step of each Python system callback, "
+                        "by region (world step, each agent, match loop) and rate")
+    p.add_argument("--profile-steps", type=int, default=1000, help="control steps of the profiled match (default 1000)")
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("soak", help="the long game: a full-length match watched for memory growth, solver "

@@ -251,6 +251,11 @@ class World:
         return {"rim_bounces": int(rim), "mallet_hits": int(mallet),
                 "mallet_hits_by_side": {side: int(n) for side, n in zip(self.robots, by_mallet)}}
 
+    def mallet_hit_count(self, context: Context) -> int:
+        """The mallet hits so far (``contact_counts``' second entry), without the per-side split."""
+        impacts_context = self.puck_impacts.GetMyContextFromRoot(context)
+        return int(self.puck_impacts.GetOutputPort("contact_counts").Eval(impacts_context)[1])
+
     def ee_position(self, context: Context, side: str) -> np.ndarray:
         """The ee (universal joint centre / mallet disk centre) of a robot, in its robot frame."""
         robot = self.robot(side)
@@ -478,6 +483,7 @@ class WorldSimulation:
         self.world = world
         self.simulator = Simulator(world.diagram)
         self.context = self.simulator.get_mutable_context()
+        self._input_ports = {}  # by name, looked up once
         self.steps = 0
         self.reset(seed)
 
@@ -505,7 +511,9 @@ class WorldSimulation:
             self.world.SetCommand(self.context, side, command)
         for name, value in (inputs or {}).items():
             value = np.asarray(value, float)
-            port = self.world.diagram.GetInputPort(name)
+            port = self._input_ports.get(name)
+            if port is None:
+                port = self._input_ports[name] = self.world.diagram.GetInputPort(name)
             if value.shape != (port.size(),):
                 raise ValueError(f"{name} takes {port.size()} values, got shape {value.shape}")
             port.FixValue(self.context, value)

@@ -266,8 +266,15 @@ def cmd_graph(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .benchmark import (BenchmarkEnvs, BenchmarkEvaluate, BenchmarkEvaluationScaling, BenchmarkLayers,
-                            BenchmarkMatch, BenchmarkScenario, TargetTable)
+    from .benchmark import (
+        BenchmarkEnvs,
+        BenchmarkEvaluate,
+        BenchmarkEvaluationScaling,
+        BenchmarkLayers,
+        BenchmarkMatch,
+        BenchmarkScenario,
+        TargetTable,
+    )
 
     names = args.scenarios or scenario_names()
     results = {}

@@ -4,7 +4,6 @@ match, task episodes and env rollouts, every per-step state hashed."""
 import json
 
 import pytest
-
 from speed_reference import REFERENCE, env_fingerprints, episode_fingerprints, match_fingerprint
 
 

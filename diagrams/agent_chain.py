@@ -68,10 +68,18 @@ class AgentChain:
         return self.monitor.Report(self.monitor.GetMyContextFromRoot(context))
 
 
-def AddAgentChain(builder: DiagramBuilder, world: World, side: str, noise: NoiseModel,
-                  kalman: KalmanConfig = KalmanConfig(), layer: str = "command",
-                  diff_ik: DiffIkConfig = DiffIkConfig(), use_commanded_joints: bool = False,
-                  atacom: AtacomConfig = AtacomConfig(), agent_state: bool = True) -> AgentChain:
+def AddAgentChain(
+    builder: DiagramBuilder,
+    world: World,
+    side: str,
+    noise: NoiseModel,
+    kalman: KalmanConfig = KalmanConfig(),
+    layer: str = "command",
+    diff_ik: DiffIkConfig = DiffIkConfig(),
+    use_commanded_joints: bool = False,
+    atacom: AtacomConfig = AtacomConfig(),
+    agent_state: bool = True,
+) -> AgentChain:
     """Adds one robot's chain, connected to ``world``; the agent-side ports are left unexported.
     Without ``agent_state`` the chain has no puck filter and ObservationBuilder (an agent that
     reads the noisy observation and filters it itself, as in a match, needs neither)."""
@@ -97,12 +105,21 @@ def AddAgentChain(builder: DiagramBuilder, world: World, side: str, noise: Noise
     builder.Connect(injector.GetOutputPort("delayed_command"), robot.interpolator.get_input_port())
     puck_filter = observation = None
     if agent_state:
-        puck_filter = builder.AddSystem(PuckKalmanFilter(kalman, num_joints=n, control_period=T,
-                                                         impact_law=world.scenario.puck.impact_law(),
-                                                         name=f"{side}_puck_filter"))
+        puck_filter = builder.AddSystem(
+            PuckKalmanFilter(
+                kalman,
+                num_joints=n,
+                control_period=T,
+                impact_law=world.scenario.puck.impact_law(),
+                name=f"{side}_puck_filter",
+            )
+        )
         builder.Connect(injector.GetOutputPort("noisy_observation"), puck_filter.GetInputPort("observation"))
-        observation = builder.AddSystem(ObservationBuilder(robot.spec.kind, use_commanded_joints=use_commanded_joints,
-                                                           name=f"{side}_observation_builder"))
+        observation = builder.AddSystem(
+            ObservationBuilder(
+                robot.spec.kind, use_commanded_joints=use_commanded_joints, name=f"{side}_observation_builder"
+            )
+        )
         builder.Connect(injector.GetOutputPort("noisy_observation"), observation.GetInputPort("observation"))
         builder.Connect(puck_filter.GetOutputPort("estimate"), observation.GetInputPort("puck_estimate"))
         builder.Connect(injector.GetOutputPort("previous_command"), observation.GetInputPort("previous_command"))
@@ -117,16 +134,33 @@ def AddAgentChain(builder: DiagramBuilder, world: World, side: str, noise: Noise
         ik = builder.AddSystem(AtacomLayer(robot.spec.kind, T, mode, atacom, name=f"{side}_atacom"))
     if ik is not None:
         builder.Connect(ik.GetOutputPort("command"), injector.GetInputPort("command"))
-    return AgentChain(side=side, noise=injector, filter=puck_filter, observation=observation, layer=ik,
-                      monitor=monitor, input_name=f"{side}_{_INPUTS[layer]}",
-                      noisy_observation=noisy_observation, opponent_ee=opponent_ee)
+    return AgentChain(
+        side=side,
+        noise=injector,
+        filter=puck_filter,
+        observation=observation,
+        layer=ik,
+        monitor=monitor,
+        input_name=f"{side}_{_INPUTS[layer]}",
+        noisy_observation=noisy_observation,
+        opponent_ee=opponent_ee,
+    )
 
 
-def MakeNoisyWorld(scenario: Scenario, noise: NoiseModel = NoiseModel(),
-                   kalman: KalmanConfig = KalmanConfig(), *, layers: dict | None = None,
-                   diff_ik: DiffIkConfig = DiffIkConfig(), use_commanded_joints: bool = False,
-                   atacom: AtacomConfig = AtacomConfig(), meshcat=None,
-                   connect=None, scripted: dict | None = None, agent_state: bool = True) -> tuple[World, dict]:
+def MakeNoisyWorld(
+    scenario: Scenario,
+    noise: NoiseModel = NoiseModel(),
+    kalman: KalmanConfig = KalmanConfig(),
+    *,
+    layers: dict | None = None,
+    diff_ik: DiffIkConfig = DiffIkConfig(),
+    use_commanded_joints: bool = False,
+    atacom: AtacomConfig = AtacomConfig(),
+    meshcat=None,
+    connect=None,
+    scripted: dict | None = None,
+    agent_state: bool = True,
+) -> tuple[World, dict]:
     """The world with an agent chain per robot; returns (world, {side: AgentChain}).
 
     ``scripted`` maps a side to a scripted robot: a system with a ``command`` output
@@ -150,15 +184,29 @@ def MakeNoisyWorld(scenario: Scenario, noise: NoiseModel = NoiseModel(),
     if unknown:
         raise ValueError(f"layers name sides without a robot: {sorted(unknown)}")
     if set(scripted) - set(world.robots) or set(scripted) & set(layers):
-        raise ValueError(f"scripted sides {sorted(scripted)} must be sides of the world {world.sides} "
-                         f"and have no layer")
+        raise ValueError(
+            f"scripted sides {sorted(scripted)} must be sides of the world {world.sides} and have no layer"
+        )
     for side, system in scripted.items():
         builder.AddSystem(system)
         builder.Connect(system.GetOutputPort("command"), world.robot(side).interpolator.get_input_port())
         world.reset_configurations[side] = system.initial_q
-    chains = {side: AddAgentChain(builder, world, side, noise, kalman, layers.get(side, "command"),
-                                  diff_ik, use_commanded_joints, atacom, agent_state)
-              for side in world.robots if side not in scripted}
+    chains = {
+        side: AddAgentChain(
+            builder,
+            world,
+            side,
+            noise,
+            kalman,
+            layers.get(side, "command"),
+            diff_ik,
+            use_commanded_joints,
+            atacom,
+            agent_state,
+        )
+        for side in world.robots
+        if side not in scripted
+    }
     driven = set(connect(builder, world, chains) or ()) if connect is not None else set()
     for side, chain in chains.items():
         if side in driven:
@@ -216,8 +264,7 @@ def MakeNoisyWorld(scenario: Scenario, noise: NoiseModel = NoiseModel(),
         if chain.filter is not None:
             chain.filter.Reset(chain.filter.GetMyMutableContextFromRoot(context))
         n = len(q)
-        chain.noise.SetHeldCommand(chain.noise.GetMyMutableContextFromRoot(context),
-                                   np.concatenate([q, np.zeros(n)]))
+        chain.noise.SetHeldCommand(chain.noise.GetMyMutableContextFromRoot(context), np.concatenate([q, np.zeros(n)]))
         if chain.layer is not None:
             chain.layer.Reset(chain.layer.GetMyMutableContextFromRoot(context), q)
 

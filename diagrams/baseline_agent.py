@@ -22,8 +22,13 @@ from .robots import robot_spec
 
 # The tactics READY may start in each task's evaluation. As the challenge's evaluator runs it,
 # the hit task's baseline is the whole agent; the defend and prepare tasks take only their own.
-TASK_TACTICS = {"hit": ("smash", "defend", "prepare"), "defend": ("defend",), "prepare": ("prepare",),
-                "counter_attack": ("defend",), "home": ()}
+TASK_TACTICS = {
+    "hit": ("smash", "defend", "prepare"),
+    "defend": ("defend",),
+    "prepare": ("prepare",),
+    "counter_attack": ("defend",),
+    "home": (),
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,29 +64,46 @@ class BaselineSystems:
         return self.tactics.GetOutputPort("command")
 
 
-def AddBaselineAgent(builder: DiagramBuilder, kind: str, control_period: float,
-                     config: BaselineAgentConfig = BaselineAgentConfig(), prefix: str = "") -> BaselineSystems:
+def AddBaselineAgent(
+    builder: DiagramBuilder,
+    kind: str,
+    control_period: float,
+    config: BaselineAgentConfig = BaselineAgentConfig(),
+    prefix: str = "",
+) -> BaselineSystems:
     spec = robot_spec(kind)
     n = spec.num_joints
     tracker_model = dataclasses.replace(config.tracker, dt=control_period)
     tracker = builder.AddSystem(BaselinePuckTracker(n, tracker_model, name=f"{prefix}baseline_puck_tracker"))
-    tactics = builder.AddSystem(BaselineTactics(kind, control_period, config.tactics, config.qp, tracker_model,
-                                                name=f"{prefix}baseline_tactics"))
+    tactics = builder.AddSystem(
+        BaselineTactics(
+            kind, control_period, config.tactics, config.qp, tracker_model, name=f"{prefix}baseline_tactics"
+        )
+    )
     builder.Connect(tracker.GetOutputPort("estimate"), tactics.GetInputPort("puck_estimate"))
-    return BaselineSystems(kind=kind, tracker=tracker, tactics=tactics,
-                           observation_inputs=[tracker.GetInputPort("observation"),
-                                               tactics.GetInputPort("observation")])
+    return BaselineSystems(
+        kind=kind,
+        tracker=tracker,
+        tactics=tactics,
+        observation_inputs=[tracker.GetInputPort("observation"), tactics.GetInputPort("observation")],
+    )
 
 
 class BaselineAgent(DiagramAgent):
     """The baseline as a plain object: ``reset()``, ``draw_action(observation)``."""
 
-    def __init__(self, kind: str = "iiwa", control_period: float = 0.02,
-                 config: BaselineAgentConfig = BaselineAgentConfig()):
+    def __init__(
+        self, kind: str = "iiwa", control_period: float = 0.02, config: BaselineAgentConfig = BaselineAgentConfig()
+    ):
         builder = DiagramBuilder()
         systems = AddBaselineAgent(builder, kind, control_period, config)
-        diagram = BuildAgentDiagram(builder, systems.observation_inputs, systems.command_port(), f"baseline_agent_{kind}",
-                                    [(systems.tactics.GetOutputPort("tactic"), "tactic")])
+        diagram = BuildAgentDiagram(
+            builder,
+            systems.observation_inputs,
+            systems.command_port(),
+            f"baseline_agent_{kind}",
+            [(systems.tactics.GetOutputPort("tactic"), "tactic")],
+        )
         self.systems = systems
         self.config = config
         super().__init__(diagram, kind, control_period, lambda context, q=None: systems.Reset(context, q))

@@ -11,8 +11,11 @@ from .world import MakeWorld, WorldSimulation
 
 # SPEC section 12: the challenge's MuJoCo environment on a 2-core machine like ours, "hold home"
 # column (control steps per second, single process). Quoted, not measured here.
-CHALLENGE_HOLD_HOME = {"iiwa": ("7dof-defend", 189.0), "iiwa_vs_iiwa": ("7dof-hit (two iiwas)", 88.0),
-                       "planar": ("3dof-hit", 347.0)}
+CHALLENGE_HOLD_HOME = {
+    "iiwa": ("7dof-defend", 189.0),
+    "iiwa_vs_iiwa": ("7dof-hit (two iiwas)", 88.0),
+    "planar": ("3dof-hit", 347.0),
+}
 # SPEC section 12, "baseline agent" columns: the tournament with both baseline agents (control
 # steps/s and both agents' step), the 7dof-defend task with the agent (steps/s; an episode of 500
 # steps at that rate is the episodes/s figure) and the 7dof-hit agent step.
@@ -22,8 +25,14 @@ CHALLENGE_AGENT_STEP_MS = 2.9
 CHALLENGE_DEFEND_STEPS = 133.0
 EPISODE_STEPS = 500
 # The speed targets (issue 33): quiet-machine medians.
-TARGETS = {"match_control_steps_per_s": 500.0, "match_over_world": 0.6, "hierarchical_median_ms": 0.5,
-           "hierarchical_p99_ms": 2.0, "env_steps_per_s": 1000.0, "defend_episodes_per_s": 4.0}
+TARGETS = {
+    "match_control_steps_per_s": 500.0,
+    "match_over_world": 0.6,
+    "hierarchical_median_ms": 0.5,
+    "hierarchical_p99_ms": 2.0,
+    "env_steps_per_s": 1000.0,
+    "defend_episodes_per_s": 4.0,
+}
 
 
 def BenchmarkScenario(name: str, *, steps: int, repeats: int, seed: int = 0) -> dict:
@@ -60,8 +69,11 @@ def BenchmarkScenario(name: str, *, steps: int, repeats: int, seed: int = 0) -> 
     }
     if name in CHALLENGE_HOLD_HOME:
         task, reference = CHALLENGE_HOLD_HOME[name]
-        result["challenge_reference"] = {"task": task, "control_steps_per_s": reference,
-                                         "source": "SPEC section 12 (not measured in this run)"}
+        result["challenge_reference"] = {
+            "task": task,
+            "control_steps_per_s": reference,
+            "source": "SPEC section 12 (not measured in this run)",
+        }
         result["speedup_vs_challenge_reference"] = median / reference
     return result
 
@@ -73,8 +85,12 @@ def _timed(fn, calls: int) -> dict:
         fn(i)
         times.append(time.perf_counter() - start)
     ms = 1e3 * np.array(times)
-    return {"median_ms": float(np.median(ms)), "p99_ms": float(np.percentile(ms, 99)),
-            "max_ms": float(ms.max()), "calls": calls}
+    return {
+        "median_ms": float(np.median(ms)),
+        "p99_ms": float(np.percentile(ms, 99)),
+        "max_ms": float(ms.max()),
+        "calls": calls,
+    }
 
 
 def BenchmarkLayers(kind: str = "iiwa", calls: int = 500, seed: int = 0) -> dict:
@@ -137,22 +153,33 @@ def BenchmarkMatch(steps: int = 1500, seed: int = 0) -> dict:
 
     if steps < 1:
         raise ValueError(f"match benchmark needs steps >= 1, got {steps}")
-    summary = RunMatch(load_scenario("iiwa_vs_iiwa"), {"home": "hierarchical", "away": "baseline"},
-                       steps=steps, seed=seed, show_progress=False)
+    summary = RunMatch(
+        load_scenario("iiwa_vs_iiwa"),
+        {"home": "hierarchical", "away": "baseline"},
+        steps=steps,
+        seed=seed,
+        show_progress=False,
+    )
     per_side = summary["agent_step_ms"]["per_side"]
-    return {"steps": steps, "control_steps_per_s": summary["control_steps_per_s"],
-            "hierarchical_step_ms": per_side["home"], "baseline_step_ms": per_side["away"],
-            "targets": {"hierarchical_median_ms": TARGETS["hierarchical_median_ms"],
-                        "hierarchical_p99_ms": TARGETS["hierarchical_p99_ms"],
-                        "control_steps_per_s": TARGETS["match_control_steps_per_s"]}}
+    return {
+        "steps": steps,
+        "control_steps_per_s": summary["control_steps_per_s"],
+        "hierarchical_step_ms": per_side["home"],
+        "baseline_step_ms": per_side["away"],
+        "targets": {
+            "hierarchical_median_ms": TARGETS["hierarchical_median_ms"],
+            "hierarchical_p99_ms": TARGETS["hierarchical_p99_ms"],
+            "control_steps_per_s": TARGETS["match_control_steps_per_s"],
+        },
+    }
 
 
 def BenchmarkEnvs(steps: int = 300, seed: int = 0) -> dict:
     """Steps per second of each gym env with an agent in the loop: the env's own skill (its
     rule-based fallback or shipped policy, or the default theta) chooses the actions."""
-    import airhockey.training  # noqa: F401  (registers the envs)
-
     import gymnasium as gym
+
+    import airhockey.training  # noqa: F401  (registers the envs)
 
     from ..systems.observation_builder import agent_state_bounds
     from ..systems.skill import Skill
@@ -161,9 +188,13 @@ def BenchmarkEnvs(steps: int = 300, seed: int = 0) -> dict:
     if steps < 1:
         raise ValueError(f"env benchmark needs steps >= 1, got {steps}")
     results = {}
-    for name, skill in (("AirHockeyDefend-v0", Skill.DEFEND), ("AirHockeyCounterAttack-v0", Skill.COUNTER_ATTACK),
-                        ("AirHockeyHome-v0", Skill.HOME), ("AirHockeyHit-v0", Skill.HIT),
-                        ("AirHockeyPrepare-v0", Skill.PREPARE)):
+    for name, skill in (
+        ("AirHockeyDefend-v0", Skill.DEFEND),
+        ("AirHockeyCounterAttack-v0", Skill.COUNTER_ATTACK),
+        ("AirHockeyHome-v0", Skill.HOME),
+        ("AirHockeyHit-v0", Skill.HIT),
+        ("AirHockeyPrepare-v0", Skill.PREPARE),
+    ):
         env = gym.make(name, robot="iiwa")
         base = env.unwrapped
         controller = MakeSkill(skill, "iiwa", 0.02, SkillConfigs())
@@ -208,9 +239,9 @@ def BenchmarkEvaluationScaling(episodes: int = 8, workers=(1, 2), seed: int = 0)
 def BenchmarkEvaluate(task: str = "defend", episodes: int = 6, seed: int = 0) -> dict:
     """Episodes per second of one worker of ``airhockey evaluate --task`` (hierarchical, noise on),
     the world and agent built before the clock starts, as in a long run."""
+    from ..systems.noise_injector import NoiseModel
     from .evaluation import MakeTaskWorld, RunTaskEpisode, load_agent, task_opponent
     from .task_episodes import TaskEpisodes
-    from ..systems.noise_injector import NoiseModel
 
     if episodes < 1:
         raise ValueError(f"evaluation benchmark needs episodes >= 1, got {episodes}")
@@ -223,16 +254,26 @@ def BenchmarkEvaluate(task: str = "defend", episodes: int = 6, seed: int = 0) ->
     for k in range(episodes):
         steps += RunTaskEpisode(sim, chain, agent, starts, k, seed)["length"]
     wall = time.perf_counter() - start
-    return {"task": task, "episodes": episodes, "episodes_per_s": episodes / wall,
-            "control_steps_per_s": steps / wall, "mean_episode_steps": steps / episodes}
+    return {
+        "task": task,
+        "episodes": episodes,
+        "episodes_per_s": episodes / wall,
+        "control_steps_per_s": steps / wall,
+        "mean_episode_steps": steps / episodes,
+    }
 
 
 def _target_row(name, value, target, *, higher_is_better=True, challenge=None, world=None) -> dict:
     met = value >= target if higher_is_better else value <= target
     # How far off: the factor the figure must still improve by (1.0 when met).
     factor = (target / value if higher_is_better else value / target) if value > 0 else float("inf")
-    row = {"figure": name, "value": value, "target": target, "met": bool(met),
-           "missed_by": None if met else f"{100 * (factor - 1):.0f} % ({factor:.2f}x to go)"}
+    row = {
+        "figure": name,
+        "value": value,
+        "target": target,
+        "met": bool(met),
+        "missed_by": None if met else f"{100 * (factor - 1):.0f} % ({factor:.2f}x to go)",
+    }
     if challenge is not None:
         row["vs_challenge"] = (value / challenge) if higher_is_better else (challenge / value)
     if world is not None:
@@ -248,20 +289,53 @@ def TargetTable(report: dict) -> list:
     match = report.get("match_agents")
     if match is not None:
         rate = match["control_steps_per_s"]
-        rows.append(_target_row("match control steps/s", rate, TARGETS["match_control_steps_per_s"],
-                                challenge=CHALLENGE_MATCH, world=world))
+        rows.append(
+            _target_row(
+                "match control steps/s",
+                rate,
+                TARGETS["match_control_steps_per_s"],
+                challenge=CHALLENGE_MATCH,
+                world=world,
+            )
+        )
         if world:
             rows.append(_target_row("match / world alone (two iiwas)", rate / world, TARGETS["match_over_world"]))
         h = match["hierarchical_step_ms"]
-        rows.append(_target_row("hierarchical step median ms", h["median"], TARGETS["hierarchical_median_ms"],
-                                higher_is_better=False, challenge=CHALLENGE_AGENT_STEP_MS))
-        rows.append(_target_row("hierarchical step p99 ms", h["p99"], TARGETS["hierarchical_p99_ms"],
-                                higher_is_better=False, challenge=CHALLENGE_AGENT_STEP_MS))
+        rows.append(
+            _target_row(
+                "hierarchical step median ms",
+                h["median"],
+                TARGETS["hierarchical_median_ms"],
+                higher_is_better=False,
+                challenge=CHALLENGE_AGENT_STEP_MS,
+            )
+        )
+        rows.append(
+            _target_row(
+                "hierarchical step p99 ms",
+                h["p99"],
+                TARGETS["hierarchical_p99_ms"],
+                higher_is_better=False,
+                challenge=CHALLENGE_AGENT_STEP_MS,
+            )
+        )
     for name, r in (report.get("gym_envs") or {}).items():
-        rows.append(_target_row(f"{name} env steps/s", r["env_steps_per_s"], TARGETS["env_steps_per_s"],
-                                challenge=CHALLENGE_DEFEND_STEPS))
+        rows.append(
+            _target_row(
+                f"{name} env steps/s",
+                r["env_steps_per_s"],
+                TARGETS["env_steps_per_s"],
+                challenge=CHALLENGE_DEFEND_STEPS,
+            )
+        )
     evaluate = report.get("evaluate")
     if evaluate is not None:
-        rows.append(_target_row(f"evaluate {evaluate['task']} episodes/s (1 worker)", evaluate["episodes_per_s"],
-                                TARGETS["defend_episodes_per_s"], challenge=CHALLENGE_DEFEND_STEPS / EPISODE_STEPS))
+        rows.append(
+            _target_row(
+                f"evaluate {evaluate['task']} episodes/s (1 worker)",
+                evaluate["episodes_per_s"],
+                TARGETS["defend_episodes_per_s"],
+                challenge=CHALLENGE_DEFEND_STEPS / EPISODE_STEPS,
+            )
+        )
     return rows

@@ -13,26 +13,35 @@ MAIN_SCENARIO = "iiwa_vs_iiwa"
 
 
 def _scenario_arg(parser: argparse.ArgumentParser, default: str = MAIN_SCENARIO) -> None:
-    parser.add_argument("--scenario", default=default,
-                        help=f"shipped scenario name ({', '.join(scenario_names())}) or a YAML file "
-                             f"(default: {default})")
-    parser.add_argument("--override", metavar="YAML", default=None,
-                        help="YAML overlaid on the scenario, e.g. 'puck: {rim_restitution: 0.7}'")
+    parser.add_argument(
+        "--scenario",
+        default=default,
+        help=f"shipped scenario name ({', '.join(scenario_names())}) or a YAML file (default: {default})",
+    )
+    parser.add_argument(
+        "--override",
+        metavar="YAML",
+        default=None,
+        help="YAML overlaid on the scenario, e.g. 'puck: {rim_restitution: 0.7}'",
+    )
 
 
 def cmd_simulate(args) -> int:
     from .simulate import RunSimulation, WriteJson, scenario_with_serve_speed
 
     scenario = scenario_with_serve_speed(load_scenario(args.scenario, args.override), args.serve_speed)
-    summary = RunSimulation(scenario, duration=args.duration, seed=args.seed,
-                            html=Path(args.html) if args.html else None)
+    summary = RunSimulation(
+        scenario, duration=args.duration, seed=args.seed, html=Path(args.html) if args.html else None
+    )
     if args.summary:
         WriteJson(summary, Path(args.summary))
-    print(f"{summary['scenario']}: {summary['duration_s']:.2f} s simulated in "
-          f"{summary['wall_time_s']:.2f} s (real-time factor {summary['real_time_factor']:.1f}); "
-          f"goals home {summary['goals']['home']} away {summary['goals']['away']}; "
-          f"{summary['bounces']['rim']} rim bounces, {summary['bounces']['mallet']} mallet hits; "
-          f"{summary['serves']} serves")
+    print(
+        f"{summary['scenario']}: {summary['duration_s']:.2f} s simulated in "
+        f"{summary['wall_time_s']:.2f} s (real-time factor {summary['real_time_factor']:.1f}); "
+        f"goals home {summary['goals']['home']} away {summary['goals']['away']}; "
+        f"{summary['bounces']['rim']} rim bounces, {summary['bounces']['mallet']} mallet hits; "
+        f"{summary['serves']} serves"
+    )
     for path, what in ((args.html, "replay"), (args.summary, "summary")):
         if path:
             print(f"wrote {what}: {path}")
@@ -48,23 +57,36 @@ def cmd_play(args) -> int:
     sides = [robot.side for robot in scenario.robots]
     chosen = {"home": args.home, "away": args.away}
     agents = {side: chosen[side] for side in sides}
-    summary = RunMatch(scenario, agents, steps=args.steps, seed=args.seed,
-                       noise=NoiseModel() if args.noise == "on" else NoiseModel.off(),
-                       html=Path(args.html) if args.html else None)
+    summary = RunMatch(
+        scenario,
+        agents,
+        steps=args.steps,
+        seed=args.seed,
+        noise=NoiseModel() if args.noise == "on" else NoiseModel.off(),
+        html=Path(args.html) if args.html else None,
+    )
     if args.json:
         WriteJson(summary, Path(args.json))
     score, pen = summary["score"], summary["penalty_points"]
     line = " vs ".join(f"{side} ({summary['agents'][side]}) {score[side]}" for side in sides)
     print(f"{summary['scenario']}, {summary['steps']} steps, noise {args.noise}: {line}; winner: {summary['winner']}")
-    print("penalty points: " + ", ".join(f"{side} {pen[side]:.1f}" for side in sides)
-          + f" (limit {summary['penalty_limit']:.1f}); faults: "
-          + ", ".join(f"{side} {summary['faults'][side]}" for side in sides))
+    print(
+        "penalty points: "
+        + ", ".join(f"{side} {pen[side]:.1f}" for side in sides)
+        + f" (limit {summary['penalty_limit']:.1f}); faults: "
+        + ", ".join(f"{side} {summary['faults'][side]}" for side in sides)
+    )
     for side in sides:
         steps = summary["skill_steps"][side]
-        print(f"{side} skill steps: " + ", ".join(f"{k.lower()} {v}" for k, v in sorted(steps.items(), key=lambda kv: -kv[1])))
+        print(
+            f"{side} skill steps: "
+            + ", ".join(f"{k.lower()} {v}" for k, v in sorted(steps.items(), key=lambda kv: -kv[1]))
+        )
     t = summary["agent_step_ms"]
-    print(f"agent step: median {t['median']:.2f} ms, max {t['max']:.2f} ms; "
-          f"{summary['control_steps_per_s']:.0f} control steps/s")
+    print(
+        f"agent step: median {t['median']:.2f} ms, max {t['max']:.2f} ms; "
+        f"{summary['control_steps_per_s']:.0f} control steps/s"
+    )
     for path, what in ((args.html, "replay"), (args.json, "summary")):
         if path:
             print(f"wrote {what}: {path}")
@@ -76,11 +98,17 @@ def _report_agent_failures(summary: dict) -> int:
     for side, errors in summary.get("agent_errors", {}).items():
         if errors["count"]:
             first = errors["first"]
-            print(f"{side} agent failed {errors['count']} steps (played as late steps); the first at step "
-                  f"{first['step']}: {first['message']}", file=sys.stderr)
+            print(
+                f"{side} agent failed {errors['count']} steps (played as late steps); the first at step "
+                f"{first['step']}: {first['message']}",
+                file=sys.stderr,
+            )
     if summary.get("stopped"):
-        print(f"airhockey play: match stopped at step {summary['stopped']['step']}: {summary['stopped']['reason']}"
-              f" (the summary covers the {summary['steps']} steps played)", file=sys.stderr)
+        print(
+            f"airhockey play: match stopped at step {summary['stopped']['step']}: {summary['stopped']['reason']}"
+            f" (the summary covers the {summary['steps']} steps played)",
+            file=sys.stderr,
+        )
         return 1
     return 0
 
@@ -95,32 +123,50 @@ def cmd_evaluate(args) -> int:
 
     if args.fixed_step_ms is not None and not (math.isfinite(args.fixed_step_ms) and args.fixed_step_ms > 0.0):
         raise ValueError(f"--fixed-step-ms must be a positive number of milliseconds, got {args.fixed_step_ms!r}")
-    result = Evaluate(args.task, agent=args.agent, kind=args.robot, episodes=args.episodes, seed=args.seed,
-                      noise=_noise_flag(args.noise), workers=args.workers,
-                      fixed_step_time=None if args.fixed_step_ms is None else args.fixed_step_ms / 1000.0,
-                      opponent=False if args.no_opponent else None, **_records_args(args))
+    result = Evaluate(
+        args.task,
+        agent=args.agent,
+        kind=args.robot,
+        episodes=args.episodes,
+        seed=args.seed,
+        noise=_noise_flag(args.noise),
+        workers=args.workers,
+        fixed_step_time=None if args.fixed_step_ms is None else args.fixed_step_ms / 1000.0,
+        opponent=False if args.no_opponent else None,
+        **_records_args(args),
+    )
     if result["episodes_resumed"]:
         print(f"resumed {result['episodes_resumed']} finished episodes from {result['records_file']}")
     lo, hi = result["success_ci95"]
     v = result["violations"]
     t = result["agent_step_ms"]
-    print(f"{result['task']} ({result['robot']}, {result['agent']}, noise {args.noise}, {result['episodes']} episodes): "
-          f"success {result['success_rate']:.3f} [{lo:.3f}, {hi:.3f}]; penalty {result['penalty_points']:.1f} "
-          f"({result['penalty_points_per_1000']:.0f} per 1000 episodes: {result['deployability']}); "
-          f"episodes with joint_pos {v['joint_pos']}, joint_vel {v['joint_vel']}, ee {v['ee']}, link {v['link']}, "
-          f"computation_time {v['computation_time']}; agent step median {t['median']:.2f} ms, mean {t['mean']:.2f}, "
-          f"p99 {t['p99']:.2f}, "
-          f"max {t['max']:.2f}; {result['episodes_per_s']:.2f} episodes/s")
+    print(
+        f"{result['task']} ({result['robot']}, {result['agent']}, noise {args.noise}, {result['episodes']} episodes): "
+        f"success {result['success_rate']:.3f} [{lo:.3f}, {hi:.3f}]; penalty {result['penalty_points']:.1f} "
+        f"({result['penalty_points_per_1000']:.0f} per 1000 episodes: {result['deployability']}); "
+        f"episodes with joint_pos {v['joint_pos']}, joint_vel {v['joint_vel']}, ee {v['ee']}, link {v['link']}, "
+        f"computation_time {v['computation_time']}; agent step median {t['median']:.2f} ms, mean {t['mean']:.2f}, "
+        f"p99 {t['p99']:.2f}, "
+        f"max {t['max']:.2f}; {result['episodes_per_s']:.2f} episodes/s"
+    )
     if result["opponent"]:
-        print(f"figure-8 opponent on: its mallet touched the puck in {result['opponent_touches']} of "
-              f"{result['episodes']} episodes")
+        print(
+            f"figure-8 opponent on: its mallet touched the puck in {result['opponent_touches']} of "
+            f"{result['episodes']} episodes"
+        )
     strikes = result["strikes"]
     if strikes["episodes_struck"]:
-        contact, after, peak = strikes["ee_speed_at_contact"], strikes["puck_speed_after"], strikes["peak_ee_speed_struck"]
-        print(f"strikes in {strikes['episodes_struck']} episodes: ee at contact median {contact['median']:.2f} m/s "
-              f"(p90 {contact['p90']:.2f}), puck 0.1 s after "
-              + (f"median {after['median']:.2f} m/s (p90 {after['p90']:.2f})" if after else "-")
-              + f", peak ee speed median {peak['median']:.2f} m/s (p90 {peak['p90']:.2f})")
+        contact, after, peak = (
+            strikes["ee_speed_at_contact"],
+            strikes["puck_speed_after"],
+            strikes["peak_ee_speed_struck"],
+        )
+        print(
+            f"strikes in {strikes['episodes_struck']} episodes: ee at contact median {contact['median']:.2f} m/s "
+            f"(p90 {contact['p90']:.2f}), puck 0.1 s after "
+            + (f"median {after['median']:.2f} m/s (p90 {after['p90']:.2f})" if after else "-")
+            + f", peak ee speed median {peak['median']:.2f} m/s (p90 {peak['p90']:.2f})"
+        )
     if args.json:
         WriteJson(result, Path(args.json))
         print(f"wrote {args.json}")
@@ -145,21 +191,32 @@ def cmd_tournament(args) -> int:
     from .evaluation import Tournament
     from .simulate import WriteJson
 
-    result = Tournament(games=args.games, steps=args.steps, ours=args.agent, opponent=args.opponent,
-                        seed=args.seed, noise=_noise_flag(args.noise), workers=args.workers)
+    result = Tournament(
+        games=args.games,
+        steps=args.steps,
+        ours=args.agent,
+        opponent=args.opponent,
+        seed=args.seed,
+        noise=_noise_flag(args.noise),
+        workers=args.workers,
+    )
     for g in result["games"]:
-        print(f"game {g['game']}: {args.agent} at {g['our_side']}, score home {g['score']['home']} - away "
-              f"{g['score']['away']}, goals for {g['goals_for']} against {g['goals_against']}, shots on goal for "
-              f"{g['shots_for']} against {g['shots_against']} (median speed {_speed(g['shot_speed_for'])} / "
-              f"{_speed(g['shot_speed_against'])} m/s), HOME {g['home_share']:.0%} of our steps, "
-              f"penalty home {g['penalty_points']['home']:.1f} away "
-              f"{g['penalty_points']['away']:.1f} (limit {g['penalty_limit']:.1f}): {g['result']}")
+        print(
+            f"game {g['game']}: {args.agent} at {g['our_side']}, score home {g['score']['home']} - away "
+            f"{g['score']['away']}, goals for {g['goals_for']} against {g['goals_against']}, shots on goal for "
+            f"{g['shots_for']} against {g['shots_against']} (median speed {_speed(g['shot_speed_for'])} / "
+            f"{_speed(g['shot_speed_against'])} m/s), HOME {g['home_share']:.0%} of our steps, "
+            f"penalty home {g['penalty_points']['home']:.1f} away "
+            f"{g['penalty_points']['away']:.1f} (limit {g['penalty_limit']:.1f}): {g['result']}"
+        )
     tot = result["totals"]
-    print(f"{args.agent} vs {args.opponent}: {tot['wins']} wins, {tot['draws']} draws, {tot['losses']} losses; "
-          f"win rate {tot['win_rate']:.2f}; goals for {tot['goals_for']} against {tot['goals_against']} "
-          f"({tot['goals_per_game']['for']:.2f} / {tot['goals_per_game']['against']:.2f} per game); "
-          f"shots on goal for {tot['shots_for']} against {tot['shots_against']}; HOME {tot['home_share']:.0%} of our "
-          f"steps; {tot['drawn_on_our_penalty']} goal leads of ours drawn on penalty")
+    print(
+        f"{args.agent} vs {args.opponent}: {tot['wins']} wins, {tot['draws']} draws, {tot['losses']} losses; "
+        f"win rate {tot['win_rate']:.2f}; goals for {tot['goals_for']} against {tot['goals_against']} "
+        f"({tot['goals_per_game']['for']:.2f} / {tot['goals_per_game']['against']:.2f} per game); "
+        f"shots on goal for {tot['shots_for']} against {tot['shots_against']}; HOME {tot['home_share']:.0%} of our "
+        f"steps; {tot['drawn_on_our_penalty']} goal leads of ours drawn on penalty"
+    )
     if args.json:
         WriteJson(result, Path(args.json))
         print(f"wrote {args.json}")
@@ -169,8 +226,15 @@ def cmd_tournament(args) -> int:
 def cmd_report(args) -> int:
     from .report import WriteReport
 
-    out = WriteReport(Path(args.out), quick=args.quick, episodes=args.episodes, games=args.games,
-                      game_steps=args.game_steps, workers=args.workers, seed=args.seed)
+    out = WriteReport(
+        Path(args.out),
+        quick=args.quick,
+        episodes=args.episodes,
+        games=args.games,
+        game_steps=args.game_steps,
+        workers=args.workers,
+        seed=args.seed,
+    )
     print(f"wrote {out}")
     return 0
 
@@ -188,9 +252,11 @@ def cmd_train(args) -> int:
         run_dir = Path(args.run_dir or f"runs/sac_{config.task}_{config.robot}")
         summary = TrainSac(config, run_dir, resume=args.resume)
         PlotRun(run_dir)
-        print(f"sac {config.task} ({config.robot}): {summary['env_steps']} env steps, {summary['episodes']} episodes "
-              f"in {summary['wall_time_s']:.0f} s ({summary['env_steps_per_s']:.0f} env steps/s); success over the "
-              f"last 100 episodes {summary['success_rate_last_100']:.2f}; run in {run_dir}")
+        print(
+            f"sac {config.task} ({config.robot}): {summary['env_steps']} env steps, {summary['episodes']} episodes "
+            f"in {summary['wall_time_s']:.0f} s ({summary['env_steps_per_s']:.0f} env steps/s); success over the "
+            f"last 100 episodes {summary['success_rate_last_100']:.2f}; run in {run_dir}"
+        )
         return 0
     from ..training.pgpe import LocalBackend, PgpeConfig, PlotPgpe, RayBackend, TrainPgpe
 
@@ -207,9 +273,11 @@ def cmd_train(args) -> int:
     run_dir = Path(args.run_dir or f"runs/pgpe_{config.skill}_{config.robot}")
     result = TrainPgpe(config, run_dir, backend=backend)
     PlotPgpe(run_dir)
-    print(f"pgpe {config.skill}: {result['generations']} generations, {result['evaluations']} evaluations in "
-          f"{result['wall_time_s']:.0f} s; fitness of mu {result['fitness_mu_first']:.2f} -> "
-          f"{result['fitness_mu_last']:.2f}; theta {result['theta']}; run in {run_dir}")
+    print(
+        f"pgpe {config.skill}: {result['generations']} generations, {result['evaluations']} evaluations in "
+        f"{result['wall_time_s']:.0f} s; fitness of mu {result['fitness_mu_first']:.2f} -> "
+        f"{result['fitness_mu_last']:.2f}; theta {result['theta']}; run in {run_dir}"
+    )
     return 0
 
 
@@ -310,8 +378,10 @@ def cmd_bench(args) -> int:
     for name, r in results.items():
         ref = r.get("challenge_reference", {}).get("control_steps_per_s")
         ratio = r.get("speedup_vs_challenge_reference")
-        print(f"{name:<18} {r['control_steps_per_s']:>17.0f} {r['real_time_factor']:>9.1f}x "
-              f"{(f'{ref:.0f}' if ref else '-'):>14} {(f'{ratio:.1f}x' if ratio else '-'):>7}")
+        print(
+            f"{name:<18} {r['control_steps_per_s']:>17.0f} {r['real_time_factor']:>9.1f}x "
+            f"{(f'{ref:.0f}' if ref else '-'):>14} {(f'{ratio:.1f}x' if ratio else '-'):>7}"
+        )
     print(f"\n{'layer (iiwa, one 50 Hz step)':<38} {'median ms':>10} {'p99 ms':>8} {'max ms':>8}")
     for name, r in layers.items():
         print(f"{name:<38} {r['median_ms']:>10.3f} {r['p99_ms']:>8.3f} {r['max_ms']:>8.3f}")
@@ -330,8 +400,10 @@ def cmd_bench(args) -> int:
         for w, r in scaling["workers"].items():
             print(f"{w:<38} {r['episodes_per_s']:>10.2f} {r['speedup']:>7.2f}x")
     if evaluate is not None:
-        print(f"\nevaluate {evaluate['task']}, hierarchical, one worker: {evaluate['episodes_per_s']:.2f} episodes/s "
-              f"({evaluate['control_steps_per_s']:.0f} control steps/s)")
+        print(
+            f"\nevaluate {evaluate['task']}, hierarchical, one worker: {evaluate['episodes_per_s']:.2f} episodes/s "
+            f"({evaluate['control_steps_per_s']:.0f} control steps/s)"
+        )
     report["targets"] = TargetTable(report)
     if report["targets"]:
         print(f"\n{'target (issue 33)':<40} {'value':>9} {'target':>8} {'vs challenge':>13} {'vs world':>9}  result")
@@ -339,7 +411,9 @@ def cmd_bench(args) -> int:
             challenge = f"{row['vs_challenge']:.1f}x" if row.get("vs_challenge") is not None else "-"
             world = f"{row['vs_world_alone']:.2f}" if row.get("vs_world_alone") is not None else "-"
             result = "met" if row["met"] else f"missed by {row['missed_by']}"
-            print(f"{row['figure']:<40} {row['value']:>9.2f} {row['target']:>8.2f} {challenge:>13} {world:>9}  {result}")
+            print(
+                f"{row['figure']:<40} {row['value']:>9.2f} {row['target']:>8.2f} {challenge:>13} {world:>9}  {result}"
+            )
     if profile is not None:
         from .profile import PrintProfile
 
@@ -359,13 +433,15 @@ def cmd_soak(args) -> int:
 
     result = RunSoak(steps=args.steps, seed=args.seed, warmup=args.warmup, noise=_noise_flag(args.noise))
     rss = result["rss_mb"]
-    print(f"soak: {result['steps']} steps in {result['wall_time_s']:.0f} s ({result['control_steps_per_s']:.0f} "
-          f"control steps/s); RSS {rss['start']:.0f} MB at start, {rss['at_warmup']:.0f} MB at step "
-          f"{result['warmup_steps']}, {rss['end']:.0f} MB at the end: growth {result['rss_growth_after_warmup_mb']:+.1f} "
-          f"MB (limit {result['rss_growth_limit_mb']:.0f}); DiffIk failed solves {result['diff_ik_failed_steps']}; "
-          f"non-finite state: {result['non_finite_state'] is not None}; agent errors "
-          f"{ {side: e['count'] for side, e in result['agent_errors'].items()} }; "
-          f"{'passed' if result['passed'] else 'FAILED'}")
+    print(
+        f"soak: {result['steps']} steps in {result['wall_time_s']:.0f} s ({result['control_steps_per_s']:.0f} "
+        f"control steps/s); RSS {rss['start']:.0f} MB at start, {rss['at_warmup']:.0f} MB at step "
+        f"{result['warmup_steps']}, {rss['end']:.0f} MB at the end: growth {result['rss_growth_after_warmup_mb']:+.1f} "
+        f"MB (limit {result['rss_growth_limit_mb']:.0f}); DiffIk failed solves {result['diff_ik_failed_steps']}; "
+        f"non-finite state: {result['non_finite_state'] is not None}; agent errors "
+        f"{ {side: e['count'] for side, e in result['agent_errors'].items()} }; "
+        f"{'passed' if result['passed'] else 'FAILED'}"
+    )
     if args.json:
         WriteJson(result, Path(args.json))
         print(f"wrote {args.json}")
@@ -376,35 +452,56 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="airhockey",
         description="Robot air hockey as a Drake systems diagram: simulate the world, render its "
-                    "system graph, benchmark it.")
+        "system graph, benchmark it.",
+    )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    p = sub.add_parser("simulate", help="run the world with robots holding home; write a replay and a summary",
-                       description="Runs the world with every robot holding home while the referee "
-                                   "serves the puck with a random velocity. Writes a self-contained "
-                                   "Meshcat HTML replay and a JSON summary (goals, bounces, final "
-                                   "state, real-time factor).")
+    p = sub.add_parser(
+        "simulate",
+        help="run the world with robots holding home; write a replay and a summary",
+        description="Runs the world with every robot holding home while the referee "
+        "serves the puck with a random velocity. Writes a self-contained "
+        "Meshcat HTML replay and a JSON summary (goals, bounces, final "
+        "state, real-time factor).",
+    )
     _scenario_arg(p)
     p.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
     p.add_argument("--seed", type=int, default=0, help="seed of the serves (default 0)")
-    p.add_argument("--serve-speed", type=float, nargs=2, metavar=("LO", "HI"), default=(1.0, 3.0),
-                   help="serve speed range in m/s, heading uniform (default 1 3)")
+    p.add_argument(
+        "--serve-speed",
+        type=float,
+        nargs=2,
+        metavar=("LO", "HI"),
+        default=(1.0, 3.0),
+        help="serve speed range in m/s, heading uniform (default 1 3)",
+    )
     p.add_argument("--html", default=None, help="write a self-contained Meshcat replay here")
     p.add_argument("--summary", default=None, help="write the JSON summary here")
     p.set_defaults(func=cmd_simulate)
 
-    p = sub.add_parser("play", help="the main job: our hierarchical agent against the baseline, noise on",
-                       description="Plays a match under the tournament rules (SPEC section 8): by default "
-                                   "our hierarchical agent (home) against the BaselineAgent (away) in "
-                                   "iiwa_vs_iiwa with the evaluation noise on. Prints the score, winner, "
-                                   "penalty points, skill usage and agent step times.")
+    p = sub.add_parser(
+        "play",
+        help="the main job: our hierarchical agent against the baseline, noise on",
+        description="Plays a match under the tournament rules (SPEC section 8): by default "
+        "our hierarchical agent (home) against the BaselineAgent (away) in "
+        "iiwa_vs_iiwa with the evaluation noise on. Prints the score, winner, "
+        "penalty points, skill usage and agent step times.",
+    )
     _scenario_arg(p)
     p.add_argument("--steps", type=int, default=3000, help="control steps (default 3000, 60 s of play)")
     p.add_argument("--seed", type=int, default=0, help="seed of the serves and the noise (default 0)")
-    p.add_argument("--home", default="hierarchical", choices=["hierarchical", "baseline", "hold"],
-                   help="the home side's agent (default hierarchical)")
-    p.add_argument("--away", default="baseline", choices=["hierarchical", "baseline", "hold"],
-                   help="the away side's agent (default baseline)")
+    p.add_argument(
+        "--home",
+        default="hierarchical",
+        choices=["hierarchical", "baseline", "hold"],
+        help="the home side's agent (default hierarchical)",
+    )
+    p.add_argument(
+        "--away",
+        default="baseline",
+        choices=["hierarchical", "baseline", "hold"],
+        help="the away side's agent (default baseline)",
+    )
     p.add_argument("--noise", default="on", choices=["on", "off"], help="evaluation noise (default on)")
     p.add_argument("--html", default=None, help="write a self-contained Meshcat replay here")
     p.add_argument("--json", default=None, help="write the JSON summary here")
@@ -413,27 +510,46 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("evaluate", help="score an agent on a task of SPEC section 7 (success, penalty, violations)")
     p.add_argument("--task", required=True, choices=["hit", "defend", "prepare", "counter_attack", "home"])
     p.add_argument("--robot", default="iiwa", choices=["iiwa", "planar"])
-    p.add_argument("--agent", default="hierarchical",
-                   help="hierarchical, baseline (both restricted to the task's skills, as the challenge scores one "
-                        "task at a time), hierarchical-full, baseline-full (every skill), hold, or "
-                        "FILE.py / package.module[:factory] (default hierarchical)")
+    p.add_argument(
+        "--agent",
+        default="hierarchical",
+        help="hierarchical, baseline (both restricted to the task's skills, as the challenge scores one "
+        "task at a time), hierarchical-full, baseline-full (every skill), hold, or "
+        "FILE.py / package.module[:factory] (default hierarchical)",
+    )
     p.add_argument("--episodes", type=int, default=100, help="episodes (default 100)")
     p.add_argument("--seed", type=int, default=0, help="seed of the initial states and the noise (default 0)")
     p.add_argument("--noise", default="on", choices=["on", "off"], help="evaluation noise (default on)")
-    p.add_argument("--workers", type=int, default=None,
-                   help="worker processes (default: one per idle core, at least 25 episodes each)")
-    p.add_argument("--fixed-step-ms", type=float, default=None,
-                   help="take the agent's step as this many ms in the computation rule instead of timing it, so "
-                        "that the result does not depend on the machine's load (default: timed, as the challenge)")
-    p.add_argument("--no-opponent", action="store_true",
-                   help="the 7-DoF hit task without its figure-8 opponent (the single-robot world); by default "
-                        "the hit task on the iiwa has the opponent on the away side (SPEC section 7)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="worker processes (default: one per idle core, at least 25 episodes each)",
+    )
+    p.add_argument(
+        "--fixed-step-ms",
+        type=float,
+        default=None,
+        help="take the agent's step as this many ms in the computation rule instead of timing it, so "
+        "that the result does not depend on the machine's load (default: timed, as the challenge)",
+    )
+    p.add_argument(
+        "--no-opponent",
+        action="store_true",
+        help="the 7-DoF hit task without its figure-8 opponent (the single-robot world); by default "
+        "the hit task on the iiwa has the opponent on the away side (SPEC section 7)",
+    )
     p.add_argument("--json", default=None, help="write the JSON result here")
-    p.add_argument("--records", default=None,
-                   help="keep each episode's record here as it finishes (JSON Lines; default: beside --json, "
-                        "X.records.jsonl)")
-    p.add_argument("--resume", action="store_true",
-                   help="continue an interrupted run from its records (same arguments) instead of starting over")
+    p.add_argument(
+        "--records",
+        default=None,
+        help="keep each episode's record here as it finishes (JSON Lines; default: beside --json, X.records.jsonl)",
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue an interrupted run from its records (same arguments) instead of starting over",
+    )
     p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("tournament", help="games under SPEC section 8 between two agents, sides alternating")
@@ -497,8 +613,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("graph", help="render the world's system graph (svg, png, pdf or dot)")
     _scenario_arg(p)
-    p.add_argument("--agents", action="store_true",
-                   help="include the agents (hierarchical at home, baseline away) in the diagram")
+    p.add_argument(
+        "--agents", action="store_true", help="include the agents (hierarchical at home, baseline away) in the diagram"
+    )
     p.add_argument("--out", default="graph.svg", help="output file; the suffix picks the format")
     p.add_argument("--depth", type=int, default=1, help="graphviz max_depth (default 1)")
     p.set_defaults(func=cmd_graph)
@@ -508,27 +625,53 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenarios", nargs="*", default=None, help="scenario names (default: all shipped)")
     p.add_argument("--steps", type=int, default=500, help="control steps per repeat (default 500)")
     p.add_argument("--repeats", type=int, default=5, help="repeats; the median is reported (default 5)")
-    p.add_argument("--layer-calls", type=int, default=1000,
-                   help="calls per perception/safety layer in the per-step cost table (default 1000)")
-    p.add_argument("--env-steps", type=int, default=300,
-                   help="steps per gym env in the env throughput table (default 300; 0 skips it)")
-    p.add_argument("--scaling-episodes", type=int, default=8,
-                   help="hit episodes per worker count in the parallel-evaluation table (default 8; 0 skips it)")
-    p.add_argument("--match-steps", type=int, default=1500,
-                   help="control steps of the match that times both agents (default 1500; 0 skips it)")
-    p.add_argument("--evaluate-episodes", type=int, default=6,
-                   help="defend episodes of the one-worker evaluation rate (default 6; 0 skips it)")
-    p.add_argument("--profile", action="store_true",
-                   help="add the match step's profile: ms per control step of each Python system callback, "
-                        "by region (world step, each agent, match loop) and rate")
+    p.add_argument(
+        "--layer-calls",
+        type=int,
+        default=1000,
+        help="calls per perception/safety layer in the per-step cost table (default 1000)",
+    )
+    p.add_argument(
+        "--env-steps",
+        type=int,
+        default=300,
+        help="steps per gym env in the env throughput table (default 300; 0 skips it)",
+    )
+    p.add_argument(
+        "--scaling-episodes",
+        type=int,
+        default=8,
+        help="hit episodes per worker count in the parallel-evaluation table (default 8; 0 skips it)",
+    )
+    p.add_argument(
+        "--match-steps",
+        type=int,
+        default=1500,
+        help="control steps of the match that times both agents (default 1500; 0 skips it)",
+    )
+    p.add_argument(
+        "--evaluate-episodes",
+        type=int,
+        default=6,
+        help="defend episodes of the one-worker evaluation rate (default 6; 0 skips it)",
+    )
+    p.add_argument(
+        "--profile",
+        action="store_true",
+        help="add the match step's profile: ms per control step of each Python system callback, "
+        "by region (world step, each agent, match loop) and rate",
+    )
     p.add_argument("--profile-steps", type=int, default=1000, help="control steps of the profiled match (default 1000)")
     p.set_defaults(func=cmd_bench)
 
-    p = sub.add_parser("soak", help="the long game: a full-length match watched for memory growth, solver "
-                                    "failures and non-finite state")
+    p = sub.add_parser(
+        "soak",
+        help="the long game: a full-length match watched for memory growth, solver failures and non-finite state",
+    )
     p.add_argument("--steps", type=int, default=45_000, help="control steps (default 45000, SPEC section 8)")
-    p.add_argument("--warmup", type=int, default=5_000,
-                   help="RSS growth is measured from this step to the end (default 5000)")
+    p.add_argument(
+        "--warmup", type=int, default=5_000, help="RSS growth is measured from this step to the end (default 5000)"
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--noise", default="on", choices=["on", "off"])
     p.add_argument("--json", default=None, help="write the JSON record here")

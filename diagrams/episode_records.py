@@ -65,29 +65,37 @@ class EpisodeRecords:
             with open(self.path, "r+") as f:
                 f.truncate(len(text) - len(lines[-1]))
         if not complete:
-            raise ValueError(f"{self.path}: no header line; not an airhockey evaluate records file "
-                             f"(rerun without --resume to start over)")
+            raise ValueError(
+                f"{self.path}: no header line; not an airhockey evaluate records file "
+                f"(rerun without --resume to start over)"
+            )
         try:
             header = json.loads(complete[0])
         except json.JSONDecodeError:
             header = None
         if not isinstance(header, dict) or header.get(FORMAT_KEY) != VERSION:
-            raise ValueError(f"{self.path}: not an airhockey evaluate records file (version {VERSION}); rerun "
-                             f"without --resume to start over")
+            raise ValueError(
+                f"{self.path}: not an airhockey evaluate records file (version {VERSION}); rerun "
+                f"without --resume to start over"
+            )
         theirs = header.get("arguments", {})
         if theirs != self.arguments:
             differ = sorted(k for k in set(theirs) | set(self.arguments) if theirs.get(k) != self.arguments.get(k))
             detail = ", ".join(f"{k}: file {theirs.get(k)!r}, now {self.arguments.get(k)!r}" for k in differ)
-            raise ValueError(f"{self.path} was written by a run with other arguments ({detail}); resume it with "
-                             f"the same arguments, or rerun without --resume to start over")
+            raise ValueError(
+                f"{self.path} was written by a run with other arguments ({detail}); resume it with "
+                f"the same arguments, or rerun without --resume to start over"
+            )
         episodes = self.arguments.get("episodes")
         for number, line in enumerate(complete[1:], start=2):
             try:
                 record = json.loads(line)
                 k = record["episode"]
             except (json.JSONDecodeError, KeyError, TypeError):
-                raise ValueError(f"{self.path}, line {number}: not an episode record; the file is damaged "
-                                 f"(rerun without --resume to start over)") from None
+                raise ValueError(
+                    f"{self.path}, line {number}: not an episode record; the file is damaged "
+                    f"(rerun without --resume to start over)"
+                ) from None
             if not (isinstance(k, int) and 0 <= k < episodes) or k in self.done:
                 raise ValueError(f"{self.path}, line {number}: episode {k!r} is out of range or repeated")
             self.done[k] = record

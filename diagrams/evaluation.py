@@ -96,10 +96,13 @@ def load_agent(spec: str, kind: str, control_period: float = 0.02, task: str | N
     if callable(spec):
         return spec(kind)
     if spec in ("hierarchical", "hierarchical-full"):
-        return HierarchicalAgent(kind, control_period,
-                                 HierarchicalAgentConfig.for_task(None if spec.endswith("-full") else task))
+        return HierarchicalAgent(
+            kind, control_period, HierarchicalAgentConfig.for_task(None if spec.endswith("-full") else task)
+        )
     if spec in ("baseline", "baseline-full"):
-        return BaselineAgent(kind, control_period, BaselineAgentConfig.for_task(None if spec.endswith("-full") else task))
+        return BaselineAgent(
+            kind, control_period, BaselineAgentConfig.for_task(None if spec.endswith("-full") else task)
+        )
     if spec == "hold":
         spec_ = robot_spec(kind)
         return HoldHomeAgent(np.concatenate([spec_.q_home, np.zeros(spec_.num_joints)]))
@@ -116,7 +119,9 @@ def load_agent(spec: str, kind: str, control_period: float = 0.02, task: str | N
         try:
             module = importlib.import_module(target)
         except ImportError as e:
-            raise ValueError(f"agent {spec!r} is neither {list(BUILTIN_AGENTS)} nor an importable module: {e}") from None
+            raise ValueError(
+                f"agent {spec!r} is neither {list(BUILTIN_AGENTS)} nor an importable module: {e}"
+            ) from None
     factory = getattr(module, attr, None)
     if not callable(factory):
         raise ValueError(f"agent {spec!r}: {target} has no callable {attr!r}")
@@ -133,8 +138,9 @@ def task_opponent(task: str, kind: str, opponent: bool | None) -> bool:
     if opponent is None:
         return task == "hit" and kind == "iiwa"
     if opponent and (task != "hit" or kind != "iiwa"):
-        raise ValueError(f"the figure-8 opponent belongs to the 7-DoF hit task (SPEC section 7), "
-                         f"not to {task!r} on the {kind}")
+        raise ValueError(
+            f"the figure-8 opponent belongs to the 7-DoF hit task (SPEC section 7), not to {task!r} on the {kind}"
+        )
     return bool(opponent)
 
 
@@ -162,8 +168,17 @@ def StartTaskEpisode(sim: WorldSimulation, chain, start, episode_seed: int) -> N
         chain.filter.Reset(chain.filter.GetMyMutableContextFromRoot(sim.context))
 
 
-def RunTaskEpisode(sim: WorldSimulation, chain, agent, episodes, k: int, seed: int, *,
-                   fixed_step_time: float | None = None, on_step=None) -> dict:
+def RunTaskEpisode(
+    sim: WorldSimulation,
+    chain,
+    agent,
+    episodes,
+    k: int,
+    seed: int,
+    *,
+    fixed_step_time: float | None = None,
+    on_step=None,
+) -> dict:
     """Plays episode ``k`` of a task (``episodes``: a ``TaskEpisodes``) with ``agent``; returns its
     record. The episode's world seed is ``seed * 100_003 + k``. The agent's step is timed for the
     computation rule, or taken as ``fixed_step_time`` [s] (a run that must not depend on the
@@ -200,17 +215,27 @@ def RunTaskEpisode(sim: WorldSimulation, chain, agent, episodes, k: int, seed: i
             on_step(step, context)
         status = world.referee_status(context)
         ended, success = episodes.status(
-            world.puck_state(context), goals_for=status["goals_home"], goals_against=status["goals_away"],
-            reset=status["serves"] > serves, q=world.robot_state(context, side)[:n], steps=step)
+            world.puck_state(context),
+            goals_for=status["goals_home"],
+            goals_against=status["goals_away"],
+            reset=status["serves"] > serves,
+            q=world.robot_state(context, side)[:n],
+            steps=step,
+        )
         if ended:
             break
     report = chain.constraint_report(context)
     touches = world.contact_counts(context)["mallet_hits_by_side"].get("away", 0) - touches
-    return {"episode": int(k), "success": bool(success), "length": step, "opponent_touches": int(touches),
-            "penalty_points": float(report.penalty_points),
-            "violated": {name: bool(report.violated[name]) for name in VIOLATION_TYPES},
-            "computation_penalty": float(report.computation_penalty),
-            "step_times": times} | strikes.record()
+    return {
+        "episode": int(k),
+        "success": bool(success),
+        "length": step,
+        "opponent_touches": int(touches),
+        "penalty_points": float(report.penalty_points),
+        "violated": {name: bool(report.violated[name]) for name in VIOLATION_TYPES},
+        "computation_penalty": float(report.computation_penalty),
+        "step_times": times,
+    } | strikes.record()
 
 
 def _run_episodes(args) -> list[dict]:
@@ -230,10 +255,22 @@ def _run_episodes(args) -> list[dict]:
     return records
 
 
-def Evaluate(task: str, *, agent: str = "hierarchical", kind: str = "iiwa", episodes: int = 100, seed: int = 0,
-             noise: bool = True, workers: int | None = None, show_progress: bool = True, task_episodes=None,
-             fixed_step_time: float | None = None, opponent: bool | None = None, records_file=None,
-             resume: bool = False) -> dict:
+def Evaluate(
+    task: str,
+    *,
+    agent: str = "hierarchical",
+    kind: str = "iiwa",
+    episodes: int = 100,
+    seed: int = 0,
+    noise: bool = True,
+    workers: int | None = None,
+    show_progress: bool = True,
+    task_episodes=None,
+    fixed_step_time: float | None = None,
+    opponent: bool | None = None,
+    records_file=None,
+    resume: bool = False,
+) -> dict:
     """Scores ``agent`` on ``task`` over ``episodes`` seeded episodes; returns the JSON-ready result.
 
     ``agent`` is a name or path (see ``load_agent``) or a picklable factory ``kind -> agent``.
@@ -268,9 +305,19 @@ def Evaluate(task: str, *, agent: str = "hierarchical", kind: str = "iiwa", epis
         raise ValueError(f"fixed_step_time must be None or a positive number of seconds, got {fixed_step_time!r}")
     opponent = task_opponent(task, kind, opponent)
     load_agent(agent, kind, task=task)  # fail early on a bad agent, in this process
-    store = _episode_records(records_file, resume, task=task, robot=kind, agent=agent, episodes=episodes, seed=seed,
-                             noise=noise, fixed_step_time=fixed_step_time, task_episodes=task_episodes,
-                             opponent=opponent)
+    store = _episode_records(
+        records_file,
+        resume,
+        task=task,
+        robot=kind,
+        agent=agent,
+        episodes=episodes,
+        seed=seed,
+        noise=noise,
+        fixed_step_time=fixed_step_time,
+        task_episodes=task_episodes,
+        opponent=opponent,
+    )
     done = store.done if store is not None else {}
     sink = str(store.path) if store is not None else None
     start = time.perf_counter()
@@ -280,12 +327,16 @@ def Evaluate(task: str, *, agent: str = "hierarchical", kind: str = "iiwa", epis
     if not indices:
         records = []
     elif workers == 1:
-        records = _run_episodes((task, kind, agent, indices, seed, noise, show_progress, task_episodes, fixed_step_time,
-                                 opponent, sink))
+        records = _run_episodes(
+            (task, kind, agent, indices, seed, noise, show_progress, task_episodes, fixed_step_time, opponent, sink)
+        )
     else:
         chunks = [indices[i::workers] for i in range(workers)]
-        jobs = [(task, kind, agent, chunk, seed, noise, False, task_episodes, fixed_step_time, opponent, sink)
-                for chunk in chunks if chunk]
+        jobs = [
+            (task, kind, agent, chunk, seed, noise, False, task_episodes, fixed_step_time, opponent, sink)
+            for chunk in chunks
+            if chunk
+        ]
         with multiprocessing.get_context("spawn").Pool(len(jobs)) as pool:
             records = [r for part in pool.map(_run_episodes, jobs) for r in part]
     records = sorted(records + list(done.values()), key=lambda r: r["episode"])
@@ -311,10 +362,17 @@ def Evaluate(task: str, *, agent: str = "hierarchical", kind: str = "iiwa", epis
         "deployability": deployability(per_1000),
         "violations": {name: sum(r["violated"][name] for r in records) for name in VIOLATION_TYPES}
         | {"computation_time": sum(r["computation_penalty"] > 0 for r in records)},
-        "agent_step_ms": {"mean": float(ms.mean()), "median": float(np.median(ms)), "p99": float(np.percentile(ms, 99)), "max": float(ms.max())},
+        "agent_step_ms": {
+            "mean": float(ms.mean()),
+            "median": float(np.median(ms)),
+            "p99": float(np.percentile(ms, 99)),
+            "max": float(ms.max()),
+        },
         "agent_step_ms_histogram": _histogram(ms),
-        "episode_length": {"mean": float(np.mean([r["length"] for r in records])),
-                           "max": int(max(r["length"] for r in records))},
+        "episode_length": {
+            "mean": float(np.mean([r["length"] for r in records])),
+            "max": int(max(r["length"] for r in records)),
+        },
         "workers": workers,
         "wall_time_s": wall,
         "episodes_per_s": episodes / wall,
@@ -333,8 +391,10 @@ def _episode_records(path, resume: bool, *, task_episodes, **arguments):
             raise ValueError("resume needs a records file (records_file; on the command line --json or --records)")
         return None
     if not isinstance(arguments["agent"], str) or task_episodes is not None:
-        raise ValueError("a records file needs the agent given by name or path and the task's own starts: "
-                         "a factory or a task_episodes object cannot be checked on resume")
+        raise ValueError(
+            "a records file needs the agent given by name or path and the task's own starts: "
+            "a factory or a task_episodes object cannot be checked on resume"
+        )
     return EpisodeRecords(path, arguments, resume)
 
 
@@ -344,8 +404,17 @@ def _histogram(ms: np.ndarray) -> dict:
     return {"edges_ms": [float(e) for e in edges[:-1]] + ["inf"], "counts": [int(c) for c in counts]}
 
 
-def ReplayEpisode(task: str, html: Path, *, agent: str = "hierarchical", kind: str = "iiwa", episode: int = 0,
-                  seed: int = 0, noise: bool = True, opponent: bool | None = None) -> Path:
+def ReplayEpisode(
+    task: str,
+    html: Path,
+    *,
+    agent: str = "hierarchical",
+    kind: str = "iiwa",
+    episode: int = 0,
+    seed: int = 0,
+    noise: bool = True,
+    opponent: bool | None = None,
+) -> Path:
     """One episode of ``task`` recorded as a self-contained Meshcat replay (``opponent``: as in
     :func:`Evaluate`)."""
     opponent = task_opponent(task, kind, opponent)
@@ -363,17 +432,31 @@ def ReplayEpisode(task: str, html: Path, *, agent: str = "hierarchical", kind: s
     for step in range(1, HORIZON + 1):
         sim.step({"home": player.draw_action(observation.Eval(sim.context))})
         status = world.referee_status(sim.context)
-        ended, _ = episodes.status(world.puck_state(sim.context), goals_for=status["goals_home"],
-                                   goals_against=status["goals_away"], reset=status["serves"] > serves,
-                                   q=world.robot_state(sim.context, "home")[:n], steps=step)
+        ended, _ = episodes.status(
+            world.puck_state(sim.context),
+            goals_for=status["goals_home"],
+            goals_against=status["goals_away"],
+            reset=status["serves"] > serves,
+            q=world.robot_state(sim.context, "home")[:n],
+            steps=step,
+        )
         if ended:
             break
     return WriteReplay(world, meshcat, html)
 
 
-def Tournament(*, games: int, steps: int = 45_000, ours: str = "hierarchical", opponent: str = "baseline",
-               seed: int = 0, noise: bool = True, workers: int | None = None, show_progress: bool = True,
-               step_deadline: float = STEP_DEADLINE) -> dict:
+def Tournament(
+    *,
+    games: int,
+    steps: int = 45_000,
+    ours: str = "hierarchical",
+    opponent: str = "baseline",
+    seed: int = 0,
+    noise: bool = True,
+    workers: int | None = None,
+    show_progress: bool = True,
+    step_deadline: float = STEP_DEADLINE,
+) -> dict:
     """Games under SPEC section 8, ``ours`` against ``opponent``, sides alternating (ours at home
     in even games). Per game and in the totals, from ``ours``' point of view: goals for and
     against, and shots on goal for and against (``match.ShotCounter``: strikes whose free path
@@ -405,29 +488,60 @@ def Tournament(*, games: int, steps: int = 45_000, ours: str = "hierarchical", o
     totals["goals_per_game"] = {"for": totals["goals_for"] / games, "against": totals["goals_against"] / games}
     totals["home_share"] = float(np.mean([r["home_share"] for r in results]))
     totals["drawn_on_our_penalty"] = sum(r["drawn_on_penalty"]["ours"] for r in results)
-    return {"ours": ours, "opponent": opponent, "games": results, "steps_per_game": steps, "seed": seed,
-            "noise": noise, "totals": totals, "wall_time_s": time.perf_counter() - start}
+    return {
+        "ours": ours,
+        "opponent": opponent,
+        "games": results,
+        "steps_per_game": steps,
+        "seed": seed,
+        "noise": noise,
+        "totals": totals,
+        "wall_time_s": time.perf_counter() - start,
+    }
 
 
 def _play_game(job) -> dict:
     g, steps, ours, opponent, seed, noise, step_deadline = job
     our_side = "home" if g % 2 == 0 else "away"
     other = "away" if our_side == "home" else "home"
-    summary = RunMatch(load_scenario("iiwa_vs_iiwa"), {our_side: ours, other: opponent}, steps=steps,
-                       seed=seed * 1000 + g, noise=NoiseModel() if noise else NoiseModel.off(), show_progress=False,
-                       step_deadline=step_deadline)
+    summary = RunMatch(
+        load_scenario("iiwa_vs_iiwa"),
+        {our_side: ours, other: opponent},
+        steps=steps,
+        seed=seed * 1000 + g,
+        noise=NoiseModel() if noise else NoiseModel.off(),
+        show_progress=False,
+        step_deadline=step_deadline,
+    )
     result = "draw" if summary["winner"] == "draw" else ("win" if summary["winner"] == our_side else "loss")
-    keep = ("score", "goals", "shots_on_goal", "faults", "winner", "penalty_points", "penalty_limit",
-            "violation_steps", "blocks_with_violation", "agent_step_ms", "skill_steps")
+    keep = (
+        "score",
+        "goals",
+        "shots_on_goal",
+        "faults",
+        "winner",
+        "penalty_points",
+        "penalty_limit",
+        "violation_steps",
+        "blocks_with_violation",
+        "agent_step_ms",
+        "skill_steps",
+    )
     keep += ("agent_errors", "stopped")  # failed agent steps (RunMatch): played as late steps
-    ours_view = {"goals_for": summary["goals"][our_side], "goals_against": summary["goals"][other],
-                 "shots_for": summary["shots_on_goal"][our_side], "shots_against": summary["shots_on_goal"][other],
-                 "shot_speed_for": summary["shot_speeds"][our_side], "shot_speed_against": summary["shot_speeds"][other]}
+    ours_view = {
+        "goals_for": summary["goals"][our_side],
+        "goals_against": summary["goals"][other],
+        "shots_for": summary["shots_on_goal"][our_side],
+        "shots_against": summary["shots_on_goal"][other],
+        "shot_speed_for": summary["shot_speeds"][our_side],
+        "shot_speed_against": summary["shot_speeds"][other],
+    }
     steps_by_skill = summary["skill_steps"][our_side]
     ours_view["home_share"] = steps_by_skill.get("HOME", 0) / max(1, sum(steps_by_skill.values()))
     # a goal lead that the penalty rule turned into a draw (SPEC section 8)
     score = summary["score"]
-    ours_view["drawn_on_penalty"] = {"ours": result == "draw" and score[our_side] > score[other],
-                                     "theirs": result == "draw" and score[other] > score[our_side]}
+    ours_view["drawn_on_penalty"] = {
+        "ours": result == "draw" and score[our_side] > score[other],
+        "theirs": result == "draw" and score[other] > score[our_side],
+    }
     return {"game": g, "our_side": our_side, "result": result} | ours_view | {key: summary[key] for key in keep}
-

@@ -31,9 +31,15 @@ class FilterErrors:
         return dataclasses.asdict(self)
 
 
-def EvaluatePuckFilter(*, episodes: int = 200, steps: int = 75, seed: int = 0,
-                       noise: NoiseModel = NoiseModel(), kalman: KalmanConfig = KalmanConfig(),
-                       serve_speed=(1.0, 3.0)) -> FilterErrors:
+def EvaluatePuckFilter(
+    *,
+    episodes: int = 200,
+    steps: int = 75,
+    seed: int = 0,
+    noise: NoiseModel = NoiseModel(),
+    kalman: KalmanConfig = KalmanConfig(),
+    serve_speed=(1.0, 3.0),
+) -> FilterErrors:
     """Serves the puck ``episodes`` times (seeds seed, seed+1, ...) in the ``iiwa`` scenario with the
     home robot holding home, and compares the home filter's estimate with the truth every step.
 
@@ -55,7 +61,7 @@ def EvaluatePuckFilter(*, episodes: int = 200, steps: int = 75, seed: int = 0,
     for episode in range(episodes):
         sim.reset(seed + episode)
         previous_z = previous_truth = None
-        last_bounce = last_near_mallet = -10**6
+        last_bounce = last_near_mallet = -(10**6)
         for k in range(steps):
             _, serve = sim.step()
             if serve is not None:
@@ -87,7 +93,13 @@ def EvaluatePuckFilter(*, episodes: int = 200, steps: int = 75, seed: int = 0,
         return float(np.sqrt(np.mean(np.square(values)))) if values else float("nan")
 
     return FilterErrors(
-        position_rms=rms(pos), position_rms_per_axis=rms(pos) / np.sqrt(2.0), velocity_rms=rms(vel), finite_difference_velocity_rms=rms(fd),
+        position_rms=rms(pos),
+        position_rms_per_axis=rms(pos) / np.sqrt(2.0),
+        velocity_rms=rms(vel),
+        finite_difference_velocity_rms=rms(fd),
         measurement_position_rms=rms(meas),
         velocity_rms_after_bounce={o: rms(v) for o, v in sorted(by_offset.items())},
-        velocity_rms_steady=rms(steady), steps=len(pos), bounces=bounces)
+        velocity_rms_steady=rms(steady),
+        steps=len(pos),
+        bounces=bounces,
+    )

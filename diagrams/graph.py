@@ -26,6 +26,7 @@ def RenderDiagram(diagram, out: Path, max_depth: int = 1) -> Path:
     if dot is None:
         raise GraphvizMissing(
             "graphviz's `dot` is not installed; `make setup` installs it (apt-get install graphviz), "
-            "or write graphviz source with --out graph.dot")
+            "or write graphviz source with --out graph.dot"
+        )
     subprocess.run([dot, f"-T{fmt}", "-o", str(out)], input=source.encode(), check=True)
     return out

@@ -21,8 +21,9 @@ from .task_episodes import LoadHarvest, TaskEpisodes  # noqa: F401  (LoadHarvest
 SOURCE_TASKS = ("defend", "counter_attack", "hit", "prepare")
 
 
-def HarvestConfigurations(*, episodes: int, kind: str = "iiwa", seed: int = 0, every: int = 10, steps: int = 150,
-                          show_progress: bool = True) -> dict:
+def HarvestConfigurations(
+    *, episodes: int, kind: str = "iiwa", seed: int = 0, every: int = 10, steps: int = 150, show_progress: bool = True
+) -> dict:
     if episodes < 1 or every < 1 or steps < 1:
         raise ValueError("episodes, every and steps must be >= 1")
     n = robot_spec(kind).num_joints
@@ -40,7 +41,7 @@ def HarvestConfigurations(*, episodes: int, kind: str = "iiwa", seed: int = 0, e
                 if step % every == 0:
                     x = rig.world.robot_state(rig.simulation.context, "home")
                     qs.append(x[:n].copy())
-                    vs.append(x[n:2 * n].copy())
+                    vs.append(x[n : 2 * n].copy())
                     tasks.append(task_index)
             done += 1
             if show_progress:

@@ -40,8 +40,13 @@ from .task_episodes import HIT_REGION_X, HIT_WIDTH
 
 # The skills an agent evaluated on one task may use (SPEC section 7 scores one task at a time: a
 # prepared puck must stay put, a defended one must not be counter-attacked).
-TASK_SKILLS = {"hit": ("home", "hit", "prepare"), "defend": ("home", "defend"), "prepare": ("home", "prepare"),
-               "counter_attack": ("home", "counter_attack"), "home": ("home",)}
+TASK_SKILLS = {
+    "hit": ("home", "hit", "prepare"),
+    "defend": ("home", "defend"),
+    "prepare": ("home", "prepare"),
+    "counter_attack": ("home", "counter_attack"),
+    "home": ("home",),
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -70,13 +75,18 @@ class HierarchicalAgentConfig:
     late_step_deadline: float | None = None
 
     def __post_init__(self):
-        if self.late_step_deadline is not None and not (math.isfinite(self.late_step_deadline)
-                                                        and self.late_step_deadline > 0.0):
-            raise ValueError(f"late_step_deadline must be None or a finite time > 0 [s], got {self.late_step_deadline!r}")
+        if self.late_step_deadline is not None and not (
+            math.isfinite(self.late_step_deadline) and self.late_step_deadline > 0.0
+        ):
+            raise ValueError(
+                f"late_step_deadline must be None or a finite time > 0 [s], got {self.late_step_deadline!r}"
+            )
         # The switcher's rule-only done table must tell what the skills' done ports (the FSM's input) tell.
         if self.skills.defend.done_on_contact != self.rules.defend_done_on_contact:
-            raise ValueError(f"DefendConfig.done_on_contact ({self.skills.defend.done_on_contact}) and "
-                             f"SwitcherRules.defend_done_on_contact ({self.rules.defend_done_on_contact}) must agree")
+            raise ValueError(
+                f"DefendConfig.done_on_contact ({self.skills.defend.done_on_contact}) and "
+                f"SwitcherRules.defend_done_on_contact ({self.rules.defend_done_on_contact}) must agree"
+            )
 
     @classmethod
     def for_task(cls, task: str | None) -> "HierarchicalAgentConfig":
@@ -94,9 +104,15 @@ class HierarchicalAgentConfig:
         # The defend and counter-attack tasks' pucks start on the opponent's half, beyond the
         # switcher's home line: their skill starts at once (SwitcherRules.fast_approach_beyond_home_x).
         early = task in ("defend", "counter_attack")
-        return cls(rules=SwitcherRules(allowed=TASK_SKILLS[task], fast_approach_skill=fast, prepare_outside=region,
-                                       fast_approach_beyond_home_x=early),
-                   commanded_joints=task in ("defend", "hit"))
+        return cls(
+            rules=SwitcherRules(
+                allowed=TASK_SKILLS[task],
+                fast_approach_skill=fast,
+                prepare_outside=region,
+                fast_approach_beyond_home_x=early,
+            ),
+            commanded_joints=task in ("defend", "hit"),
+        )
 
 
 @dataclasses.dataclass
@@ -130,16 +146,22 @@ class AgentSystems:
         return self.fsm.current(self.fsm.GetMyContextFromRoot(root_context))
 
 
-def AddHierarchicalAgent(builder: DiagramBuilder, kind: str, control_period: float,
-                         config: HierarchicalAgentConfig = HierarchicalAgentConfig(), prefix: str = "") -> AgentSystems:
+def AddHierarchicalAgent(
+    builder: DiagramBuilder,
+    kind: str,
+    control_period: float,
+    config: HierarchicalAgentConfig = HierarchicalAgentConfig(),
+    prefix: str = "",
+) -> AgentSystems:
     """Adds one agent's systems to ``builder``; connect ``observation_inputs`` and read
     ``selector.GetOutputPort("command")``."""
     spec = robot_spec(kind)
     n, T = spec.num_joints, control_period
     add = builder.AddSystem
     puck_filter = add(PuckKalmanFilter(config.kalman, num_joints=n, control_period=T, name=f"{prefix}puck_filter"))
-    observation = add(ObservationBuilder(kind, use_commanded_joints=config.commanded_joints,
-                                         name=f"{prefix}observation_builder"))
+    observation = add(
+        ObservationBuilder(kind, use_commanded_joints=config.commanded_joints, name=f"{prefix}observation_builder")
+    )
     builder.Connect(puck_filter.GetOutputPort("estimate"), observation.GetInputPort("puck_estimate"))
     diff_ik = add(DiffIkConstraintLayer(kind, T, config.diff_ik, name=f"{prefix}diff_ik"))
     atacom = add(AtacomLayer(kind, T, "double_integrator", config.atacom, name=f"{prefix}atacom"))
@@ -178,15 +200,24 @@ def AddHierarchicalAgent(builder: DiagramBuilder, kind: str, control_period: flo
     previous = selector.GetOutputPort("previous_command")
     for system in (diff_ik, atacom, observation):
         builder.Connect(previous, system.GetInputPort("previous_command"))
-    return AgentSystems(kind=kind, filter=puck_filter, observation=observation, switcher=switcher, fsm=fsm,
-                        skills=skills, diff_ik=diff_ik, atacom=atacom, selector=selector,
-                        observation_inputs=[puck_filter.GetInputPort("observation"),
-                                            observation.GetInputPort("observation")],
-                        opponent_input=skills[Skill.HIT].GetInputPort("opponent_ee"))
+    return AgentSystems(
+        kind=kind,
+        filter=puck_filter,
+        observation=observation,
+        switcher=switcher,
+        fsm=fsm,
+        skills=skills,
+        diff_ik=diff_ik,
+        atacom=atacom,
+        selector=selector,
+        observation_inputs=[puck_filter.GetInputPort("observation"), observation.GetInputPort("observation")],
+        opponent_input=skills[Skill.HIT].GetInputPort("opponent_ee"),
+    )
 
 
-def BuildAgentDiagram(builder: DiagramBuilder, observation_inputs, command_port, name: str, extra_outputs=(),
-                      opponent_input=None):
+def BuildAgentDiagram(
+    builder: DiagramBuilder, observation_inputs, command_port, name: str, extra_outputs=(), opponent_input=None
+):
     """Exports ``observation`` (feeding every port of ``observation_inputs``), ``command``, and
     with ``opponent_input`` an ``opponent_ee`` input."""
     if opponent_input is not None:
@@ -251,12 +282,14 @@ class DiagramAgent:
         observation, opponent_ee = split_observation(observation, self.kind, n)
         self.opponent_ee = opponent_ee.copy()
         if observation.shape != (self._size,):
-            raise ValueError(f"{self.kind} agent's diagram takes {self._size} observation values, not {observation.shape}")
+            raise ValueError(
+                f"{self.kind} agent's diagram takes {self._size} observation values, not {observation.shape}"
+            )
         self._observation.FixValue(self.context, observation)
         if self._opponent is not None:
             self._opponent.FixValue(self.context, self.opponent_ee)
         if self._steps == 0:
-            self._reset(self.context, observation[6:6 + n])
+            self._reset(self.context, observation[6 : 6 + n])
         command = self._step()
         self.step_times.append(time.perf_counter() - start)
         return command
@@ -272,15 +305,25 @@ class DiagramAgent:
 class HierarchicalAgent(DiagramAgent):
     """The hierarchical agent as a plain object (see the module docstring)."""
 
-    def __init__(self, kind: str = "iiwa", control_period: float = 0.02,
-                 config: HierarchicalAgentConfig = HierarchicalAgentConfig()):
+    def __init__(
+        self,
+        kind: str = "iiwa",
+        control_period: float = 0.02,
+        config: HierarchicalAgentConfig = HierarchicalAgentConfig(),
+    ):
         builder = DiagramBuilder()
         systems = AddHierarchicalAgent(builder, kind, control_period, config)
-        diagram = BuildAgentDiagram(builder, systems.observation_inputs, systems.selector.GetOutputPort("command"),
-                                    f"hierarchical_agent_{kind}",
-                                    [(systems.fsm.GetOutputPort("active_skill"), "active_skill"),
-                                     (systems.skills[Skill.HIT].GetOutputPort("shot"), "shot")],
-                                    opponent_input=systems.opponent_input)
+        diagram = BuildAgentDiagram(
+            builder,
+            systems.observation_inputs,
+            systems.selector.GetOutputPort("command"),
+            f"hierarchical_agent_{kind}",
+            [
+                (systems.fsm.GetOutputPort("active_skill"), "active_skill"),
+                (systems.skills[Skill.HIT].GetOutputPort("shot"), "shot"),
+            ],
+            opponent_input=systems.opponent_input,
+        )
         self.systems = systems
         self.config = config
         self._sent = None  # the command the world is taken to have used at the last step

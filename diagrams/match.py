@@ -44,9 +44,16 @@ PENALTY_PER_BLOCK = 1.5
 # One second of play: a robot held at rest that long has lost its agent, not a step.
 MAX_AGENT_ERRORS_IN_A_ROW = 50
 # Colours of the skill marker in the replay (r, g, b).
-SKILL_COLOURS = {"HOME": (0.6, 0.6, 0.6), "HIT": (0.9, 0.1, 0.1), "PREPARE": (0.95, 0.6, 0.1),
-                 "DEFEND": (0.1, 0.3, 0.9), "COUNTER_ATTACK": (0.6, 0.1, 0.8),
-                 "INIT": (0.6, 0.6, 0.6), "READY": (0.6, 0.6, 0.6), "SMASH": (0.9, 0.1, 0.1)}
+SKILL_COLOURS = {
+    "HOME": (0.6, 0.6, 0.6),
+    "HIT": (0.9, 0.1, 0.1),
+    "PREPARE": (0.95, 0.6, 0.1),
+    "DEFEND": (0.1, 0.3, 0.9),
+    "COUNTER_ATTACK": (0.6, 0.1, 0.8),
+    "INIT": (0.6, 0.6, 0.6),
+    "READY": (0.6, 0.6, 0.6),
+    "SMASH": (0.9, 0.1, 0.1),
+}
 
 
 def MakeAgent(name: str, kind: str, control_period: float, hold_command=None):
@@ -99,10 +106,13 @@ class ShotCounter:
     one shot per side.
     """
 
-    def __init__(self, table: TableGeometry, damping_rate: float, rim_restitution: float,
-                 rim_tangential_ratio: float):
-        self._law = dict(table=table, damping_rate=damping_rate, rim_restitution=rim_restitution,
-                         rim_tangential_ratio=rim_tangential_ratio)
+    def __init__(self, table: TableGeometry, damping_rate: float, rim_restitution: float, rim_tangential_ratio: float):
+        self._law = dict(
+            table=table,
+            damping_rate=damping_rate,
+            rim_restitution=rim_restitution,
+            rim_tangential_ratio=rim_tangential_ratio,
+        )
         self.shots = {"home": 0, "away": 0}
         self.speeds = {"home": [], "away": []}  # the puck's speed [m/s] at the step each shot was counted
         self._vx = 0.0
@@ -177,10 +187,19 @@ class SkillMarkers:
         self._last[side] = mode
 
 
-def RunMatch(scenario: Scenario, agents: dict, *, steps: int = 3000, seed: int = 0,
-             noise: NoiseModel = NoiseModel(), html: Path | None = None, step_deadline: float = 0.02,
-             show_progress: bool = True, max_agent_errors_in_a_row: int = MAX_AGENT_ERRORS_IN_A_ROW,
-             on_step=None) -> dict:
+def RunMatch(
+    scenario: Scenario,
+    agents: dict,
+    *,
+    steps: int = 3000,
+    seed: int = 0,
+    noise: NoiseModel = NoiseModel(),
+    html: Path | None = None,
+    step_deadline: float = 0.02,
+    show_progress: bool = True,
+    max_agent_errors_in_a_row: int = MAX_AGENT_ERRORS_IN_A_ROW,
+    on_step=None,
+) -> dict:
     """Plays ``steps`` control steps; ``agents`` maps each side to an agent name (see MakeAgent)
     or a plain object with ``reset()`` and ``draw_action(observation)``. Returns the summary.
 
@@ -233,10 +252,12 @@ def RunMatch(scenario: Scenario, agents: dict, *, steps: int = 3000, seed: int =
     block_violations = {side: {name: 0 for name in VIOLATION_TYPES} for side in world.sides}
     blocks = 0
     physics = world.puck_physics(sim.context)
-    shots = ShotCounter(scenario.table.geometry(),
-                        damping_rate=physics["linear_damping"] / world.plant.GetBodyByName("puck", world.puck_instance).default_mass(),
-                        rim_restitution=physics["rim_restitution"],
-                        rim_tangential_ratio=physics["rim_tangential_ratio"])
+    shots = ShotCounter(
+        scenario.table.geometry(),
+        damping_rate=physics["linear_damping"] / world.plant.GetBodyByName("puck", world.puck_instance).default_mass(),
+        rim_restitution=physics["rim_restitution"],
+        rim_tangential_ratio=physics["rim_tangential_ratio"],
+    )
     start = time.perf_counter()
     played = 0
     for k in range(steps):
@@ -253,9 +274,12 @@ def RunMatch(scenario: Scenario, agents: dict, *, steps: int = 3000, seed: int =
                     agent_errors[side]["first"] = {"step": k + 1, "message": error}
                 errors_in_a_row[side] += 1
                 if errors_in_a_row[side] >= max_agent_errors_in_a_row and stopped is None:
-                    stopped = {"side": side, "step": k + 1,
-                               "reason": f"the {side} agent ({names[side]}) failed {errors_in_a_row[side]} steps "
-                                         f"in a row, the last at step {k + 1}: {error}"}
+                    stopped = {
+                        "side": side,
+                        "step": k + 1,
+                        "reason": f"the {side} agent ({names[side]}) failed {errors_in_a_row[side]} steps "
+                        f"in a row, the last at step {k + 1}: {error}",
+                    }
                 command = late_step_command(agent, previous[side])
             elif elapsed > step_deadline:  # too slow: the previous command, at rest
                 errors_in_a_row[side] = 0
@@ -326,10 +350,14 @@ def RunMatch(scenario: Scenario, agents: dict, *, steps: int = 3000, seed: int =
         "blocks_with_violation": block_violations,
         "skill_steps": {side: dict(modes[side]) for side in world.sides},
         "skill_transitions": {side: dict(transitions[side]) for side in world.sides},
-        "agent_step_ms": {"median": float(np.median(np.concatenate(list(ms.values())))),
-                          "max": float(max(t.max() for t in ms.values())),
-                          "per_side": {side: {"median": float(np.median(t)), "p99": float(np.percentile(t, 99)),
-                                              "max": float(t.max())} for side, t in ms.items()}},
+        "agent_step_ms": {
+            "median": float(np.median(np.concatenate(list(ms.values())))),
+            "max": float(max(t.max() for t in ms.values())),
+            "per_side": {
+                side: {"median": float(np.median(t)), "p99": float(np.percentile(t, 99)), "max": float(t.max())}
+                for side, t in ms.items()
+            },
+        },
         "late_steps": late,
         "agent_errors": agent_errors,
         "stopped": stopped,
@@ -378,4 +406,3 @@ def MakeMatchDiagram(scenario: Scenario, agents: dict, noise: NoiseModel = Noise
 
     world, _ = MakeNoisyWorld(scenario, noise, connect=connect)
     return world, embedded
-

@@ -16,9 +16,12 @@ from collections import defaultdict
 from pydrake.systems.framework import LeafSystem
 
 # The declarations whose callable (argument 2, or the keyword) is wrapped, and its rate label.
-_DECLARATIONS = {"DeclareVectorOutputPort": ("calc", None), "DeclareAbstractOutputPort": ("calc", None),
-                 "DeclarePeriodicDiscreteUpdateEvent": ("update", "period"),
-                 "DeclarePeriodicUnrestrictedUpdateEvent": ("update", "period")}
+_DECLARATIONS = {
+    "DeclareVectorOutputPort": ("calc", None),
+    "DeclareAbstractOutputPort": ("calc", None),
+    "DeclarePeriodicDiscreteUpdateEvent": ("update", "period"),
+    "DeclarePeriodicUnrestrictedUpdateEvent": ("update", "period"),
+}
 
 
 def rate_label(period: float | None) -> str:
@@ -165,36 +168,60 @@ def ProfileMatch(steps: int = 1000, seed: int = 0) -> dict:
         ms = 1e3 * seconds / played
         callback_ms[region] += ms
         per_step = calls / played
-        rows[region].append({"system": profiler.system_name(system_id), "callback": callback, "rate": rate,
-                             "effective_rate": rate if rate != "on demand" else effective_rate(per_step),
-                             "calls_per_step": per_step, "ms_per_step": ms})
+        rows[region].append(
+            {
+                "system": profiler.system_name(system_id),
+                "callback": callback,
+                "rate": rate,
+                "effective_rate": rate if rate != "on demand" else effective_rate(per_step),
+                "calls_per_step": per_step,
+                "ms_per_step": ms,
+            }
+        )
     by_rate = defaultdict(float)
     for region_rows in rows.values():
         for row in region_rows:
             by_rate[row["effective_rate"]] += row["ms_per_step"]
-    result = {"steps": played, "match_control_steps_per_s": plain["control_steps_per_s"],
-              "profiled_control_steps_per_s": summary["control_steps_per_s"],
-              "ms_per_step": wall_ms, "regions": {}, "python_callbacks_ms_per_step_by_rate": dict(by_rate)}
+    result = {
+        "steps": played,
+        "match_control_steps_per_s": plain["control_steps_per_s"],
+        "profiled_control_steps_per_s": summary["control_steps_per_s"],
+        "ms_per_step": wall_ms,
+        "regions": {},
+        "python_callbacks_ms_per_step_by_rate": dict(by_rate),
+    }
     for region in sorted(regions, key=regions.get, reverse=True):
         region_rows = sorted(rows.get(region, []), key=lambda r: r["ms_per_step"], reverse=True)
-        result["regions"][region] = {"ms_per_step": regions[region],
-                                     "python_callbacks_ms_per_step": callback_ms[region],
-                                     "other_ms_per_step": regions[region] - callback_ms[region],
-                                     "callbacks": region_rows}
+        result["regions"][region] = {
+            "ms_per_step": regions[region],
+            "python_callbacks_ms_per_step": callback_ms[region],
+            "other_ms_per_step": regions[region] - callback_ms[region],
+            "callbacks": region_rows,
+        }
     return result
 
 
 def PrintProfile(profile: dict, top: int = 12) -> None:
-    print(f"\nmatch step profile ({profile['steps']} steps, hierarchical vs baseline, noise on): "
-          f"{profile['ms_per_step']:.3f} ms a step instrumented "
-          f"({profile['profiled_control_steps_per_s']:.0f} steps/s; "
-          f"{profile['match_control_steps_per_s']:.0f} without the timers)")
+    print(
+        f"\nmatch step profile ({profile['steps']} steps, hierarchical vs baseline, noise on): "
+        f"{profile['ms_per_step']:.3f} ms a step instrumented "
+        f"({profile['profiled_control_steps_per_s']:.0f} steps/s; "
+        f"{profile['match_control_steps_per_s']:.0f} without the timers)"
+    )
     for region, r in profile["regions"].items():
-        print(f"  {region:<34} {r['ms_per_step']:7.3f} ms  (python callbacks {r['python_callbacks_ms_per_step']:.3f}, "
-              f"C++ and glue {r['other_ms_per_step']:.3f})")
+        print(
+            f"  {region:<34} {r['ms_per_step']:7.3f} ms  (python callbacks {r['python_callbacks_ms_per_step']:.3f}, "
+            f"C++ and glue {r['other_ms_per_step']:.3f})"
+        )
         for row in r["callbacks"][:top]:
-            print(f"      {row['system'][:48]:<48} {row['callback'][:22]:<22} {row['rate']:>9} "
-                  f"{row['calls_per_step']:6.2f}/step {row['ms_per_step']:7.3f} ms")
-    print("  python callbacks by rate: " + ", ".join(
-        f"{rate} {ms:.3f} ms" for rate, ms in sorted(profile["python_callbacks_ms_per_step_by_rate"].items()))
-          + " (output calculations by their calls per step)")
+            print(
+                f"      {row['system'][:48]:<48} {row['callback'][:22]:<22} {row['rate']:>9} "
+                f"{row['calls_per_step']:6.2f}/step {row['ms_per_step']:7.3f} ms"
+            )
+    print(
+        "  python callbacks by rate: "
+        + ", ".join(
+            f"{rate} {ms:.3f} ms" for rate, ms in sorted(profile["python_callbacks_ms_per_step_by_rate"].items())
+        )
+        + " (output calculations by their calls per step)"
+    )

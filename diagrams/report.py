@@ -50,8 +50,13 @@ def _plots(out: Path, results: dict, tournament: dict) -> list[str]:
         lo = [r - results[agent][t]["success_ci95"][0] for r, t in zip(rates, REPORT_TASKS)]
         hi = [results[agent][t]["success_ci95"][1] - r for r, t in zip(rates, REPORT_TASKS)]
         ax.bar(x + (i - 1) * 0.27, rates, 0.27, yerr=[lo, hi], capsize=3, label=f"ours: {agent}")
-    ax.bar(x + 0.27, [CHALLENGE_BASELINE[t][0] for t in REPORT_TASKS], 0.27, label="challenge baseline (SPEC 12)",
-           color="lightgrey")
+    ax.bar(
+        x + 0.27,
+        [CHALLENGE_BASELINE[t][0] for t in REPORT_TASKS],
+        0.27,
+        label="challenge baseline (SPEC 12)",
+        color="lightgrey",
+    )
     ax.set_xticks(x, REPORT_TASKS)
     ax.set_ylim(0, 1)
     ax.set_ylabel("success rate (95 % CI)")
@@ -95,12 +100,16 @@ def _plots(out: Path, results: dict, tournament: dict) -> list[str]:
 
 
 def _markdown(results: dict, tournament: dict, settings: dict, plots: list[str], replays: list[str]) -> str:
-    lines = ["# Evaluation report", "",
-             f"Settings: {settings['episodes']} episodes per task and agent, noise on, seed {settings['seed']}, "
-             f"iiwa, the hit task with its figure-8 opponent (SPEC section 7); tournament {settings['games']} games of {settings['game_steps']} steps, sides alternating. "
-             f"Wall time {settings['wall_time_s']:.0f} s. Regenerate with `{settings['command']}`.", "",
-             "| task | agent | success (95 % CI) | penalty points per 1000 episodes | class | episodes with joint_pos / joint_vel / ee / link / time | step ms mean / p99 / max | challenge baseline (SPEC 12): success, penalty per 100 episodes |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "# Evaluation report",
+        "",
+        f"Settings: {settings['episodes']} episodes per task and agent, noise on, seed {settings['seed']}, "
+        f"iiwa, the hit task with its figure-8 opponent (SPEC section 7); tournament {settings['games']} games of {settings['game_steps']} steps, sides alternating. "
+        f"Wall time {settings['wall_time_s']:.0f} s. Regenerate with `{settings['command']}`.",
+        "",
+        "| task | agent | success (95 % CI) | penalty points per 1000 episodes | class | episodes with joint_pos / joint_vel / ee / link / time | step ms mean / p99 / max | challenge baseline (SPEC 12): success, penalty per 100 episodes |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for task in REPORT_TASKS:
         for agent in AGENTS:
             r = results[agent][task]
@@ -111,29 +120,45 @@ def _markdown(results: dict, tournament: dict, settings: dict, plots: list[str],
                 f"| {task} | {agent} | {r['success_rate']:.3f} ({r['success_ci95'][0]:.3f}-{r['success_ci95'][1]:.3f}) "
                 f"| {r['penalty_points_per_1000']:.0f} | {r['deployability']} | {v['joint_pos']} / {v['joint_vel']} / "
                 f"{v['ee']} / {v['link']} / {v['computation_time']} | {t['mean']:.2f} / {t['p99']:.2f} / {t['max']:.2f} "
-                f"| {ref[0]:.2f}, {ref[1]:.1f} |")
+                f"| {ref[0]:.2f}, {ref[1]:.1f} |"
+            )
     tot = tournament["totals"]
-    lines += ["", "## Tournament", "",
-              f"hierarchical vs baseline: {tot['wins']} wins, {tot['draws']} draws, {tot['losses']} losses "
-              f"(win rate {tot['win_rate']:.2f}) over {len(tournament['games'])} games of "
-              f"{tournament['steps_per_game']} steps. RL3 Polimi reported a 50 % win rate in the final phase "
-              "(SPEC section 12).", "",
-              "| game | ours at | score home - away | ours: goals for - against | ours: shots on goal for - against | penalty home / away (limit) | ours: blocks with joint_pos / joint_vel / ee / link | result |",
-              "|---|---|---|---|---|---|---|---|"]
+    lines += [
+        "",
+        "## Tournament",
+        "",
+        f"hierarchical vs baseline: {tot['wins']} wins, {tot['draws']} draws, {tot['losses']} losses "
+        f"(win rate {tot['win_rate']:.2f}) over {len(tournament['games'])} games of "
+        f"{tournament['steps_per_game']} steps. RL3 Polimi reported a 50 % win rate in the final phase "
+        "(SPEC section 12).",
+        "",
+        "| game | ours at | score home - away | ours: goals for - against | ours: shots on goal for - against | penalty home / away (limit) | ours: blocks with joint_pos / joint_vel / ee / link | result |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for g in tournament["games"]:
         b = g["blocks_with_violation"][g["our_side"]]
-        lines.append(f"| {g['game']} | {g['our_side']} | {g['score']['home']} - {g['score']['away']} | "
-                     f"{g['goals_for']} - {g['goals_against']} | {g['shots_for']} - {g['shots_against']} | "
-                     f"{g['penalty_points']['home']:.1f} / {g['penalty_points']['away']:.1f} ({g['penalty_limit']:.1f}) | "
-                     f"{b['joint_pos']} / {b['joint_vel']} / {b['ee']} / {b['link']} | {g['result']} |")
+        lines.append(
+            f"| {g['game']} | {g['our_side']} | {g['score']['home']} - {g['score']['away']} | "
+            f"{g['goals_for']} - {g['goals_against']} | {g['shots_for']} - {g['shots_against']} | "
+            f"{g['penalty_points']['home']:.1f} / {g['penalty_points']['away']:.1f} ({g['penalty_limit']:.1f}) | "
+            f"{b['joint_pos']} / {b['joint_vel']} / {b['ee']} / {b['link']} | {g['result']} |"
+        )
     lines += ["", "Targets: each skill >= 0.90 success with 0 joint_pos, ee and link violations; win rate >= 0.70.", ""]
     lines += ["## Plots", ""] + [f"![{p}]({p})" for p in plots]
     lines += ["", "## Replays", ""] + [f"- [{r}]({r})" for r in replays] + [""]
     return "\n".join(lines)
 
 
-def WriteReport(out: Path, *, quick: bool = False, episodes: int = 1000, games: int = 4, game_steps: int = 15_000,
-                workers: int = 2, seed: int = 0) -> Path:
+def WriteReport(
+    out: Path,
+    *,
+    quick: bool = False,
+    episodes: int = 1000,
+    games: int = 4,
+    game_steps: int = 15_000,
+    workers: int = 2,
+    seed: int = 0,
+) -> Path:
     """Runs the evaluation and writes ``out/README.md``, ``results.json``, plots and replays."""
     if quick:
         episodes, games, game_steps = 3, 1, 300
@@ -162,27 +187,56 @@ def WriteReport(out: Path, *, quick: bool = False, episodes: int = 1000, games: 
         results[agent] = {}
         for task in REPORT_TASKS:
             # The hit task runs with its figure-8 opponent (Evaluate's default, SPEC section 7).
-            key = {"agent": agent, "task": task, "episodes": episodes, "seed": seed, "code": code,
-                   "opponent": task == "hit"}
+            key = {
+                "agent": agent,
+                "task": task,
+                "episodes": episodes,
+                "seed": seed,
+                "code": code,
+                "opponent": task == "hit",
+            }
             print(f"report: evaluating {agent} on {task} ({episodes} episodes)", file=sys.stderr, flush=True)
-            results[agent][task] = cached(f"{agent}_{task}", key, lambda: Evaluate(
-                task, agent=agent, episodes=episodes, seed=seed, workers=workers, show_progress=False,
-                opponent=task == "hit"))
+            results[agent][task] = cached(
+                f"{agent}_{task}",
+                key,
+                lambda: Evaluate(
+                    task,
+                    agent=agent,
+                    episodes=episodes,
+                    seed=seed,
+                    workers=workers,
+                    show_progress=False,
+                    opponent=task == "hit",
+                ),
+            )
     print(f"report: tournament ({games} games of {game_steps} steps)", file=sys.stderr, flush=True)
-    tournament = cached("tournament", {"games": games, "steps": game_steps, "seed": seed, "code": code}, lambda: Tournament(
-        games=games, steps=game_steps, seed=seed, workers=min(workers, games), show_progress=False))
+    tournament = cached(
+        "tournament",
+        {"games": games, "steps": game_steps, "seed": seed, "code": code},
+        lambda: Tournament(games=games, steps=game_steps, seed=seed, workers=min(workers, games), show_progress=False),
+    )
     replays = []
     for task in REPORT_TASKS:
         name = f"replay_{task}.html"
         ReplayEpisode(task, out / name, seed=seed, opponent=task == "hit")
         replays.append(name)
     plots = _plots(out, results, tournament)
-    command = "airhockey report --quick" if quick else (
-        f"airhockey report --episodes {episodes} --games {games} --game-steps {game_steps} --workers {workers}")
-    settings = {"episodes": episodes, "games": games, "game_steps": game_steps, "seed": seed,
-                "wall_time_s": time.perf_counter() - start, "command": command}
-    (out / "results.json").write_text(json.dumps({"settings": settings, "tasks": results, "tournament": tournament},
-                                                 indent=1) + "\n")
+    command = (
+        "airhockey report --quick"
+        if quick
+        else (f"airhockey report --episodes {episodes} --games {games} --game-steps {game_steps} --workers {workers}")
+    )
+    settings = {
+        "episodes": episodes,
+        "games": games,
+        "game_steps": game_steps,
+        "seed": seed,
+        "wall_time_s": time.perf_counter() - start,
+        "command": command,
+    }
+    (out / "results.json").write_text(
+        json.dumps({"settings": settings, "tasks": results, "tournament": tournament}, indent=1) + "\n"
+    )
     readme = out / "README.md"
     readme.write_text(_markdown(results, tournament, settings, plots, replays))
     return readme

@@ -24,8 +24,9 @@ class SafetyResult:
         return dataclasses.asdict(self)
 
 
-def _run_episodes(*, kind: str, layer: str, noise: NoiseModel, seed: int, episodes: int, steps: int,
-                  next_input) -> SafetyResult:
+def _run_episodes(
+    *, kind: str, layer: str, noise: NoiseModel, seed: int, episodes: int, steps: int, next_input
+) -> SafetyResult:
     """Runs episodes of ``next_input(step, rng)`` through ``layer`` and adds up the violations."""
     world, chains = MakeNoisyWorld(load_scenario(kind), noise=noise, layers={"home": layer})
     chain = chains["home"]
@@ -45,12 +46,24 @@ def _run_episodes(*, kind: str, layer: str, noise: NoiseModel, seed: int, episod
         for name, count in report.violation_steps.items():
             totals[name] += count
             episode_counts[name] += count > 0
-    return SafetyResult(episodes=episodes, steps=episodes * steps, episodes_with=episode_counts,
-                        steps_with=totals, layer_failures=failures)
+    return SafetyResult(
+        episodes=episodes,
+        steps=episodes * steps,
+        episodes_with=episode_counts,
+        steps_with=totals,
+        layer_failures=failures,
+    )
 
 
-def RandomTargetEpisodes(*, episodes: int, steps: int, seed: int = 0, kind: str = "iiwa",
-                         hold_steps: int = 10, noise: NoiseModel = NoiseModel()) -> SafetyResult:
+def RandomTargetEpisodes(
+    *,
+    episodes: int,
+    steps: int,
+    seed: int = 0,
+    kind: str = "iiwa",
+    hold_steps: int = 10,
+    noise: NoiseModel = NoiseModel(),
+) -> SafetyResult:
     """Episodes of random ee targets through the DiffIkConstraintLayer, in the noisy world.
 
     A new target is drawn every ``hold_steps`` control steps, uniformly over x in [0.3, 2.6] and y
@@ -64,14 +77,29 @@ def RandomTargetEpisodes(*, episodes: int, steps: int, seed: int = 0, kind: str 
             held["target"] = np.array([rng.uniform(0.3, 2.6), rng.uniform(-0.8, 0.8)])
         return held["target"]
 
-    return _run_episodes(kind=kind, layer="diff_ik", noise=noise, seed=seed, episodes=episodes,
-                         steps=steps, next_input=target)
+    return _run_episodes(
+        kind=kind, layer="diff_ik", noise=noise, seed=seed, episodes=episodes, steps=steps, next_input=target
+    )
 
 
-def RandomActionEpisodes(*, episodes: int, steps: int, mode: str = "double_integrator", seed: int = 0,
-                         kind: str = "iiwa", noise: NoiseModel = NoiseModel()) -> SafetyResult:
+def RandomActionEpisodes(
+    *,
+    episodes: int,
+    steps: int,
+    mode: str = "double_integrator",
+    seed: int = 0,
+    kind: str = "iiwa",
+    noise: NoiseModel = NoiseModel(),
+) -> SafetyResult:
     """Episodes of uniformly random actions in [-1, 1]^n through the AtacomLayer, noisy world."""
     layer = "atacom_double" if mode == "double_integrator" else "atacom_single"
     n = robot_spec(kind).num_joints
-    return _run_episodes(kind=kind, layer=layer, noise=noise, seed=seed, episodes=episodes, steps=steps,
-                         next_input=lambda k, rng: rng.uniform(-1.0, 1.0, n))
+    return _run_episodes(
+        kind=kind,
+        layer=layer,
+        noise=noise,
+        seed=seed,
+        episodes=episodes,
+        steps=steps,
+        next_input=lambda k, rng: rng.uniform(-1.0, 1.0, n),
+    )

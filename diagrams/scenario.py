@@ -250,7 +250,10 @@ class Scenario:
         if self.gravity_compensation not in ("perfect", "challenge"):
             bad("gravity_compensation", f"{self.gravity_compensation!r} is not one of perfect, challenge")
         if self.discrete_contact_approximation not in ("lagged", "sap", "similar"):
-            bad("discrete_contact_approximation", f"{self.discrete_contact_approximation!r} is not one of lagged, sap, similar")
+            bad(
+                "discrete_contact_approximation",
+                f"{self.discrete_contact_approximation!r} is not one of lagged, sap, similar",
+            )
         return self
 
     @property
@@ -275,10 +278,7 @@ def _check_yaml(data, schema, where: str) -> None:
         hints = typing.get_type_hints(schema)
         for key, value in data.items():
             if key not in hints:
-                raise ScenarioError(
-                    f"{where + '.' if where else ''}{key}: unknown key; "
-                    f"known keys are {sorted(hints)}"
-                )
+                raise ScenarioError(f"{where + '.' if where else ''}{key}: unknown key; known keys are {sorted(hints)}")
             _check_yaml(value, hints[key], f"{where + '.' if where else ''}{key}")
         return
     origin = typing.get_origin(schema)

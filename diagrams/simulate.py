@@ -76,8 +76,9 @@ def WriteReplay(world, meshcat, html) -> Path:
     return html
 
 
-def RunSimulation(scenario: Scenario, *, duration: float, seed: int, html: Path | None = None,
-                  show_progress: bool = True) -> dict:
+def RunSimulation(
+    scenario: Scenario, *, duration: float, seed: int, html: Path | None = None, show_progress: bool = True
+) -> dict:
     """Simulates ``duration`` seconds and returns the JSON-ready summary.
 
     Every robot holds home (a HoldHomeAgent in the loop, fed its observation each control step);
@@ -87,7 +88,9 @@ def RunSimulation(scenario: Scenario, *, duration: float, seed: int, html: Path 
     if not (duration > 0 and np.isfinite(duration)):
         raise ValueError(f"duration must be a positive number of seconds, got {duration!r}")
     if duration < scenario.control_period:
-        raise ValueError(f"duration must be at least one control period ({scenario.control_period} s), got {duration!r}")
+        raise ValueError(
+            f"duration must be at least one control period ({scenario.control_period} s), got {duration!r}"
+        )
     meshcat = MakeReplayMeshcat() if html is not None else None
     world = MakeWorld(scenario, meshcat=meshcat)
     sim = WorldSimulation(world, seed=seed)
@@ -101,11 +104,13 @@ def RunSimulation(scenario: Scenario, *, duration: float, seed: int, html: Path 
         _, serve = sim.step(AgentCommands(world, sim.context, agents))
         if serve is not None:
             after = world.referee_status(sim.context)
-            events.append({
-                "time": round(after["last_event_time"], 6),
-                "event": RefereeEvent(int(after["last_event"])).name.lower(),
-                "serve": [round(float(v), 6) for v in serve[[0, 1, 3, 4]]],
-            })
+            events.append(
+                {
+                    "time": round(after["last_event_time"], 6),
+                    "event": RefereeEvent(int(after["last_event"])).name.lower(),
+                    "serve": [round(float(v), 6) for v in serve[[0, 1, 3, 4]]],
+                }
+            )
         if show_progress and (k + 1) % max(1, steps // 50) == 0:
             progress((k + 1) / steps, "simulate")
     wall = time.perf_counter() - start
@@ -131,8 +136,10 @@ def RunSimulation(scenario: Scenario, *, duration: float, seed: int, html: Path 
             "time": sim.time,
             "puck": [float(v) for v in world.puck_state(sim.context)],
             "robots": {
-                side: {"q": [float(v) for v in world.robot_state(sim.context, side)[:robot.num_joints]],
-                       "v": [float(v) for v in world.robot_state(sim.context, side)[robot.num_joints:]]}
+                side: {
+                    "q": [float(v) for v in world.robot_state(sim.context, side)[: robot.num_joints]],
+                    "v": [float(v) for v in world.robot_state(sim.context, side)[robot.num_joints :]],
+                }
                 for side, robot in world.robots.items()
             },
         },

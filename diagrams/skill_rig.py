@@ -47,9 +47,18 @@ class SkillRig:
         self.skill.Reset(self.skill.GetMyMutableContextFromRoot(context))
 
 
-def MakeSkillRig(scenario: Scenario, skill: Skill | str, *, side: str = "home", noise: NoiseModel = NoiseModel.off(),
-                 kalman: KalmanConfig = KalmanConfig(), configs: SkillConfigs = SkillConfigs(),
-                 diff_ik: DiffIkConfig = SKILLS_DIFF_IK, seed: int = 0, meshcat=None) -> SkillRig:
+def MakeSkillRig(
+    scenario: Scenario,
+    skill: Skill | str,
+    *,
+    side: str = "home",
+    noise: NoiseModel = NoiseModel.off(),
+    kalman: KalmanConfig = KalmanConfig(),
+    configs: SkillConfigs = SkillConfigs(),
+    diff_ik: DiffIkConfig = SKILLS_DIFF_IK,
+    seed: int = 0,
+    meshcat=None,
+) -> SkillRig:
     skill = Skill[skill.upper()] if isinstance(skill, str) else Skill(skill)
     layer = SKILL_LAYER[skill]
     held = {}
@@ -63,8 +72,9 @@ def MakeSkillRig(scenario: Scenario, skill: Skill | str, *, side: str = "home", 
         held["skill"] = system
         return [side]
 
-    world, chains = MakeNoisyWorld(scenario, noise, kalman, layers={side: layer}, connect=connect,
-                                   diff_ik=diff_ik, meshcat=meshcat)
+    world, chains = MakeNoisyWorld(
+        scenario, noise, kalman, layers={side: layer}, connect=connect, diff_ik=diff_ik, meshcat=meshcat
+    )
     system = held["skill"]
 
     def reset_skill(context, *args):

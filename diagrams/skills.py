@@ -17,8 +17,13 @@ from .robots import model_path, robot_spec
 
 # Hit and prepare move the ee through the DiffIkConstraintLayer; the others act on joint
 # accelerations through the AtacomLayer (double integrator).
-SKILL_LAYER = {Skill.HOME: "atacom_double", Skill.HIT: "diff_ik", Skill.PREPARE: "diff_ik",
-               Skill.DEFEND: "atacom_double", Skill.COUNTER_ATTACK: "atacom_double"}
+SKILL_LAYER = {
+    Skill.HOME: "atacom_double",
+    Skill.HIT: "diff_ik",
+    Skill.PREPARE: "diff_ik",
+    Skill.DEFEND: "atacom_double",
+    Skill.COUNTER_ATTACK: "atacom_double",
+}
 POLICY_SKILLS = (Skill.HOME, Skill.DEFEND, Skill.COUNTER_ATTACK)
 POLICY_DIR = model_path("policies")
 
@@ -32,8 +37,12 @@ POLICY_DIR = model_path("policies")
 # at no more than its joints deliver.
 # While the hit skill circles and strikes, the null space turns the arm toward more ee speed
 # along the strike (DiffIkConfig.strike_posture_gain).
-SKILLS_DIFF_IK = DiffIkConfig(speed_headroom=0.95, max_ee_acceleration={"iiwa": 8.0, "planar": 8.0},
-                              box_braking_limit={"iiwa": math.inf, "planar": 1.28}, strike_posture_gain=6.0)
+SKILLS_DIFF_IK = DiffIkConfig(
+    speed_headroom=0.95,
+    max_ee_acceleration={"iiwa": 8.0, "planar": 8.0},
+    box_braking_limit={"iiwa": math.inf, "planar": 1.28},
+    strike_posture_gain=6.0,
+)
 THETA_DIR = model_path("theta")
 
 
@@ -64,8 +73,10 @@ def load_tuning(path, skill: Skill):
     path = Path(path)
     cls = HitConfig if skill == Skill.HIT else PrepareConfig
     fields = {f.name for f in dataclasses.fields(cls)} - {"theta"}
-    expected = (f"a JSON object with a 'theta' list of 4 numbers and optional 'parameters' mapping float fields "
-                f"of {cls.__name__} to numbers")
+    expected = (
+        f"a JSON object with a 'theta' list of 4 numbers and optional 'parameters' mapping float fields "
+        f"of {cls.__name__} to numbers"
+    )
     if not path.is_file():
         raise artifact_error(path, f"no such {skill.name.lower()} theta file", expected, MissingArtifactError)
     try:
@@ -78,11 +89,16 @@ def load_tuning(path, skill: Skill):
     if not (isinstance(theta, list) and len(theta) == 4 and all(_number(v) for v in theta)):
         raise artifact_error(path, f"'theta' is {theta!r}", expected)
     parameters = data.get("parameters", {})
-    if not isinstance(parameters, dict) or not set(parameters) <= fields \
-            or not all(_number(v) for v in parameters.values()):
+    if (
+        not isinstance(parameters, dict)
+        or not set(parameters) <= fields
+        or not all(_number(v) for v in parameters.values())
+    ):
         raise artifact_error(path, f"'parameters' is {parameters!r}", expected)
     if data.get("skill", skill.name.lower()) != skill.name.lower():
-        raise artifact_error(path, f"is a theta file of the {data['skill']!r} skill", f"{expected}, of {skill.name.lower()}")
+        raise artifact_error(
+            path, f"is a theta file of the {data['skill']!r} skill", f"{expected}, of {skill.name.lower()}"
+        )
     tuning = tuple(float(v) for v in theta), {k: float(v) for k, v in parameters.items()}
     try:
         dataclasses.replace(cls(), theta=tuning[0], **tuning[1])

@@ -38,9 +38,18 @@ def _diff_ik_failed_solves(agent) -> int:
     return int(status[2])
 
 
-def RunSoak(*, steps: int = 45_000, seed: int = 0, warmup: int = 5_000, sample_every: int = 500,
-            scenario: str = "iiwa_vs_iiwa", home: str = "hierarchical", away: str = "baseline",
-            noise: bool = True, show_progress: bool = True) -> dict:
+def RunSoak(
+    *,
+    steps: int = 45_000,
+    seed: int = 0,
+    warmup: int = 5_000,
+    sample_every: int = 500,
+    scenario: str = "iiwa_vs_iiwa",
+    home: str = "hierarchical",
+    away: str = "baseline",
+    noise: bool = True,
+    show_progress: bool = True,
+) -> dict:
     """Plays the long game and returns its record: RSS samples and growth after ``warmup``,
     solver failures per side, the first non-finite state (None if none) and the match summary."""
     if not isinstance(steps, int) or steps < 1:
@@ -70,9 +79,15 @@ def RunSoak(*, steps: int = 45_000, seed: int = 0, warmup: int = 5_000, sample_e
             samples.append((step, resident_mb()))
 
     start = time.perf_counter()
-    summary = RunMatch(load_scenario(scenario), {"home": home, "away": away}, steps=steps, seed=seed,
-                       noise=NoiseModel() if noise else NoiseModel.off(), show_progress=show_progress,
-                       on_step=on_step)
+    summary = RunMatch(
+        load_scenario(scenario),
+        {"home": home, "away": away},
+        steps=steps,
+        seed=seed,
+        noise=NoiseModel() if noise else NoiseModel.off(),
+        show_progress=show_progress,
+        on_step=on_step,
+    )
     wall = time.perf_counter() - start
     rss = dict(samples)
     end = max(rss)
@@ -95,6 +110,10 @@ def RunSoak(*, steps: int = 45_000, seed: int = 0, warmup: int = 5_000, sample_e
         "penalty_points": summary["penalty_points"],
         "wall_time_s": wall,
         "control_steps_per_s": summary["control_steps_per_s"],
-        "passed": bool(growth < RSS_GROWTH_LIMIT_MB and not non_finite and not any(failures.values())
-                       and summary["stopped"] is None),
+        "passed": bool(
+            growth < RSS_GROWTH_LIMIT_MB
+            and not non_finite
+            and not any(failures.values())
+            and summary["stopped"] is None
+        ),
     }

@@ -26,8 +26,15 @@ class StrikeRecorder:
       contact by then).
     """
 
-    def __init__(self, world, side: str, context=None, after_steps: int = 5, margin: float = 0.005,
-                 table: TableGeometry = TableGeometry()):
+    def __init__(
+        self,
+        world,
+        side: str,
+        context=None,
+        after_steps: int = 5,
+        margin: float = 0.005,
+        table: TableGeometry = TableGeometry(),
+    ):
         self._world, self._side = world, side
         robot = world.robot(side)
         self._frame = robot.frame
@@ -70,15 +77,21 @@ class StrikeRecorder:
             self._puck_after = math.hypot(puck[3], puck[4])
 
     def record(self) -> dict:
-        return {"peak_ee_speed": self._peak, "strike_step": self._strike_step,
-                "ee_speed_at_contact": self._ee_at_contact, "puck_speed_after": self._puck_after}
+        return {
+            "peak_ee_speed": self._peak,
+            "strike_step": self._strike_step,
+            "ee_speed_at_contact": self._ee_at_contact,
+            "puck_speed_after": self._puck_after,
+        }
 
 
 def strike_summary(records) -> dict:
     """Over episode records of StrikeRecorder: how many struck, and the speed percentiles."""
     struck = [r for r in records if r.get("strike_step") is not None]
-    return {"episodes_struck": len(struck),
-            "peak_ee_speed": percentiles([r["peak_ee_speed"] for r in records]),
-            "peak_ee_speed_struck": percentiles([r["peak_ee_speed"] for r in struck]),
-            "ee_speed_at_contact": percentiles([r["ee_speed_at_contact"] for r in struck]),
-            "puck_speed_after": percentiles([r["puck_speed_after"] for r in struck if r["puck_speed_after"] is not None])}
+    return {
+        "episodes_struck": len(struck),
+        "peak_ee_speed": percentiles([r["peak_ee_speed"] for r in records]),
+        "peak_ee_speed_struck": percentiles([r["peak_ee_speed"] for r in struck]),
+        "ee_speed_at_contact": percentiles([r["ee_speed_at_contact"] for r in struck]),
+        "puck_speed_after": percentiles([r["puck_speed_after"] for r in struck if r["puck_speed_after"] is not None]),
+    }

@@ -78,8 +78,7 @@ class TaskEpisodes:
             return TaskStart(np.array([x, y, 0.0, 0.0, 0.0, 0.0]))
         if self._harvest is not None:  # a configuration harvested from the other tasks
             i = int(rng.integers(len(self._harvest[0])))
-            return TaskStart(HOME_TASK_PUCK.copy(), q=self._harvest[0][i].copy(),
-                             v=self._harvest[1][i].copy())
+            return TaskStart(HOME_TASK_PUCK.copy(), q=self._harvest[0][i].copy(), v=self._harvest[1][i].copy())
         # home without a harvest: a configuration the arm reaches through the DiffIkConstraintLayer
         # from home, at rest.
         target = np.array([rng.uniform(0.62, 1.25), rng.uniform(-0.45, 0.45)])
@@ -93,7 +92,7 @@ class TaskEpisodes:
         state = self._ik.initial_state(spec.q_home)
         for _ in range(steps):
             state = self._ik.step(state, target)
-        return state[:n].copy(), state[n:2 * n].copy()
+        return state[:n].copy(), state[n : 2 * n].copy()
 
     def status(self, puck, *, goals_for: int, goals_against: int, reset: bool, q=None, steps: int = 0):
         """(ended, success) after a step. ``puck`` is in T; ``reset``: the referee re-served."""
@@ -150,8 +149,16 @@ class RimHomeEpisodes(TaskEpisodes):
         return TaskStart(HOME_TASK_PUCK.copy(), q=q, v=v if episode % 4 < 2 else np.zeros(len(q)))
 
 
-def RunSkillEpisodes(task: str, *, episodes: int, seed: int = 0, kind: str = "iiwa",
-                     noise: NoiseModel = NoiseModel(), configs=None, task_episodes=None) -> dict:
+def RunSkillEpisodes(
+    task: str,
+    *,
+    episodes: int,
+    seed: int = 0,
+    kind: str = "iiwa",
+    noise: NoiseModel = NoiseModel(),
+    configs=None,
+    task_episodes=None,
+) -> dict:
     """The task's skill alone (rule-based or shipped policy) over seeded episodes; returns rates.
     ``task_episodes`` replaces the task's start generator (an object like ``TaskEpisodes``)."""
     gen = task_episodes or TaskEpisodes(task, kind, seed)
@@ -169,10 +176,15 @@ def RunSkillEpisodes(task: str, *, episodes: int, seed: int = 0, kind: str = "ii
             if done_step is None and rig.done():
                 done_step = step
             status = world.referee_status(sim.context)
-            q = world.robot_state(sim.context, "home")[:robot_spec(kind).num_joints]
-            ended, success = gen.status(world.puck_state(sim.context), goals_for=status["goals_home"],
-                                        goals_against=status["goals_away"], reset=status["serves"] > serves,
-                                        q=q, steps=step)
+            q = world.robot_state(sim.context, "home")[: robot_spec(kind).num_joints]
+            ended, success = gen.status(
+                world.puck_state(sim.context),
+                goals_for=status["goals_home"],
+                goals_against=status["goals_away"],
+                reset=status["serves"] > serves,
+                q=q,
+                steps=step,
+            )
             if ended:
                 break
         successes += success
@@ -182,12 +194,19 @@ def RunSkillEpisodes(task: str, *, episodes: int, seed: int = 0, kind: str = "ii
         report = rig.chain.constraint_report(sim.context)
         for name in violated:
             violated[name] += bool(report.violated[name])
-    return {"task": task, "episodes": episodes, "success_rate": successes / episodes,
-            "successes": successes, "episodes_with_violation": violated,
-            "mean_length": float(np.mean(lengths)), "noise": noise.enabled,
-            # control steps until the skill said it was done (episodes where it did)
-            "done_episodes": len(done_steps), "done_step_median": float(np.median(done_steps)) if done_steps else None,
-            "done_step_mean": float(np.mean(done_steps)) if done_steps else None}
+    return {
+        "task": task,
+        "episodes": episodes,
+        "success_rate": successes / episodes,
+        "successes": successes,
+        "episodes_with_violation": violated,
+        "mean_length": float(np.mean(lengths)),
+        "noise": noise.enabled,
+        # control steps until the skill said it was done (episodes where it did)
+        "done_episodes": len(done_steps),
+        "done_step_median": float(np.median(done_steps)) if done_steps else None,
+        "done_step_mean": float(np.mean(done_steps)) if done_steps else None,
+    }
 
 
 def LoadHarvest(path) -> tuple[np.ndarray, np.ndarray]:

@@ -92,9 +92,21 @@ class RobotHandles:
 class World:
     """The built world diagram with handles to its parts, and the resets between control steps."""
 
-    def __init__(self, *, scenario: Scenario, diagram: Diagram, plant: MultibodyPlant,
-                 scene_graph: SceneGraph, robots: dict, puck_instance, puck_impacts: PuckImpacts,
-                 referee: Referee, joint_tracking: JointTracking, meshcat=None, visualizer=None):
+    def __init__(
+        self,
+        *,
+        scenario: Scenario,
+        diagram: Diagram,
+        plant: MultibodyPlant,
+        scene_graph: SceneGraph,
+        robots: dict,
+        puck_instance,
+        puck_impacts: PuckImpacts,
+        referee: Referee,
+        joint_tracking: JointTracking,
+        meshcat=None,
+        visualizer=None,
+    ):
         self.scenario = scenario
         self.diagram = diagram
         self.plant = plant
@@ -125,8 +137,9 @@ class World:
         """Makes ``diagram`` (this world's own or one that embeds it and exports ``<side>_command``)
         the one that Reset, SetCommand and WorldSimulation work on."""
         self.diagram = diagram
-        self._command_ports = {s: diagram.GetInputPort(f"{s}_command") for s in self.robots
-                               if diagram.HasInputPort(f"{s}_command")}
+        self._command_ports = {
+            s: diagram.GetInputPort(f"{s}_command") for s in self.robots if diagram.HasInputPort(f"{s}_command")
+        }
 
     @property
     def sides(self) -> list[str]:
@@ -183,7 +196,8 @@ class World:
         params = self.puck_impacts.GetParameters(impacts_context)
         plant_context = self.plant.GetMyMutableContextFromRoot(context)
         self._puck_joint.SetDampingVector(
-            plant_context, [params["linear_damping"], params["linear_damping"], params["yaw_damping"]])
+            plant_context, [params["linear_damping"], params["linear_damping"], params["yaw_damping"]]
+        )
 
     def puck_physics(self, context: Context) -> dict:
         return self.puck_impacts.GetParameters(self.puck_impacts.GetMyContextFromRoot(context))
@@ -197,7 +211,8 @@ class World:
         self.plant.SetPositions(plant_context, robot.model_instance, q)
         self.plant.SetVelocities(plant_context, robot.model_instance, v)
         robot.interpolator.SetHoldingState(
-            robot.interpolator.GetMyMutableContextFromRoot(context), q, context.get_time())
+            robot.interpolator.GetMyMutableContextFromRoot(context), q, context.get_time()
+        )
         robot.velocity_filter.GetMyMutableContextFromRoot(context).SetDiscreteState(v)
         for hook in self.robot_reset_hooks:
             hook(context, side, q)
@@ -216,13 +231,15 @@ class World:
             command = command.reshape(-1)
         if command.shape != (2 * n,):
             raise ValueError(
-                f"{side} command must have shape (2, {n}) or ({2 * n},) for a {robot.spec.kind}, "
-                f"got {command.shape}")
+                f"{side} command must have shape (2, {n}) or ({2 * n},) for a {robot.spec.kind}, got {command.shape}"
+            )
         if not np.all(np.isfinite(command)):
             raise ValueError(f"{side} command has non-finite entries: {command}")
         if side not in self._command_ports:
-            raise ValueError("this world is embedded in a diagram that has not been attached "
-                             "(World.AttachDiagram); that diagram drives its commands")
+            raise ValueError(
+                "this world is embedded in a diagram that has not been attached "
+                "(World.AttachDiagram); that diagram drives its commands"
+            )
         self._command_ports[side].FixValue(context, command)
 
     def observation(self, context: Context, side: str) -> np.ndarray:
@@ -232,8 +249,7 @@ class World:
 
     def robot_state(self, context: Context, side: str) -> np.ndarray:
         robot = self.robot(side)
-        return self.plant.get_state_output_port(robot.model_instance).Eval(
-            self.plant.GetMyContextFromRoot(context))
+        return self.plant.get_state_output_port(robot.model_instance).Eval(self.plant.GetMyContextFromRoot(context))
 
     def puck_state(self, context: Context) -> np.ndarray:
         """``[x, y, yaw, x_dot, y_dot, yaw_rate]`` in the table frame T."""
@@ -248,8 +264,11 @@ class World:
         impacts_context = self.puck_impacts.GetMyContextFromRoot(context)
         rim, mallet = self.puck_impacts.GetOutputPort("contact_counts").Eval(impacts_context)
         by_mallet = self.puck_impacts.GetOutputPort("mallet_hits").Eval(impacts_context)
-        return {"rim_bounces": int(rim), "mallet_hits": int(mallet),
-                "mallet_hits_by_side": {side: int(n) for side, n in zip(self.robots, by_mallet)}}
+        return {
+            "rim_bounces": int(rim),
+            "mallet_hits": int(mallet),
+            "mallet_hits_by_side": {side: int(n) for side, n in zip(self.robots, by_mallet)},
+        }
 
     def mallet_hit_count(self, context: Context) -> int:
         """The mallet hits so far (``contact_counts``' second entry), without the per-side split."""
@@ -296,7 +315,8 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("puck_base", puck))
     puck_joint = plant.GetJointByName("puck_planar", puck)
     puck_joint.set_default_damping_vector(
-        [scenario.puck.linear_damping, scenario.puck.linear_damping, scenario.puck.yaw_damping])
+        [scenario.puck.linear_damping, scenario.puck.linear_damping, scenario.puck.yaw_damping]
+    )
 
     added = []
     for config in scenario.robots:
@@ -349,18 +369,29 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
         # A robot-only, gravity-free plant for the tracking feed-forward (the world's robots feel no
         # gravity either).
         dynamics_plant = RobotKinematics(spec.kind).plant
-        interpolator = builder.AddSystem(CommandInterpolator(
-            name=f"{config.side}_command_interpolator", q_min=q_min, q_max=q_max, v_max=v_max,
-            q_initial=spec.q_home, control_period=scenario.control_period, time_step=dt,
-            dynamics=(dynamics_plant, dynamics_plant.CreateDefaultContext()), kp=kp, kd=kd))
+        interpolator = builder.AddSystem(
+            CommandInterpolator(
+                name=f"{config.side}_command_interpolator",
+                q_min=q_min,
+                q_max=q_max,
+                v_max=v_max,
+                q_initial=spec.q_home,
+                control_period=scenario.control_period,
+                time_step=dt,
+                dynamics=(dynamics_plant, dynamics_plant.CreateDefaultContext()),
+                kp=kp,
+                kd=kd,
+            )
+        )
         if own_builder:
             builder.ExportInput(interpolator.get_input_port(), f"{config.side}_command")
 
         # dq_obs <- g dq + (1 - g) dq_obs, a C++ discrete LinearSystem fed the robot's [q; v].
         g = VELOCITY_EMA_GAIN
         B = np.hstack([np.zeros((n, n)), g * np.eye(n)])
-        velocity_filter = builder.AddSystem(LinearSystem(
-            A=(1 - g) * np.eye(n), B=B, C=np.eye(n), D=np.zeros((n, 2 * n)), time_period=dt))
+        velocity_filter = builder.AddSystem(
+            LinearSystem(A=(1 - g) * np.eye(n), B=B, C=np.eye(n), D=np.zeros((n, 2 * n)), time_period=dt)
+        )
         velocity_filter.set_name(f"{config.side}_velocity_filter")
         builder.Connect(plant.get_state_output_port(instance), velocity_filter.get_input_port())
 
@@ -377,30 +408,60 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
             builder.ExportOutput(observation.get_output_port(), f"{config.side}_observation")
             builder.ExportOutput(plant.get_state_output_port(instance), f"{config.side}_state")
 
-        tracking_robots.append(dict(
-            q_indices=q_indices, v_indices=v_indices,
-            actuator_indices=np.array([int(a.input_start()) for a in ordered]),
-            kp=kp, kd=kd, tau_max=tau_max))
+        tracking_robots.append(
+            dict(
+                q_indices=q_indices,
+                v_indices=v_indices,
+                actuator_indices=np.array([int(a.input_start()) for a in ordered]),
+                kp=kp,
+                kd=kd,
+                tau_max=tau_max,
+            )
+        )
         ee_frame = plant.GetFrameByName(spec.ee_frame, instance)
-        mallets.append(MalletSpec(
-            body_index=int(ee_frame.body().index()),
-            p_BE=ee_frame.GetFixedPoseInBodyFrame().translation(),
-            radius=spec.mallet_radius,
-            friction=config.mallet_friction if config.mallet_friction is not None else spec.mallet_friction,
-            max_strike_height=frame.point_to_table([0, 0, spec.ee_height + MALLET_STRIKE_TOLERANCE])[2]))
+        mallets.append(
+            MalletSpec(
+                body_index=int(ee_frame.body().index()),
+                p_BE=ee_frame.GetFixedPoseInBodyFrame().translation(),
+                radius=spec.mallet_radius,
+                friction=config.mallet_friction if config.mallet_friction is not None else spec.mallet_friction,
+                max_strike_height=frame.point_to_table([0, 0, spec.ee_height + MALLET_STRIKE_TOLERANCE])[2],
+            )
+        )
         robots[config.side] = RobotHandles(
-            side=config.side, spec=spec, config=config, frame=frame, model_instance=instance,
-            q_indices=q_indices, v_indices=v_indices, q_min=q_min, q_max=q_max, v_max=v_max,
-            tau_max=tau_max, kp=kp, kd=kd, interpolator=interpolator,
-            velocity_filter=velocity_filter, observation=observation)
+            side=config.side,
+            spec=spec,
+            config=config,
+            frame=frame,
+            model_instance=instance,
+            q_indices=q_indices,
+            v_indices=v_indices,
+            q_min=q_min,
+            q_max=q_max,
+            v_max=v_max,
+            tau_max=tau_max,
+            kp=kp,
+            kd=kd,
+            interpolator=interpolator,
+            velocity_filter=velocity_filter,
+            observation=observation,
+        )
 
-    joint_tracking = builder.AddSystem(JointTracking(
-        robots=tracking_robots, num_plant_positions=nq, num_plant_velocities=nv,
-        num_actuators=plant.num_actuated_dofs(), steps=scenario.steps_per_control, time_step=dt))
+    joint_tracking = builder.AddSystem(
+        JointTracking(
+            robots=tracking_robots,
+            num_plant_positions=nq,
+            num_plant_velocities=nv,
+            num_actuators=plant.num_actuated_dofs(),
+            steps=scenario.steps_per_control,
+            time_step=dt,
+        )
+    )
     builder.Connect(plant.get_state_output_port(), joint_tracking.GetInputPort("plant_state"))
     # The feeds change at 50 Hz; the C++ Multiplexer's cached output is read at 1 kHz.
-    feeds = builder.AddSystem(Multiplexer(
-        [robots[side].interpolator.GetOutputPort("tracking_feed").size() for side in robots]))
+    feeds = builder.AddSystem(
+        Multiplexer([robots[side].interpolator.GetOutputPort("tracking_feed").size() for side in robots])
+    )
     feeds.set_name("tracking_feeds")
     for i, side in enumerate(robots):
         builder.Connect(robots[side].interpolator.GetOutputPort("tracking_feed"), feeds.get_input_port(i))
@@ -409,24 +470,25 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
 
     puck_body = plant.GetBodyByName("puck", puck)
     table = scenario.table.geometry()
-    impacts = builder.AddSystem(PuckImpacts(
-        table=table,
-        law=scenario.puck.impact_law(),
-        mallets=mallets,
-        puck_mass=puck_body.default_mass(),
-        puck_inertia=puck_body.default_rotational_inertia().get_moments()[2],
-        linear_damping=scenario.puck.linear_damping,
-        yaw_damping=scenario.puck.yaw_damping,
-        puck_velocity_start=puck_joint.velocity_start(),
-        num_plant_velocities=nv,
-        time_step=dt,
-        control_period=scenario.control_period,
-        gate_contacts=scenario.puck.gate_contacts,
-    ))
+    impacts = builder.AddSystem(
+        PuckImpacts(
+            table=table,
+            law=scenario.puck.impact_law(),
+            mallets=mallets,
+            puck_mass=puck_body.default_mass(),
+            puck_inertia=puck_body.default_rotational_inertia().get_moments()[2],
+            linear_damping=scenario.puck.linear_damping,
+            yaw_damping=scenario.puck.yaw_damping,
+            puck_velocity_start=puck_joint.velocity_start(),
+            num_plant_velocities=nv,
+            time_step=dt,
+            control_period=scenario.control_period,
+            gate_contacts=scenario.puck.gate_contacts,
+        )
+    )
     builder.Connect(plant.get_state_output_port(puck), impacts.GetInputPort("puck_state"))
     builder.Connect(plant.get_body_poses_output_port(), impacts.GetInputPort("body_poses"))
-    builder.Connect(plant.get_body_spatial_velocities_output_port(),
-                    impacts.GetInputPort("body_spatial_velocities"))
+    builder.Connect(plant.get_body_spatial_velocities_output_port(), impacts.GetInputPort("body_spatial_velocities"))
     # The gate picks a zero force when no contact is possible, so the Python law is not called.
     switch = builder.AddSystem(PortSwitch(nv))
     switch.set_name("impact_gate")
@@ -454,17 +516,28 @@ def MakeWorld(scenario: Scenario, meshcat=None, *, builder: DiagramBuilder | Non
     visualizer = None
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
+
         visualizer = MeshcatVisualizer.AddToBuilder(
-            builder, scene_graph, meshcat,
-            MeshcatVisualizerParams(publish_period=scenario.control_period))
+            builder, scene_graph, meshcat, MeshcatVisualizerParams(publish_period=scenario.control_period)
+        )
 
     diagram = None
     if own_builder:
         diagram = builder.Build()
         diagram.set_name(f"world_{scenario.name}")
-    return World(scenario=scenario, diagram=diagram, plant=plant, scene_graph=scene_graph,
-                 robots=robots, puck_instance=puck, puck_impacts=impacts, referee=referee,
-                 joint_tracking=joint_tracking, meshcat=meshcat, visualizer=visualizer)
+    return World(
+        scenario=scenario,
+        diagram=diagram,
+        plant=plant,
+        scene_graph=scene_graph,
+        robots=robots,
+        puck_instance=puck,
+        puck_impacts=impacts,
+        referee=referee,
+        joint_tracking=joint_tracking,
+        meshcat=meshcat,
+        visualizer=visualizer,
+    )
 
 
 class WorldSimulation:

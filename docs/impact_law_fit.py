@@ -47,8 +47,10 @@ def main():
         print(f"  {case} {q}: measured {value}, law {predict(law, *case, q):.4f}")
     # e_n: the middle of each measured range (0.740-0.743 up to 1.5 m/s, 0.718-0.723 at 3 m/s).
     slow, fast = 0.5 * (0.740 + 0.743), 0.5 * (0.718 + 0.723)
-    print(f"rim_restitution = {slow:.4f}, rim_restitution_drop = {slow - fast:.4f} "
-          "(rim_slow_speed 1.5, rim_fast_speed 3.0)")
+    print(
+        f"rim_restitution = {slow:.4f}, rim_restitution_drop = {slow - fast:.4f} "
+        "(rim_slow_speed 1.5, rim_fast_speed 3.0)"
+    )
 
 
 if __name__ == "__main__":

@@ -18,9 +18,11 @@ import airhockey.training  # noqa: F401  (registers the envs)
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--env", default="AirHockeyHome-v0",
-                        help="AirHockeyDefend-v0, AirHockeyCounterAttack-v0, AirHockeyHome-v0, AirHockeyHit-v0, "
-                             "AirHockeyPrepare-v0")
+    parser.add_argument(
+        "--env",
+        default="AirHockeyHome-v0",
+        help="AirHockeyDefend-v0, AirHockeyCounterAttack-v0, AirHockeyHome-v0, AirHockeyHit-v0, AirHockeyPrepare-v0",
+    )
     parser.add_argument("--robot", default="planar", help="iiwa or planar")
     parser.add_argument("--steps", type=int, default=50, help="env steps (control steps of 20 ms)")
     parser.add_argument("--sac", action="store_true", help="a smoke-sized SAC instead of a random policy")
@@ -31,8 +33,15 @@ def main() -> None:
     if args.sac:
         from stable_baselines3 import SAC
 
-        model = SAC("MlpPolicy", env, learning_starts=min(32, args.steps // 2), batch_size=32,
-                    buffer_size=max(1000, args.steps), seed=args.seed, verbose=0)
+        model = SAC(
+            "MlpPolicy",
+            env,
+            learning_starts=min(32, args.steps // 2),
+            batch_size=32,
+            buffer_size=max(1000, args.steps),
+            seed=args.seed,
+            verbose=0,
+        )
         model.learn(total_timesteps=args.steps)
         print(f"SAC trained {model.num_timesteps} steps on {args.env} ({args.robot})")
         return
@@ -47,8 +56,10 @@ def main() -> None:
         if terminated or truncated:
             episodes += 1
             observation, info = env.reset()
-    print(f"random policy: {args.steps} steps on {args.env} ({args.robot}), {episodes} episodes ended, "
-          f"total reward {total_reward:.3f}")
+    print(
+        f"random policy: {args.steps} steps on {args.env} ({args.robot}), {episodes} episodes ended, "
+        f"total reward {total_reward:.3f}"
+    )
 
 
 if __name__ == "__main__":

@@ -43,8 +43,13 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
 
-    summary = RunMatch(load_scenario("iiwa_vs_iiwa"), {"home": SwayingAgent(), "away": args.opponent},
-                       steps=args.steps, seed=args.seed, show_progress=False)
+    summary = RunMatch(
+        load_scenario("iiwa_vs_iiwa"),
+        {"home": SwayingAgent(), "away": args.opponent},
+        steps=args.steps,
+        seed=args.seed,
+        show_progress=False,
+    )
     print(json.dumps({key: summary[key] for key in ("steps", "score", "winner", "penalty_points")}))
 
 

@@ -40,8 +40,10 @@ def main() -> None:
     status = world.referee_status(sim.context)
     counts = world.contact_counts(sim.context)
     print(f"simulated {sim.time:.2f} s in {args.scenario!r}")
-    print(f"score home {int(status['score_home'])} away {int(status['score_away'])}, "
-          f"serves {int(status['serves'])}, rim bounces {counts['rim_bounces']}, mallet hits {counts['mallet_hits']}")
+    print(
+        f"score home {int(status['score_home'])} away {int(status['score_away'])}, "
+        f"serves {int(status['serves'])}, rim bounces {counts['rim_bounces']}, mallet hits {counts['mallet_hits']}"
+    )
     print("puck state", np.round(world.puck_state(sim.context), 3))
 
 

@@ -15,8 +15,9 @@ class AnchoredQpConfig:
 
     # Weights of the joint velocities' distance to the anchor velocity (SPEC section 10); the
     # planar arm weighs its joints alike.
-    weights: dict = dataclasses.field(default_factory=lambda: {"iiwa": (10.0, 1.0, 10.0, 1.0, 10.0, 10.0, 1.0),
-                                                               "planar": (1.0, 1.0, 1.0)})
+    weights: dict = dataclasses.field(
+        default_factory=lambda: {"iiwa": (10.0, 1.0, 10.0, 1.0, 10.0, 10.0, 1.0), "planar": (1.0, 1.0, 1.0)}
+    )
     velocity_fraction: float = 0.9  # |dq| <= this part of the velocity limits
     position_fraction: float = 0.92  # q + dq dt within this part of the position limits
     # The baseline's QP halves the quadratic term of the weighted least-squares objective (P =
@@ -117,8 +118,13 @@ class AnchoredQp:
     zero curvature at the end).
     """
 
-    def __init__(self, kind: str, dt: float, config: AnchoredQpConfig = AnchoredQpConfig(),
-                 kinematics: RobotKinematics | None = None):
+    def __init__(
+        self,
+        kind: str,
+        dt: float,
+        config: AnchoredQpConfig = AnchoredQpConfig(),
+        kinematics: RobotKinematics | None = None,
+    ):
         self.kin = kinematics or RobotKinematics(kind)
         self.kind, self.dt, self.config = kind, dt, config
         self.n = n = self.kin.n
@@ -166,8 +172,9 @@ class AnchoredQp:
             return ok, b
         prog, z, cost, constraint = self._program(m)
         H = N.T @ self.W @ N
-        cost.evaluator().UpdateCoefficients(self.config.quadratic_scale * H,
-                                            N.T @ self.W @ (b - np.asarray(dq_anchor, float)))
+        cost.evaluator().UpdateCoefficients(
+            self.config.quadratic_scale * H, N.T @ self.W @ (b - np.asarray(dq_anchor, float))
+        )
         constraint.evaluator().UpdateCoefficients(N, lower, upper)
         result = self._solver.Solve(prog, None, self._options)
         if not result.is_success():

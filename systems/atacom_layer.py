@@ -91,13 +91,25 @@ class AtacomLayer(JointCommandLayer):
         - status
     """
 
-    def __init__(self, kind: str, control_period: float, mode: str = "double_integrator",
-                 config: AtacomConfig = AtacomConfig(), name: str = "atacom"):
+    def __init__(
+        self,
+        kind: str,
+        control_period: float,
+        mode: str = "double_integrator",
+        config: AtacomConfig = AtacomConfig(),
+        name: str = "atacom",
+    ):
         if mode not in MODES:
             raise ValueError(f"unknown ATACOM mode {mode!r}; expected one of {list(MODES)}")
         k = RobotKinematics(kind)
-        super().__init__(name=name, input_name="action", input_size=k.n, q_initial=k.spec.q_home,
-                         num_status=2, control_period=control_period)
+        super().__init__(
+            name=name,
+            input_name="action",
+            input_size=k.n,
+            q_initial=k.spec.q_home,
+            num_status=2,
+            control_period=control_period,
+        )
         self._kin = k
         self._c = config
         self._mode = mode
@@ -154,8 +166,10 @@ class AtacomLayer(JointCommandLayer):
         """Slack s >= its floor with c + s = 0 where possible, and its derivative ds/dmu."""
         k = self._c.slack_scale
         if self._mode == "double_integrator":
-            beta, floor = self._c.double_integrator_slack_beta, max(self._c.double_integrator_slack_floor,
-                                                                     self._c.slack_tolerance)
+            beta, floor = (
+                self._c.double_integrator_slack_beta,
+                max(self._c.double_integrator_slack_floor, self._c.slack_tolerance),
+            )
         else:
             beta, floor = self._c.slack_beta, self._c.slack_tolerance
         s = np.maximum(-psi, floor)
@@ -230,7 +244,7 @@ class AtacomLayer(JointCommandLayer):
     def step(self, state: np.ndarray, action: np.ndarray) -> np.ndarray:
         """The next [q_cmd; dq_cmd; status] for ``action`` (pure function)."""
         n, T = self._n, self._T
-        q, v = state[:n], state[n:2 * n]
+        q, v = state[:n], state[n : 2 * n]
         out = state.copy()
         action = np.asarray(action, float)
         if not np.all(np.isfinite(action)):
@@ -249,6 +263,6 @@ class AtacomLayer(JointCommandLayer):
         else:
             v_next = v + T * u
             out[:n] = q + T * v + 0.5 * T * T * u
-        out[n:2 * n] = v_next
+        out[n : 2 * n] = v_next
         out[2 * n] = active
         return out

@@ -12,13 +12,16 @@ from .tickets import declare_value_cache, untimed
 
 # Velocity uncertainty added at a bounce, in the rim's local frame [x, y, v_t, v_n, yaw, yaw rate]:
 # the baseline's fitted collision covariance.
-_BOUNCE_COVARIANCE = np.array([
-    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [0.0, 0.0, 2.09562546e-01, 3.46276805e-02, 0.0, -1.03489604e+00],
-    [0.0, 0.0, 3.46276805e-02, 9.41218351e-02, 0.0, -1.67029496e+00],
-    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [0.0, 0.0, -1.03489604e+00, -1.67029496e+00, 0.0, 1.78037877e+02]])
+_BOUNCE_COVARIANCE = np.array(
+    [
+        [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 2.09562546e-01, 3.46276805e-02, 0.0, -1.03489604e00],
+        [0.0, 0.0, 3.46276805e-02, 9.41218351e-02, 0.0, -1.67029496e00],
+        [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, -1.03489604e00, -1.67029496e00, 0.0, 1.78037877e02],
+    ]
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -153,8 +156,9 @@ class PuckModel:
         if self.status(x) == "table" and self.crossing(x) is None:
             dt, (cx, cy) = self.model.dt, self.model.damping
             yaw = (x[4] + dt * x[5] + math.pi) % (2 * math.pi) - math.pi
-            return np.array([x[0] + dt * x[2], x[1] + dt * x[3], x[2] * (1.0 - dt * cx), x[3] * (1.0 - dt * cy),
-                             yaw, x[5]])
+            return np.array(
+                [x[0] + dt * x[2], x[1] + dt * x[3], x[2] * (1.0 - dt * cx), x[3] * (1.0 - dt * cy), yaw, x[5]]
+            )
         return self.step(x)[0]
 
     def predict(self, x, horizon: float, stop_line: float = 0.0):
@@ -202,8 +206,13 @@ class BaselinePuckTracker(LeafSystem):
         - covariance
     """
 
-    def __init__(self, num_joints: int, model: TrackerModel = TrackerModel(), table: TableGeometry = TableGeometry(),
-                 name: str = "baseline_puck_tracker"):
+    def __init__(
+        self,
+        num_joints: int,
+        model: TrackerModel = TrackerModel(),
+        table: TableGeometry = TableGeometry(),
+        name: str = "baseline_puck_tracker",
+    ):
         super().__init__()
         self.set_name(name)
         self.puck = PuckModel(model, table)
@@ -230,8 +239,9 @@ class BaselinePuckTracker(LeafSystem):
         x_pred, F, Q = self.puck.step(x)
         P_pred = F @ P @ F.T + Q
         H = self._H
-        innovation = np.array([z[0] - x_pred[0], z[1] - x_pred[1],
-                               (z[2] - x_pred[4] + math.pi) % (2 * math.pi) - math.pi])
+        innovation = np.array(
+            [z[0] - x_pred[0], z[1] - x_pred[1], (z[2] - x_pred[4] + math.pi) % (2 * math.pi) - math.pi]
+        )
         S = H @ P_pred @ H.T + self.puck.R
         K = P_pred @ H.T @ np.linalg.inv(S)
         x_new = x_pred + K @ innovation

@@ -119,11 +119,13 @@ class TacticMemory:
 
 # ------------------------------------------------------------------------------- triggers
 
+
 def can_smash(memory: TacticMemory, c: BaselineConfig) -> bool:
     """A static puck predicted inside the hit range."""
     p = memory.predicted
-    return bool(memory.static_count > c.static_steps and c.hit_range[0] < p[0] < c.hit_range[1]
-                and abs(p[1]) < c.hit_width)
+    return bool(
+        memory.static_count > c.static_steps and c.hit_range[0] < p[0] < c.hit_range[1] and abs(p[1]) < c.hit_width
+    )
 
 
 def puck_stuck(memory: TacticMemory, c: BaselineConfig) -> bool:
@@ -141,12 +143,16 @@ def should_defend(memory: TacticMemory, c: BaselineConfig, dt: float) -> bool:
     if memory.approach_count <= c.approach_steps:
         return False
     p = memory.predicted
-    if (c.defend_range[0] <= p[0] <= c.defend_range[1] and abs(p[1]) <= c.defend_width
-            and memory.predicted_time >= c.plan_steps * dt):
+    if (
+        c.defend_range[0] <= p[0] <= c.defend_range[1]
+        and abs(p[1]) <= c.defend_width
+        and memory.predicted_time >= c.plan_steps * dt
+    ):
         return True
     if memory.predicted_time < c.max_prediction_time and p[0] > c.defend_range[1] and p[2] != 0.0:
-        memory.predicted_time = float(np.clip(memory.predicted_time + (c.defend_range[1] - p[0]) / p[2],
-                                              0.0, c.max_prediction_time))
+        memory.predicted_time = float(
+            np.clip(memory.predicted_time + (c.defend_range[1] - p[0]) / p[2], 0.0, c.max_prediction_time)
+        )
     return False
 
 
@@ -168,6 +174,7 @@ def count_puck(memory: TacticMemory, estimate, c: BaselineConfig) -> None:
 
 
 # ------------------------------------------------------------------------------- targets
+
 
 def smash_target(puck_xy, mallet_radius: float, speed: float, c: BaselineConfig):
     """(position, velocity): one mallet radius behind the puck centre on the line to the aim
@@ -209,13 +216,14 @@ def cubic_segment(p0, v0, p1, v1, duration: float, dt: float) -> np.ndarray:
     k = max(int(round(duration / dt)), 1)
     T = k * dt
     p0, v0, p1, v1 = (np.asarray(a, float) for a in (p0, v0, p1, v1))
-    a2 = (3 * (p1 - p0) - (2 * v0 + v1) * T) / T ** 2
-    a3 = (-2 * (p1 - p0) + (v0 + v1) * T) / T ** 3
+    a2 = (3 * (p1 - p0) - (2 * v0 + v1) * T) / T**2
+    a3 = (-2 * (p1 - p0) + (v0 + v1) * T) / T**3
     t = (np.arange(k) + 1.0)[:, None] * dt
-    return p0 + v0 * t + a2 * t ** 2 + a3 * t ** 3
+    return p0 + v0 * t + a2 * t**2 + a3 * t**3
 
 
 # ------------------------------------------------------------------------------- the machine
+
 
 class TacticMachine:
     """One step of the baseline: counters, tactic choice, plans and the command buffer.
@@ -228,9 +236,15 @@ class TacticMachine:
     the first command of the buffer.
     """
 
-    def __init__(self, kind: str, control_period: float, config: BaselineConfig = BaselineConfig(),
-                 qp: AnchoredQpConfig = AnchoredQpConfig(), tracker: TrackerModel | None = None,
-                 table: TableGeometry = TableGeometry()):
+    def __init__(
+        self,
+        kind: str,
+        control_period: float,
+        config: BaselineConfig = BaselineConfig(),
+        qp: AnchoredQpConfig = AnchoredQpConfig(),
+        tracker: TrackerModel | None = None,
+        table: TableGeometry = TableGeometry(),
+    ):
         self.kind, self.dt, self.c = kind, control_period, config
         self.kin = RobotKinematics(kind)
         self.spec = self.kin.spec
@@ -249,10 +263,19 @@ class TacticMachine:
     def initial_memory(self) -> TacticMemory:
         n = self.n
         start = Tactic.INIT if self.c.start_tactic == "init" else Tactic.READY
-        return TacticMemory(q_cmd=np.zeros(n), dq_cmd=np.zeros(n), x_cmd=np.zeros(3), v_cmd=np.zeros(3),
-                            tactic=start, steps_in_tactic=self.c.min_tactic_steps, estimate=np.zeros(6),
-                            predicted=np.zeros(6), buffer=np.zeros((0, 2, n)),
-                            plan=BezierPlan(self.box, self.dt), anchor=self.q_anchor_home.copy())
+        return TacticMemory(
+            q_cmd=np.zeros(n),
+            dq_cmd=np.zeros(n),
+            x_cmd=np.zeros(3),
+            v_cmd=np.zeros(3),
+            tactic=start,
+            steps_in_tactic=self.c.min_tactic_steps,
+            estimate=np.zeros(6),
+            predicted=np.zeros(6),
+            buffer=np.zeros((0, 2, n)),
+            plan=BezierPlan(self.box, self.dt),
+            anchor=self.q_anchor_home.copy(),
+        )
 
     def allowed(self, name: str) -> bool:
         return name in self.c.allowed
@@ -365,8 +388,9 @@ class TacticMachine:
             target, velocity = defend_target(m.predicted[:2], self.mallet_radius, c)
         else:
             hit_point, direction = smash_target(m.predicted[:2], self.mallet_radius, 1.0, c)
-            ok, posture = self.qp.hitting_posture(np.append(hit_point, self.spec.ee_height),
-                                                  np.append(direction, 0.0), m.anchor)
+            ok, posture = self.qp.hitting_posture(
+                np.append(hit_point, self.spec.ee_height), np.append(direction, 0.0), m.anchor
+            )
             if ok:
                 m.anchor = posture
             target, velocity = smash_target(m.predicted[:2], self.mallet_radius, m.hit_speed, c)
@@ -377,8 +401,9 @@ class TacticMachine:
                 duration = m.t_stop
             else:
                 if tactic == Tactic.PREPARE and m.plan_new:
-                    m.predicted_time = max(float(np.linalg.norm(m.x_cmd[:2] - m.predicted[:2])) / c.ready_speed,
-                                           c.ready_min_time)
+                    m.predicted_time = max(
+                        float(np.linalg.norm(m.x_cmd[:2] - m.predicted[:2])) / c.ready_speed, c.ready_min_time
+                    )
                 duration = m.predicted_time
             samples, last = self._segment(m, target, velocity, duration, whole_from)
             if samples is None:
@@ -504,9 +529,16 @@ class BaselineTactics(LeafSystem):
         - prediction
     """
 
-    def __init__(self, kind: str, control_period: float, config: BaselineConfig = BaselineConfig(),
-                 qp: AnchoredQpConfig = AnchoredQpConfig(), tracker: TrackerModel | None = None,
-                 table: TableGeometry = TableGeometry(), name: str = "baseline_tactics"):
+    def __init__(
+        self,
+        kind: str,
+        control_period: float,
+        config: BaselineConfig = BaselineConfig(),
+        qp: AnchoredQpConfig = AnchoredQpConfig(),
+        tracker: TrackerModel | None = None,
+        table: TableGeometry = TableGeometry(),
+        name: str = "baseline_tactics",
+    ):
         super().__init__()
         self.set_name(name)
         self.machine = TacticMachine(kind, control_period, config, qp, tracker, table)
@@ -516,7 +548,9 @@ class BaselineTactics(LeafSystem):
         self._obs_port = self.DeclareVectorInputPort("observation", 6 + 2 * n)
         self._index = self.DeclareAbstractState(AbstractValue.Make(self.machine.initial_memory()))
         self.DeclarePeriodicUnrestrictedUpdateEvent(control_period, 0.0, self._Update)
-        self._next = declare_value_cache(self, "next", (self.machine.initial_memory(), np.zeros(2 * n)), self._next_value)
+        self._next = declare_value_cache(
+            self, "next", (self.machine.initial_memory(), np.zeros(2 * n)), self._next_value
+        )
         self.DeclareVectorOutputPort("command", 2 * n, self._CalcCommand, prerequisites_of_calc=untimed(self))
         self.DeclareVectorOutputPort("tactic", 1, self._CalcTactic, prerequisites_of_calc=untimed(self))
         # [x, y, time]: the predicted puck the tactic plans on, and how far ahead it is.
@@ -538,8 +572,12 @@ class BaselineTactics(LeafSystem):
     def _next_value(self, context):
         observation = self._obs_port.Eval(context)
         n = self._n
-        return self.machine.step(self.memory(context), self._estimate_port.Eval(context),
-                                 observation[6:6 + n], observation[6 + n:6 + 2 * n])
+        return self.machine.step(
+            self.memory(context),
+            self._estimate_port.Eval(context),
+            observation[6 : 6 + n],
+            observation[6 + n : 6 + 2 * n],
+        )
 
     def _Update(self, context, state):
         state.get_mutable_abstract_state(self._index).set_value(self._next.Eval(context)[0])

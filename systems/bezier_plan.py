@@ -133,8 +133,9 @@ class BezierPlan:
         else:
             a = 0.5
         b = 1.0 - a
-        self.time_points = np.array([[0.0, 0.0], [a * t_min, dz0 * a * t_min], [T - b * t_min, 1.0 - dz3 * b * t_min],
-                                     [T, 1.0]])
+        self.time_points = np.array(
+            [[0.0, 0.0], [a * t_min, dz0 * a * t_min], [T - b * t_min, 1.0 - dz3 * b * t_min], [T, 1.0]]
+        )
 
     def _tau(self, t: float) -> float:
         """The time law's curve parameter at time t (its time coordinate is increasing)."""
@@ -163,7 +164,7 @@ class BezierPlan:
         tau = self._tau(t)
         P = self.time_points
         u = 1.0 - tau
-        z = u ** 3 * P[0] + 3 * u * u * tau * P[1] + 3 * u * tau * tau * P[2] + tau ** 3 * P[3]
+        z = u**3 * P[0] + 3 * u * u * tau * P[1] + 3 * u * tau * tau * P[2] + tau**3 * P[3]
         d = 3 * u * u * (P[1] - P[0]) + 6 * u * tau * (P[2] - P[1]) + 3 * tau * tau * (P[3] - P[2])
         dd = 6 * u * (P[2] - 2 * P[1] + P[0]) + 6 * tau * (P[3] - 2 * P[2] + P[1])
         dz_dt = d[1] / d[0]
@@ -174,7 +175,7 @@ class BezierPlan:
         """(p, dp/dz, d2p/dz2) at parameter z."""
         p0, p1, p2, p3 = self.points
         u = 1.0 - z
-        p = u ** 3 * p0 + 3 * u * u * z * p1 + 3 * u * z * z * p2 + z ** 3 * p3
+        p = u**3 * p0 + 3 * u * u * z * p1 + 3 * u * z * z * p2 + z**3 * p3
         dp = 3 * u * u * (p1 - p0) + 6 * u * z * (p2 - p1) + 3 * z * z * (p3 - p2)
         ddp = 6 * u * (p2 - 2 * p1 + p0) + 6 * z * (p3 - 2 * p2 + p1)
         return p, dp, ddp
@@ -198,8 +199,9 @@ class BezierPlan:
             p2_new = p3.copy()
         else:
             run = min(self.replan_min_run / h23, 1.0)
-            _, p2_new = closest_between_segments(self.points[0], self.points[1], p3 - v3 * h23, p3,
-                                                 (0.0, 1.0), (0.0, 1.0 - run))
+            _, p2_new = closest_between_segments(
+                self.points[0], self.points[1], p3 - v3 * h23, p3, (0.0, 1.0), (0.0, 1.0 - run)
+            )
         _, p1, p2, p_end = self.points
         u = 1.0 - z
         q0 = self.path(z)[0]

@@ -28,8 +28,9 @@ def split_observation(observation, kind: str, num_joints: int) -> tuple[np.ndarr
         if kind == "iiwa":
             expected += f" or {base + OPPONENT_EE_SIZE} (the same plus the opponent's ee position 3)"
         robot = "the iiwa" if kind == "iiwa" else f"the {kind} arm"
-        raise ValueError(f"expected {expected} values for {robot} (SPEC section 5 layout), "
-                         f"got shape {observation.shape}")
+        raise ValueError(
+            f"expected {expected} values for {robot} (SPEC section 5 layout), got shape {observation.shape}"
+        )
     if observation.shape[0] == base:
         return observation, np.full(OPPONENT_EE_SIZE, np.nan)
     return observation[:base], observation[base:]
@@ -87,8 +88,8 @@ class ChallengeObservation(LeafSystem):
         x, y, yaw, vx, vy, w = self._puck_port.Eval(context).tolist()
         k, n = self._sign, self._n
         out[0:6] = (k * x + BASE_X, k * y, wrap_angle(yaw - self._yaw), k * vx, k * vy, w)
-        out[6:6 + n] = self._state_port.Eval(context)[:n]
-        out[6 + n:6 + 2 * n] = self._dq_port.Eval(context)
+        out[6 : 6 + n] = self._state_port.Eval(context)[:n]
+        out[6 + n : 6 + 2 * n] = self._dq_port.Eval(context)
         if self._opponent is not None:
             body_index, p_BE = self._opponent
-            out[6 + 2 * n:] = self._frame.point_to_robot(self._poses_port.Eval(context)[body_index].multiply(p_BE))
+            out[6 + 2 * n :] = self._frame.point_to_robot(self._poses_port.Eval(context)[body_index].multiply(p_BE))

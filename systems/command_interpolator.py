@@ -76,8 +76,21 @@ class CommandInterpolator(LeafSystem):
         - tracking_feed
     """
 
-    def __init__(self, *, name: str, q_min, q_max, v_max, q_initial, control_period: float,
-                 time_step: float, limiter_gain: float = 20.0, dynamics=None, kp=None, kd=None):
+    def __init__(
+        self,
+        *,
+        name: str,
+        q_min,
+        q_max,
+        v_max,
+        q_initial,
+        control_period: float,
+        time_step: float,
+        limiter_gain: float = 20.0,
+        dynamics=None,
+        kp=None,
+        kd=None,
+    ):
         """``dynamics``: a robot-only (MultibodyPlant, Context) pair for the feed-forward, or None.
         ``kp``, ``kd``: the tracking gains, for the ``tracking_feed`` output."""
         super().__init__()
@@ -92,7 +105,7 @@ class CommandInterpolator(LeafSystem):
         self._k = limiter_gain
         B, dB, ddB = hermite_basis(self._steps)
         # One product gives the q, v and a tables: [B; dB / T; ddB / T^2] @ [q0, T v0, q1, T v1].
-        self._basis = np.vstack([B, dB / control_period, ddB / control_period ** 2])
+        self._basis = np.vstack([B, dB / control_period, ddB / control_period**2])
         self._coeff_scale = np.array([1.0, control_period, 1.0, control_period])[:, None]
         self._max_step = time_step * self._v_max
         # A window whose samples all stay this far inside the limits is never touched by the limiter.
@@ -111,13 +124,13 @@ class CommandInterpolator(LeafSystem):
         self._state_index = self.DeclareDiscreteState(initial)
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
         self.DeclareVectorOutputPort(
-            "setpoints", self._table_size, self._CalcSetpoints,
-            prerequisites_of_calc={self.xd_ticket()})
+            "setpoints", self._table_size, self._CalcSetpoints, prerequisites_of_calc={self.xd_ticket()}
+        )
         self._kp = np.zeros(n) if kp is None else np.asarray(kp, float)
         self._kd = np.zeros(n) if kd is None else np.asarray(kd, float)
         self.DeclareVectorOutputPort(
-            "tracking_feed", 1 + rows * n, self._CalcTrackingFeed,
-            prerequisites_of_calc={self.xd_ticket()})
+            "tracking_feed", 1 + rows * n, self._CalcTrackingFeed, prerequisites_of_calc={self.xd_ticket()}
+        )
 
     @property
     def num_joints(self) -> int:
@@ -140,9 +153,9 @@ class CommandInterpolator(LeafSystem):
     def unpack_table(self, setpoints: np.ndarray):
         """Splits a ``setpoints`` vector into (t_start, q_table, v_table, tau_table)."""
         rows, n = self._steps + 1, self._n
-        q = setpoints[1:1 + rows * n].reshape(rows, n)
-        v = setpoints[1 + rows * n:1 + 2 * rows * n].reshape(rows, n)
-        tau = setpoints[1 + 2 * rows * n:].reshape(rows, n)
+        q = setpoints[1 : 1 + rows * n].reshape(rows, n)
+        v = setpoints[1 + rows * n : 1 + 2 * rows * n].reshape(rows, n)
+        tau = setpoints[1 + 2 * rows * n :].reshape(rows, n)
         return setpoints[0], q, v, tau
 
     def feed_forward(self, q_table: np.ndarray, v_table: np.ndarray, a_table: np.ndarray) -> np.ndarray:
@@ -165,26 +178,30 @@ class CommandInterpolator(LeafSystem):
         n, rows = self._n, self._steps + 1
         x = context.get_discrete_state(self._state_index).get_value()
         # coeffs = [q0, T v0, q1, T v1] with (q0, v0) the previous command.
-        coeffs = np.concatenate([x[:2 * n], command]).reshape(4, n) * self._coeff_scale
+        coeffs = np.concatenate([x[: 2 * n], command]).reshape(4, n) * self._coeff_scale
         table = self._basis @ coeffs  # rows of q samples, then of v, then of a
-        q_table, v_table, a_table = table[:rows], table[rows:2 * rows], table[2 * rows:]
-        table = table[:2 * rows]
+        q_table, v_table, a_table = table[:rows], table[rows : 2 * rows], table[2 * rows :]
+        table = table[: 2 * rows]
         q_last = x[self._last_slice]
         q_table[0] = q_last
         lo, hi = self._q_min + self._safe_margin, self._q_max - self._safe_margin
-        if not ((np.abs(v_table) <= self._v_max).all() and (q_table >= lo).all()
-                and (q_table <= hi).all()
-                and (np.abs(q_table[1:] - q_table[:-1]) <= self._max_step).all()):
+        if not (
+            (np.abs(v_table) <= self._v_max).all()
+            and (q_table >= lo).all()
+            and (q_table <= hi).all()
+            and (np.abs(q_table[1:] - q_table[:-1]) <= self._max_step).all()
+        ):
             q_table, v_table = apply_safety_limiter(
-                q_table, v_table, q_last, self._q_min, self._q_max, self._v_max, self._k, self._dt)
+                q_table, v_table, q_last, self._q_min, self._q_max, self._v_max, self._k, self._dt
+            )
             table = np.concatenate([q_table, v_table])
             a_table = np.gradient(v_table, self._dt, axis=0)  # the limited samples are no cubic
         table = np.concatenate([table, self.feed_forward(q_table, v_table, a_table)])
         new = np.empty(self._state_size)
-        new[:2 * n] = command
+        new[: 2 * n] = command
         new[self._last_slice] = q_table[-1]
         new[3 * n] = context.get_time()
-        new[3 * n + 1:] = table.ravel()
+        new[3 * n + 1 :] = table.ravel()
         discrete_state.set_value(self._state_index, new)
 
     def _CalcTrackingFeed(self, context, output: BasicVector):

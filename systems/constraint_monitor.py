@@ -88,8 +88,7 @@ class ConstraintMonitor(LeafSystem):
         # State: [steps; violation steps per type (4); step-time sum; step-time max; timed steps].
         self._index = self.DeclareDiscreteState(8)
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
-        self.DeclareVectorOutputPort("violations", 5, self._CalcViolations,
-                                     prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareVectorOutputPort("violations", 5, self._CalcViolations, prerequisites_of_calc={self.xd_ticket()})
 
     def violations(self, q, dq) -> dict:
         """Which constraints the state (q, dq) violates, as {type: bool}."""
@@ -103,15 +102,19 @@ class ConstraintMonitor(LeafSystem):
         """:meth:`violations` as a tuple in the order of VIOLATION_TYPES (the 50 Hz update's form)."""
         b, k = self._bounds, self._kin
         ee = k.ee_position(q)
-        ee_bad = (ee[0] < b.ee_x_min or abs(ee[1]) > b.ee_y_abs_max or abs(ee[2] - k.spec.ee_height) > b.ee_z_tolerance)
+        ee_bad = ee[0] < b.ee_x_min or abs(ee[1]) > b.ee_y_abs_max or abs(ee[2] - k.spec.ee_height) > b.ee_z_tolerance
         links = k.link_heights(q)
-        return ((q < self._q_lo).any() or (q > self._q_hi).any(), (np.abs(dq) > self._v_hi).any(), ee_bad,
-                bool(links.size) and (links <= b.link_z_min).any())
+        return (
+            (q < self._q_lo).any() or (q > self._q_hi).any(),
+            (np.abs(dq) > self._v_hi).any(),
+            ee_bad,
+            bool(links.size) and (links <= b.link_z_min).any(),
+        )
 
     def _Update(self, context, discrete_state):
         obs = self._obs_port.Eval(context)
         n = self._n
-        flags = self._flags(obs[6:6 + n], obs[6 + n:6 + 2 * n])
+        flags = self._flags(obs[6 : 6 + n], obs[6 + n : 6 + 2 * n])
         x = context.get_discrete_state(self._index).get_value().copy()
         x[0] += 1
         x[1:5] += flags
@@ -130,9 +133,15 @@ class ConstraintMonitor(LeafSystem):
         mean = x[5] / x[7] if x[7] > 0 else 0.0
         comp = computation_penalty(x[6], mean)
         points = sum(PENALTY[name] for name, bad in violated.items() if bad) + comp
-        return EpisodeConstraintReport(steps=steps, violation_steps=counts, violated=violated,
-                                       computation_max_s=float(x[6]), computation_mean_s=float(mean),
-                                       computation_penalty=comp, penalty_points=points)
+        return EpisodeConstraintReport(
+            steps=steps,
+            violation_steps=counts,
+            violated=violated,
+            computation_max_s=float(x[6]),
+            computation_mean_s=float(mean),
+            computation_penalty=comp,
+            penalty_points=points,
+        )
 
     def Report(self, context) -> EpisodeConstraintReport:
         return self.report_from_state(context.get_discrete_state(self._index).get_value())

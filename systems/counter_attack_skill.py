@@ -37,8 +37,17 @@ class CounterAttackSkill(InterceptSkill):
         - done
     """
 
-    def __init__(self, kind: str, control_period: float, config: CounterAttackConfig = CounterAttackConfig(), *,
-                 policy: PolicyNetwork | None = None, atacom: AtacomConfig = AtacomConfig(),
-                 table: TableGeometry = TableGeometry(), name: str = "counter_attack_skill"):
-        super().__init__(Skill.COUNTER_ATTACK, kind, control_period, config, policy=policy, atacom=atacom, table=table,
-                         name=name)
+    def __init__(
+        self,
+        kind: str,
+        control_period: float,
+        config: CounterAttackConfig = CounterAttackConfig(),
+        *,
+        policy: PolicyNetwork | None = None,
+        atacom: AtacomConfig = AtacomConfig(),
+        table: TableGeometry = TableGeometry(),
+        name: str = "counter_attack_skill",
+    ):
+        super().__init__(
+            Skill.COUNTER_ATTACK, kind, control_period, config, policy=policy, atacom=atacom, table=table, name=name
+        )

@@ -15,8 +15,9 @@ class DefendConfig:
     # gives way takes most of the puck's speed. Slow pucks are met nearer our goal (slow_line_x),
     # since the switcher starts defend on them late and a far line is reached only after the
     # contact (figures: docs/experiments.md, "systems/defend_skill.py").
-    intercept: InterceptConfig = InterceptConfig(line_x=0.72, slow_line_x=0.74, meet_speed=-0.32, meet_time=0.1,
-                                                 max_y=0.43, along_path=True)
+    intercept: InterceptConfig = InterceptConfig(
+        line_x=0.72, slow_line_x=0.74, meet_speed=-0.32, meet_time=0.1, max_y=0.43, along_path=True
+    )
     done_speed: float = 0.2  # [m/s] done below this puck speed (SPEC section 11)
     # Whether the agent state's contact flag (the mallet within 2 cm of touching the filtered
     # puck) ends the skill as its "hit" (SPEC section 11). Off, the hit ends it once it shows in
@@ -50,8 +51,17 @@ class DefendSkill(InterceptSkill):
         - done
     """
 
-    def __init__(self, kind: str, control_period: float, config: DefendConfig = DefendConfig(), *,
-                 policy: PolicyNetwork | None = None, atacom: AtacomConfig = AtacomConfig(),
-                 table: TableGeometry = TableGeometry(), name: str = "defend_skill"):
-        super().__init__(Skill.DEFEND, kind, control_period, config, policy=policy, atacom=atacom, table=table,
-                         name=name)
+    def __init__(
+        self,
+        kind: str,
+        control_period: float,
+        config: DefendConfig = DefendConfig(),
+        *,
+        policy: PolicyNetwork | None = None,
+        atacom: AtacomConfig = AtacomConfig(),
+        table: TableGeometry = TableGeometry(),
+        name: str = "defend_skill",
+    ):
+        super().__init__(
+            Skill.DEFEND, kind, control_period, config, policy=policy, atacom=atacom, table=table, name=name
+        )

@@ -57,7 +57,9 @@ class DiffIkConfig:
         if not (math.isfinite(self.box_braking_fraction) and 0.0 < self.box_braking_fraction <= 1.0):
             raise ValueError(f"box_braking_fraction must lie in (0, 1], got {self.box_braking_fraction!r}")
         if not all(isinstance(v, (int, float)) and v > 0 for v in self.box_braking_limit.values()):
-            raise ValueError(f"box_braking_limit must map robot kinds to decelerations > 0, got {self.box_braking_limit!r}")
+            raise ValueError(
+                f"box_braking_limit must map robot kinds to decelerations > 0, got {self.box_braking_limit!r}"
+            )
         for name in ("strike_posture_gain", "strike_posture_step"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
                 raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)!r}")
@@ -107,11 +109,23 @@ class DiffIkConstraintLayer(JointCommandLayer):
         - status
     """
 
-    def __init__(self, kind: str, control_period: float, config: DiffIkConfig = DiffIkConfig(),
-                 table: TableGeometry = TableGeometry(), name: str = "diff_ik"):
+    def __init__(
+        self,
+        kind: str,
+        control_period: float,
+        config: DiffIkConfig = DiffIkConfig(),
+        table: TableGeometry = TableGeometry(),
+        name: str = "diff_ik",
+    ):
         k = RobotKinematics(kind)
-        super().__init__(name=name, input_name="ee_target", input_size=2, q_initial=k.spec.q_home,
-                         num_status=3, control_period=control_period)
+        super().__init__(
+            name=name,
+            input_name="ee_target",
+            input_size=2,
+            q_initial=k.spec.q_home,
+            num_status=3,
+            control_period=control_period,
+        )
         self._kin = k
         self._c = config
         # The strike's direction (x, y in R; zero or unconnected: none), for the posture pull.
@@ -124,12 +138,15 @@ class DiffIkConstraintLayer(JointCommandLayer):
         acc = spec.acceleration_limits
         params = DifferentialInverseKinematicsParameters(n, n)
         params.set_time_step(control_period)
-        params.set_joint_position_limits((config.position_limit_fraction * k.q_min,
-                                          config.position_limit_fraction * k.q_max))
-        params.set_joint_velocity_limits((-config.velocity_limit_fraction * k.v_max,
-                                          config.velocity_limit_fraction * k.v_max))
-        params.set_joint_acceleration_limits((-config.acceleration_limit_fraction * acc,
-                                              config.acceleration_limit_fraction * acc))
+        params.set_joint_position_limits(
+            (config.position_limit_fraction * k.q_min, config.position_limit_fraction * k.q_max)
+        )
+        params.set_joint_velocity_limits(
+            (-config.velocity_limit_fraction * k.v_max, config.velocity_limit_fraction * k.v_max)
+        )
+        params.set_joint_acceleration_limits(
+            (-config.acceleration_limit_fraction * acc, config.acceleration_limit_fraction * acc)
+        )
         params.set_nominal_joint_position(spec.q_home)
         params.set_joint_centering_gain(config.nominal_gain * np.eye(n))
         self._params = params
@@ -181,7 +198,7 @@ class DiffIkConstraintLayer(JointCommandLayer):
                 s = min(s, (hi - ee[axis]) / d[axis])
             elif d[axis] < -1e-12:
                 s = min(s, (lo - ee[axis]) / d[axis])
-        a, b, c = d @ d, 2.0 * (ee @ d), ee @ ee - self._reach ** 2  # |ee + s d| = reach
+        a, b, c = d @ d, 2.0 * (ee @ d), ee @ ee - self._reach**2  # |ee + s d| = reach
         if a > 0:
             s = min(s, (-b + math.sqrt(max(b * b - 4 * a * c, 0.0))) / (2 * a))
         s = max(s, 0.0)
@@ -193,10 +210,10 @@ class DiffIkConstraintLayer(JointCommandLayer):
         """The fallback: every joint decelerates at its acceleration limit toward rest."""
         n, T = self._n, self._T
         out = state.copy()
-        v = state[n:2 * n]
+        v = state[n : 2 * n]
         v_next = np.sign(v) * np.maximum(0.0, np.abs(v) - T * self._params.get_joint_acceleration_limits()[1])
         out[:n] = np.clip(state[:n] + T * v_next, *self._params.get_joint_position_limits())
-        out[n:2 * n] = v_next
+        out[n : 2 * n] = v_next
         return out
 
     def _next(self, context) -> np.ndarray:
@@ -206,7 +223,7 @@ class DiffIkConstraintLayer(JointCommandLayer):
 
     def manipulability_gradient(self, q, direction) -> np.ndarray:
         """d |d^T J(q)|^2 / dq for the ee position Jacobian J and the unit planar ``direction``."""
-        d = np.array([direction[0], direction[1], 0.0])[:3 if self._spatial else 2]
+        d = np.array([direction[0], direction[1], 0.0])[: 3 if self._spatial else 2]
         rows = d.shape[0]
         f0 = d @ self._kin.ee_jacobian(q)[:rows]
         m0 = float(f0 @ f0)
@@ -224,11 +241,16 @@ class DiffIkConstraintLayer(JointCommandLayer):
         arguments; ``direction``: the strike's, default the ``strike_direction`` input's)."""
         direction = self._direction if direction is None else direction
         c = self._c
-        pull = (c.strike_posture_gain > 0 and direction is not None and np.all(np.isfinite(direction))
-                and np.hypot(direction[0], direction[1]) > 1e-6 and np.all(np.isfinite(target)))
+        pull = (
+            c.strike_posture_gain > 0
+            and direction is not None
+            and np.all(np.isfinite(direction))
+            and np.hypot(direction[0], direction[1]) > 1e-6
+            and np.all(np.isfinite(target))
+        )
         if not pull:
             return self._step(state, target)
-        q = state[:self._n]
+        q = state[: self._n]
         d = np.asarray(direction, float) / np.hypot(direction[0], direction[1])
         g = self.manipulability_gradient(q, d)
         norm = np.linalg.norm(g)
@@ -245,7 +267,7 @@ class DiffIkConstraintLayer(JointCommandLayer):
 
     def _step(self, state: np.ndarray, target: np.ndarray) -> np.ndarray:
         n, T, c, k = self._n, self._T, self._c, self._kin
-        q, v = state[:n], state[n:2 * n]
+        q, v = state[:n], state[n : 2 * n]
         if not np.all(np.isfinite(target)):
             out = self.brake(state)
             out[2 * n], out[2 * n + 1] = 3, state[2 * n + 1] + 1
@@ -300,12 +322,15 @@ class DiffIkConstraintLayer(JointCommandLayer):
         if result.status == DifferentialInverseKinematicsStatus.kNoSolutionFound:
             # Third try: the task velocity of the joint brake itself, which the joints can deliver
             # (a stretched arm cannot always slow the ee along its line at the ee's rate).
-            braked = self.brake(state)[n:2 * n]
+            braked = self.brake(state)[n : 2 * n]
             result = DoDifferentialInverseKinematics(q, v, J @ braked, J, self._params)
-            if result.status != DifferentialInverseKinematicsStatus.kNoSolutionFound and result.joint_velocities is not None:
+            if (
+                result.status != DifferentialInverseKinematicsStatus.kNoSolutionFound
+                and result.joint_velocities is not None
+            ):
                 v_next = np.asarray(result.joint_velocities).reshape(-1)
                 out[:n] = q + T * v_next
-                out[n:2 * n] = v_next
+                out[n : 2 * n] = v_next
                 out[2 * n] = 1
                 return out
         if result.status == DifferentialInverseKinematicsStatus.kNoSolutionFound or result.joint_velocities is None:
@@ -314,6 +339,6 @@ class DiffIkConstraintLayer(JointCommandLayer):
             return out
         v_next = np.asarray(result.joint_velocities).reshape(-1)
         out[:n] = q + T * v_next
-        out[n:2 * n] = v_next
+        out[n : 2 * n] = v_next
         out[2 * n] = 2 if result.status == DifferentialInverseKinematicsStatus.kStuck else 0
         return out

@@ -22,8 +22,17 @@ def figure_eight_point(t: float, ee_height: float) -> np.ndarray:
     return np.array([0.65 + 0.1 * math.sin(t) * math.cos(t), 0.16 * math.cos(t), ee_height])
 
 
-def solve_position_ik(kinematics: RobotKinematics, target, q_start, q_rest, *, tolerance: float = 1e-6,
-                      max_iterations: int = 20, damping: float = 1e-6, rest_gain: float = 0.05) -> np.ndarray:
+def solve_position_ik(
+    kinematics: RobotKinematics,
+    target,
+    q_start,
+    q_rest,
+    *,
+    tolerance: float = 1e-6,
+    max_iterations: int = 20,
+    damping: float = 1e-6,
+    rest_gain: float = 0.05,
+) -> np.ndarray:
     """Joints that put the ee at ``target`` (R), by damped least squares from ``q_start``.
 
     Position-only IK leaves the 7-DoF arm four redundant directions; a small pull toward ``q_rest``
@@ -111,8 +120,7 @@ class FigureEightOpponent(LeafSystem):
         n = self.path.spec.num_joints
         self._index = self.DeclareDiscreteState(1)
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
-        self.DeclareVectorOutputPort("command", 2 * n, self._CalcCommand,
-                                     prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareVectorOutputPort("command", 2 * n, self._CalcCommand, prerequisites_of_calc={self.xd_ticket()})
 
     @property
     def initial_q(self) -> np.ndarray:

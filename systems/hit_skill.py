@@ -136,25 +136,44 @@ class HitConfig:
         if len(self.theta) != 4 or not all(math.isfinite(v) for v in self.theta):
             raise ValueError(f"hit theta must be 4 finite numbers, got {self.theta!r}")
         if not isinstance(self.shots, ShotConfig) or not (isinstance(self.shot_every, int) and self.shot_every >= 1):
-            raise ValueError(f"hit shots must be a ShotConfig and shot_every an integer >= 1, "
-                             f"got {self.shots!r}, {self.shot_every!r}")
-        if (self.final_steps < 0 or self.min_adjust_steps < 0 or self.brake_max_steps < 0
-                or self.adjust_timeout_steps < 1 or self.accelerate_timeout_steps < 1):
-            raise ValueError("hit step counts must be non-negative (final_steps, min_adjust_steps, brake_max_steps) "
-                             "or positive (the timeouts)")
+            raise ValueError(
+                f"hit shots must be a ShotConfig and shot_every an integer >= 1, "
+                f"got {self.shots!r}, {self.shot_every!r}"
+            )
+        if (
+            self.final_steps < 0
+            or self.min_adjust_steps < 0
+            or self.brake_max_steps < 0
+            or self.adjust_timeout_steps < 1
+            or self.accelerate_timeout_steps < 1
+        ):
+            raise ValueError(
+                "hit step counts must be non-negative (final_steps, min_adjust_steps, brake_max_steps) "
+                "or positive (the timeouts)"
+            )
         positive = ("strike_lead", "head_on_strike_lead", "strike_speed", "reposition_speed", "wall_wait_y")
-        non_negative = ("meet_min_speed", "strike_run", "meet_slack", "meet_max_lateral", "min_adjust_speed",
-                        "wall_wait_speed")
+        non_negative = (
+            "meet_min_speed",
+            "strike_run",
+            "meet_slack",
+            "meet_max_lateral",
+            "min_adjust_speed",
+            "wall_wait_speed",
+        )
         for name in ("head_on_strike_run", "brake_speed"):
             if getattr(self, name) is not None:
                 non_negative += (name,)
         for name in positive + non_negative:
             value = getattr(self, name)
             if not (math.isfinite(value) and (value > 0 if name in positive else value >= 0)):
-                raise ValueError(f"hit {name} must be finite and {'> 0' if name in positive else '>= 0'}, got {value!r}")
+                raise ValueError(
+                    f"hit {name} must be finite and {'> 0' if name in positive else '>= 0'}, got {value!r}"
+                )
         if not (self.meet_times and all(math.isfinite(t) and t > self.strike_lead for t in self.meet_times)):
-            raise ValueError(f"hit meet_times must be a non-empty list of times after strike_lead "
-                             f"({self.strike_lead} s), got {self.meet_times!r}")
+            raise ValueError(
+                f"hit meet_times must be a non-empty list of times after strike_lead "
+                f"({self.strike_lead} s), got {self.meet_times!r}"
+            )
         if not self.meet_line_x < self.meet_max_x:
             raise ValueError(f"hit meet_line_x ({self.meet_line_x}) must lie below meet_max_x ({self.meet_max_x})")
 
@@ -230,13 +249,29 @@ class HitSkill(SkillController):
         - strike_direction
     """
 
-    def __init__(self, num_joints: int, mallet_radius: float, control_period: float,
-                 config: HitConfig = HitConfig(), table: TableGeometry = TableGeometry(), name: str = "hit_skill",
-                 *, mallet_friction: float = 0.0, impact_law: ImpactLaw = ImpactLaw()):
+    def __init__(
+        self,
+        num_joints: int,
+        mallet_radius: float,
+        control_period: float,
+        config: HitConfig = HitConfig(),
+        table: TableGeometry = TableGeometry(),
+        name: str = "hit_skill",
+        *,
+        mallet_friction: float = 0.0,
+        impact_law: ImpactLaw = ImpactLaw(),
+    ):
         # memory: [phase, r (WAIT / STRIKE: time to the meeting), phi, ds, ticks in phase, target_x, target_y,
         #          shot, shot margin, aim_x, aim_y]
-        super().__init__(Skill.HIT, num_joints=num_joints, output_name="ee_target", output_size=2,
-                         memory_size=11, control_period=control_period, name=name)
+        super().__init__(
+            Skill.HIT,
+            num_joints=num_joints,
+            output_name="ee_target",
+            output_size=2,
+            memory_size=11,
+            control_period=control_period,
+            name=name,
+        )
         # The opponent's ee (x, y, z in R; NaN: none seen). Left unconnected: no opponent.
         self._opponent_port = self.DeclareVectorInputPort("opponent_ee", 3)
         self.DeclareVectorOutputPort("shot", 4, self._CalcShot, prerequisites_of_calc=untimed(self))
@@ -257,8 +292,20 @@ class HitSkill(SkillController):
     def start(self, s):
         d = self.view.ee(s) - self.view.puck(s)
         e = self.view.ee(s)
-        return np.array([ADJUST, math.hypot(d[0], d[1]), math.atan2(d[1], d[0]), 0.0, 0.0, e[0], e[1],
-                         DIRECT, math.inf, *self.config.goal])
+        return np.array(
+            [
+                ADJUST,
+                math.hypot(d[0], d[1]),
+                math.atan2(d[1], d[0]),
+                0.0,
+                0.0,
+                e[0],
+                e[1],
+                DIRECT,
+                math.inf,
+                *self.config.goal,
+            ]
+        )
 
     def idle_output(self, s):
         return self.view.ee(s).copy()
@@ -284,14 +331,14 @@ class HitSkill(SkillController):
 
     def _CalcShot(self, context, output: BasicVector):
         """[shot (an index into shot_selection.SHOTS), aim x, aim y, margin [s]] of the current strike."""
-        memory = self._next_port.Eval(context)[2:2 + 11]
+        memory = self._next_port.Eval(context)[2 : 2 + 11]
         output.SetFromVector([memory[7], memory[9], memory[10], memory[8]])
 
     def _CalcDirection(self, context, output: BasicVector):
         x = self._next_port.Eval(context)
         direction = np.zeros(2)
         if x[0] > 0.5 and x[2] != FINAL:
-            w = x[2 + 9:2 + 11] - self.view.puck(self._state_port.Eval(context))
+            w = x[2 + 9 : 2 + 11] - self.view.puck(self._state_port.Eval(context))
             norm = np.linalg.norm(w)
             if norm > 1e-9:
                 direction = w / norm
@@ -303,8 +350,12 @@ class HitSkill(SkillController):
         if len(memory) == 7:
             memory = np.concatenate([memory, [DIRECT, math.inf, *c.goal]])
         shot, margin, aim = memory[7], memory[8], memory[9:11]
-        if (c.shot_selection and memory[0] in (ADJUST, WAIT) and steps % c.shot_every == 0
-                and np.all(np.isfinite(self._opponent[:2]))):
+        if (
+            c.shot_selection
+            and memory[0] in (ADJUST, WAIT)
+            and steps % c.shot_every == 0
+            and np.all(np.isfinite(self._opponent[:2]))
+        ):
             choice = choose_shot(self.predicted_puck(s), self._opponent[:2], int(shot), c.shots, self._table, self._law)
             if choice is not None:
                 shot, aim, margin = choice
@@ -322,7 +373,9 @@ class HitSkill(SkillController):
         if self.view.contact(s) and (phase in (ACCELERATE, STRIKE) or (c.unplanned_follow_through and phase != FINAL)):
             # Follow through: keep striking at the aim point past the puck (the flag is raised a
             # little before the touch, and the puck leaves about 5 ms after it).
-            target = puck + c.follow_through * (puck - self.view.ee(s)) / max(np.linalg.norm(puck - self.view.ee(s)), 1e-9)
+            target = puck + c.follow_through * (puck - self.view.ee(s)) / max(
+                np.linalg.norm(puck - self.view.ee(s)), 1e-9
+            )
             memory = np.array([FINAL, r, phi, ds, 0, *target])
             phase, steps = FINAL, 0
         if phase == FINAL:
@@ -393,8 +446,9 @@ class HitSkill(SkillController):
             run, lead = self.strike_profile(v_meet, normal)
             wait_point = point - normal * (self._contact + run)
             if phase == ADJUST:
-                reachable = (wait_point[0] >= c.meet_reach_x and abs(wait_point[1])
-                             <= self._table.half_width - (self._contact - self._table.puck_radius))
+                reachable = wait_point[0] >= c.meet_reach_x and abs(wait_point[1]) <= self._table.half_width - (
+                    self._contact - self._table.puck_radius
+                )
                 travel = np.linalg.norm(wait_point - ee) / c.reposition_speed
                 if not reachable or travel + c.meet_slack > tau - lead:
                     continue
@@ -412,7 +466,9 @@ class HitSkill(SkillController):
                     # the normal solved for the mallet coming along that line (feasibility is the same)
                     point, normal = self.meet_plan(s, tau, ee=ee)
                     contact_point = point - self._contact * normal
-                    target = contact_point + (self._contact + c.follow_through) * aim_direction(contact_point, ee, normal)
+                    target = contact_point + (self._contact + c.follow_through) * aim_direction(
+                        contact_point, ee, normal
+                    )
                 else:
                     target = point + normal * c.follow_through
             else:
@@ -517,8 +573,11 @@ class HitSkill(SkillController):
             c = self.config
             if steps < c.final_steps:
                 return False
-            return bool(c.brake_speed is None or steps >= c.final_steps + c.brake_max_steps
-                        or np.linalg.norm(self.view.ee_velocity(s)) <= c.brake_speed)
+            return bool(
+                c.brake_speed is None
+                or steps >= c.final_steps + c.brake_max_steps
+                or np.linalg.norm(self.view.ee_velocity(s)) <= c.brake_speed
+            )
         if phase in (ACCELERATE, STRIKE) and steps >= self.config.accelerate_timeout_steps:
             return True
         return bool(self.view.puck(s)[0] > BASE_X)  # the puck is on the opponent's half: nothing to hit

@@ -34,8 +34,9 @@ class JointCommandLayer(LeafSystem):
         - status
     """
 
-    def __init__(self, *, name: str, input_name: str, input_size: int, q_initial, num_status: int,
-                 control_period: float):
+    def __init__(
+        self, *, name: str, input_name: str, input_size: int, q_initial, num_status: int, control_period: float
+    ):
         super().__init__()
         self.set_name(name)
         self._n = n = len(q_initial)
@@ -47,8 +48,9 @@ class JointCommandLayer(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
         # The next state is computed once per step: the outputs and the update read this port, whose
         # value the Context caches until a state or an input changes.
-        self._next_port = self.DeclareVectorOutputPort("next_state", 2 * n + num_status, self._CalcNext,
-                                                      prerequisites_of_calc=untimed(self))
+        self._next_port = self.DeclareVectorOutputPort(
+            "next_state", 2 * n + num_status, self._CalcNext, prerequisites_of_calc=untimed(self)
+        )
         self.DeclareVectorOutputPort("command", 2 * n, self._CalcCommand)
         self.DeclareVectorOutputPort("status", num_status, self._CalcStatus)
 
@@ -67,7 +69,7 @@ class JointCommandLayer(LeafSystem):
         state = context.get_discrete_state(self._index).get_value()
         if self._previous_port.HasValue(context):
             state = state.copy()
-            state[:2 * self._n] = self._previous_port.Eval(context)
+            state[: 2 * self._n] = self._previous_port.Eval(context)
         if self._enabled_port.HasValue(context) and self._enabled_port.Eval(context)[0] < 0.5:
             return state
         return self.step(state, self._input_port.Eval(context))
@@ -79,7 +81,7 @@ class JointCommandLayer(LeafSystem):
         discrete_state.set_value(self._index, self._next_port.Eval(context))
 
     def _CalcCommand(self, context, output: BasicVector):
-        output.SetFromVector(self._next_port.Eval(context)[:2 * self._n])
+        output.SetFromVector(self._next_port.Eval(context)[: 2 * self._n])
 
     def _CalcStatus(self, context, output: BasicVector):
-        output.SetFromVector(self._next_port.Eval(context)[2 * self._n:])
+        output.SetFromVector(self._next_port.Eval(context)[2 * self._n :])

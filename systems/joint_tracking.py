@@ -32,8 +32,16 @@ class JointTracking(LeafSystem):
         - actuation
     """
 
-    def __init__(self, *, robots, num_plant_positions: int, num_plant_velocities: int,
-                 num_actuators: int, steps: int, time_step: float):
+    def __init__(
+        self,
+        *,
+        robots,
+        num_plant_positions: int,
+        num_plant_velocities: int,
+        num_actuators: int,
+        steps: int,
+        time_step: float,
+    ):
         """
         Args:
             robots: one dict per robot, in the order of the feeds, with ``q_indices`` (into the
@@ -63,8 +71,7 @@ class JointTracking(LeafSystem):
         self._kp = np.concatenate([r["kp"] for r in robots]).astype(float)
         self._tau_max = np.concatenate([r["tau_max"] for r in robots]).astype(float)
         self._tau_min = -self._tau_max
-        self._plant_state_port = self.DeclareVectorInputPort(
-            "plant_state", num_plant_positions + num_plant_velocities)
+        self._plant_state_port = self.DeclareVectorInputPort("plant_state", num_plant_positions + num_plant_velocities)
         self._feeds_port = self.DeclareVectorInputPort("tracking_feeds", offset)
         self.DeclareVectorOutputPort("actuation", num_actuators, self._CalcActuation)
 

@@ -28,8 +28,14 @@ class NoiseModel:
     puck_velocity: str = "finite_difference"  # or "true": what the puck velocity entries hold
 
     def __post_init__(self):
-        for name in ("puck_xy_std", "puck_yaw_std", "joint_std", "rim_restitution_spread",
-                     "puck_damping_spread", "mallet_restitution_spread"):
+        for name in (
+            "puck_xy_std",
+            "puck_yaw_std",
+            "joint_std",
+            "rim_restitution_spread",
+            "puck_damping_spread",
+            "mallet_restitution_spread",
+        ):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"noise.{name} must be finite and >= 0, got {value!r}")
@@ -39,7 +45,9 @@ class NoiseModel:
         if not (isinstance(lo, int) and isinstance(hi, int) and 1 <= lo <= hi):
             raise ValueError(f"noise.dropout_steps must be integers 1 <= low <= high, got {self.dropout_steps!r}")
         if not self.command_delay_steps or any(d not in (0, 1) for d in self.command_delay_steps):
-            raise ValueError(f"noise.command_delay_steps must list delays of 0 or 1 step, got {self.command_delay_steps!r}")
+            raise ValueError(
+                f"noise.command_delay_steps must list delays of 0 or 1 step, got {self.command_delay_steps!r}"
+            )
         if self.puck_damping_spread >= 1:
             raise ValueError("noise.puck_damping_spread must be < 1 (damping stays positive)")
         if self.puck_velocity not in ("finite_difference", "true"):
@@ -105,12 +113,16 @@ class NoiseInjector(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
         # The noisy observation does not depend on the command: an agent may close the loop
         # observation -> command through this system.
-        self._noisy_port = self.DeclareVectorOutputPort("noisy_observation", 6 + 2 * n, self._CalcObservation,
-                                     prerequisites_of_calc={self._obs_port.ticket(), self.xd_ticket(),
-                                                            self.time_ticket()})
+        self._noisy_port = self.DeclareVectorOutputPort(
+            "noisy_observation",
+            6 + 2 * n,
+            self._CalcObservation,
+            prerequisites_of_calc={self._obs_port.ticket(), self.xd_ticket(), self.time_ticket()},
+        )
         self.DeclareVectorOutputPort("delayed_command", 2 * n, self._CalcCommand)
-        self.DeclareVectorOutputPort("previous_command", 2 * n, self._CalcPreviousCommand,
-                                     prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareVectorOutputPort(
+            "previous_command", 2 * n, self._CalcPreviousCommand, prerequisites_of_calc={self.xd_ticket()}
+        )
 
     @property
     def model(self) -> NoiseModel:
@@ -148,7 +160,9 @@ class NoiseInjector(LeafSystem):
         factor = 1.0 + m.puck_damping_spread * u[1]
         out["linear_damping"] = nominal["linear_damping"] * factor
         out["yaw_damping"] = nominal["yaw_damping"] * factor
-        out["mallet_restitution"] = float(np.clip(nominal["mallet_restitution"] + m.mallet_restitution_spread * u[2], 0, 1))
+        out["mallet_restitution"] = float(
+            np.clip(nominal["mallet_restitution"] + m.mallet_restitution_spread * u[2], 0, 1)
+        )
         return out
 
     # ---------------------------------------------------------------- the model
@@ -191,7 +205,7 @@ class NoiseInjector(LeafSystem):
                     out[5] = (out[2] - last[2]) / self._T
                 else:
                     out[3:6] = 0.0  # first sighting: no velocity estimate yet
-        out[6:6 + n] += m.joint_std * draws[3:]
+        out[6 : 6 + n] += m.joint_std * draws[3:]
         return out
 
     def _Update(self, context, discrete_state):

@@ -22,19 +22,36 @@ class ObservationBounds:
 
 def agent_state_layout(n: int) -> list[str]:
     """Names of the agent state's entries, in order."""
-    return (["puck_x", "puck_y", "puck_vx", "puck_vy"] + [f"q{i + 1}" for i in range(n)]
-            + [f"dq{i + 1}" for i in range(n)] + ["ee_x", "ee_y", "ee_vx", "ee_vy", "collision"])
+    return (
+        ["puck_x", "puck_y", "puck_vx", "puck_vy"]
+        + [f"q{i + 1}" for i in range(n)]
+        + [f"dq{i + 1}" for i in range(n)]
+        + ["ee_x", "ee_y", "ee_vx", "ee_vy", "collision"]
+    )
 
 
-def agent_state_bounds(kinematics: RobotKinematics, bounds: ObservationBounds = ObservationBounds(),
-                       table: TableGeometry = TableGeometry()) -> tuple[np.ndarray, np.ndarray]:
+def agent_state_bounds(
+    kinematics: RobotKinematics, bounds: ObservationBounds = ObservationBounds(), table: TableGeometry = TableGeometry()
+) -> tuple[np.ndarray, np.ndarray]:
     """(lower, upper) of the agent state's entries: the ranges mapped onto [-1, 1]."""
     k = kinematics
     L, W = table.half_length, table.half_width
-    lo = np.concatenate([[BASE_X - L, -W, -bounds.puck_speed, -bounds.puck_speed], k.q_min, -k.v_max,
-                         [BASE_X - L, -W, -bounds.ee_speed, -bounds.ee_speed, 0.0]])
-    hi = np.concatenate([[BASE_X + L, W, bounds.puck_speed, bounds.puck_speed], k.q_max, k.v_max,
-                         [BASE_X + L, W, bounds.ee_speed, bounds.ee_speed, 1.0]])
+    lo = np.concatenate(
+        [
+            [BASE_X - L, -W, -bounds.puck_speed, -bounds.puck_speed],
+            k.q_min,
+            -k.v_max,
+            [BASE_X - L, -W, -bounds.ee_speed, -bounds.ee_speed, 0.0],
+        ]
+    )
+    hi = np.concatenate(
+        [
+            [BASE_X + L, W, bounds.puck_speed, bounds.puck_speed],
+            k.q_max,
+            k.v_max,
+            [BASE_X + L, W, bounds.ee_speed, bounds.ee_speed, 1.0],
+        ]
+    )
     return lo, hi
 
 
@@ -73,9 +90,15 @@ class ObservationBuilder(LeafSystem):
         - challenge_observation
     """
 
-    def __init__(self, kind: str, *, use_commanded_joints: bool = False,
-                 bounds: ObservationBounds = ObservationBounds(), table: TableGeometry = TableGeometry(),
-                 name: str = "observation_builder"):
+    def __init__(
+        self,
+        kind: str,
+        *,
+        use_commanded_joints: bool = False,
+        bounds: ObservationBounds = ObservationBounds(),
+        table: TableGeometry = TableGeometry(),
+        name: str = "observation_builder",
+    ):
         super().__init__()
         self.set_name(name)
         self._kin = k = RobotKinematics(kind)
@@ -89,10 +112,12 @@ class ObservationBuilder(LeafSystem):
         self._command_port = self.DeclareVectorInputPort("previous_command", 2 * n)
         self.DeclareVectorOutputPort("agent_state", size, self._CalcScaled, prerequisites_of_calc=untimed(self))
         # The scaled state reads the raw one's cached value: an env reads both every step.
-        self._raw_port = self.DeclareVectorOutputPort("agent_state_raw", size, self._CalcRaw,
-                                                      prerequisites_of_calc=untimed(self))
-        self.DeclareVectorOutputPort("challenge_observation", 6 + 2 * n, self._CalcChallenge,
-                                     prerequisites_of_calc=untimed(self))
+        self._raw_port = self.DeclareVectorOutputPort(
+            "agent_state_raw", size, self._CalcRaw, prerequisites_of_calc=untimed(self)
+        )
+        self.DeclareVectorOutputPort(
+            "challenge_observation", 6 + 2 * n, self._CalcChallenge, prerequisites_of_calc=untimed(self)
+        )
 
     @property
     def kinematics(self) -> RobotKinematics:
@@ -112,7 +137,7 @@ class ObservationBuilder(LeafSystem):
             q, dq = command[:n], command[n:]
         else:
             obs = self._obs_port.Eval(context)
-            q, dq = obs[6:6 + n], obs[6 + n:6 + 2 * n]
+            q, dq = obs[6 : 6 + n], obs[6 + n : 6 + 2 * n]
         ee = self._kin.ee_position(q)
         v_ee = self._kin.ee_jacobian(q) @ dq
         touching = float(np.hypot(puck[0] - ee[0], puck[1] - ee[1]) <= self._contact)

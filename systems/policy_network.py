@@ -26,12 +26,16 @@ class MissingArtifactError(ArtifactError, FileNotFoundError):
 
 
 def artifact_error(path, problem: str, expected: str, kind=ArtifactError) -> ArtifactError:
-    return kind(f"{path}: {problem}; expected {expected}. Get a good file with `git checkout -- {path}` "
-                         f"(the shipped one) or `airhockey ship RUN_DIR` (a finished training run)")
+    return kind(
+        f"{path}: {problem}; expected {expected}. Get a good file with `git checkout -- {path}` "
+        f"(the shipped one) or `airhockey ship RUN_DIR` (a finished training run)"
+    )
 
 
-POLICY_EXPECTED = (f"a torch.save file of an {FORMAT} dict (obs_dim, act_dim, hidden, activation, state_dict "
-                   f"with layers.i.weight / layers.i.bias chaining obs_dim -> hidden -> act_dim, config)")
+POLICY_EXPECTED = (
+    f"a torch.save file of an {FORMAT} dict (obs_dim, act_dim, hidden, activation, state_dict "
+    f"with layers.i.weight / layers.i.bias chaining obs_dim -> hidden -> act_dim, config)"
+)
 
 
 class PolicyNetwork:
@@ -74,8 +78,12 @@ class PolicyNetwork:
         except Exception as e:  # torch raises many kinds here (unpickling, zip, EOF): all mean a bad file
             # torch's own text is left out: for garbage it advises weights_only=False, which
             # would not help and would run whatever pickle the file holds
-            raise artifact_error(path, f"cannot be read as a torch checkpoint (truncated, corrupt or not a "
-                                       f"policy file; torch.load raised {type(e).__name__})", POLICY_EXPECTED) from None
+            raise artifact_error(
+                path,
+                f"cannot be read as a torch checkpoint (truncated, corrupt or not a "
+                f"policy file; torch.load raised {type(e).__name__})",
+                POLICY_EXPECTED,
+            ) from None
         if not isinstance(data, dict) or data.get("format") != FORMAT:
             found = data.get("format") if isinstance(data, dict) else type(data).__name__
             raise artifact_error(path, f"is not an {FORMAT} policy file (format {found!r})", POLICY_EXPECTED)
@@ -94,9 +102,18 @@ class PolicyNetwork:
         for i, (w, b) in enumerate(zip(self.weights, self.biases)):
             state[f"layers.{i}.weight"] = torch.tensor(w, dtype=torch.float32)
             state[f"layers.{i}.bias"] = torch.tensor(b, dtype=torch.float32)
-        torch.save({"format": FORMAT, "obs_dim": self.obs_dim, "act_dim": self.act_dim,
-                    "hidden": [w.shape[0] for w in self.weights[:-1]], "activation": self.activation,
-                    "state_dict": state, "config": self.config}, Path(path))
+        torch.save(
+            {
+                "format": FORMAT,
+                "obs_dim": self.obs_dim,
+                "act_dim": self.act_dim,
+                "hidden": [w.shape[0] for w in self.weights[:-1]],
+                "activation": self.activation,
+                "state_dict": state,
+                "config": self.config,
+            },
+            Path(path),
+        )
 
 
 def _checked_layers(path, data: dict):
@@ -123,8 +140,9 @@ def _checked_layers(path, data: dict):
                 raise artifact_error(path, f"its state_dict has no tensor {key!r}", POLICY_EXPECTED)
             value = tensor.detach().cpu().numpy().astype(float)
             if value.shape != shape:
-                raise artifact_error(path, f"{key} has shape {value.shape}, its sizes {sizes} need {shape}",
-                                     POLICY_EXPECTED)
+                raise artifact_error(
+                    path, f"{key} has shape {value.shape}, its sizes {sizes} need {shape}", POLICY_EXPECTED
+                )
             if not np.all(np.isfinite(value)):
                 raise artifact_error(path, f"{key} has non-finite values", POLICY_EXPECTED)
             (weights if key.endswith("weight") else biases).append(value)

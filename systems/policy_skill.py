@@ -69,19 +69,37 @@ class PolicySkill(SkillController):
         - done
     """
 
-    def __init__(self, skill: Skill, kind: str, control_period: float, *, policy: PolicyNetwork | None,
-                 atacom: AtacomConfig = AtacomConfig(), gains: TaskSpaceGains = TaskSpaceGains(),
-                 memory_size: int = 1, name: str):
+    def __init__(
+        self,
+        skill: Skill,
+        kind: str,
+        control_period: float,
+        *,
+        policy: PolicyNetwork | None,
+        atacom: AtacomConfig = AtacomConfig(),
+        gains: TaskSpaceGains = TaskSpaceGains(),
+        memory_size: int = 1,
+        name: str,
+    ):
         self._layer = AtacomLayer(kind, control_period, "double_integrator", atacom, name=f"{name}_atacom_map")
         k = self._layer.kinematics
-        super().__init__(skill, num_joints=k.n, output_name="action", output_size=k.n,
-                         memory_size=memory_size, control_period=control_period, name=name)
+        super().__init__(
+            skill,
+            num_joints=k.n,
+            output_name="action",
+            output_size=k.n,
+            memory_size=memory_size,
+            control_period=control_period,
+            name=name,
+        )
         self.kinematics = k
         self.gains = gains
         self._lower, self._upper = agent_state_bounds(k)
         if policy is not None and (policy.obs_dim, policy.act_dim) != (self.view.size, k.n):
-            problem = (f"the policy maps {policy.obs_dim} -> {policy.act_dim} values, but the "
-                       f"{skill.name.lower()} skill has a state of {self.view.size} and {k.n} joints")
+            problem = (
+                f"the policy maps {policy.obs_dim} -> {policy.act_dim} values, but the "
+                f"{skill.name.lower()} skill has a state of {self.view.size} and {k.n} joints"
+            )
             if policy.path is None:
                 raise ValueError(f"{name}: {problem}")
             raise artifact_error(policy.path, problem, f"a {kind} policy of {self.view.size} -> {k.n}")
@@ -177,8 +195,10 @@ class InterceptConfig:
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"intercept {name} must be finite, got {getattr(self, name)!r}")
         if not (self.line_x > 0.0 and self.max_y > 0.0 and self.meet_time > 0.0):
-            raise ValueError(f"intercept line_x, max_y and meet_time must be > 0, got "
-                             f"{self.line_x!r}, {self.max_y!r}, {self.meet_time!r}")
+            raise ValueError(
+                f"intercept line_x, max_y and meet_time must be > 0, got "
+                f"{self.line_x!r}, {self.max_y!r}, {self.meet_time!r}"
+            )
         if not self.slow_speed < self.fast_speed:
             raise ValueError(f"intercept slow_speed ({self.slow_speed}) must lie below fast_speed ({self.fast_speed})")
 
@@ -220,9 +240,17 @@ def intercept_target(view, s, config: InterceptConfig, mallet_radius: float, tab
     return np.array([view.ee(s)[0], y]), np.array([speed, 0.0])
 
 
-def predict_path_to_line(puck, velocity, line_x: float, table: TableGeometry = TableGeometry(), *,
-                         damping: float = 0.5, law: ImpactLaw = ImpactLaw(), spin: float = 0.0,
-                         max_bounces: int = 4):
+def predict_path_to_line(
+    puck,
+    velocity,
+    line_x: float,
+    table: TableGeometry = TableGeometry(),
+    *,
+    damping: float = 0.5,
+    law: ImpactLaw = ImpactLaw(),
+    spin: float = 0.0,
+    max_bounces: int = 4,
+):
     """Where, when and how a puck reaches the line x = ``line_x``, bouncing off the side rims:
     ((x, y), time, velocity there), or None when it does not get there.
 
@@ -272,7 +300,9 @@ def _along_path_target(view, s, puck, v, config: InterceptConfig, mallet_radius:
         return slow_value + fast * (fast_value - slow_value)
 
     line = config.line_x if config.slow_line_x == 0.0 else by_speed(config.slow_line_x, config.line_x)
-    meet_speed = config.meet_speed if config.fast_meet_speed == 0.0 else by_speed(config.meet_speed, config.fast_meet_speed)
+    meet_speed = (
+        config.meet_speed if config.fast_meet_speed == 0.0 else by_speed(config.meet_speed, config.fast_meet_speed)
+    )
     arrival = predict_path_to_line(puck, v, line, table, damping=config.damping) if v[0] < 0.0 else None
     if arrival is None:
         y = _clip(float(puck[1]), -config.max_y, config.max_y)
@@ -323,11 +353,14 @@ class InterceptSkill(PolicySkill):
             try:
                 self.base_intercept = InterceptConfig(**pinned)
             except TypeError as error:
-                raise ValueError(f"{name}: the policy's intercept config {pinned!r} is not an InterceptConfig: {error}") from None
+                raise ValueError(
+                    f"{name}: the policy's intercept config {pinned!r} is not an InterceptConfig: {error}"
+                ) from None
 
     def fallback(self, memory, steps, s):
-        target, velocity = intercept_target(self.view, s, self.base_intercept, self.kinematics.spec.mallet_radius,
-                                            self._table)
+        target, velocity = intercept_target(
+            self.view, s, self.base_intercept, self.kinematics.spec.mallet_radius, self._table
+        )
         return memory, steps + 1, self.ee_action(s, target, velocity)
 
     def finished(self, memory, steps, s):
@@ -339,5 +372,9 @@ def fast_skill_done(s, view, done_speed: float, *, on_contact: bool = True) -> b
     a speed. ``on_contact``: the agent state's contact flag (the mallet within 2 cm of touching)
     counts as the hit; off, a hit counts once it shows in the puck's motion (away, or slow)."""
     v = view.puck_velocity(s)
-    return bool((on_contact and view.contact(s)) or v[0] > 0.0 or math.hypot(v[0], v[1]) < done_speed
-                or view.puck(s)[0] > BASE_X)
+    return bool(
+        (on_contact and view.contact(s))
+        or v[0] > 0.0
+        or math.hypot(v[0], v[1]) < done_speed
+        or view.puck(s)[0] > BASE_X
+    )

@@ -89,12 +89,15 @@ class PrepareConfig:
         for name in ("tilt_deg", "back_tilt_deg", "end_tilt_deg"):
             if not 0.0 <= getattr(self, name) < 90.0:
                 raise ValueError(f"{name} must be in [0, 90), got {getattr(self, name)!r}")
-        if self.rim_touch_depth is not None and not (math.isfinite(self.rim_touch_depth) and self.rim_touch_depth >= 0.0):
+        if self.rim_touch_depth is not None and not (
+            math.isfinite(self.rim_touch_depth) and self.rim_touch_depth >= 0.0
+        ):
             raise ValueError(f"rim_touch_depth must be None or finite and >= 0, got {self.rim_touch_depth!r}")
         if not (math.isfinite(self.moved_distance) and self.moved_distance > 0.0):
             raise ValueError(f"moved_distance must be finite and > 0, got {self.moved_distance!r}")
-        if self.back_moved_distance is not None and not (math.isfinite(self.back_moved_distance)
-                                                         and self.back_moved_distance > 0.0):
+        if self.back_moved_distance is not None and not (
+            math.isfinite(self.back_moved_distance) and self.back_moved_distance > 0.0
+        ):
             raise ValueError(f"back_moved_distance must be None or finite and > 0, got {self.back_moved_distance!r}")
         if self.end_touch_gap is not None and not (math.isfinite(self.end_touch_gap) and self.end_touch_gap >= 0.0):
             raise ValueError(f"end_touch_gap must be None or finite and >= 0, got {self.end_touch_gap!r}")
@@ -135,12 +138,25 @@ class PrepareSkill(SkillController):
         - done
     """
 
-    def __init__(self, num_joints: int, mallet_radius: float, control_period: float,
-                 config: PrepareConfig = PrepareConfig(), table: TableGeometry = TableGeometry(),
-                 name: str = "prepare_skill"):
+    def __init__(
+        self,
+        num_joints: int,
+        mallet_radius: float,
+        control_period: float,
+        config: PrepareConfig = PrepareConfig(),
+        table: TableGeometry = TableGeometry(),
+        name: str = "prepare_skill",
+    ):
         # memory: [phase, r, phi, retreat_x, retreat_y, puck_start_x, puck_start_y]
-        super().__init__(Skill.PREPARE, num_joints=num_joints, output_name="ee_target", output_size=2,
-                         memory_size=7, control_period=control_period, name=name)
+        super().__init__(
+            Skill.PREPARE,
+            num_joints=num_joints,
+            output_name="ee_target",
+            output_size=2,
+            memory_size=7,
+            control_period=control_period,
+            name=name,
+        )
         self.config = config
         self._contact = table.puck_radius + mallet_radius
         gap = 2 * table.puck_radius + mallet_radius + config.rim_clearance
@@ -186,8 +202,7 @@ class PrepareSkill(SkillController):
         if c.back_moved_distance is not None and memory[5] < c.back_band_x:  # a back-band start
             moved = c.back_moved_distance
         touched = False
-        if (c.end_touch_gap is not None and memory[5] < c.back_band_x
-                and memory[5] - self._end_rest_x < c.end_touch_gap):
+        if c.end_touch_gap is not None and memory[5] < c.back_band_x and memory[5] - self._end_rest_x < c.end_touch_gap:
             touched = np.linalg.norm(ee - puck) < self._contact + c.end_touch_margin
         if phase != FINAL and (touched or np.linalg.norm(puck - memory[5:7]) > moved):
             away = ee - puck

@@ -72,31 +72,42 @@ class ImpactLaw:
         for name in ("rim_restitution", "rim_tangential_ratio", "mallet_restitution"):
             if getattr(self, name) > 1:
                 raise ValueError(f"{prefix}{name}: must be in [0, 1], got {getattr(self, name)!r}")
-        for drop, base in (("rim_restitution_drop", "rim_restitution"),
-                           ("mallet_restitution_drop", "mallet_restitution")):
+        for drop, base in (
+            ("rim_restitution_drop", "rim_restitution"),
+            ("mallet_restitution_drop", "mallet_restitution"),
+        ):
             if getattr(self, drop) > getattr(self, base):
-                raise ValueError(f"{prefix}{drop}: must not exceed {base} ({getattr(self, base)}), "
-                                 f"got {getattr(self, drop)!r}")
+                raise ValueError(
+                    f"{prefix}{drop}: must not exceed {base} ({getattr(self, base)}), got {getattr(self, drop)!r}"
+                )
         for slow, fast in (("rim_slow_speed", "rim_fast_speed"), ("mallet_slow_speed", "mallet_fast_speed")):
             if not getattr(self, slow) < getattr(self, fast):
-                raise ValueError(f"{prefix}{slow}: must be below {fast} ({getattr(self, fast)}), "
-                                 f"got {getattr(self, slow)!r}")
+                raise ValueError(
+                    f"{prefix}{slow}: must be below {fast} ({getattr(self, fast)}), got {getattr(self, slow)!r}"
+                )
         if self.contact_time > 0.1:
             raise ValueError(f"{prefix}contact_time: must be in [0, 0.1] s, got {self.contact_time!r}")
         return self
 
     def rim_e(self, speed: float) -> float:
         """e_n of a rim bounce at the puck's speed ``speed``."""
-        return self.rim_restitution - self.rim_restitution_drop * _ramp(
-            speed, self.rim_slow_speed, self.rim_fast_speed)
+        return self.rim_restitution - self.rim_restitution_drop * _ramp(speed, self.rim_slow_speed, self.rim_fast_speed)
 
     def mallet_e(self, speed: float) -> float:
         """e of a mallet hit at the relative speed ``speed``."""
         return self.mallet_restitution - self.mallet_restitution_drop * (
-            1.0 - _ramp(speed, self.mallet_slow_speed, self.mallet_fast_speed))
+            1.0 - _ramp(speed, self.mallet_slow_speed, self.mallet_fast_speed)
+        )
 
-    def rim_bounce(self, v_n: float, v_t: float, omega: float, radius: float,
-                   mass: float = PUCK_MASS, inertia: float = PUCK_YAW_INERTIA) -> tuple[float, float, float]:
+    def rim_bounce(
+        self,
+        v_n: float,
+        v_t: float,
+        omega: float,
+        radius: float,
+        mass: float = PUCK_MASS,
+        inertia: float = PUCK_YAW_INERTIA,
+    ) -> tuple[float, float, float]:
         """(v_n', v_t', omega') of a bounce off a rim at rest: v_n < 0 the velocity along the rim's
         inward normal n, v_t along t = z x n, omega the yaw rate. The contact point (at -r n) slips
         at u = v_t - omega r; the impulse m (1 + e) |v_n| along n and -(1 - ratio) m u along t, the
@@ -181,10 +192,22 @@ class PuckImpacts(LeafSystem):
     MALLET_SPEED_BOUND = 5.0  # [m/s] bound on ee speed, to skip reading mallet velocities when far
     GATE_MARGIN = 0.005  # [m]
 
-    def __init__(self, *, table: TableGeometry, law: ImpactLaw, mallets: list[MalletSpec],
-                 puck_mass: float, puck_inertia: float, linear_damping: float, yaw_damping: float,
-                 puck_velocity_start: int, num_plant_velocities: int, time_step: float,
-                 control_period: float, gate_contacts: bool = True):
+    def __init__(
+        self,
+        *,
+        table: TableGeometry,
+        law: ImpactLaw,
+        mallets: list[MalletSpec],
+        puck_mass: float,
+        puck_inertia: float,
+        linear_damping: float,
+        yaw_damping: float,
+        puck_velocity_start: int,
+        num_plant_velocities: int,
+        time_step: float,
+        control_period: float,
+        gate_contacts: bool = True,
+    ):
         super().__init__()
         self.set_name("puck_impacts")
         self._table = table
@@ -205,12 +228,13 @@ class PuckImpacts(LeafSystem):
         # The law and the puck's damping are parameters (changed per episode by model mismatch); the
         # damping must equal the plant's puck joint damping, which World.SetPuckPhysics keeps in sync.
         self._params_index = self.DeclareNumericParameter(
-            BasicVector(self.parameter_vector(linear_damping=linear_damping, yaw_damping=yaw_damping)))
+            BasicVector(self.parameter_vector(linear_damping=linear_damping, yaw_damping=yaw_damping))
+        )
         self._puck_port = self.DeclareVectorInputPort("puck_state", 6)
-        self._poses_port = self.DeclareAbstractInputPort(
-            "body_poses", Value[list[RigidTransform]]([]))
+        self._poses_port = self.DeclareAbstractInputPort("body_poses", Value[list[RigidTransform]]([]))
         self._velocities_port = self.DeclareAbstractInputPort(
-            "body_spatial_velocities", Value[list[SpatialVelocity]]([]))
+            "body_spatial_velocities", Value[list[SpatialVelocity]]([])
+        )
 
         # Discrete state groups: gate [active; mallet near flags], memory [puck state at the last
         # tick; its time], counts [rim bounces; mallet hits; mallet hits per mallet].
@@ -225,8 +249,11 @@ class PuckImpacts(LeafSystem):
 
         self.DeclareVectorOutputPort("generalized_force", num_plant_velocities, self._CalcForce)
         self.DeclareAbstractOutputPort(
-            "gate", lambda: AbstractValue.Make(InputPortIndex(0)), self._CalcGate,
-            prerequisites_of_calc={self.discrete_state_ticket(self._gate_index)})
+            "gate",
+            lambda: AbstractValue.Make(InputPortIndex(0)),
+            self._CalcGate,
+            prerequisites_of_calc={self.discrete_state_ticket(self._gate_index)},
+        )
         # The counts up to now: those of the past periods and the current one's so far.
         self.DeclareVectorOutputPort("contact_counts", 2, self._CalcCounts)
         self.DeclareVectorOutputPort("mallet_hits", nm, self._CalcMalletHits)
@@ -239,7 +266,8 @@ class PuckImpacts(LeafSystem):
     def ResetMemory(self, context, puck_state) -> None:
         """Records ``puck_state`` as the start of the current control period (after a reset)."""
         context.SetDiscreteState(
-            self._memory_index, np.concatenate([np.asarray(puck_state, float), [context.get_time()]]))
+            self._memory_index, np.concatenate([np.asarray(puck_state, float), [context.get_time()]])
+        )
         context.SetDiscreteState(self._gate_index, np.ones(1 + len(self._mallets)))
         context.SetDiscreteState(self._mallet_memory_index, np.full(4 * len(self._mallets) + 2, np.nan))
 
@@ -267,9 +295,9 @@ class PuckImpacts(LeafSystem):
         nm = len(self._mallets)
         t_k, t_prev = memory[4 * nm], memory[4 * nm + 1]
         if np.isfinite(t_k) and time - t_k >= 0.5 * self._T - 1e-9:
-            v_ref, t_ref = memory[4 * i:4 * i + 2], t_k
+            v_ref, t_ref = memory[4 * i : 4 * i + 2], t_k
         else:
-            v_ref, t_ref = memory[4 * i + 2:4 * i + 4], t_prev
+            v_ref, t_ref = memory[4 * i + 2 : 4 * i + 4], t_prev
         if not (math.isfinite(t_ref) and math.isfinite(v_ref[0]) and math.isfinite(v_ref[1])):
             return np.zeros(2)
         a = (np.asarray(v) - v_ref) / (time - t_ref)
@@ -304,7 +332,8 @@ class PuckImpacts(LeafSystem):
         n = len(self.PARAMETERS) - 2
         ImpactLaw(*(current[k] for k in self.PARAMETERS[:n])).validate()
         context.get_mutable_numeric_parameter(self._params_index).SetFromVector(
-            np.array([current[n] for n in self.PARAMETERS]))
+            np.array([current[n] for n in self.PARAMETERS])
+        )
 
     def resolve(self, puck_state: np.ndarray, mallets, params) -> tuple[np.ndarray, float, bool]:
         """Post-impact (v_xy, omega) for the coming step, and whether any impact occurred.
@@ -484,14 +513,15 @@ class PuckImpacts(LeafSystem):
         flags = context.get_discrete_state(self._gate_index).get_value()
         near = [i for i in range(len(self._mallets)) if flags[1 + i] > 0.5]
         mallets = []
-        for i, spec, p_m, v_m in (self._mallet_states(context, near, striking_only=True) if near else []):
+        for i, spec, p_m, v_m in self._mallet_states(context, near, striking_only=True) if near else []:
             # The acceleration and the yaw rate matter only at a hit: only for a mallet about to touch.
             gap = math.hypot(x[0] - p_m[0], x[1] - p_m[1]) - self._table.puck_radius - spec.radius
             if gap < self._dt * (math.hypot(x[3], x[4]) + math.hypot(v_m[0], v_m[1])) + 1e-3:
                 memory = context.get_discrete_state(self._mallet_memory_index).get_value()
                 V = self._velocities_port.Eval(context)[spec.body_index]
-                mallets.append((spec, p_m, v_m, self._acceleration(context.get_time(), i, v_m, memory),
-                                float(V.rotational()[2])))
+                mallets.append(
+                    (spec, p_m, v_m, self._acceleration(context.get_time(), i, v_m, memory), float(V.rotational()[2]))
+                )
             else:
                 mallets.append((spec, p_m, v_m))
         params = context.get_numeric_parameter(self._params_index).get_value()
@@ -499,7 +529,7 @@ class PuckImpacts(LeafSystem):
         force = np.zeros(self._nv)
         if hit:
             dt, b, b_yaw = self._dt, params[-2], params[-1]
-            force[self._v0:self._v0 + 2] = ((self._m + dt * b) * v_new - self._m * x[3:5]) / dt
+            force[self._v0 : self._v0 + 2] = ((self._m + dt * b) * v_new - self._m * x[3:5]) / dt
             force[self._v0 + 2] = ((self._I + dt * b_yaw) * w_new - self._I * x[5]) / dt
         output.SetFromVector(force)
 
@@ -548,8 +578,8 @@ class PuckImpacts(LeafSystem):
         if velocities is not None or remembered:
             updated = np.empty_like(memory)
             for i in range(nm):
-                updated[4 * i:4 * i + 2] = np.nan if velocities is None else velocities[i]
-                updated[4 * i + 2:4 * i + 4] = memory[4 * i:4 * i + 2]
+                updated[4 * i : 4 * i + 2] = np.nan if velocities is None else velocities[i]
+                updated[4 * i + 2 : 4 * i + 4] = memory[4 * i : 4 * i + 2]
             updated[4 * nm], updated[4 * nm + 1] = context.get_time(), memory[4 * nm]
             discrete_state.set_value(self._mallet_memory_index, updated)
         if not self._gate_contacts:
@@ -558,8 +588,9 @@ class PuckImpacts(LeafSystem):
 
         pending = self._pending_counts(context)
         if pending.any():
-            discrete_state.set_value(self._counts_index,
-                                     context.get_discrete_state(self._counts_index).get_value() + pending)
+            discrete_state.set_value(
+                self._counts_index, context.get_discrete_state(self._counts_index).get_value() + pending
+            )
         discrete_state.set_value(self._memory_index, np.concatenate([x, [context.get_time()]]))
 
     def _pending_counts(self, context) -> np.ndarray:
@@ -582,8 +613,10 @@ class PuckImpacts(LeafSystem):
             increments[1] = 1
             if self._mallets:
                 poses = self._poses_port.Eval(context)
-                gaps = [math.hypot(*(x[0:2] - poses[spec.body_index].multiply(spec.p_BE)[:2])) - spec.radius
-                        for spec in self._mallets]
+                gaps = [
+                    math.hypot(*(x[0:2] - poses[spec.body_index].multiply(spec.p_BE)[:2])) - spec.radius
+                    for spec in self._mallets
+                ]
                 increments[2 + int(np.argmin(gaps))] = 1
         return increments
 

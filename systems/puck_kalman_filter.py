@@ -54,8 +54,12 @@ _COMPONENT_SIZE = 1 + 5 + 25 + 2 + 4
 _COMPONENTS_START = 45
 MAX_COMPONENTS = 2
 STATE_SIZE = _COMPONENTS_START + MAX_COMPONENTS * _COMPONENT_SIZE
-STATS_INDEX = {"updates": _STATS.start, "rejections": _STATS.start + 1, "coasted": _STATS.start + 2,
-               "bounces": _STATS.start + 3}
+STATS_INDEX = {
+    "updates": _STATS.start,
+    "rejections": _STATS.start + 1,
+    "coasted": _STATS.start + 2,
+    "bounces": _STATS.start + 3,
+}
 
 
 def _clip(value: float, lo: float, hi: float) -> float:
@@ -107,9 +111,16 @@ class PuckKalmanFilter(LeafSystem):
         - posterior
     """
 
-    def __init__(self, config: KalmanConfig = KalmanConfig(), *, num_joints: int, control_period: float,
-                 table: TableGeometry = TableGeometry(), impact_law: ImpactLaw = ImpactLaw(),
-                 name: str = "puck_kalman_filter"):
+    def __init__(
+        self,
+        config: KalmanConfig = KalmanConfig(),
+        *,
+        num_joints: int,
+        control_period: float,
+        table: TableGeometry = TableGeometry(),
+        impact_law: ImpactLaw = ImpactLaw(),
+        name: str = "puck_kalman_filter",
+    ):
         """``impact_law``: the bounce model; the world's scenario gives it (PuckPhysicsConfig
         .impact_law()), the default is the world's default law."""
         super().__init__()
@@ -120,22 +131,24 @@ class PuckKalmanFilter(LeafSystem):
         self._table = table
         lo, hi = config.damping_rate_bounds
         if not (0.0 <= lo <= config.damping_rate <= hi):
-            raise ValueError(f"damping_rate {config.damping_rate} must lie in damping_rate_bounds {config.damping_rate_bounds}")
+            raise ValueError(
+                f"damping_rate {config.damping_rate} must lie in damping_rate_bounds {config.damping_rate_bounds}"
+            )
         if config.damping_rate_std < 0 or config.damping_rate_walk < 0:
             raise ValueError("damping_rate_std and damping_rate_walk must be >= 0")
         # White acceleration noise integrated over one step, and the rate's random walk.
-        q = config.acceleration_std ** 2
-        block = q * np.array([[T ** 3 / 3, T ** 2 / 2], [T ** 2 / 2, T]])
+        q = config.acceleration_std**2
+        block = q * np.array([[T**3 / 3, T**2 / 2], [T**2 / 2, T]])
         Q = np.zeros((5, 5))
         Q[np.ix_([0, 2], [0, 2])] = block
         Q[np.ix_([1, 3], [1, 3])] = block
-        Q[4, 4] = config.damping_rate_walk ** 2
+        Q[4, 4] = config.damping_rate_walk**2
         self._Q = Q
-        qy = config.yaw_acceleration_std ** 2
+        qy = config.yaw_acceleration_std**2
         self._F_yaw = np.array([[1.0, T], [0.0, 1.0]])
-        self._Q_yaw = qy * np.array([[T ** 3 / 3, T ** 2 / 2], [T ** 2 / 2, T]])
-        self._R = config.position_std ** 2 * np.eye(2)
-        self._R_yaw = config.yaw_std ** 2
+        self._Q_yaw = qy * np.array([[T**3 / 3, T**2 / 2], [T**2 / 2, T]])
+        self._R = config.position_std**2 * np.eye(2)
+        self._R_yaw = config.yaw_std**2
         # Rim lines of the puck centre in R (the home robot's frame and the away robot's coincide).
         r = table.puck_radius
         self._x_lo = BASE_X - table.half_length + r
@@ -152,7 +165,8 @@ class PuckKalmanFilter(LeafSystem):
         self.DeclareVectorOutputPort("covariance", 4, self._CalcCovariance, prerequisites_of_calc=untimed(self))
         # The posterior, computed once per step (cached by the Context); the outputs and the update read it.
         self._posterior_port = self.DeclareVectorOutputPort(
-            "posterior", STATE_SIZE, self._CalcPosterior, prerequisites_of_calc=untimed(self))
+            "posterior", STATE_SIZE, self._CalcPosterior, prerequisites_of_calc=untimed(self)
+        )
 
     def Reset(self, context) -> None:
         """Forgets the puck: the next measurement initialises the filter."""
@@ -171,9 +185,9 @@ class PuckKalmanFilter(LeafSystem):
         a = math.exp(-rate * T)
         if rate > 1e-6:
             g = (1 - a) / rate
-            dg = (T * a * rate - (1 - a)) / rate ** 2  # d g / d rate
+            dg = (T * a * rate - (1 - a)) / rate**2  # d g / d rate
         else:
-            g, dg = T, -0.5 * T ** 2
+            g, dg = T, -0.5 * T**2
         v = x[2:4]
         x_next = np.array([x[0] + g * v[0], x[1] + g * v[1], a * v[0], a * v[1], rate])
         F = np.eye(5)
@@ -349,7 +363,7 @@ class PuckKalmanFilter(LeafSystem):
         P_after[2:4, 2:4] += (self._c.bounce_velocity_std * v_approach) ** 2 * np.outer(n, n)
         speed = max(math.hypot(x[2], x[3]), 1e-3)
         u = x[2:4] / speed
-        var_t_after = float(u @ P[:2, :2] @ u) / speed ** 2
+        var_t_after = float(u @ P[:2, :2] @ u) / speed**2
         k = self._spin_gain
         tangent = np.array([-n[1], n[0]])
         var_v_t = float(tangent @ P[2:4, 2:4] @ tangent)
@@ -370,7 +384,7 @@ class PuckKalmanFilter(LeafSystem):
         overshoot = (x[axis] - line) * sign
         speed_n = max(abs(v_n), 1e-3)
         t_after = min(max(overshoot / speed_n, 0.0), self._T)
-        var_t_after = P[axis, axis] / speed_n ** 2
+        var_t_after = P[axis, axis] / speed_n**2
         # t = z x n: n = (0, -sign) on a side rim gives t = (sign, 0); n = (-sign, 0) on an end rim
         # gives t = (0, -sign).
         t_sign = sign if axis == 1 else -sign
@@ -503,14 +517,14 @@ class PuckKalmanFilter(LeafSystem):
             u[0] *= math.exp(log_l - best)
             if not spin_known:
                 u[3] = np.array([z[2], u[3][1]])
-                u[4] = np.diag([c.yaw_std ** 2, c.spin_restart_std ** 2])
+                u[4] = np.diag([c.yaw_std**2, c.spin_restart_std**2])
         return self._store(s, updated)
 
     def components(self, s: np.ndarray) -> list:
         """The stored Gaussian components (weight, x, P, yaw, P_yaw) of a state vector."""
         out = []
         for i in range(MAX_COMPONENTS):
-            block = s[_COMPONENTS_START + i * _COMPONENT_SIZE:_COMPONENTS_START + (i + 1) * _COMPONENT_SIZE]
+            block = s[_COMPONENTS_START + i * _COMPONENT_SIZE : _COMPONENTS_START + (i + 1) * _COMPONENT_SIZE]
             if block[0] > 0.0:
                 out.append((block[0], block[1:6], block[6:31].reshape(5, 5), block[31:33], block[33:37].reshape(2, 2)))
         return out
@@ -542,7 +556,7 @@ class PuckKalmanFilter(LeafSystem):
         for i, (w, x, P, yaw, P_yaw) in enumerate(components):
             yaw = np.array([math.remainder(yaw[0], 2 * math.pi), yaw[1]])
             start = _COMPONENTS_START + i * _COMPONENT_SIZE
-            s[start:start + _COMPONENT_SIZE] = np.concatenate([[w / total], x, np.ravel(P), yaw, np.ravel(P_yaw)])
+            s[start : start + _COMPONENT_SIZE] = np.concatenate([[w / total], x, np.ravel(P), yaw, np.ravel(P_yaw)])
         _, x, P, yaw, P_yaw = self._merge_components(components)
         yaw[0] = math.remainder(yaw[0], 2 * math.pi)
         s[_X], s[_P], s[_YAW], s[_PYAW] = x, P.ravel(), yaw, P_yaw.ravel()
@@ -563,7 +577,7 @@ class PuckKalmanFilter(LeafSystem):
         J = np.array([[1.0, self._T - t_after], [0.0, 0.0]])
         mean = np.array([yaw[0] + yaw[1] * (self._T - t_after) + spin * t_after, spin])
         cov = J @ P_yaw @ J.T + self._Q_yaw
-        cov[0, 0] += (spin - yaw[1]) ** 2 * var_t_after + t_after ** 2 * var_spin
+        cov[0, 0] += (spin - yaw[1]) ** 2 * var_t_after + t_after**2 * var_spin
         cov[0, 1] += t_after * var_spin
         cov[1, 0] += t_after * var_spin
         cov[1, 1] += var_spin
@@ -593,11 +607,11 @@ class PuckKalmanFilter(LeafSystem):
         c = self._c
         # A restart (e.g. after a hit) keeps the damping rate learnt so far.
         rate = s[_X][4] if s[_INIT] > 0.5 else c.damping_rate
-        rate_var = s[_P].reshape(5, 5)[4, 4] if s[_INIT] > 0.5 else c.damping_rate_std ** 2
+        rate_var = s[_P].reshape(5, 5)[4, 4] if s[_INIT] > 0.5 else c.damping_rate_std**2
         x = np.concatenate([z[:2], velocity, [rate]])
-        P = np.diag([c.position_std ** 2] * 2 + [c.initial_velocity_std ** 2] * 2 + [rate_var])
+        P = np.diag([c.position_std**2] * 2 + [c.initial_velocity_std**2] * 2 + [rate_var])
         yaw = np.array([z[2], 0.0])
-        P_yaw = np.diag([c.yaw_std ** 2, c.spin_restart_std ** 2])
+        P_yaw = np.diag([c.yaw_std**2, c.spin_restart_std**2])
         s[_INIT] = 1.0
         s[_REJECTS] = 0.0
         s[_RAW] = z

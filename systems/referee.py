@@ -25,13 +25,24 @@ class RefereeEvent(enum.IntEnum):
 
 # Layout of the referee's state and of its ``status`` output.
 STATUS_FIELDS = (
-    "score_home", "score_away",
-    "faults_home", "faults_away",
-    "goals_home", "goals_away",
-    "stalls", "out_of_table", "serves",
-    "fault_timer", "timer_side",
-    "reset_pending", "serve_x", "serve_y", "serve_vx", "serve_vy",
-    "last_event", "last_event_time",
+    "score_home",
+    "score_away",
+    "faults_home",
+    "faults_away",
+    "goals_home",
+    "goals_away",
+    "stalls",
+    "out_of_table",
+    "serves",
+    "fault_timer",
+    "timer_side",
+    "reset_pending",
+    "serve_x",
+    "serve_y",
+    "serve_vx",
+    "serve_vy",
+    "last_event",
+    "last_event_time",
 )
 S = {name: i for i, name in enumerate(STATUS_FIELDS)}
 
@@ -96,8 +107,7 @@ class Referee(LeafSystem):
         self._seed_index = self.DeclareDiscreteState(1)
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
         ticket = {self.discrete_state_ticket(self._status_index)}
-        self.DeclareVectorOutputPort("status", len(STATUS_FIELDS), self._CalcStatus,
-                                     prerequisites_of_calc=ticket)
+        self.DeclareVectorOutputPort("status", len(STATUS_FIELDS), self._CalcStatus, prerequisites_of_calc=ticket)
         self.DeclareVectorOutputPort("score", 2, self._CalcScore, prerequisites_of_calc=ticket)
 
     @property
@@ -132,8 +142,9 @@ class Referee(LeafSystem):
         status = context.get_discrete_state(self._status_index).get_value()
         if status[S["reset_pending"]] < 0.5:
             return None
-        return np.array([status[S["serve_x"]], status[S["serve_y"]], 0.0,
-                         status[S["serve_vx"]], status[S["serve_vy"]], 0.0])
+        return np.array(
+            [status[S["serve_x"]], status[S["serve_y"]], 0.0, status[S["serve_vx"]], status[S["serve_vy"]], 0.0]
+        )
 
     def status(self, context) -> dict:
         values = context.get_discrete_state(self._status_index).get_value()

@@ -37,9 +37,16 @@ class ReturnHomeSkill(PolicySkill):
         - done
     """
 
-    def __init__(self, kind: str, control_period: float, config: ReturnHomeConfig = ReturnHomeConfig(), *,
-                 policy: PolicyNetwork | None = None, atacom: AtacomConfig = AtacomConfig(),
-                 name: str = "return_home_skill"):
+    def __init__(
+        self,
+        kind: str,
+        control_period: float,
+        config: ReturnHomeConfig = ReturnHomeConfig(),
+        *,
+        policy: PolicyNetwork | None = None,
+        atacom: AtacomConfig = AtacomConfig(),
+        name: str = "return_home_skill",
+    ):
         super().__init__(Skill.HOME, kind, control_period, policy=policy, atacom=atacom, gains=config.gains, name=name)
         self.config = config
         self._home_ee = self.kinematics.ee_position(self.kinematics.spec.q_home)[:2]

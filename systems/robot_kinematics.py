@@ -24,9 +24,11 @@ def _robot_plant(kind: str):
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(spec.base_link, instance))
     if spec.mallet_model_file is not None:
         (mallet,) = Parser(plant, "tool").AddModels(str(spec.mallet_model_file))
-        plant.WeldFrames(plant.GetFrameByName(spec.ee_frame, instance),
-                         plant.GetFrameByName("mallet", mallet),
-                         RigidTransform(RotationMatrix.MakeYRotation(IIWA_MALLET_WELD_PITCH)))
+        plant.WeldFrames(
+            plant.GetFrameByName(spec.ee_frame, instance),
+            plant.GetFrameByName("mallet", mallet),
+            RigidTransform(RotationMatrix.MakeYRotation(IIWA_MALLET_WELD_PITCH)),
+        )
     plant.Finalize()
     return plant, instance
 
@@ -46,8 +48,9 @@ class RobotKinematics:
         self.instance = instance
         self._context = plant.CreateDefaultContext()
         self._ee = plant.GetFrameByName(spec.ee_frame, instance)
-        self._links = [plant.GetBodyByName(b, instance).body_frame() for b in IIWA_LINK_BODIES] \
-            if kind == "iiwa" else []
+        self._links = (
+            [plant.GetBodyByName(b, instance).body_frame() for b in IIWA_LINK_BODIES] if kind == "iiwa" else []
+        )
         self._world = plant.world_frame()
         joints = [plant.GetJointByName(n, instance) for n in spec.joint_names]
         self.q_min = np.array([j.position_lower_limits()[0] for j in joints])
@@ -88,7 +91,8 @@ class RobotKinematics:
         """d(ee position)/dq, shape (3, n)."""
         self._set(q)
         return self.plant.CalcJacobianTranslationalVelocity(
-            self._context, JacobianWrtVariable.kQDot, self._ee, np.zeros(3), self._world, self._world)
+            self._context, JacobianWrtVariable.kQDot, self._ee, np.zeros(3), self._world, self._world
+        )
 
     def task_kinematics(self, q, v):
         """Positions, Jacobians and bias accelerations (J_dot v) of the ee and the watched links.
@@ -125,7 +129,10 @@ class RobotKinematics:
     def link_height_jacobians(self, q) -> np.ndarray:
         """d(link heights)/dq, shape (num_links, n)."""
         self._set(q)
-        rows = [self.plant.CalcJacobianTranslationalVelocity(
-            self._context, JacobianWrtVariable.kQDot, f, np.zeros(3), self._world, self._world)[2]
-            for f in self._links]
+        rows = [
+            self.plant.CalcJacobianTranslationalVelocity(
+                self._context, JacobianWrtVariable.kQDot, f, np.zeros(3), self._world, self._world
+            )[2]
+            for f in self._links
+        ]
         return np.array(rows).reshape(len(self._links), self.n)

@@ -6,7 +6,6 @@ gains, the acceleration limits, the ee frame and height, and the mallet's contac
 Systems and builders alike read them here (``diagrams.robots`` re-exports them).
 """
 
-
 from __future__ import annotations
 
 import dataclasses

@@ -51,8 +51,15 @@ def _slide_time(u: float, k: float) -> float:
     return math.inf if k * u >= 1.0 else -math.log(1.0 - k * u) / k
 
 
-def trace_shot(start, velocity, *, table: TableGeometry = TableGeometry(), law: ImpactLaw = ImpactLaw(),
-               damping_rate: float = 0.5, max_bounces: int = 1):
+def trace_shot(
+    start,
+    velocity,
+    *,
+    table: TableGeometry = TableGeometry(),
+    law: ImpactLaw = ImpactLaw(),
+    damping_rate: float = 0.5,
+    max_bounces: int = 1,
+):
     """The puck's path from ``start`` (x, y in R) with ``velocity``, to the opponent's goal line.
 
     Returns (segments, crossing): segments is a list of (p0, v0, t0, t1) straight pieces, each
@@ -90,8 +97,17 @@ def trace_shot(start, velocity, *, table: TableGeometry = TableGeometry(), law: 
     return segments, None
 
 
-def bank_aim(puck, side: float, target_y: float, speed: float, *, table: TableGeometry = TableGeometry(),
-             law: ImpactLaw = ImpactLaw(), damping_rate: float = 0.5, iterations: int = 6):
+def bank_aim(
+    puck,
+    side: float,
+    target_y: float,
+    speed: float,
+    *,
+    table: TableGeometry = TableGeometry(),
+    law: ImpactLaw = ImpactLaw(),
+    damping_rate: float = 0.5,
+    iterations: int = 6,
+):
     """The bounce point (x, y on the rim line of ``side``: +1 left, -1 right) that sends a puck
     from ``puck`` at ``speed`` off that rim to ``target_y`` on the goal line, or None."""
     wall = side * (table.half_width - table.puck_radius)
@@ -123,8 +139,13 @@ def bank_aim(puck, side: float, target_y: float, speed: float, *, table: TableGe
     return np.array([xb, wall])
 
 
-def aim_point(shot: int, puck, config: ShotConfig = ShotConfig(), table: TableGeometry = TableGeometry(),
-              law: ImpactLaw = ImpactLaw()):
+def aim_point(
+    shot: int,
+    puck,
+    config: ShotConfig = ShotConfig(),
+    table: TableGeometry = TableGeometry(),
+    law: ImpactLaw = ImpactLaw(),
+):
     """The strike's aim point for ``shot`` (an index into SHOTS) of a puck at ``puck``, or None."""
     line = BASE_X + table.half_length
     if shot == DIRECT:
@@ -135,8 +156,13 @@ def aim_point(shot: int, puck, config: ShotConfig = ShotConfig(), table: TableGe
     return bank_aim(puck, side, 0.0, config.shot_speed, table=table, law=law, damping_rate=config.damping_rate)
 
 
-def shot_margin(segments, opponent_xy, config: ShotConfig = ShotConfig(), table: TableGeometry = TableGeometry(),
-                mallet_radius: float = 0.04815) -> float:
+def shot_margin(
+    segments,
+    opponent_xy,
+    config: ShotConfig = ShotConfig(),
+    table: TableGeometry = TableGeometry(),
+    mallet_radius: float = 0.04815,
+) -> float:
     """The least lead [s] of the puck over the opponent's mallet along the path on the opponent's
     half: min over its points of (the mallet's time to reach the point) - (the puck's); +inf
     without an opponent position. Negative: the mallet can be there first."""
@@ -164,8 +190,13 @@ def shot_margin(segments, opponent_xy, config: ShotConfig = ShotConfig(), table:
     return margin
 
 
-def evaluate_shots(puck, opponent_xy, config: ShotConfig = ShotConfig(), table: TableGeometry = TableGeometry(),
-                   law: ImpactLaw = ImpactLaw()) -> list:
+def evaluate_shots(
+    puck,
+    opponent_xy,
+    config: ShotConfig = ShotConfig(),
+    table: TableGeometry = TableGeometry(),
+    law: ImpactLaw = ImpactLaw(),
+) -> list:
     """[(shot, aim point, margin)] of every shot that can be built from ``puck`` (one that reaches
     the goal mouth along the slide)."""
     shots = []
@@ -177,16 +208,23 @@ def evaluate_shots(puck, opponent_xy, config: ShotConfig = ShotConfig(), table: 
         distance = float(np.linalg.norm(d))
         if distance < 1e-6 or d[0] <= 0.0:
             continue
-        segments, crossing = trace_shot(puck, config.shot_speed * d / distance, table=table, law=law,
-                                        damping_rate=config.damping_rate)
+        segments, crossing = trace_shot(
+            puck, config.shot_speed * d / distance, table=table, law=law, damping_rate=config.damping_rate
+        )
         if crossing is None or abs(crossing[0]) >= table.goal_half_width - table.puck_radius:
             continue
         shots.append((shot, aim, shot_margin(segments, opponent_xy, config, table)))
     return shots
 
 
-def choose_shot(puck, opponent_xy, previous: int | None = None, config: ShotConfig = ShotConfig(),
-                table: TableGeometry = TableGeometry(), law: ImpactLaw = ImpactLaw()):
+def choose_shot(
+    puck,
+    opponent_xy,
+    previous: int | None = None,
+    config: ShotConfig = ShotConfig(),
+    table: TableGeometry = TableGeometry(),
+    law: ImpactLaw = ImpactLaw(),
+):
     """(shot, aim point, margin) of the shot with the largest margin after its cost (bank and
     off-centre shots pay ``bank_cost`` / ``offset_cost``; a change from ``previous`` pays
     ``switch_cost``). Without an opponent position every margin is +inf and the direct shot at
@@ -194,8 +232,13 @@ def choose_shot(puck, opponent_xy, previous: int | None = None, config: ShotConf
     shots = evaluate_shots(puck, opponent_xy, config, table, law)
     if not shots:
         return None
-    cost = {DIRECT: 0.0, DIRECT_LEFT: config.offset_cost, DIRECT_RIGHT: config.offset_cost,
-            BANK_LEFT: config.bank_cost, BANK_RIGHT: config.bank_cost}
+    cost = {
+        DIRECT: 0.0,
+        DIRECT_LEFT: config.offset_cost,
+        DIRECT_RIGHT: config.offset_cost,
+        BANK_LEFT: config.bank_cost,
+        BANK_RIGHT: config.bank_cost,
+    }
 
     def score(entry):
         shot, _, margin = entry

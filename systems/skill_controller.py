@@ -73,8 +73,17 @@ class SkillController(LeafSystem):
         - done
     """
 
-    def __init__(self, skill: Skill, *, num_joints: int, output_name: str, output_size: int,
-                 memory_size: int, control_period: float, name: str):
+    def __init__(
+        self,
+        skill: Skill,
+        *,
+        num_joints: int,
+        output_name: str,
+        output_size: int,
+        memory_size: int,
+        control_period: float,
+        name: str,
+    ):
         super().__init__()
         self.set_name(name)
         self.skill = Skill(skill)
@@ -87,12 +96,13 @@ class SkillController(LeafSystem):
         self._index = self.DeclareDiscreteState(np.zeros(2 + memory_size + output_size))
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
         # Computed once per step (cached by the Context); the output and the update read it.
-        self._next_port = self.DeclareVectorOutputPort("next_state", 2 + memory_size + output_size, self._CalcNext,
-                                                      prerequisites_of_calc=untimed(self))
+        self._next_port = self.DeclareVectorOutputPort(
+            "next_state", 2 + memory_size + output_size, self._CalcNext, prerequisites_of_calc=untimed(self)
+        )
         self.DeclareVectorOutputPort(output_name, output_size, self._CalcOutput)
         self._done_port = self.DeclareVectorOutputPort(
-            "done", 1, self._CalcDone,
-            prerequisites_of_calc={self._state_port.ticket(), self.all_state_ticket()})
+            "done", 1, self._CalcDone, prerequisites_of_calc={self._state_port.ticket(), self.all_state_ticket()}
+        )
 
     # ---------------------------------------------------------------- subclass interface
 
@@ -126,13 +136,13 @@ class SkillController(LeafSystem):
     def memory(self, context) -> np.ndarray:
         """The stored memory (for tests and logging)."""
         x = context.get_discrete_state(self._index).get_value()
-        return x[2:2 + self._memory].copy()
+        return x[2 : 2 + self._memory].copy()
 
     def _next(self, context) -> np.ndarray:
         x = context.get_discrete_state(self._index).get_value()
         s = self._state_port.Eval(context)
         if not self.is_active(context):
-            return np.concatenate([[0.0, 0.0], x[2:2 + self._memory], self.idle_output(s)])
+            return np.concatenate([[0.0, 0.0], x[2 : 2 + self._memory], self.idle_output(s)])
         # A skill that the FSM keeps after it said done (the switcher proposed it again) starts
         # afresh, as the FSM's transition documents; it used to carry on from its finished
         # memory for as long as the proposal stood: a prepare that had retreated stayed put, a
@@ -142,7 +152,7 @@ class SkillController(LeafSystem):
         if x[0] < 0.5 or (self._active_port.HasValue(context) and self._done_port.Eval(context)[0] > 0.5):
             memory, steps = self.start(s), 0
         else:
-            memory, steps = x[2:2 + self._memory].copy(), int(x[1])
+            memory, steps = x[2 : 2 + self._memory].copy(), int(x[1])
         memory, steps, output = self.act(memory, steps, s)
         return np.concatenate([[1.0, float(steps)], memory, output])
 
@@ -153,9 +163,9 @@ class SkillController(LeafSystem):
         discrete_state.set_value(self._index, self._next_port.Eval(context))
 
     def _CalcOutput(self, context, output: BasicVector):
-        output.SetFromVector(self._next_port.Eval(context)[2 + self._memory:])
+        output.SetFromVector(self._next_port.Eval(context)[2 + self._memory :])
 
     def _CalcDone(self, context, output: BasicVector):
         x = context.get_discrete_state(self._index).get_value()
-        done = x[0] > 0.5 and self.finished(x[2:2 + self._memory], int(x[1]), self._state_port.Eval(context))
+        done = x[0] > 0.5 and self.finished(x[2 : 2 + self._memory], int(x[1]), self._state_port.Eval(context))
         output.SetFromVector([float(done)])

@@ -53,14 +53,24 @@ class SkillSelector(LeafSystem):
         self._index = self.DeclareDiscreteState(np.concatenate([q_initial, np.zeros(n)]))
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
         active = self._active.ticket()
-        self.DeclareVectorOutputPort("ee_target", 2, self._CalcTarget,
-                                     prerequisites_of_calc={active} | {p.ticket() for p in self._targets.values()})
-        self.DeclareVectorOutputPort("action", n, self._CalcAction,
-                                     prerequisites_of_calc={active} | {p.ticket() for p in self._actions.values()})
-        self.DeclareVectorOutputPort("command", 2 * n, self._CalcCommand,
-                                     prerequisites_of_calc={active, self._diff_ik.ticket(), self._atacom.ticket()})
-        self.DeclareVectorOutputPort("previous_command", 2 * n, self._CalcPrevious,
-                                     prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareVectorOutputPort(
+            "ee_target",
+            2,
+            self._CalcTarget,
+            prerequisites_of_calc={active} | {p.ticket() for p in self._targets.values()},
+        )
+        self.DeclareVectorOutputPort(
+            "action", n, self._CalcAction, prerequisites_of_calc={active} | {p.ticket() for p in self._actions.values()}
+        )
+        self.DeclareVectorOutputPort(
+            "command",
+            2 * n,
+            self._CalcCommand,
+            prerequisites_of_calc={active, self._diff_ik.ticket(), self._atacom.ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "previous_command", 2 * n, self._CalcPrevious, prerequisites_of_calc={self.xd_ticket()}
+        )
         self.DeclareVectorOutputPort("diff_ik_enabled", 1, self._CalcDiffIkEnabled, prerequisites_of_calc={active})
         self.DeclareVectorOutputPort("atacom_enabled", 1, self._CalcAtacomEnabled, prerequisites_of_calc={active})
 

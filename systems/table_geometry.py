@@ -30,8 +30,14 @@ def fold_between_rims(y_free: float, half: float) -> tuple[float, int]:
     return y, math.floor((y_free + half) / (2 * half))
 
 
-def shot_on_goal(puck, table: TableGeometry = TableGeometry(), damping_rate: float = 0.5,
-                 rim_restitution: float = 0.77, rim_tangential_ratio: float = 0.85, max_bounces: int = 8) -> int:
+def shot_on_goal(
+    puck,
+    table: TableGeometry = TableGeometry(),
+    damping_rate: float = 0.5,
+    rim_restitution: float = 0.77,
+    rim_tangential_ratio: float = 0.85,
+    max_bounces: int = 8,
+) -> int:
     """The goal a free puck is headed into: +1 the away goal (x = +L in T), -1 the home goal, 0 neither.
 
     ``puck`` is ``[x, y, yaw, x_dot, y_dot, yaw_rate]`` in T. The puck slides unobstructed (no

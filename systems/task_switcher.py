@@ -51,20 +51,34 @@ class SwitcherRules:
 
     def __post_init__(self):
         if self.fast_approach_skill not in ("counter_attack", "defend", "hit"):
-            raise ValueError(f"fast_approach_skill must be 'counter_attack', 'defend' or 'hit', got {self.fast_approach_skill!r}")
+            raise ValueError(
+                f"fast_approach_skill must be 'counter_attack', 'defend' or 'hit', got {self.fast_approach_skill!r}"
+            )
         unknown = set(self.allowed) - {skill.name.lower() for skill in Skill}
         if unknown or "home" not in self.allowed:
             raise ValueError(f"allowed must name skills (and include home), got {self.allowed!r}")
-        if self.prepare_outside and not (len(self.prepare_outside) == 3
-                                         and all(math.isfinite(v) for v in self.prepare_outside)
-                                         and self.prepare_outside[0] < self.prepare_outside[1]
-                                         and self.prepare_outside[2] > 0):
-            raise ValueError(f"prepare_outside must be (x_min, x_max, half_width) with x_min < x_max and "
-                             f"half_width > 0, got {self.prepare_outside!r}")
-        if self.slowing_damping_rate is not None and not (math.isfinite(self.slowing_damping_rate)
-                                                          and self.slowing_damping_rate > 0):
+        if self.prepare_outside and not (
+            len(self.prepare_outside) == 3
+            and all(math.isfinite(v) for v in self.prepare_outside)
+            and self.prepare_outside[0] < self.prepare_outside[1]
+            and self.prepare_outside[2] > 0
+        ):
+            raise ValueError(
+                f"prepare_outside must be (x_min, x_max, half_width) with x_min < x_max and "
+                f"half_width > 0, got {self.prepare_outside!r}"
+            )
+        if self.slowing_damping_rate is not None and not (
+            math.isfinite(self.slowing_damping_rate) and self.slowing_damping_rate > 0
+        ):
             raise ValueError(f"slowing_damping_rate must be None or finite and > 0, got {self.slowing_damping_rate!r}")
-        for name in ("home_x", "fast_speed", "slow_away_speed", "wall_clearance", "defend_done_speed", "home_tolerance"):
+        for name in (
+            "home_x",
+            "fast_speed",
+            "slow_away_speed",
+            "wall_clearance",
+            "defend_done_speed",
+            "home_tolerance",
+        ):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)!r}")
 
@@ -87,8 +101,9 @@ def _propose(rules: SwitcherRules, puck_xy, puck_v, table: TableGeometry) -> Ski
     approaching = vx < 0.0  # toward our goal, at the small-x end of R
     if x >= rules.home_x and not (rules.fast_approach_beyond_home_x and approaching and speed > rules.fast_speed):
         return Skill.HOME
-    room = (table.half_width - abs(y) >= rules.wall_clearance
-            and x - (BASE_X - table.half_length) >= rules.wall_clearance)
+    room = (
+        table.half_width - abs(y) >= rules.wall_clearance and x - (BASE_X - table.half_length) >= rules.wall_clearance
+    )
     if approaching and speed > rules.fast_speed:
         return Skill[rules.fast_approach_skill.upper()]
     if approaching or speed < rules.slow_away_speed:
@@ -126,8 +141,14 @@ class TaskSwitcher(LeafSystem):
         - done
     """
 
-    def __init__(self, num_joints: int, home_ee_xy, rules: SwitcherRules = SwitcherRules(),
-                 table: TableGeometry = TableGeometry(), name: str = "task_switcher"):
+    def __init__(
+        self,
+        num_joints: int,
+        home_ee_xy,
+        rules: SwitcherRules = SwitcherRules(),
+        table: TableGeometry = TableGeometry(),
+        name: str = "task_switcher",
+    ):
         super().__init__()
         self.set_name(name)
         self._rules = rules
@@ -146,6 +167,15 @@ class TaskSwitcher(LeafSystem):
 
     def _CalcDone(self, context, output: BasicVector):
         s = self._state_port.Eval(context)
-        done = [skill_done(self._rules, skill, puck_v=s[2:4], contact=s[self._contact] > 0.5,
-                           ee_xy=s[self._ee], home_ee_xy=self._home) for skill in Skill]
+        done = [
+            skill_done(
+                self._rules,
+                skill,
+                puck_v=s[2:4],
+                contact=s[self._contact] > 0.5,
+                ee_xy=s[self._ee],
+                home_ee_xy=self._home,
+            )
+            for skill in Skill
+        ]
         output.SetFromVector(np.array(done, float))

@@ -24,5 +24,7 @@ def declare_value_cache(system, description: str, initial, calc, prerequisites=N
         value.set_value(calc(context))
 
     return system.DeclareCacheEntry(
-        description, ValueProducer(allocate=lambda: AbstractValue.Make(initial), calc=produce),
-        prerequisites if prerequisites is not None else untimed(system))
+        description,
+        ValueProducer(allocate=lambda: AbstractValue.Make(initial), calc=produce),
+        prerequisites if prerequisites is not None else untimed(system),
+    )

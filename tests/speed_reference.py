@@ -31,9 +31,12 @@ def _world_step_state(world, context, sides) -> list:
     """What the world and the harness see after a step (the chain's own agent state is left out:
     a match or a task evaluation need not build it; the envs' rollouts cover it)."""
     plant = world.plant
-    parts = [plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(context)),
-             world.diagram.GetOutputPort("referee").Eval(context) if world.diagram.HasOutputPort("referee")
-             else world.referee.GetOutputPort("status").Eval(world.referee.GetMyContextFromRoot(context))]
+    parts = [
+        plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(context)),
+        world.diagram.GetOutputPort("referee").Eval(context)
+        if world.diagram.HasOutputPort("referee")
+        else world.referee.GetOutputPort("status").Eval(world.referee.GetMyContextFromRoot(context)),
+    ]
     for side in sides:
         parts.append(world.diagram.GetOutputPort(f"{side}_noisy_observation").Eval(context))
         parts.append(world.diagram.GetOutputPort(f"{side}_violations").Eval(context)[:4])
@@ -52,11 +55,33 @@ def match_fingerprint(steps: int = MATCH_STEPS, seed: int = 11, run_match=None, 
     def on_step(k, sim, players):
         h.add(*_world_step_state(sim.world, sim.context, ("home", "away")))
 
-    summary = run_match(load_scenario("iiwa_vs_iiwa"), {"home": "hierarchical", "away": "baseline"}, steps=steps,
-                        seed=seed, show_progress=False, step_deadline=10.0, on_step=on_step, **kwargs)
-    keep = ("steps", "score", "goals", "shots_on_goal", "faults", "winner", "violation_steps",
-            "blocks_with_violation", "skill_steps", "skill_transitions", "late_steps", "serves", "stalls",
-            "out_of_table", "bounces")
+    summary = run_match(
+        load_scenario("iiwa_vs_iiwa"),
+        {"home": "hierarchical", "away": "baseline"},
+        steps=steps,
+        seed=seed,
+        show_progress=False,
+        step_deadline=10.0,
+        on_step=on_step,
+        **kwargs,
+    )
+    keep = (
+        "steps",
+        "score",
+        "goals",
+        "shots_on_goal",
+        "faults",
+        "winner",
+        "violation_steps",
+        "blocks_with_violation",
+        "skill_steps",
+        "skill_transitions",
+        "late_steps",
+        "serves",
+        "stalls",
+        "out_of_table",
+        "bounces",
+    )
     return {"trajectory_sha256": h.hexdigest()} | {key: summary[key] for key in keep}
 
 
@@ -80,8 +105,9 @@ def episode_fingerprints(seed: int = 0) -> dict:
         def on_step(step, context, world=world, h=h):
             h.add(*_world_step_state(world, context, ("home",)))
 
-        record = RunTaskEpisode(sim, chain, agent, TaskEpisodes(task, "iiwa", seed), k, seed,
-                                fixed_step_time=0.001, on_step=on_step)
+        record = RunTaskEpisode(
+            sim, chain, agent, TaskEpisodes(task, "iiwa", seed), k, seed, fixed_step_time=0.001, on_step=on_step
+        )
         record.pop("step_times")
         out[f"{task}/{k}"] = {"trajectory_sha256": h.hexdigest()} | json.loads(json.dumps(record))
     return out

@@ -45,10 +45,14 @@ def test_agents_take_20_or_23_values_and_name_the_layouts_otherwise(make):
     two_robot.reset()
     assert np.all(np.isnan(two_robot.opponent_ee))
     for size in (17, 21):
-        with pytest.raises(ValueError, match=r"expected 20 \(puck 6, q 7, dq 7\) or 23 .*opponent's ee .*got shape \(%d,\)" % size):
+        with pytest.raises(
+            ValueError, match=r"expected 20 \(puck 6, q 7, dq 7\) or 23 .*opponent's ee .*got shape \(%d,\)" % size
+        ):
             plain.draw_action(np.zeros(size))
     planar = make("planar")
-    assert planar.draw_action(np.concatenate([[1.0, 0.1, 0, 0, 0, 0], robot_spec("planar").q_home, np.zeros(3)])).shape == (6,)
+    assert planar.draw_action(
+        np.concatenate([[1.0, 0.1, 0, 0, 0, 0], robot_spec("planar").q_home, np.zeros(3)])
+    ).shape == (6,)
     with pytest.raises(ValueError, match=r"expected 12 \(puck 6, q 3, dq 3\) values for the planar arm"):
         planar.draw_action(np.zeros(15))
 
@@ -65,8 +69,14 @@ def test_a_short_match_runs_with_23_value_observations():
 
     home, away = Watching("iiwa"), BaselineAgent("iiwa")
     home.side = "home"
-    summary = RunMatch(load_scenario("iiwa_vs_iiwa"), {"home": home, "away": away}, steps=300, seed=2,
-                       show_progress=False, step_deadline=float("inf"))
+    summary = RunMatch(
+        load_scenario("iiwa_vs_iiwa"),
+        {"home": home, "away": away},
+        steps=300,
+        seed=2,
+        show_progress=False,
+        step_deadline=float("inf"),
+    )
     assert sum(summary["skill_steps"]["home"].values()) == 300 and sum(summary["skill_steps"]["away"].values()) == 300
     assert all(o.shape == (23,) for o in seen["home"])
     # The baseline at the far end: its ee is about 2.37 m ahead of ours in our frame, at the ee height.
@@ -92,13 +102,16 @@ def test_hierarchical_agent_hits_a_resting_puck():
     assert agent.active_skill.name == "HIT"
 
 
-@pytest.mark.parametrize("score,penalty,blocks,expected", [
-    ({"home": 2, "away": 1}, {"home": 3.0, "away": 0.0}, 6, "home"),
-    ({"home": 2, "away": 1}, {"home": 9.5, "away": 0.0}, 6, "draw"),  # the leader is over 1.5 per block
-    ({"home": 2, "away": 1}, {"home": 9.0, "away": 20.0}, 6, "home"),  # exactly at the limit
-    ({"home": 0, "away": 3}, {"home": 0.0, "away": 1.0}, 6, "away"),
-    ({"home": 1, "away": 1}, {"home": 0.0, "away": 0.0}, 6, "draw"),
-])
+@pytest.mark.parametrize(
+    "score,penalty,blocks,expected",
+    [
+        ({"home": 2, "away": 1}, {"home": 3.0, "away": 0.0}, 6, "home"),
+        ({"home": 2, "away": 1}, {"home": 9.5, "away": 0.0}, 6, "draw"),  # the leader is over 1.5 per block
+        ({"home": 2, "away": 1}, {"home": 9.0, "away": 20.0}, 6, "home"),  # exactly at the limit
+        ({"home": 0, "away": 3}, {"home": 0.0, "away": 1.0}, 6, "away"),
+        ({"home": 1, "away": 1}, {"home": 0.0, "away": 0.0}, 6, "draw"),
+    ],
+)
 def test_winner_rule(score, penalty, blocks, expected):
     assert winner(score, penalty, blocks) == expected
 
@@ -107,8 +120,14 @@ def test_winner_rule(score, penalty, blocks, expected):
 def test_a_3000_step_match_with_noise_keeps_the_hard_constraints():
     # No 20 ms deadline here: on a loaded machine late steps would change the match (the world
     # reuses the previous command at rest), and the test must not depend on the machine's speed.
-    summary = RunMatch(load_scenario("iiwa_vs_iiwa"), {"home": "hierarchical", "away": "baseline"},
-                       steps=3000, seed=0, show_progress=False, step_deadline=float("inf"))
+    summary = RunMatch(
+        load_scenario("iiwa_vs_iiwa"),
+        {"home": "hierarchical", "away": "baseline"},
+        steps=3000,
+        seed=0,
+        show_progress=False,
+        step_deadline=float("inf"),
+    )
     for side in ("home", "away"):
         v = summary["violation_steps"][side]
         assert v["joint_pos"] == v["ee"] == v["link"] == 0, (side, v)
@@ -135,8 +154,22 @@ def test_match_diagram_embeds_both_agents():
 def test_play_cli_writes_the_summary(tmp_path):
     out = tmp_path / "summary.json"
     html = tmp_path / "replay.html"
-    result = subprocess.run([sys.executable, "-m", "airhockey.diagrams.cli", "play", "--steps", "60",
-                             "--json", str(out), "--html", str(html)], capture_output=True, text=True)
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "airhockey.diagrams.cli",
+            "play",
+            "--steps",
+            "60",
+            "--json",
+            str(out),
+            "--html",
+            str(html),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert result.returncode == 0, result.stderr
     data = json.loads(out.read_text())
     assert isinstance(data["score"]["home"], int) and data["winner"] in ("home", "away", "draw")
@@ -196,7 +229,8 @@ def test_the_defend_and_hit_agents_feed_their_skills_the_commanded_joints():
         builder = agent.systems.observation
         raw = builder.GetOutputPort("agent_state_raw").Eval(builder.GetMyContextFromRoot(agent.context))
         previous = agent.systems.selector.GetOutputPort("previous_command").Eval(
-            agent.systems.selector.GetMyContextFromRoot(agent.context))
+            agent.systems.selector.GetMyContextFromRoot(agent.context)
+        )
         states[task] = (raw[4:11], previous[:7])
     for task in ("defend", "hit"):
         raw, previous = states[task]
@@ -259,12 +293,21 @@ def test_a_late_step_does_not_jerk_the_arm_when_the_agent_hears_of_it_or_times_i
     with a ``late_step_deadline`` and not told times its own step and continues as if told."""
     from airhockey.systems.noise_injector import NoiseModel
 
-    agents = {"told": LateEveryNthStep(37, told=True), "not told": LateEveryNthStep(37, told=False),
-              "self-timed": Untold(SlowEveryNthStep(37, HierarchicalAgentConfig(late_step_deadline=0.02)))}
+    agents = {
+        "told": LateEveryNthStep(37, told=True),
+        "not told": LateEveryNthStep(37, told=False),
+        "self-timed": Untold(SlowEveryNthStep(37, HierarchicalAgentConfig(late_step_deadline=0.02))),
+    }
     violations = {}
     for name, agent in agents.items():
-        summary = RunMatch(load_scenario("iiwa_vs_iiwa"), {"away": agent, "home": "baseline"}, steps=2000,
-                           seed=1, noise=NoiseModel(), show_progress=False)
+        summary = RunMatch(
+            load_scenario("iiwa_vs_iiwa"),
+            {"away": agent, "home": "baseline"},
+            steps=2000,
+            seed=1,
+            noise=NoiseModel(),
+            show_progress=False,
+        )
         assert summary["late_steps"]["away"] >= 2000 // 37, (name, summary["late_steps"])
         violations[name] = summary["violation_steps"]["away"]
     clean = {"joint_pos": 0, "joint_vel": 0, "ee": 0, "link": 0}

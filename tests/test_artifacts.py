@@ -19,8 +19,9 @@ REMEDY = r"git checkout -- .*airhockey ship RUN_DIR"
 def _good_policy(obs=23, act=7, hidden=(8,)):
     rng = np.random.default_rng(0)
     sizes = [obs, *hidden, act]
-    return PolicyNetwork([rng.normal(size=(b, a)) for a, b in zip(sizes, sizes[1:])],
-                         [rng.normal(size=b) for b in sizes[1:]])
+    return PolicyNetwork(
+        [rng.normal(size=(b, a)) for a, b in zip(sizes, sizes[1:])], [rng.normal(size=b) for b in sizes[1:]]
+    )
 
 
 def _broken_files(tmp_path):
@@ -47,14 +48,16 @@ def _broken_files(tmp_path):
     policy = _good_policy()
     policy.weights[0][0, 0] = np.nan
     policy.save(nan)
-    return [("garbage", garbage, "cannot be read as a torch checkpoint"),
-            ("truncated", truncated, "cannot be read as a torch checkpoint"),
-            ("empty", empty, "cannot be read as a torch checkpoint"),
-            ("format", other, "is not an airhockey-policy-v1 policy file"),
-            ("shape", bad_bias, r"layers.1.bias has shape \(3,\), its sizes \[23, 8, 7\] need \(7,\)"),
-            ("key", no_layer, "its state_dict has no tensor 'layers.0.weight'"),
-            ("nan", nan, "layers.0.weight has non-finite values"),
-            ("missing", tmp_path / "missing.pt", "no such policy file")]
+    return [
+        ("garbage", garbage, "cannot be read as a torch checkpoint"),
+        ("truncated", truncated, "cannot be read as a torch checkpoint"),
+        ("empty", empty, "cannot be read as a torch checkpoint"),
+        ("format", other, "is not an airhockey-policy-v1 policy file"),
+        ("shape", bad_bias, r"layers.1.bias has shape \(3,\), its sizes \[23, 8, 7\] need \(7,\)"),
+        ("key", no_layer, "its state_dict has no tensor 'layers.0.weight'"),
+        ("nan", nan, "layers.0.weight has non-finite values"),
+        ("missing", tmp_path / "missing.pt", "no such policy file"),
+    ]
 
 
 def test_every_kind_of_broken_policy_file_is_named_with_the_problem_and_the_remedy(tmp_path):
@@ -71,8 +74,11 @@ def test_a_policy_of_the_wrong_size_is_named_by_the_skill_that_cannot_host_it(tm
     path = tmp_path / "small.pt"
     _good_policy(obs=10, act=3).save(path)
     assert PolicyNetwork.load(path).path == path
-    with pytest.raises(ArtifactError, match=rf"{path}: the policy maps 10 -> 3 values, but the defend skill has a "
-                                            rf"state of 23 and 7 joints; expected a iiwa policy of 23 -> 7"):
+    with pytest.raises(
+        ArtifactError,
+        match=rf"{path}: the policy maps 10 -> 3 values, but the defend skill has a "
+        rf"state of 23 and 7 joints; expected a iiwa policy of 23 -> 7",
+    ):
         MakeSkill(Skill.DEFEND, "iiwa", 0.02, SkillConfigs(policies={"defend": str(path)}))
     with pytest.raises(ArtifactError, match="its obs_dim is 10, this use needs 23"):
         PolicyNetwork.load(path, obs_dim=23)
@@ -109,21 +115,27 @@ def test_a_deleted_shipped_artifact_fails_while_a_robot_without_one_falls_back(m
     assert MakeSkill(Skill.DEFEND, "planar", 0.02).policy is None  # nothing shipped for the planar arm
 
 
-@pytest.mark.parametrize("text, problem", [
-    ('{"theta": [0.01, 0.03', "is not valid JSON"),
-    ("", "is not valid JSON"),
-    ("[1, 2, 3, 4]", "holds a JSON list, not an object"),
-    ('{"theta": [1, 2]}', r"'theta' is \[1, 2\]"),
-    ('{"theta": [0.01, NaN, 0.0003, 0.0001]}', "'theta' is"),
-    ('{"theta": [0.01, "a", 0.0003, 0.0001]}', "'theta' is"),
-    ('{"theta": [0.01, 0.03, 0.0003, 0.0001], "parameters": {"no_such_field": 1.0}}', "'parameters' is"),
-    ('{"theta": [0.01, 0.03, 0.0003, 0.0001], "skill": "prepare"}', "is a theta file of the 'prepare' skill"),
-])
+@pytest.mark.parametrize(
+    "text, problem",
+    [
+        ('{"theta": [0.01, 0.03', "is not valid JSON"),
+        ("", "is not valid JSON"),
+        ("[1, 2, 3, 4]", "holds a JSON list, not an object"),
+        ('{"theta": [1, 2]}', r"'theta' is \[1, 2\]"),
+        ('{"theta": [0.01, NaN, 0.0003, 0.0001]}', "'theta' is"),
+        ('{"theta": [0.01, "a", 0.0003, 0.0001]}', "'theta' is"),
+        ('{"theta": [0.01, 0.03, 0.0003, 0.0001], "parameters": {"no_such_field": 1.0}}', "'parameters' is"),
+        ('{"theta": [0.01, 0.03, 0.0003, 0.0001], "skill": "prepare"}', "is a theta file of the 'prepare' skill"),
+    ],
+)
 def test_every_kind_of_broken_theta_file_is_named_with_the_problem_and_the_remedy(models_copy, text, problem):
     path = models_copy / "theta" / "iiwa" / "hit.json"
     path.write_text(text)
-    with pytest.raises(ArtifactError, match=rf"{path}: {problem}.*expected a JSON object with a 'theta' list of 4 "
-                                            rf"numbers.*{REMEDY}"):
+    with pytest.raises(
+        ArtifactError,
+        match=rf"{path}: {problem}.*expected a JSON object with a 'theta' list of 4 "
+        rf"numbers.*{REMEDY}",
+    ):
         MakeSkill(Skill.HIT, "iiwa", 0.02)
 
 

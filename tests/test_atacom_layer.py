@@ -25,7 +25,7 @@ def margins(layer, states):
     n = k.n
     out = {"joint_pos": np.inf, "joint_vel": np.inf, "ee": np.inf, "link": np.inf}
     for s in states:
-        q, v = s[:n], s[n:2 * n]
+        q, v = s[:n], s[n : 2 * n]
         ee = k.ee_position(q)
         out["joint_pos"] = min(out["joint_pos"], np.min(0.95 * k.q_max - np.abs(q)))
         out["joint_vel"] = min(out["joint_vel"], np.min(0.95 * k.v_max - np.abs(v)))

@@ -51,22 +51,25 @@ def test_unknown_key_in_a_scenario_file(tmp_path):
         load_scenario(path)
 
 
-@pytest.mark.parametrize("override,message", [
-    ("puck: {rim_restitution: 1.5}", r"puck\.rim_restitution: must be in \[0.0, 1.0\]"),
-    ("robots: [{kind: kuka}]", r"robots\[0\]\.kind: 'kuka' is not one of"),
-    ("robots: [{kind: iiwa}, {kind: iiwa}]", r"robots\[1\]\.side: two robots on the 'home' side"),
-    ("robots: [{kind: iiwa, kp: [1, 2]}]", r"robots\[0\]\.kp: needs 7 values"),
-    ("time_step: abc", r"time_step: expected float"),
-    ("control_period: 0.0215", r"control_period: .* is not a whole number"),
-    ("referee: {serve_x: [0.7, 0.2]}", r"referee\.serve_x: must be \[low, high\]"),
-    ("puck: {gate_contacts: 1}", r"puck\.gate_contacts: expected bool"),
-    ("puck: {rim_slow_speed: 4.0}", r"puck\.rim_slow_speed: must be below rim_fast_speed"),
-    ("puck: {rim_friction: -1.0}", r"puck\.rim_friction: must be a finite number >= 0"),
-    ("puck: {mallet_restitution_drop: 0.5}", r"puck\.mallet_restitution_drop: must not exceed mallet_restitution"),
-    ("puck: {contact_time: 0.5}", r"puck\.contact_time: must be in \[0, 0.1\]"),
-    ("puck: {rim_spin_ratio: 0.3}", r"puck\.rim_spin_ratio: unknown key"),
-    ("gravity_compensation: none", r"gravity_compensation: 'none' is not one of perfect, challenge"),
-])
+@pytest.mark.parametrize(
+    "override,message",
+    [
+        ("puck: {rim_restitution: 1.5}", r"puck\.rim_restitution: must be in \[0.0, 1.0\]"),
+        ("robots: [{kind: kuka}]", r"robots\[0\]\.kind: 'kuka' is not one of"),
+        ("robots: [{kind: iiwa}, {kind: iiwa}]", r"robots\[1\]\.side: two robots on the 'home' side"),
+        ("robots: [{kind: iiwa, kp: [1, 2]}]", r"robots\[0\]\.kp: needs 7 values"),
+        ("time_step: abc", r"time_step: expected float"),
+        ("control_period: 0.0215", r"control_period: .* is not a whole number"),
+        ("referee: {serve_x: [0.7, 0.2]}", r"referee\.serve_x: must be \[low, high\]"),
+        ("puck: {gate_contacts: 1}", r"puck\.gate_contacts: expected bool"),
+        ("puck: {rim_slow_speed: 4.0}", r"puck\.rim_slow_speed: must be below rim_fast_speed"),
+        ("puck: {rim_friction: -1.0}", r"puck\.rim_friction: must be a finite number >= 0"),
+        ("puck: {mallet_restitution_drop: 0.5}", r"puck\.mallet_restitution_drop: must not exceed mallet_restitution"),
+        ("puck: {contact_time: 0.5}", r"puck\.contact_time: must be in \[0, 0.1\]"),
+        ("puck: {rim_spin_ratio: 0.3}", r"puck\.rim_spin_ratio: unknown key"),
+        ("gravity_compensation: none", r"gravity_compensation: 'none' is not one of perfect, challenge"),
+    ],
+)
 def test_bad_scenario_value_names_the_field(override, message):
     with pytest.raises(ScenarioError, match=message):
         load_scenario("iiwa", override)

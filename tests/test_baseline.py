@@ -30,6 +30,7 @@ DT = 0.02
 
 # ------------------------------------------------------------------------------- tracker
 
+
 def test_the_tracker_model_slides_with_its_damping_between_bounces():
     model = PuckModel()
     x = np.array([1.2, 0.1, -1.0, 0.5, 0.3, 2.0])
@@ -89,9 +90,14 @@ def test_the_tracker_starts_at_the_first_measurement_and_follows_a_moving_puck()
 
 # ------------------------------------------------------------------------------- triggers
 
+
 def memory(puck=(1.0, 0.1), v=(0.0, 0.0), static=0, approach=0, predicted_time=1.0):
-    m = TacticMemory(estimate=np.array([*puck, *v, 0.0, 0.0]), predicted=np.array([*puck, *v, 0.0, 0.0]),
-                     predicted_time=predicted_time, buffer=np.zeros((0, 2, 7)))
+    m = TacticMemory(
+        estimate=np.array([*puck, *v, 0.0, 0.0]),
+        predicted=np.array([*puck, *v, 0.0, 0.0]),
+        predicted_time=predicted_time,
+        buffer=np.zeros((0, 2, 7)),
+    )
     m.static_count, m.approach_count = static, approach
     return m
 
@@ -172,6 +178,7 @@ def test_a_task_agent_takes_only_its_own_trigger():
 
 # ------------------------------------------------------------------------------- targets
 
+
 def test_the_smash_target_lies_inside_the_puck_on_the_line_to_the_aim():
     puck = np.array([1.0, 0.2])
     p, v = smash_target(puck, R_MALLET, 1.2, C)
@@ -202,8 +209,9 @@ def test_the_defend_prepare_and_ready_targets():
 BOX = MalletBox(1.51 - 0.974 + R_MALLET, 1.51 - 0.1, 0.519 - R_MALLET)
 
 
-@pytest.mark.parametrize("v0,v3", [((0.0, 0.0), (0.0, 0.0)), ((0.5, 0.3), (0.0, 0.0)), ((0.0, 0.0), (1.2, 0.1)),
-                                   ((-0.4, 0.6), (1.0, -0.2))])
+@pytest.mark.parametrize(
+    "v0,v3", [((0.0, 0.0), (0.0, 0.0)), ((0.5, 0.3), (0.0, 0.0)), ((0.0, 0.0), (1.2, 0.1)), ((-0.4, 0.6), (1.0, -0.2))]
+)
 def test_a_bezier_plan_meets_its_end_points_and_velocities(v0, v3):
     plan = BezierPlan(BOX, DT)
     p0, p3 = np.array([0.65, 0.0]), np.array([0.95, 0.2])
@@ -247,6 +255,7 @@ def test_the_inner_control_points_stay_in_the_mallet_box():
 
 # ------------------------------------------------------------------------------- the anchored QP
 
+
 @pytest.fixture(scope="module")
 def qp():
     return AnchoredQp("iiwa", DT)
@@ -279,7 +288,7 @@ def test_the_anchored_qp_pulls_toward_the_anchor_in_the_null_space(qp):
 def test_the_joint_plan_follows_the_ee_points_and_is_a_spline(qp):
     q0 = robot_spec("iiwa").q_home.copy()
     x0 = qp.kin.ee_position(q0)
-    points = np.array([x0 + [0.001 * k ** 2, 0.002 * k, 0.0] for k in range(1, 6)])
+    points = np.array([x0 + [0.001 * k**2, 0.002 * k, 0.0] for k in range(1, 6)])
     ok, commands = qp.trajectory(points, q0, np.zeros(7), q0)
     assert ok and commands.shape == (5, 2, 7)
     reached = np.array([qp.kin.ee_position(q) for q in commands[:, 0]])
@@ -288,8 +297,11 @@ def test_the_joint_plan_follows_the_ee_points_and_is_a_spline(qp):
     y = np.vstack([q0, commands[:, 0]])
     s = np.vstack([np.zeros(7), commands[:, 1]])
     h = DT
-    second = lambda i, end: (6 * (y[i + 1] - y[i]) / h ** 2 - (4 * s[i] + 2 * s[i + 1]) / h) if not end else \
-        (-6 * (y[i + 1] - y[i]) / h ** 2 + (2 * s[i] + 4 * s[i + 1]) / h)
+    second = lambda i, end: (
+        (6 * (y[i + 1] - y[i]) / h**2 - (4 * s[i] + 2 * s[i + 1]) / h)
+        if not end
+        else (-6 * (y[i + 1] - y[i]) / h**2 + (2 * s[i] + 4 * s[i + 1]) / h)
+    )
     for i in range(1, 5):
         np.testing.assert_allclose(second(i - 1, True), second(i, False), atol=1e-6)
     np.testing.assert_allclose(second(4, True), 0.0, atol=1e-6)
@@ -316,6 +328,7 @@ def test_the_hitting_posture_keeps_the_hit_point_and_raises_the_directional_mani
 
 # ------------------------------------------------------------------------------- the agent
 
+
 def observation(puck=(1.0, 0.1), v=(0.0, 0.0), q=None, kind="iiwa"):
     spec = robot_spec(kind)
     q = spec.q_home if q is None else q
@@ -325,8 +338,9 @@ def observation(puck=(1.0, 0.1), v=(0.0, 0.0), q=None, kind="iiwa"):
 @pytest.mark.parametrize("kind", ["iiwa", "planar"])
 def test_the_baseline_agent_is_deterministic_and_starts_over_on_reset(kind):
     rng = np.random.default_rng(0)
-    observations = [observation((rng.uniform(0.8, 1.3), rng.uniform(-0.3, 0.3)), (-0.5, 0.0), kind=kind)
-                    for _ in range(25)]
+    observations = [
+        observation((rng.uniform(0.8, 1.3), rng.uniform(-0.3, 0.3)), (-0.5, 0.0), kind=kind) for _ in range(25)
+    ]
     a, b = BaselineAgent(kind), BaselineAgent(kind)
     first = [a.draw_action(o) for o in observations]
     assert all(np.array_equal(x, b.draw_action(o)) for x, o in zip(first, observations))
@@ -351,6 +365,13 @@ def test_the_trackers_fast_prediction_step_is_its_full_step():
     model = PuckModel()
     rng = np.random.default_rng(3)
     for _ in range(200):
-        x = np.array([rng.uniform(0.55, 2.47), rng.uniform(-0.5, 0.5), *rng.uniform(-3, 3, 2), rng.uniform(-3, 3),
-                      rng.uniform(-10, 10)])
+        x = np.array(
+            [
+                rng.uniform(0.55, 2.47),
+                rng.uniform(-0.5, 0.5),
+                *rng.uniform(-3, 3, 2),
+                rng.uniform(-3, 3),
+                rng.uniform(-10, 10),
+            ]
+        )
         np.testing.assert_allclose(model.advance(x), model.step(x)[0], atol=1e-12)

@@ -11,8 +11,24 @@ from airhockey.diagrams.cli import main
 @pytest.mark.slow
 def test_simulate_writes_replay_and_summary(tmp_path):
     html, summary = tmp_path / "replay.html", tmp_path / "summary.json"
-    assert main(["simulate", "--scenario", "iiwa_vs_iiwa", "--duration", "3", "--seed", "2",
-                 "--html", str(html), "--summary", str(summary)]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--scenario",
+                "iiwa_vs_iiwa",
+                "--duration",
+                "3",
+                "--seed",
+                "2",
+                "--html",
+                str(html),
+                "--summary",
+                str(summary),
+            ]
+        )
+        == 0
+    )
     data = json.loads(summary.read_text())
     for key in ("goals", "bounces", "final_state", "real_time_factor", "events", "score"):
         assert key in data
@@ -22,14 +38,13 @@ def test_simulate_writes_replay_and_summary(tmp_path):
     text = html.read_text()
     # Self-contained: the meshcat viewer is inlined, nothing is fetched from a server.
     assert text.lstrip().lower().startswith("<!doctype html") or text.lstrip().startswith("<html")
-    assert "<script src=\"http" not in text and len(text) > 100_000
+    assert '<script src="http' not in text and len(text) > 100_000
 
 
 def test_simulate_is_reproducible(tmp_path):
     a, b = tmp_path / "a.json", tmp_path / "b.json"
     for path in (a, b):
-        assert main(["simulate", "--scenario", "planar", "--duration", "2", "--seed", "4",
-                     "--summary", str(path)]) == 0
+        assert main(["simulate", "--scenario", "planar", "--duration", "2", "--seed", "4", "--summary", str(path)]) == 0
     da, db = json.loads(a.read_text()), json.loads(b.read_text())
     assert da["final_state"] == db["final_state"] and da["events"] == db["events"]
 
@@ -53,9 +68,33 @@ def test_graph_writes_dot_source(tmp_path):
 @pytest.mark.slow
 def test_bench_reports_the_documented_keys(tmp_path, capsys):
     out = tmp_path / "bench.json"
-    assert main(["bench", "--scenarios", "planar", "iiwa", "--steps", "40", "--repeats", "2", "--layer-calls", "50",
-                 "--match-steps", "60", "--env-steps", "20", "--scaling-episodes", "2", "--evaluate-episodes", "1",
-                 "--json", str(out)]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "--scenarios",
+                "planar",
+                "iiwa",
+                "--steps",
+                "40",
+                "--repeats",
+                "2",
+                "--layer-calls",
+                "50",
+                "--match-steps",
+                "60",
+                "--env-steps",
+                "20",
+                "--scaling-episodes",
+                "2",
+                "--evaluate-episodes",
+                "1",
+                "--json",
+                str(out),
+            ]
+        )
+        == 0
+    )
     data = json.loads(out.read_text())
     for name in ("planar", "iiwa"):
         entry = data["scenarios"][name]
@@ -65,11 +104,19 @@ def test_bench_reports_the_documented_keys(tmp_path, capsys):
     for layer in ("diff_ik_constraint_layer", "atacom_layer_double_integrator", "atacom_layer_single_integrator"):
         assert data["layers_iiwa"][layer]["median_ms"] > 0
     assert data["match_agents"]["hierarchical_step_ms"]["median"] > 0
-    assert set(data["gym_envs"]) == {"AirHockeyDefend-v0", "AirHockeyCounterAttack-v0", "AirHockeyHome-v0",
-                                     "AirHockeyHit-v0", "AirHockeyPrepare-v0"}
+    assert set(data["gym_envs"]) == {
+        "AirHockeyDefend-v0",
+        "AirHockeyCounterAttack-v0",
+        "AirHockeyHome-v0",
+        "AirHockeyHit-v0",
+        "AirHockeyPrepare-v0",
+    }
     assert data["evaluation_scaling"]["workers"]["1"]["speedup"] == pytest.approx(1.0)
     assert data["evaluate"]["episodes_per_s"] > 0
-    assert {row["figure"] for row in data["targets"]} >= {"match control steps/s", "evaluate defend episodes/s (1 worker)"}
+    assert {row["figure"] for row in data["targets"]} >= {
+        "match control steps/s",
+        "evaluate defend episodes/s (1 worker)",
+    }
 
 
 def test_help_lists_the_subcommands(capsys):
@@ -77,7 +124,18 @@ def test_help_lists_the_subcommands(capsys):
         main(["--help"])
     assert exit_info.value.code == 0
     text = capsys.readouterr().out
-    for command in ("play", "simulate", "graph", "bench", "evaluate", "tournament", "report", "train", "harvest", "plot"):
+    for command in (
+        "play",
+        "simulate",
+        "graph",
+        "bench",
+        "evaluate",
+        "tournament",
+        "report",
+        "train",
+        "harvest",
+        "plot",
+    ):
         assert command in text
 
 
@@ -86,13 +144,49 @@ def test_evaluate_hit_has_the_opponent_unless_no_opponent(tmp_path, capsys):
     results = {}
     for flags in ([], ["--no-opponent"]):
         out = tmp_path / f"hit{len(flags)}.json"
-        assert main(["evaluate", "--task", "hit", "--agent", "hold", "--episodes", "1", "--noise", "off",
-                     "--fixed-step-ms", "1", "--json", str(out)] + flags) == 0
+        assert (
+            main(
+                [
+                    "evaluate",
+                    "--task",
+                    "hit",
+                    "--agent",
+                    "hold",
+                    "--episodes",
+                    "1",
+                    "--noise",
+                    "off",
+                    "--fixed-step-ms",
+                    "1",
+                    "--json",
+                    str(out),
+                ]
+                + flags
+            )
+            == 0
+        )
         results[bool(flags)] = json.loads(out.read_text())
     assert results[False]["opponent"] is True and results[True]["opponent"] is False
     assert "figure-8 opponent on" in capsys.readouterr().out
     # On a task without an opponent the flag changes nothing.
     out = tmp_path / "defend.json"
-    assert main(["evaluate", "--task", "defend", "--episodes", "1", "--no-opponent", "--agent", "hold",
-                 "--noise", "off", "--json", str(out)]) == 0
+    assert (
+        main(
+            [
+                "evaluate",
+                "--task",
+                "defend",
+                "--episodes",
+                "1",
+                "--no-opponent",
+                "--agent",
+                "hold",
+                "--noise",
+                "off",
+                "--json",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert json.loads(out.read_text())["opponent"] is False

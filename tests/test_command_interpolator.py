@@ -11,7 +11,7 @@ def test_hermite_basis_reproduces_a_cubic_and_its_derivative():
     c = np.array([0.3, -1.0, 2.0, 5.0])  # q(t) = c0 + c1 t + c2 t^2 + c3 t^3
 
     def q(t):
-        return c[0] + c[1] * t + c[2] * t * t + c[3] * t ** 3
+        return c[0] + c[1] * t + c[2] * t * t + c[3] * t**3
 
     def dq(t):
         return c[1] + 2 * c[2] * t + 3 * c[3] * t * t
@@ -20,7 +20,7 @@ def test_hermite_basis_reproduces_a_cubic_and_its_derivative():
     t = np.arange(steps + 1) * T / steps
     assert np.allclose(B @ coeffs, q(t))
     assert np.allclose(dB @ coeffs / T, dq(t))
-    assert np.allclose(ddB @ coeffs / T ** 2, 2 * c[2] + 6 * c[3] * t)
+    assert np.allclose(ddB @ coeffs / T**2, 2 * c[2] + 6 * c[3] * t)
 
 
 def test_limiter_never_crosses_a_limit_and_slows_down_geometrically():

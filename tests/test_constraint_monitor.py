@@ -85,13 +85,16 @@ def test_low_elbow_costs_3_points_for_link():
     assert report.penalty_points == 3.0 + 3.0 * report.violated["ee"]
 
 
-@pytest.mark.parametrize("times,points", [
-    ([0.001] * 10, 0.0),
-    ([0.001] * 9 + [0.03], 0.5),
-    ([0.001] * 9 + [0.15], 1.0),
-    ([0.001] * 9 + [0.25], 2.0),
-    ([0.021] * 10, 2.0),  # mean above 20 ms
-])
+@pytest.mark.parametrize(
+    "times,points",
+    [
+        ([0.001] * 10, 0.0),
+        ([0.001] * 9 + [0.03], 0.5),
+        ([0.001] * 9 + [0.15], 1.0),
+        ([0.001] * 9 + [0.25], 2.0),
+        ([0.021] * 10, 2.0),  # mean above 20 ms
+    ],
+)
 def test_computation_time_rule(times, points):
     report = run(hold(Q_HOME), step_times=times)
     assert report.computation_penalty == points

@@ -21,9 +21,15 @@ def trajectory(seed: int, overrides: str | None = None, steps: int = 150) -> np.
             q = robot.q_home + rng.uniform(-0.15, 0.15, robot.num_joints)
             commands[side] = np.concatenate([q, np.zeros(robot.num_joints)])
         sim.step(commands)
-        out.append(np.concatenate([plant.GetPositionsAndVelocities(plant_context),
-                                   sim.world.diagram.GetOutputPort("referee").Eval(sim.context),
-                                   sim.world.diagram.GetOutputPort("contact_counts").Eval(sim.context)]))
+        out.append(
+            np.concatenate(
+                [
+                    plant.GetPositionsAndVelocities(plant_context),
+                    sim.world.diagram.GetOutputPort("referee").Eval(sim.context),
+                    sim.world.diagram.GetOutputPort("contact_counts").Eval(sim.context),
+                ]
+            )
+        )
     return np.array(out)
 
 

@@ -16,12 +16,13 @@ def drive(layer, targets, steps_each=40):
     return state
 
 
-@pytest.mark.parametrize("kind,target", [("iiwa", (0.9, 0.3)), ("iiwa", (1.15, -0.35)),
-                                         ("planar", (0.9, 0.2)), ("planar", (1.1, -0.3))])
+@pytest.mark.parametrize(
+    "kind,target", [("iiwa", (0.9, 0.3)), ("iiwa", (1.15, -0.35)), ("planar", (0.9, 0.2)), ("planar", (1.1, -0.3))]
+)
 def test_reaches_a_table_target_at_the_ee_height(kind, target):
     layer = DiffIkConstraintLayer(kind, 0.02)
     state = drive(layer, [target], steps_each=150)
-    ee = layer.kinematics.ee_position(state[:layer.kinematics.n])
+    ee = layer.kinematics.ee_position(state[: layer.kinematics.n])
     assert np.allclose(ee[:2], target, atol=0.005)
     assert ee[2] == pytest.approx(layer.kinematics.spec.ee_height, abs=0.003)
 
@@ -73,8 +74,10 @@ def test_200_episodes_of_random_targets_keep_every_constraint():
     assert result.episodes_with["joint_vel"] == 0
 
 
-@pytest.mark.parametrize("start,first,then,switch", [((0.739, 0.043), (0.397, 0.094), (0.568, -0.108), 4),
-                                                     ((0.788, -0.067), (0.52, 0.437), (0.579, -0.125), 7)])
+@pytest.mark.parametrize(
+    "start,first,then,switch",
+    [((0.739, 0.043), (0.397, 0.094), (0.568, -0.108), 4), ((0.788, -0.067), (0.52, 0.437), (0.579, -0.125), 7)],
+)
 def test_a_fast_turning_run_at_our_end_s_face_stops_on_it(start, first, then, switch):
     """The ee driven fast into the face near the base and turned along it on the way (a hit
     circling a puck in our corner) brakes in time: the commanded ee never crosses the evaluator's
@@ -133,7 +136,9 @@ def test_an_outside_target_is_approached_along_the_line_from_the_ee(along):
         state = start.copy()
         ee0 = layer.kinematics.ee_position(state[:7])[:2]
         line = (np.asarray(target) - ee0) / np.linalg.norm(np.asarray(target) - ee0)
-        border = DiffIkConstraintLayer("iiwa", 0.02, DiffIkConfig(clip_along_min_run=0.0)).clip_target_along(ee0, target)
+        border = DiffIkConstraintLayer("iiwa", 0.02, DiffIkConfig(clip_along_min_run=0.0)).clip_target_along(
+            ee0, target
+        )
         deviation = 0.0
         for _ in range(40):
             state = layer.step(state, np.asarray(target, float))

@@ -8,8 +8,13 @@ import pytest
 import airhockey.training  # noqa: F401  (registers the envs)
 from airhockey.training.envs import AirHockeySkillEnv
 
-TASKS = {"AirHockeyDefend-v0": "defend", "AirHockeyCounterAttack-v0": "counter_attack", "AirHockeyHome-v0": "home",
-         "AirHockeyHit-v0": "hit", "AirHockeyPrepare-v0": "prepare"}
+TASKS = {
+    "AirHockeyDefend-v0": "defend",
+    "AirHockeyCounterAttack-v0": "counter_attack",
+    "AirHockeyHome-v0": "home",
+    "AirHockeyHit-v0": "hit",
+    "AirHockeyPrepare-v0": "prepare",
+}
 
 
 @pytest.mark.parametrize("name", ["AirHockeyDefend-v0", "AirHockeyHit-v0"])

@@ -11,7 +11,7 @@ from airhockey.diagrams.evaluation import Evaluate
 
 # An agent file: the task's hierarchical agent that, when the environment says so, is interrupted
 # (KeyboardInterrupt, as Ctrl-C) at its N-th step, mid-episode.
-AGENT = '''
+AGENT = """
 import os
 
 from airhockey.diagrams.evaluation import load_agent
@@ -38,21 +38,37 @@ class Interruptible:
 
 def make_agent(kind):
     return Interruptible(kind)
-'''
+"""
 
-TIMINGS = {"wall_time_s", "episodes_per_s", "agent_step_ms", "agent_step_ms_histogram", "episodes_resumed",
-           "records_file"}
+TIMINGS = {
+    "wall_time_s",
+    "episodes_per_s",
+    "agent_step_ms",
+    "agent_step_ms_histogram",
+    "episodes_resumed",
+    "records_file",
+}
 
 
 def _records(path):
     lines = path.read_text().splitlines()
-    return json.loads(lines[0]), [{k: v for k, v in json.loads(line).items() if k != "step_times"}
-                                  for line in lines[1:]]
+    return json.loads(lines[0]), [
+        {k: v for k, v in json.loads(line).items() if k != "step_times"} for line in lines[1:]
+    ]
 
 
 def _evaluate(agent, records, resume=False, workers=1):
-    return Evaluate("hit", agent=agent, episodes=4, seed=2, fixed_step_time=1e-3, workers=workers,
-                    show_progress=False, records_file=records, resume=resume)
+    return Evaluate(
+        "hit",
+        agent=agent,
+        episodes=4,
+        seed=2,
+        fixed_step_time=1e-3,
+        workers=workers,
+        show_progress=False,
+        records_file=records,
+        resume=resume,
+    )
 
 
 @pytest.mark.slow
@@ -73,7 +89,9 @@ def test_an_interrupted_evaluation_resumed_equals_an_uninterrupted_one(tmp_path,
     assert resumed["episodes_resumed"] == 2
     _, got = _records(tmp_path / "cut.jsonl")
     assert sorted(got, key=lambda r: r["episode"]) == expected
-    assert {k: v for k, v in resumed.items() if k not in TIMINGS} == {k: v for k, v in whole.items() if k not in TIMINGS}
+    assert {k: v for k, v in resumed.items() if k not in TIMINGS} == {
+        k: v for k, v in whole.items() if k not in TIMINGS
+    }
 
 
 @pytest.mark.slow
@@ -85,16 +103,28 @@ def test_a_last_line_cut_short_is_played_again_and_a_finished_run_plays_nothing(
     cut.write_text("".join(lines[:3]) + lines[3][:40])  # header, episodes 0 and 1, half of episode 2's line
     resumed = _evaluate("baseline", cut, resume=True, workers=2)
     assert resumed["episodes_resumed"] == 2
-    assert {k: v for k, v in resumed.items() if k not in TIMINGS | {"workers"}} == \
-        {k: v for k, v in whole.items() if k not in TIMINGS | {"workers"}}
+    assert {k: v for k, v in resumed.items() if k not in TIMINGS | {"workers"}} == {
+        k: v for k, v in whole.items() if k not in TIMINGS | {"workers"}
+    }
     again = _evaluate("baseline", cut, resume=True)
     assert again["episodes_resumed"] == 4 and again["success_rate"] == whole["success_rate"]
 
 
 def test_resume_refuses_other_arguments_or_a_damaged_file_and_the_cli_keeps_records_beside_json(tmp_path, capsys):
     out = tmp_path / "result.json"
-    argv = ["evaluate", "--task", "hit", "--agent", "hold", "--episodes", "2", "--fixed-step-ms", "1",
-            "--json", str(out)]
+    argv = [
+        "evaluate",
+        "--task",
+        "hit",
+        "--agent",
+        "hold",
+        "--episodes",
+        "2",
+        "--fixed-step-ms",
+        "1",
+        "--json",
+        str(out),
+    ]
     assert main(argv) == 0
     records = records_path_for(out)
     assert records == tmp_path / "result.records.jsonl" and len(records.read_text().splitlines()) == 3
@@ -118,8 +148,24 @@ def test_a_killed_cli_evaluation_resumes_to_the_uninterrupted_result(tmp_path):
     import time
 
     def argv(out):
-        return [sys.executable, "-m", "airhockey.diagrams.cli", "evaluate", "--task", "hit", "--agent", "baseline",
-                "--episodes", "6", "--seed", "3", "--fixed-step-ms", "1", "--json", str(out)]
+        return [
+            sys.executable,
+            "-m",
+            "airhockey.diagrams.cli",
+            "evaluate",
+            "--task",
+            "hit",
+            "--agent",
+            "baseline",
+            "--episodes",
+            "6",
+            "--seed",
+            "3",
+            "--fixed-step-ms",
+            "1",
+            "--json",
+            str(out),
+        ]
 
     whole = tmp_path / "whole.json"
     subprocess.run(argv(whole), check=True, capture_output=True, timeout=600)

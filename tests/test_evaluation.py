@@ -47,17 +47,27 @@ def test_an_agent_that_never_moves_scores_no_hit():
     result = Evaluate("hit", agent="hold", episodes=4, noise=True, show_progress=False, fixed_step_time=0.001)
     assert result["success_rate"] == 0.0
     assert result["penalty_points"] == 0.0 and result["deployability"] == "deployable"
-    assert set(result) >= {"task", "agent", "episodes", "success_rate", "success_ci95", "penalty_points",
-                           "violations", "agent_step_ms"}
+    assert set(result) >= {
+        "task",
+        "agent",
+        "episodes",
+        "success_rate",
+        "success_ci95",
+        "penalty_points",
+        "violations",
+        "agent_step_ms",
+    }
     assert set(result["violations"]) == {"joint_pos", "joint_vel", "ee", "link", "computation_time"}
 
 
 def test_a_controlled_defence_counts_as_success_and_a_lost_one_does_not():
-    won = Evaluate("defend", agent="hold", episodes=2, noise=False, show_progress=False,
-                   task_episodes=RestingPuck(-0.5, 0.2))
+    won = Evaluate(
+        "defend", agent="hold", episodes=2, noise=False, show_progress=False, task_episodes=RestingPuck(-0.5, 0.2)
+    )
     assert won["success_rate"] == 1.0
-    lost = Evaluate("defend", agent="hold", episodes=2, noise=False, show_progress=False,
-                    task_episodes=RestingPuck(0.3, 0.2))
+    lost = Evaluate(
+        "defend", agent="hold", episodes=2, noise=False, show_progress=False, task_episodes=RestingPuck(0.3, 0.2)
+    )
     assert lost["success_rate"] == 0.0
 
 
@@ -66,8 +76,9 @@ def test_a_task_is_scored_at_its_last_step_whatever_ended_it():
     region ends the episode as a success; one that crosses it outside the region, or goes to
     the far half, does not."""
     prepare = TaskEpisodes("prepare", "iiwa", 0)
-    status = lambda puck, steps=40: prepare.status(np.array(puck), goals_for=0, goals_against=0, reset=False,
-                                                   steps=steps)
+    status = lambda puck, steps=40: prepare.status(
+        np.array(puck), goals_for=0, goals_against=0, reset=False, steps=steps
+    )
     assert status([-0.5, 0.005, 0, 0.02, 0.3, 0]) == (True, True)  # at the midline, in the region
     assert status([-0.9, 0.005, 0, 0.02, 0.3, 0]) == (True, False)  # at the midline by our end
     assert status([-0.5, 0.005, 0, 0.2, 0.3, 0]) == (True, False)  # moving forward
@@ -94,8 +105,12 @@ def test_parallel_workers_give_the_same_result():
     """With the agent's step taken as 1 ms (a late step on a loaded machine would reuse the
     previous command and change the episode), one and two workers play the same episodes; the
     step times reported are still the measured ones."""
-    one = Evaluate("hit", agent="baseline", episodes=4, noise=True, workers=1, show_progress=False, fixed_step_time=0.001)
-    two = Evaluate("hit", agent="baseline", episodes=4, noise=True, workers=2, show_progress=False, fixed_step_time=0.001)
+    one = Evaluate(
+        "hit", agent="baseline", episodes=4, noise=True, workers=1, show_progress=False, fixed_step_time=0.001
+    )
+    two = Evaluate(
+        "hit", agent="baseline", episodes=4, noise=True, workers=2, show_progress=False, fixed_step_time=0.001
+    )
     assert one["successes"] == two["successes"]
     assert one["episode_length"] == two["episode_length"]
     assert one["fixed_step_time"] == 0.001 and one["violations"]["computation_time"] == 0
@@ -174,8 +189,21 @@ def test_tournament_alternates_sides_and_counts():
 
 @pytest.mark.slow
 def test_quick_report_is_written(tmp_path):
-    result = subprocess.run([sys.executable, "-m", "airhockey.diagrams.cli", "report", "--quick", "--out",
-                             str(tmp_path / "report"), "--workers", "1"], capture_output=True, text=True)
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "airhockey.diagrams.cli",
+            "report",
+            "--quick",
+            "--out",
+            str(tmp_path / "report"),
+            "--workers",
+            "1",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     folder = tmp_path / "report"
     text = (folder / "README.md").read_text()
@@ -193,7 +221,9 @@ def test_the_home_task_through_the_harness_starts_the_agent_from_where_the_arm_i
     almost every episode), and the agent then brings the arm home."""
     result = Evaluate("home", agent="hierarchical", episodes=4, noise=True, show_progress=False)
     assert result["success_rate"] == 1.0, result
-    assert all(result["violations"][name] == 0 for name in ("joint_pos", "joint_vel", "ee", "link")), result["violations"]
+    assert all(result["violations"][name] == 0 for name in ("joint_pos", "joint_vel", "ee", "link")), result[
+        "violations"
+    ]
 
 
 def test_report_parts_are_keyed_to_the_package_code(tmp_path):
@@ -251,8 +281,16 @@ def test_the_hit_task_without_its_opponent_is_the_single_robot_task_as_before():
 
     reference = json.loads((Path(__file__).parent / "data" / "hit_no_opponent_reference.json").read_text())
     RecordingHitAgent.episodes = []
-    result = Evaluate("hit", agent=RecordingHitAgent, episodes=8, seed=0, noise=True, show_progress=False,
-                      fixed_step_time=0.001, opponent=False)
+    result = Evaluate(
+        "hit",
+        agent=RecordingHitAgent,
+        episodes=8,
+        seed=0,
+        noise=True,
+        show_progress=False,
+        fixed_step_time=0.001,
+        opponent=False,
+    )
     assert result["opponent"] is False and result["opponent_touches"] == 0
     assert result["successes"] == reference["successes"]
     assert result["penalty_points"] == reference["penalty_points"]
@@ -314,8 +352,15 @@ def test_a_goal_past_the_opponent_is_a_success_counted_from_the_home_side():
 def test_a_shot_that_scores_without_the_opponent_is_stopped_and_counted_with_it():
     """The shot scores without the opponent; with it, its mallet turns the puck back (the
     episode ends: x > 0 coming back) and the episode counts as touched."""
-    off = Evaluate("hit", agent="hold", episodes=1, noise=False, show_progress=False, task_episodes=ShotAtTheOpponent(),
-                   opponent=False)
+    off = Evaluate(
+        "hit",
+        agent="hold",
+        episodes=1,
+        noise=False,
+        show_progress=False,
+        task_episodes=ShotAtTheOpponent(),
+        opponent=False,
+    )
     on = Evaluate("hit", agent="hold", episodes=1, noise=False, show_progress=False, task_episodes=ShotAtTheOpponent())
     assert off["success_rate"] == 1.0 and off["opponent_touches"] == 0
     assert on["opponent_touches"] == 1 and on["success_rate"] == 0.0
@@ -325,8 +370,16 @@ def test_a_shot_that_scores_without_the_opponent_is_stopped_and_counted_with_it(
 def test_evaluate_reports_the_strike_speeds_of_its_agent():
     """The harness watches the agent's mallet: a smash of a resting puck meets it at speed, and
     the puck leaves faster than the mallet came (restitution off a heavy mallet)."""
-    result = Evaluate("hit", agent="baseline", episodes=2, seed=7, noise=False, show_progress=False,
-                      fixed_step_time=0.001, opponent=False)
+    result = Evaluate(
+        "hit",
+        agent="baseline",
+        episodes=2,
+        seed=7,
+        noise=False,
+        show_progress=False,
+        fixed_step_time=0.001,
+        opponent=False,
+    )
     strikes = result["strikes"]
     assert strikes["episodes_struck"] >= 1
     assert strikes["ee_speed_at_contact"]["median"] > 0.5

@@ -23,8 +23,9 @@ EE_HEIGHT = 0.1645
 def test_the_curve_is_spec_section_7_s():
     assert np.allclose(figure_eight_point(math.pi / 2, EE_HEIGHT), [0.65, 0.0, EE_HEIGHT])
     t = 0.3
-    assert np.allclose(figure_eight_point(t, EE_HEIGHT),
-                       [0.65 + 0.1 * math.sin(t) * math.cos(t), 0.16 * math.cos(t), EE_HEIGHT])
+    assert np.allclose(
+        figure_eight_point(t, EE_HEIGHT), [0.65 + 0.1 * math.sin(t) * math.cos(t), 0.16 * math.cos(t), EE_HEIGHT]
+    )
 
 
 def test_the_ik_path_traces_the_figure_eight_inside_the_joint_limits():

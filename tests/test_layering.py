@@ -44,7 +44,7 @@ def imports_of(name: str, path: Path, modules: dict) -> set[str]:
                     add(alias.name)
         elif isinstance(node, ast.ImportFrom):
             if node.level:
-                base = package.split(".")[:len(package.split(".")) - (node.level - 1)] if package else []
+                base = package.split(".")[: len(package.split(".")) - (node.level - 1)] if package else []
                 base = ".".join(base)
             elif node.module == "airhockey" or (node.module or "").startswith("airhockey."):
                 base = ""
@@ -101,15 +101,20 @@ def test_the_graph_sees_the_known_imports():
 
 
 def test_systems_import_nothing_from_diagrams_or_training():
-    bad = {name: sorted(t for t in targets if t.split(".")[0] in ("diagrams", "training"))
-           for name, targets in import_graph().items() if name.split(".")[0] == "systems"}
+    bad = {
+        name: sorted(t for t in targets if t.split(".")[0] in ("diagrams", "training"))
+        for name, targets in import_graph().items()
+        if name.split(".")[0] == "systems"
+    }
     assert not {k: v for k, v in bad.items() if v}
 
 
 def test_diagrams_import_training_only_in_the_entry_points():
-    bad = {name: sorted(t for t in targets if t.split(".")[0] == "training")
-           for name, targets in import_graph().items()
-           if name.split(".")[0] == "diagrams" and name not in ENTRY_POINTS}
+    bad = {
+        name: sorted(t for t in targets if t.split(".")[0] == "training")
+        for name, targets in import_graph().items()
+        if name.split(".")[0] == "diagrams" and name not in ENTRY_POINTS
+    }
     assert not {k: v for k, v in bad.items() if v}
 
 

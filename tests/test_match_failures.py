@@ -51,20 +51,35 @@ def _match(home, steps=30, **kwargs):
     seen = []
 
     def on_step(step, sim, players):
-        state = np.concatenate([sim.world.puck_state(sim.context)]
-                               + [sim.world.robot_state(sim.context, side) for side in ("home", "away")])
+        state = np.concatenate(
+            [sim.world.puck_state(sim.context)]
+            + [sim.world.robot_state(sim.context, side) for side in ("home", "away")]
+        )
         seen.append(bool(np.all(np.isfinite(state))))
 
-    summary = RunMatch(load_scenario("iiwa_vs_iiwa"), {"home": home, "away": "hold"}, steps=steps, seed=0,
-                       show_progress=False, step_deadline=float("inf"), on_step=on_step, **kwargs)
+    summary = RunMatch(
+        load_scenario("iiwa_vs_iiwa"),
+        {"home": home, "away": "hold"},
+        steps=steps,
+        seed=0,
+        show_progress=False,
+        step_deadline=float("inf"),
+        on_step=on_step,
+        **kwargs,
+    )
     assert all(seen) and len(seen) == summary["steps"]
     return summary
 
 
-@pytest.mark.parametrize("how, message", [("raise", "draw_action raised RuntimeError: boom at 5"),
-                                          ("shape", r"command has shape \(5,\), expected \(14,\)"),
-                                          ("nan", r"command has non-finite entries at \[2\]"),
-                                          ("text", r"command is not an array of numbers \(str: ")])
+@pytest.mark.parametrize(
+    "how, message",
+    [
+        ("raise", "draw_action raised RuntimeError: boom at 5"),
+        ("shape", r"command has shape \(5,\), expected \(14,\)"),
+        ("nan", r"command has non-finite entries at \[2\]"),
+        ("text", r"command is not an array of numbers \(str: "),
+    ],
+)
 @pytest.mark.slow
 def test_a_failed_step_is_played_as_a_late_step_and_counted(how, message):
     agent = FaultyAgent(how, bad=[5, 6, 20])
@@ -124,5 +139,8 @@ def test_the_hierarchical_agent_continues_after_a_step_that_raised():
 
     summary = _match(Flaky("iiwa"), steps=60)
     assert summary["agent_errors"]["home"]["count"] == 2 and summary["stopped"] is None
-    assert summary["agent_errors"]["home"]["first"] == {"step": 10, "message": "draw_action raised ZeroDivisionError: flaky"}
+    assert summary["agent_errors"]["home"]["first"] == {
+        "step": 10,
+        "message": "draw_action raised ZeroDivisionError: flaky",
+    }
     assert sum(summary["violation_steps"]["home"].values()) == 0

@@ -105,4 +105,6 @@ def test_scenario_sections_take_their_fields_and_defaults_from_the_systems():
     assert TableConfig().geometry() == TableGeometry()
     rules = RefereeRules()
     assert RefereeConfig().rules(rules.table) == rules
-    assert {f.name for f in dataclasses.fields(RefereeConfig)} == {f.name for f in dataclasses.fields(RefereeRules)} - {"table"}
+    assert {f.name for f in dataclasses.fields(RefereeConfig)} == {f.name for f in dataclasses.fields(RefereeRules)} - {
+        "table"
+    }

@@ -95,10 +95,18 @@ def test_model_mismatch_is_drawn_per_episode_and_applied():
 def test_command_delay_of_one_step():
     sc = load_scenario("planar")
     for delay in (0, 1):
-        noise = dataclasses.replace(NoiseModel.off(), enabled=True, puck_xy_std=0, puck_yaw_std=0,
-                                    joint_std=0, dropout_probability=0, rim_restitution_spread=0,
-                                    puck_damping_spread=0, mallet_restitution_spread=0,
-                                    command_delay_steps=(delay,))
+        noise = dataclasses.replace(
+            NoiseModel.off(),
+            enabled=True,
+            puck_xy_std=0,
+            puck_yaw_std=0,
+            joint_std=0,
+            dropout_probability=0,
+            rim_restitution_spread=0,
+            puck_damping_spread=0,
+            mallet_restitution_spread=0,
+            command_delay_steps=(delay,),
+        )
         world, chains = MakeNoisyWorld(sc, noise=noise)
         sim = WorldSimulation(world, seed=0)
         robot = world.robot("home")

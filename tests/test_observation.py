@@ -51,23 +51,37 @@ def test_in_a_two_robot_world_each_side_sees_the_other_s_ee_in_its_own_frame():
     sim = make_sim("iiwa_vs_iiwa")
     world = sim.world
     kin = RobotKinematics("iiwa")
-    q = {"home": world.robot("home").q_home + np.array([0.3, 0.2, -0.1, 0.2, 0.1, -0.2, 0.0]),
-         "away": world.robot("away").q_home + np.array([-0.4, 0.1, 0.2, -0.1, 0.0, 0.3, 0.5])}
+    q = {
+        "home": world.robot("home").q_home + np.array([0.3, 0.2, -0.1, 0.2, 0.1, -0.2, 0.0]),
+        "away": world.robot("away").q_home + np.array([-0.4, 0.1, 0.2, -0.1, 0.0, 0.3, 0.5]),
+    }
     for side in ("home", "away"):
         world.SetRobotState(sim.context, side, q[side])
     for observer, other in (("home", "away"), ("away", "home")):
         seen = world.observation(sim.context, observer)[20:]
         expected = _expected_in_observer_frame(kin.ee_position(q[other]), observer)
         assert np.allclose(seen, expected, atol=1e-9), (observer, seen, expected)
-        assert np.allclose(seen, world.robot(observer).frame.point_to_robot(
-            world.robot(other).frame.point_to_table(world.ee_position(sim.context, other))), atol=1e-12)
+        assert np.allclose(
+            seen,
+            world.robot(observer).frame.point_to_robot(
+                world.robot(other).frame.point_to_table(world.ee_position(sim.context, other))
+            ),
+            atol=1e-12,
+        )
     # After the arms move, the entries follow.
     for _ in range(5):
-        sim.step({"home": np.concatenate([world.robot("home").q_home, np.zeros(7)]),
-                  "away": np.concatenate([q["away"] + 0.1, np.zeros(7)])})
+        sim.step(
+            {
+                "home": np.concatenate([world.robot("home").q_home, np.zeros(7)]),
+                "away": np.concatenate([q["away"] + 0.1, np.zeros(7)]),
+            }
+        )
     away_q = world.robot_state(sim.context, "away")[:7]
-    assert np.allclose(world.observation(sim.context, "home")[20:],
-                       _expected_in_observer_frame(kin.ee_position(away_q), "home"), atol=1e-9)
+    assert np.allclose(
+        world.observation(sim.context, "home")[20:],
+        _expected_in_observer_frame(kin.ee_position(away_q), "home"),
+        atol=1e-9,
+    )
 
 
 def test_the_noise_chain_passes_the_opponent_s_ee_through_and_keeps_the_noise_stream():

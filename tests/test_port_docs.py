@@ -57,8 +57,10 @@ def test_every_leaf_system_class_has_a_port_block():
 
 
 def test_port_blocks_name_the_declared_ports():
-    diagrams = [MakeMatchDiagram(load_scenario("iiwa_vs_iiwa"), {"home": "hierarchical", "away": "baseline"})[0].diagram,
-                MakeTaskWorld("iiwa", NoiseModel(), opponent=True)[0].diagram]
+    diagrams = [
+        MakeMatchDiagram(load_scenario("iiwa_vs_iiwa"), {"home": "hierarchical", "away": "baseline"})[0].diagram,
+        MakeTaskWorld("iiwa", NoiseModel(), opponent=True)[0].diagram,
+    ]
     declared = {}
     for diagram in diagrams:
         for system in leaf_systems(diagram):

@@ -30,11 +30,12 @@ def test_profile_charges_every_callback_to_a_region_and_a_rate():
 def test_target_table_says_met_or_by_how_much_it_is_missed():
     from airhockey.diagrams.benchmark import TargetTable
 
-    report = {"scenarios": {"iiwa_vs_iiwa": {"control_steps_per_s": 800.0}},
-              "match_agents": {"control_steps_per_s": 400.0,
-                               "hierarchical_step_ms": {"median": 0.4, "p99": 3.0, "max": 5.0}},
-              "gym_envs": {"AirHockeyDefend-v0": {"env_steps_per_s": 1200.0}},
-              "evaluate": {"task": "defend", "episodes_per_s": 2.0}}
+    report = {
+        "scenarios": {"iiwa_vs_iiwa": {"control_steps_per_s": 800.0}},
+        "match_agents": {"control_steps_per_s": 400.0, "hierarchical_step_ms": {"median": 0.4, "p99": 3.0, "max": 5.0}},
+        "gym_envs": {"AirHockeyDefend-v0": {"env_steps_per_s": 1200.0}},
+        "evaluate": {"task": "defend", "episodes_per_s": 2.0},
+    }
     rows = {row["figure"]: row for row in TargetTable(report)}
     match = rows["match control steps/s"]
     assert not match["met"] and match["missed_by"].startswith("25 %")  # 500 / 400

@@ -88,12 +88,15 @@ def test_a_puck_entering_the_goal_clear_of_the_posts_is_not_reflected(kf):
     assert bounced
 
 
-@pytest.mark.parametrize("velocity, normal", [
-    ((2.5, 0.0), (-0.995, -0.1)),  # nearly head-on at the post
-    ((1.5, 1.5), (-0.6, -0.8)),    # entering the mouth, drifting into the post from inside
-    ((1.0, 2.0), (-0.3, -0.954)),  # steeply across the mouth
-    ((2.0, 0.6), (0.2, -0.98)),    # a graze, already past the goal line
-])
+@pytest.mark.parametrize(
+    "velocity, normal",
+    [
+        ((2.5, 0.0), (-0.995, -0.1)),  # nearly head-on at the post
+        ((1.5, 1.5), (-0.6, -0.8)),  # entering the mouth, drifting into the post from inside
+        ((1.0, 2.0), (-0.3, -0.954)),  # steeply across the mouth
+        ((2.0, 0.6), (0.2, -0.98)),  # a graze, already past the goal line
+    ],
+)
 def test_a_goal_post_deflects_the_prediction_as_the_world_does(kf, velocity, normal):
     """The filter's one-step prediction from the exact state matches the world's simulated step
     (1 kHz, the impact law of SPEC section 2) when the puck meets a goal post. ``normal``: from the
@@ -127,7 +130,7 @@ def test_a_goal_post_deflects_the_prediction_as_the_world_does(kf, velocity, nor
 def test_held_measurements_are_coasted(kf):
     zs = straight([1.0, 0.0], [1.0, 0.0], 20)
     states = run(kf, zs + [zs[-1]] * 5)
-    stats_coasted = states[-1][STATS_INDEX['coasted']]
+    stats_coasted = states[-1][STATS_INDEX["coasted"]]
     assert stats_coasted == 5
     # While coasting the estimate keeps moving with the velocity.
     assert states[-1][0] > states[-6][0] + 4 * 0.02 * 0.9
@@ -139,7 +142,7 @@ def test_a_single_outlier_is_rejected(kf):
     bad = list(zs[-1])
     bad[1] += 0.2
     after = kf.step(states[-1], np.array(bad))
-    assert after[STATS_INDEX['rejections']] == states[-1][STATS_INDEX['rejections']] + 1  # one rejection counted
+    assert after[STATS_INDEX["rejections"]] == states[-1][STATS_INDEX["rejections"]] + 1  # one rejection counted
     assert abs(after[1]) < 0.01  # the estimate ignored it
 
 

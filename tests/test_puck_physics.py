@@ -34,8 +34,7 @@ def bounce_off_top_rim(sim, speed, incidence_deg, spin=0.0, clearance=0.01, phas
     (so that it arrives with nearly its launch speed and spin) at ``incidence_deg`` from the
     normal, moving in +x along the rim."""
     a = math.radians(incidence_deg)
-    place_puck(sim, 0.0, W - R - clearance - phase, vx=speed * math.sin(a), vy=speed * math.cos(a),
-               yaw_rate=spin)
+    place_puck(sim, 0.0, W - R - clearance - phase, vx=speed * math.sin(a), vy=speed * math.cos(a), yaw_rate=spin)
     _, states = record_puck_ms(sim, 0.2)
     return first_reversal(states, axis=1)
 
@@ -147,7 +146,7 @@ def test_puck_physics_can_change_per_episode_in_the_context():
     # Damping 0.0075 N s/m on 10 g: speed decays as exp(-0.75 t), in the plant and in the law.
     k = 300
     before_bounce = states[:k][states[:k, 4] > 0]
-    assert np.allclose(before_bounce[:, 4], np.exp(-0.75 * (times[:len(before_bounce)] - t0)), rtol=1e-3)
+    assert np.allclose(before_bounce[:, 4], np.exp(-0.75 * (times[: len(before_bounce)] - t0)), rtol=1e-3)
     before, after = first_reversal(states, axis=1)
     assert abs(-after[4] / before[4] - (0.65 - 0.7415 + LAW.rim_e(1.0))) <= 0.02
     with pytest.raises(ValueError, match="unknown puck physics parameter"):
@@ -170,9 +169,11 @@ def test_a_puck_pressed_into_a_rim_by_a_mallet_stays_slow_and_on_the_table(case)
     mallet = impacts._mallets[0]
     contact = R + mallet.radius
     params = impacts.parameter_vector()
-    puck, heading = {"end wall, head-on": ((-L + R, -0.2), 180.0),
-                     "long rim, 30 deg": ((-0.5, -W + R), -60.0),
-                     "corner, diagonal": ((-L + R, -W + R), -135.0)}[case]
+    puck, heading = {
+        "end wall, head-on": ((-L + R, -0.2), 180.0),
+        "long rim, 30 deg": ((-0.5, -W + R), -60.0),
+        "corner, diagonal": ((-L + R, -W + R), -135.0),
+    }[case]
     a = math.radians(heading)
     push = np.array([math.cos(a), math.sin(a)])  # the mallet's motion, into the rim(s)
     p = np.array(puck, float)
@@ -231,7 +232,7 @@ def strike_ratio(scenario, accel, touch_speed, top_speed, coast=0.0, lateral=0.0
     def path(t):
         if t < t_top:
             return start + np.array([0.5 * accel * t * t, 0.0]), np.array([accel * t, 0.0])
-        return start + np.array([0.5 * accel * t_top ** 2 + top_speed * (t - t_top), 0.0]), np.array([top_speed, 0.0])
+        return start + np.array([0.5 * accel * t_top**2 + top_speed * (t - t_top), 0.0]), np.array([top_speed, 0.0])
 
     t_touch = touch_speed / accel + coast
     x_touch = path(t_touch)[0][0]
@@ -306,7 +307,7 @@ def prepare_push(angle_deg, gap=0.02, peak=0.45, end=0.2):
     def path(t):
         if t < t0:  # to the start, then wait
             s = min(t / (t0 - 0.1), 1.0)
-            return home + (start - home) * (3 * s * s - 2 * s ** 3), np.zeros(2)
+            return home + (start - home) * (3 * s * s - 2 * s**3), np.zeros(2)
         t -= t0
         if t < t_acc:
             return start + d * 0.5 * peak * t * t / t_acc, d * peak * t / t_acc

@@ -50,7 +50,7 @@ def test_goal_at_each_end_scores_and_conceding_side_serves(direction, scorer):
     # After the reset the puck rests at the serve and the robots are home.
     assert np.allclose(sim.world.puck_state(sim.context)[[0, 1]], serve[:2])
     for side, robot in sim.world.robots.items():
-        assert np.allclose(sim.world.robot_state(sim.context, side)[:robot.num_joints], robot.q_home)
+        assert np.allclose(sim.world.robot_state(sim.context, side)[: robot.num_joints], robot.q_home)
 
 
 def test_puck_beside_the_goal_mouth_bounces_instead_of_scoring(sim):

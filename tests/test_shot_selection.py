@@ -119,7 +119,7 @@ def _state(skill, puck, ee):
     names = agent_state_layout(7)
     s = np.zeros(skill.view.size)
     s[0:2] = puck
-    s[names.index("ee_x"):names.index("ee_x") + 2] = ee
+    s[names.index("ee_x") : names.index("ee_x") + 2] = ee
     return s
 
 

@@ -47,8 +47,12 @@ def test_the_prediction_agrees_with_the_world_s_own_puck(vy, scores):
     sim = make_sim("planar")
     world = sim.world
     physics = world.puck_physics(sim.context)
-    law = dict(table=TableGeometry(), damping_rate=physics["linear_damping"] / 0.010,
-               rim_restitution=physics["rim_restitution"], rim_tangential_ratio=physics["rim_tangential_ratio"])
+    law = dict(
+        table=TableGeometry(),
+        damping_rate=physics["linear_damping"] / 0.010,
+        rim_restitution=physics["rim_restitution"],
+        rim_tangential_ratio=physics["rim_tangential_ratio"],
+    )
     place_puck(sim, 0.0, 0.2 if vy else 0.05, 1.5, vy)
     predicted = shot_on_goal(world.puck_state(sim.context), **law)
     for _ in range(100):
@@ -78,6 +82,7 @@ def test_a_match_summary_reports_shots_on_goal():
     from airhockey.diagrams.match import RunMatch
     from airhockey.diagrams.scenario import load_scenario
 
-    summary = RunMatch(load_scenario("iiwa_vs_iiwa"), {"home": "hold", "away": "hold"}, steps=20, seed=0,
-                       show_progress=False)
+    summary = RunMatch(
+        load_scenario("iiwa_vs_iiwa"), {"home": "hold", "away": "hold"}, steps=20, seed=0, show_progress=False
+    )
     assert summary["shots_on_goal"] == {"home": 0, "away": 0}  # a served puck at rest, never struck

@@ -35,8 +35,16 @@ def play_task_episode(world, sim, chain, agent, episodes, k):
     from airhockey.diagrams.evaluation import RunTaskEpisode
 
     ends = []
-    record = RunTaskEpisode(sim, chain, agent, episodes, k, 0, fixed_step_time=1e-3,
-                            on_step=lambda step, context: ends.append(world.puck_state(context)[:2].copy()))
+    record = RunTaskEpisode(
+        sim,
+        chain,
+        agent,
+        episodes,
+        k,
+        0,
+        fixed_step_time=1e-3,
+        on_step=lambda step, context: ends.append(world.puck_state(context)[:2].copy()),
+    )
     return record, ends[-1]
 
 
@@ -60,8 +68,9 @@ def assert_prepare_outcomes(starts, cases):
     episodes = FixedStarts("prepare", "iiwa", 0)
     for prepare, expected in cases:
         config = HierarchicalAgentConfig.for_task("prepare")
-        config = dataclasses.replace(config, skills=dataclasses.replace(config.skills, prepare=prepare,
-                                                                        use_shipped_theta=False))
+        config = dataclasses.replace(
+            config, skills=dataclasses.replace(config.skills, prepare=prepare, use_shipped_theta=False)
+        )
         agent = HierarchicalAgent("iiwa", world.control_period, config)
         for k in range(len(starts)):
             record, end = play_task_episode(world, sim, chains["home"], agent, episodes, k)
@@ -80,9 +89,12 @@ def defend_task_agent_with_catch(intercept, early_start: bool = True):
     from airhockey.systems.defend_skill import DefendConfig
 
     config = HierarchicalAgentConfig.for_task("defend")
-    config = dataclasses.replace(config, rules=dataclasses.replace(config.rules, fast_approach_beyond_home_x=early_start))
-    skills = dataclasses.replace(config.skills, defend=DefendConfig(intercept=intercept),
-                                 policies={**config.skills.policies, "defend": None})
+    config = dataclasses.replace(
+        config, rules=dataclasses.replace(config.rules, fast_approach_beyond_home_x=early_start)
+    )
+    skills = dataclasses.replace(
+        config.skills, defend=DefendConfig(intercept=intercept), policies={**config.skills.policies, "defend": None}
+    )
     return lambda kind: HierarchicalAgent(kind, 0.02, dataclasses.replace(config, skills=skills))
 
 
@@ -98,8 +110,9 @@ def test_hit_scores_from_rest_with_the_default_theta():
         rig.reset(episode, puck_state=[x, y, 0, 0, 0, 0])
         status = lambda: world.referee_status(rig.simulation.context)
         puck = lambda: world.puck_state(rig.simulation.context)
-        run_until(rig, 500, lambda: status()["goals_home"] > 0 or status()["serves"] > 1
-                  or (puck()[0] > 0 and puck()[3] < 0))
+        run_until(
+            rig, 500, lambda: status()["goals_home"] > 0 or status()["serves"] > 1 or (puck()[0] > 0 and puck()[3] < 0)
+        )
         goals += status()["goals_home"] > 0
     assert goals >= 30, goals
 
@@ -139,8 +152,9 @@ def test_hit_aim_sends_a_resting_puck_at_the_goal_through_the_world_impact_law(a
         # The mallet touching the puck along n, moving at 1 m/s along ``approach`` (T = R - BASE_X).
         puck_T = puck_R - np.array([BASE_X, 0.0])
         state = np.array([puck_T[0], puck_T[1], 0.0, 0.0, 0.0, 0.0])
-        v, _, hit = impacts.resolve(state, [(mallet, puck_T - n * (contact - 1e-4), approach)],
-                                    impacts.parameter_vector())
+        v, _, hit = impacts.resolve(
+            state, [(mallet, puck_T - n * (contact - 1e-4), approach)], impacts.parameter_vector()
+        )
         assert hit
         return math.degrees(math.remainder(math.atan2(v[1], v[0]) - goal_angle, 2 * math.pi))
 
@@ -180,8 +194,11 @@ def test_hit_meeting_normal_sends_a_moving_puck_at_the_goal_through_the_world_im
     def outgoing_heading(normal):
         p_T = point - np.array([BASE_X, 0.0])
         state = np.array([p_T[0], p_T[1], 0.0, v_puck[0], v_puck[1], 0.0])
-        v, _, hit = impacts.resolve(state, [(mallet, p_T - normal * (contact - 1e-4), config.strike_speed * normal)],
-                                    impacts.parameter_vector(linear_damping=0.0))
+        v, _, hit = impacts.resolve(
+            state,
+            [(mallet, p_T - normal * (contact - 1e-4), config.strike_speed * normal)],
+            impacts.parameter_vector(linear_damping=0.0),
+        )
         assert hit
         return math.degrees(math.remainder(math.atan2(v[1], v[0]) - goal_angle, 2 * math.pi))
 
@@ -219,7 +236,9 @@ def test_the_skills_speed_headroom_strikes_faster_without_violations():
         rig = MakeSkillRig(load_scenario("iiwa"), "hit", noise=NoiseModel.off(), diff_ik=ik)
         rig.reset(0, puck_state=[-0.45, 0.1, 0.0, 0.0, 0.0, 0.0])
         speeds = []
-        run_until(rig, 120, lambda: speeds.append(np.hypot(*rig.world.puck_state(rig.simulation.context)[3:5])) or False)
+        run_until(
+            rig, 120, lambda: speeds.append(np.hypot(*rig.world.puck_state(rig.simulation.context)[3:5])) or False
+        )
         shots[name] = max(speeds)
         report = rig.chain.constraint_report(rig.simulation.context)
         assert not any(report.violated.values()), (name, report.violated)
@@ -346,17 +365,27 @@ def test_the_prepare_agent_brings_more_back_band_pucks_forward_with_the_end_wall
     successes = {}
     for push in (True, False):
         config = HierarchicalAgentConfig.for_task("prepare")
-        config = dataclasses.replace(config, skills=dataclasses.replace(
-            config.skills, prepare=PrepareConfig(end_wall_push=push, rim_touch_depth=0.015 if push else None,
-                                                 back_moved_distance=0.01 if push else None),
-            use_shipped_theta=False))
+        config = dataclasses.replace(
+            config,
+            skills=dataclasses.replace(
+                config.skills,
+                prepare=PrepareConfig(
+                    end_wall_push=push,
+                    rim_touch_depth=0.015 if push else None,
+                    back_moved_distance=0.01 if push else None,
+                ),
+                use_shipped_theta=False,
+            ),
+        )
         agent = HierarchicalAgent("iiwa", world.control_period, config)
         successes[push] = 0
         for seed in (0, 1):
             episodes = TaskEpisodes("prepare", "iiwa", seed)
             back = [k for k in range(200) if episodes.start(k).puck[0] < -0.8][:16]
-            successes[push] += sum(RunTaskEpisode(sim, chains["home"], agent, episodes, k, seed,
-                                                  fixed_step_time=1e-3)["success"] for k in back)
+            successes[push] += sum(
+                RunTaskEpisode(sim, chains["home"], agent, episodes, k, seed, fixed_step_time=1e-3)["success"]
+                for k in back
+            )
     assert successes[True] >= successes[False] + 8, successes
 
 
@@ -366,8 +395,10 @@ def test_the_end_wall_push_backs_off_before_it_squeezes_the_puck_against_our_end
     tuning off): backing off once the puck has moved 2.5 cm, the mallet was still pushing when the
     puck came back off the wall and squeezed it there, where it stayed; backing off after 1 cm
     (``back_moved_distance``) lets the rebound bring it into the hit region."""
-    assert_prepare_outcomes([(-0.92, -0.17), (-0.92, -0.40)], [(PrepareConfig(back_moved_distance=None), False),
-                                                              (PrepareConfig(back_moved_distance=0.01), True)])
+    assert_prepare_outcomes(
+        [(-0.92, -0.17), (-0.92, -0.40)],
+        [(PrepareConfig(back_moved_distance=None), False), (PrepareConfig(back_moved_distance=0.01), True)],
+    )
     for bad in (0.0, -0.01, float("nan")):
         with pytest.raises(ValueError, match="back_moved_distance"):
             PrepareConfig(back_moved_distance=bad)
@@ -375,10 +406,14 @@ def test_the_end_wall_push_backs_off_before_it_squeezes_the_puck_against_our_end
         PrepareConfig(moved_distance=0.0)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "the world's squeeze (SPEC 2: the reference's soft contacts stop a puck pressed into a rim) "
-    "holds a puck that starts under 1 cm off our end wall there: the touch's back-off comes too "
-    "late for a rebound, as in the challenge's world; the prepare skill needs another way out"))
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "the world's squeeze (SPEC 2: the reference's soft contacts stop a puck pressed into a rim) "
+        "holds a puck that starts under 1 cm off our end wall there: the touch's back-off comes too "
+        "late for a rebound, as in the challenge's world; the prepare skill needs another way out"
+    ),
+)
 @pytest.mark.slow
 def test_the_end_wall_push_backs_off_at_the_touch_of_a_puck_that_starts_by_our_end_wall():
     """Back-band pucks starting under 1 cm off where a puck rests against our end wall (noise off,
@@ -386,8 +421,10 @@ def test_the_end_wall_push_backs_off_at_the_touch_of_a_puck_that_starts_by_our_e
     ``back_moved_distance``, so the mallet kept pushing and pinned it there; with ``end_touch_gap``
     the mallet backs off as soon as it touches such a puck and the wall's rebound brings the puck
     forward into the hit region."""
-    assert_prepare_outcomes([(-0.935, -0.18), (-0.935, 0.30)], [(PrepareConfig(end_touch_gap=None), False),
-                                                                (PrepareConfig(end_touch_gap=0.03), True)])
+    assert_prepare_outcomes(
+        [(-0.935, -0.18), (-0.935, 0.30)],
+        [(PrepareConfig(end_touch_gap=None), False), (PrepareConfig(end_touch_gap=0.03), True)],
+    )
     for bad in (-0.01, float("nan")):
         with pytest.raises(ValueError, match="end_touch_gap"):
             PrepareConfig(end_touch_gap=bad)
@@ -413,8 +450,12 @@ def test_the_end_touch_fires_only_for_a_back_band_start_within_the_gap():
 
     contact = 0.03165 + 0.04815
     rest_x = BASE_X - 0.974 + 0.03165  # a puck centre against our end wall
-    for gap, start_x, fires in ((0.03, rest_x + 0.01, True), (None, rest_x + 0.01, False),
-                                (0.03, rest_x + 0.04, False), (0.03, BASE_X - 0.5, False)):
+    for gap, start_x, fires in (
+        (0.03, rest_x + 0.01, True),
+        (None, rest_x + 0.01, False),
+        (0.03, rest_x + 0.04, False),
+        (0.03, BASE_X - 0.5, False),
+    ):
         skill = PrepareSkill(7, 0.04815, 0.02, PrepareConfig(end_touch_gap=gap))
         skill.view = View()
         puck = np.array([start_x, -0.2])
@@ -452,10 +493,14 @@ def test_defend_hands_over_to_home_after_the_catch_not_at_the_contact_flag():
     for on_contact, expected in ((True, False), (False, True)):
         config = HierarchicalAgentConfig.for_task("defend")
         config = dataclasses.replace(
-            config, rules=dataclasses.replace(config.rules, defend_done_on_contact=on_contact),
-            skills=dataclasses.replace(config.skills, defend=dataclasses.replace(config.skills.defend,
-                                                                                 done_on_contact=on_contact),
-                                       policies={**config.skills.policies, "defend": None}))  # the catch's rule
+            config,
+            rules=dataclasses.replace(config.rules, defend_done_on_contact=on_contact),
+            skills=dataclasses.replace(
+                config.skills,
+                defend=dataclasses.replace(config.skills.defend, done_on_contact=on_contact),
+                policies={**config.skills.policies, "defend": None},
+            ),
+        )  # the catch's rule
         agent = HierarchicalAgent("iiwa", world.control_period, config)
         for k in range(2):
             record, end = play_task_episode(world, sim, chains["home"], agent, episodes, k)
@@ -506,8 +551,9 @@ def harvested_configuration(target, steps=40):
 @pytest.mark.parametrize("policy", [None, "default"])  # the fallback, the shipped residual policy
 @pytest.mark.parametrize("target", [(0.96, 0.41), (1.13, 0.03), (0.98, -0.43), (0.7, 0.4)])
 def test_return_home_reaches_q_home(target, policy):
-    rig = MakeSkillRig(load_scenario("iiwa"), "home", noise=NoiseModel(),
-                       configs=SkillConfigs(policies={"home": policy}))
+    rig = MakeSkillRig(
+        load_scenario("iiwa"), "home", noise=NoiseModel(), configs=SkillConfigs(policies={"home": policy})
+    )
     assert rig.skill.uses_policy == (policy is not None)
     q, v = harvested_configuration(target)
     rig.reset(0, q=q, v=v)
@@ -527,8 +573,9 @@ def test_return_home_leaves_our_back_corner(policy):
     R (0.600, -0.461), beyond the AtacomLayer's margins of both the x and the y bound. Home pinned
     it there (the fallback ended 2.6 rad from q_home, wandering, the policy 1.4 rad); now it goes
     home within 250 steps (noise on) with no violation."""
-    rig = MakeSkillRig(load_scenario("iiwa"), "home", noise=NoiseModel(),
-                       configs=SkillConfigs(policies={"home": policy}))
+    rig = MakeSkillRig(
+        load_scenario("iiwa"), "home", noise=NoiseModel(), configs=SkillConfigs(policies={"home": policy})
+    )
     q = np.array([-0.2411, 0.0056, -0.268, -1.7161, -0.2171, 0.8687, 0.0228])
     ee = rig.skill.kinematics.ee_position(q)
     assert ee[0] < 0.58415 + 0.02 and ee[1] < -(0.47085 - 0.02)  # beyond both margins
@@ -543,8 +590,9 @@ def test_return_home_leaves_our_back_corner(policy):
 @pytest.mark.parametrize("y,heading", [(-0.21, 0.27), (-0.10, 0.17)])
 def test_defend_fallback_stops_a_2_m_per_s_puck_on_our_half(y, heading):
     """Two 2 m/s shots from the opponent's half, stopped in the success region."""
-    rig = MakeSkillRig(load_scenario("iiwa"), "defend", noise=NoiseModel.off(),
-                       configs=SkillConfigs(policies={"defend": None}))  # the fallback
+    rig = MakeSkillRig(
+        load_scenario("iiwa"), "defend", noise=NoiseModel.off(), configs=SkillConfigs(policies={"defend": None})
+    )  # the fallback
     rig.reset(0, puck_state=[0.3, y, 0, -2.0 * math.cos(heading), 2.0 * math.sin(heading), 0])
     conceded = lambda: rig.world.referee_status(rig.simulation.context)["goals_away"] > 0
     slow = lambda: np.hypot(*rig.world.puck_state(rig.simulation.context)[3:5]) < 0.1
@@ -556,9 +604,14 @@ def test_defend_fallback_stops_a_2_m_per_s_puck_on_our_half(y, heading):
     assert any(was_done)  # the skill said it was done (hit, or the puck moving away / slow)
 
 
-@pytest.mark.parametrize("puck", [[0.3, 0.2, 0.0, -1.6, 0.9, 0.0],  # one bounce off the +y rim
-                                  [0.5, -0.3, 0.0, -2.2, -0.7, 0.0],  # one off the -y rim
-                                  [0.2, 0.0, 0.0, -1.0, 0.05, 0.0]])  # straight, slow
+@pytest.mark.parametrize(
+    "puck",
+    [
+        [0.3, 0.2, 0.0, -1.6, 0.9, 0.0],  # one bounce off the +y rim
+        [0.5, -0.3, 0.0, -2.2, -0.7, 0.0],  # one off the -y rim
+        [0.2, 0.0, 0.0, -1.0, 0.05, 0.0],
+    ],
+)  # straight, slow
 def test_the_path_prediction_matches_the_world_puck(puck):
     """The defend catch's path prediction (rim bounces by the world's impact law, damping) against
     the simulated puck: where and when it crosses a line on our half (T x = -0.5, clear of the
@@ -591,9 +644,15 @@ def test_the_path_prediction_matches_the_world_puck(puck):
     assert np.allclose(v_predicted, p[3:5], atol=0.05), (v_predicted, p[3:5])
 
 
-@pytest.mark.parametrize("bad,match", [({"damping": -0.1}, "damping"), ({"meet_time": 0.0}, "meet_time"),
-                                       ({"slow_speed": 2.0, "fast_speed": 1.5}, "slow_speed"),
-                                       ({"meet_speed": float("nan")}, "meet_speed")])
+@pytest.mark.parametrize(
+    "bad,match",
+    [
+        ({"damping": -0.1}, "damping"),
+        ({"meet_time": 0.0}, "meet_time"),
+        ({"slow_speed": 2.0, "fast_speed": 1.5}, "slow_speed"),
+        ({"meet_speed": float("nan")}, "meet_speed"),
+    ],
+)
 def test_a_bad_intercept_config_is_rejected(bad, match):
     from airhockey.systems.policy_skill import InterceptConfig
 
@@ -642,10 +701,23 @@ def test_the_defend_catch_along_the_path_takes_the_speed_of_an_angled_puck(headi
     def speed_after_contact(along_path):
         config = DefendConfig()
         config = dataclasses.replace(config, intercept=dataclasses.replace(config.intercept, along_path=along_path))
-        rig = MakeSkillRig(load_scenario("iiwa"), "defend", noise=NoiseModel.off(),
-                           configs=SkillConfigs(defend=config, policies={"defend": None}))
-        rig.reset(0, puck_state=[0.2, -0.15 * math.copysign(1, heading), 0, -1.8 * math.cos(heading),
-                                 1.8 * math.sin(heading), 0])
+        rig = MakeSkillRig(
+            load_scenario("iiwa"),
+            "defend",
+            noise=NoiseModel.off(),
+            configs=SkillConfigs(defend=config, policies={"defend": None}),
+        )
+        rig.reset(
+            0,
+            puck_state=[
+                0.2,
+                -0.15 * math.copysign(1, heading),
+                0,
+                -1.8 * math.cos(heading),
+                1.8 * math.sin(heading),
+                0,
+            ],
+        )
         from airhockey.systems.robot_frame import BASE_X
         from airhockey.systems.robot_kinematics import RobotKinematics
 
@@ -668,8 +740,12 @@ def test_the_defend_catch_along_the_path_takes_the_speed_of_an_angled_puck(headi
 
 @pytest.mark.parametrize("policy", [None, "default"])  # the fallback, the shipped residual policy
 def test_counter_attack_returns_the_puck_at_speed(policy):
-    rig = MakeSkillRig(load_scenario("iiwa"), "counter_attack", noise=NoiseModel.off(),
-                       configs=SkillConfigs(policies={"counter_attack": policy}))
+    rig = MakeSkillRig(
+        load_scenario("iiwa"),
+        "counter_attack",
+        noise=NoiseModel.off(),
+        configs=SkillConfigs(policies={"counter_attack": policy}),
+    )
     assert rig.skill.uses_policy == (policy is not None)
     rig.reset(0, puck_state=[0.3, 0.1, 0, -2.0, 0.0, 0])
     puck = lambda: rig.world.puck_state(rig.simulation.context)
@@ -681,8 +757,11 @@ def test_policy_file_round_trip_and_hosting(tmp_path):
     rng = np.random.default_rng(0)
     skill = MakeSkill(Skill.DEFEND, "iiwa", 0.02, SkillConfigs(policies={"defend": None}))
     size = skill.view.size
-    policy = PolicyNetwork([rng.normal(size=(16, size)), rng.normal(size=(7, 16))],
-                           [rng.normal(size=16), rng.normal(size=7)], config={"note": "test"})
+    policy = PolicyNetwork(
+        [rng.normal(size=(16, size)), rng.normal(size=(7, 16))],
+        [rng.normal(size=16), rng.normal(size=7)],
+        config={"note": "test"},
+    )
     path = tmp_path / "defend.pt"
     policy.save(path)
     loaded = PolicyNetwork.load(path)
@@ -696,7 +775,9 @@ def test_policy_file_round_trip_and_hosting(tmp_path):
     context = hosted.CreateDefaultContext()
     hosted.GetInputPort("agent_state").FixValue(context, state)
     lo, hi = agent_state_bounds(hosted.kinematics)
-    assert np.allclose(hosted.GetOutputPort("action").Eval(context), policy(scale_agent_state(state, lo, hi)), atol=1e-5)
+    assert np.allclose(
+        hosted.GetOutputPort("action").Eval(context), policy(scale_agent_state(state, lo, hi)), atol=1e-5
+    )
 
 
 def test_a_residual_policy_adds_its_scaled_output_to_the_fallback(tmp_path):
@@ -820,8 +901,9 @@ def test_shipped_parameters_fill_only_the_fields_left_at_their_default(tmp_path,
     monkeypatch.setattr(skills, "THETA_DIR", tmp_path)
     (tmp_path / "iiwa").mkdir()
     tuned = [0.02, 0.04, 3e-4, 9e-5]
-    (tmp_path / "iiwa" / "hit.json").write_text(_json.dumps({"theta": tuned, "parameters": {"strike_speed": 1.2,
-                                                                                            "strike_lead": 0.22}}))
+    (tmp_path / "iiwa" / "hit.json").write_text(
+        _json.dumps({"theta": tuned, "parameters": {"strike_speed": 1.2, "strike_lead": 0.22}})
+    )
     config = MakeSkill(Skill.HIT, "iiwa", 0.02).config
     assert (config.theta, config.strike_speed, config.strike_lead) == (tuple(tuned), 1.2, 0.22)
     assert config.mallet_restitution == HitConfig().mallet_restitution  # not tuned: the default
@@ -842,15 +924,22 @@ def test_a_residual_policy_keeps_the_intercept_it_was_trained_on(tmp_path):
     skill = MakeSkill(Skill.DEFEND, "iiwa", 0.02, SkillConfigs(policies={"defend": None}))
     size = skill.view.size
     trained_on = {"line_x": 0.85, "max_y": 0.4, "meet_time": 0.15, "meet_speed": -0.55, "meet_min_speed": 0.0}
-    zero = PolicyNetwork([np.zeros((8, size)), np.zeros((7, 8))], [np.zeros(8), np.zeros(7)],
-                         config={"residual": 0.4, "intercept": trained_on})
+    zero = PolicyNetwork(
+        [np.zeros((8, size)), np.zeros((7, 8))],
+        [np.zeros(8), np.zeros(7)],
+        config={"residual": 0.4, "intercept": trained_on},
+    )
     path = tmp_path / "defend.pt"
     zero.save(path)
     hosted = MakeSkill(Skill.DEFEND, "iiwa", 0.02, SkillConfigs(policies={"defend": str(path)}))
     assert hosted.base_intercept == InterceptConfig(**trained_on) != hosted.config.intercept
     # A zero residual gives exactly the action of the fallback it was trained on.
-    old = MakeSkill(Skill.DEFEND, "iiwa", 0.02, SkillConfigs(
-        defend=DefendConfig(intercept=InterceptConfig(**trained_on)), policies={"defend": None}))
+    old = MakeSkill(
+        Skill.DEFEND,
+        "iiwa",
+        0.02,
+        SkillConfigs(defend=DefendConfig(intercept=InterceptConfig(**trained_on)), policies={"defend": None}),
+    )
     raw = hosted.kinematics.ee_position(hosted.kinematics.spec.q_home)
     state = np.concatenate([[1.2, 0.1, -2.0, 0.3], hosted.kinematics.spec.q_home, np.zeros(7), raw[:2], [0, 0, 0]])
     actions = []
@@ -861,8 +950,11 @@ def test_a_residual_policy_keeps_the_intercept_it_was_trained_on(tmp_path):
         actions.append(system.GetOutputPort("action").Eval(context))
     assert np.allclose(actions[0], actions[1])
     assert not np.allclose(actions[0], actions[2])  # the new default fallback differs
-    bad = PolicyNetwork([np.zeros((8, size)), np.zeros((7, 8))], [np.zeros(8), np.zeros(7)],
-                        config={"residual": 0.4, "intercept": {"line": 0.8}})
+    bad = PolicyNetwork(
+        [np.zeros((8, size)), np.zeros((7, 8))],
+        [np.zeros(8), np.zeros(7)],
+        config={"residual": 0.4, "intercept": {"line": 0.8}},
+    )
     bad.save(tmp_path / "bad.pt")
     with pytest.raises(ValueError, match="not an InterceptConfig"):
         MakeSkill(Skill.DEFEND, "iiwa", 0.02, SkillConfigs(policies={"defend": str(tmp_path / "bad.pt")}))
@@ -899,15 +991,25 @@ def test_the_shipped_defend_policy_is_the_recorded_run_on_the_current_catch():
     shipped = MakeSkill(Skill.DEFEND, "iiwa", 0.02)
     assert shipped.uses_policy and shipped.residual_scale == recorded.residual == 0.1
     assert shipped.policy.config["total_steps"] == recorded.total_steps
-    assert shipped.base_intercept == DefendConfig().intercept == InterceptConfig(
-        **PolicyNetwork.load(path).config["intercept"])
+    assert (
+        shipped.base_intercept
+        == DefendConfig().intercept
+        == InterceptConfig(**PolicyNetwork.load(path).config["intercept"])
+    )
     previous = record / "previous_run"
-    for name in ("config.yaml", "progress.csv", "learning_curve.png", "summary.json", "evaluation.json",
-                 "residual_policy_100k.pt"):
+    for name in (
+        "config.yaml",
+        "progress.csv",
+        "learning_curve.png",
+        "summary.json",
+        "evaluation.json",
+        "residual_policy_100k.pt",
+    ):
         assert (previous / name).is_file(), name
     assert "effort" not in SacConfig.from_yaml(previous / "config.yaml").rewards
-    hosted = MakeSkill(Skill.DEFEND, "iiwa", 0.02,
-                       SkillConfigs(policies={"defend": str(previous / "residual_policy_100k.pt")}))
+    hosted = MakeSkill(
+        Skill.DEFEND, "iiwa", 0.02, SkillConfigs(policies={"defend": str(previous / "residual_policy_100k.pt")})
+    )
     assert hosted.uses_policy and hosted.base_intercept == DefendConfig().intercept
 
 
@@ -938,16 +1040,25 @@ def test_the_along_path_catch_defends_more_pucks_than_the_catch_along_x():
 
     agent = defend_task_agent_with_catch
     along = Evaluate("defend", agent=agent(DefendConfig().intercept), episodes=60, seed=1, show_progress=False)
-    along_x = Evaluate("defend", agent=agent(InterceptConfig(line_x=0.72, meet_speed=-0.4, meet_time=0.15)),
-                       episodes=60, seed=1, show_progress=False)
+    along_x = Evaluate(
+        "defend",
+        agent=agent(InterceptConfig(line_x=0.72, meet_speed=-0.4, meet_time=0.15)),
+        episodes=60,
+        seed=1,
+        show_progress=False,
+    )
     assert along["success_rate"] >= along_x["success_rate"] + 0.1, (along["success_rate"], along_x["success_rate"])
     assert along["success_rate"] >= 0.7, along["success_rate"]
     assert sum(along["violations"][name] for name in ("joint_pos", "joint_vel", "ee", "link")) == 0, along["violations"]
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "tuned in the world before the side-by-side impact law (SPEC 2): under it these 60 episodes "
-    "give 46 (0.74) against 47 (0.80); the line wants choosing again on more episodes"))
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "tuned in the world before the side-by-side impact law (SPEC 2): under it these 60 episodes "
+        "give 46 (0.74) against 47 (0.80); the line wants choosing again on more episodes"
+    ),
+)
 @pytest.mark.slow
 def test_slow_pucks_met_on_the_0_74_line_are_stopped_more_often_than_on_the_0_80_line():
     """The evaluation harness's first 60 defend episodes of seed 2 (noise on), the defend task's
@@ -964,8 +1075,9 @@ def test_slow_pucks_met_on_the_0_74_line_are_stopped_more_often_than_on_the_0_80
     from airhockey.systems.defend_skill import DefendConfig
 
     default = DefendConfig().intercept
-    agent = lambda slow_line_x: defend_task_agent_with_catch(dataclasses.replace(default, slow_line_x=slow_line_x),
-                                                             early_start=False)
+    agent = lambda slow_line_x: defend_task_agent_with_catch(
+        dataclasses.replace(default, slow_line_x=slow_line_x), early_start=False
+    )
     new = Evaluate("defend", agent=agent(0.74), episodes=60, seed=2, show_progress=False)
     old = Evaluate("defend", agent=agent(0.80), episodes=60, seed=2, show_progress=False)
     assert len(new["successes"]) >= len(old["successes"]) + 3, (new["successes"], old["successes"])
@@ -980,8 +1092,13 @@ def test_the_shipped_counter_attack_policy_does_as_well_as_the_fallback():
     from airhockey.diagrams.task_episodes import RunSkillEpisodes
 
     trained = RunSkillEpisodes("counter_attack", episodes=60, seed=1, noise=NoiseModel())
-    fallback = RunSkillEpisodes("counter_attack", episodes=60, seed=1, noise=NoiseModel(),
-                                configs=SkillConfigs(policies={"counter_attack": None}))
+    fallback = RunSkillEpisodes(
+        "counter_attack",
+        episodes=60,
+        seed=1,
+        noise=NoiseModel(),
+        configs=SkillConfigs(policies={"counter_attack": None}),
+    )
     assert trained["successes"] >= fallback["successes"] - 2, (trained["successes"], fallback["successes"])
     assert trained["episodes_with_violation"] == {"joint_pos": 0, "joint_vel": 0, "ee": 0, "link": 0}
 
@@ -1002,12 +1119,22 @@ def test_the_shipped_home_policy_reaches_home_wherever_the_puck_is():
 
     results = {}
     for policy in ("default", None):
-        assert MakeSkill(Skill.HOME, "iiwa", 0.02, SkillConfigs(policies={"home": policy})).uses_policy == (policy is not None)
-        results[policy] = result = RunSkillEpisodes("home", episodes=20, seed=1, noise=NoiseModel(),
-                                                    configs=SkillConfigs(policies={"home": policy}),
-                                                    task_episodes=PuckAnywhere("home", "iiwa", seed=1))
+        assert MakeSkill(Skill.HOME, "iiwa", 0.02, SkillConfigs(policies={"home": policy})).uses_policy == (
+            policy is not None
+        )
+        results[policy] = result = RunSkillEpisodes(
+            "home",
+            episodes=20,
+            seed=1,
+            noise=NoiseModel(),
+            configs=SkillConfigs(policies={"home": policy}),
+            task_episodes=PuckAnywhere("home", "iiwa", seed=1),
+        )
         assert result["successes"] == 20 and result["done_episodes"] == 20, (policy, result)
-        assert result["episodes_with_violation"]["joint_pos"] == result["episodes_with_violation"]["ee"] == 0, (policy, result)
+        assert result["episodes_with_violation"]["joint_pos"] == result["episodes_with_violation"]["ee"] == 0, (
+            policy,
+            result,
+        )
     assert results["default"]["done_step_mean"] <= results[None]["done_step_mean"], results
 
 
@@ -1018,7 +1145,7 @@ def _hit_state(skill, puck, v_puck, ee):
     names = agent_state_layout(7)
     s = np.zeros(skill.view.size)
     s[0:2], s[2:4] = puck, v_puck
-    s[names.index("ee_x"):names.index("ee_x") + 2] = ee
+    s[names.index("ee_x") : names.index("ee_x") + 2] = ee
     return s
 
 
@@ -1100,8 +1227,9 @@ def test_hit_strike_normal_for_a_mallet_coming_from_the_ee_sends_the_puck_at_the
         u = config.strike_speed * w / np.linalg.norm(w)
         p_T = point - np.array([BASE_X, 0.0])
         state = np.array([p_T[0], p_T[1], 0.0, v[0], v[1], 0.0])
-        out, _, hit = impacts.resolve(state, [(mallet, p_T - n * (contact - 1e-4), u)],
-                                      impacts.parameter_vector(linear_damping=0.0))
+        out, _, hit = impacts.resolve(
+            state, [(mallet, p_T - n * (contact - 1e-4), u)], impacts.parameter_vector(linear_damping=0.0)
+        )
         assert hit
         return math.degrees(math.remainder(math.atan2(out[1], out[0]) - goal_angle, 2 * math.pi))
 
@@ -1119,8 +1247,10 @@ def test_hit_head_on_strike_profile_for_a_puck_coming_at_the_mallet():
     config = HitConfig(meet_preferred_x=None)
     skill = HitSkill(7, 0.04815, 0.02, config)
     contact = 0.03165 + 0.04815
-    cases = (([-0.35, 0.0], [0.65, 0.02], config.head_on_strike_run, config.head_on_strike_lead),
-             ([0.35, 0.0], [0.80, 0.02], config.strike_run, config.strike_lead))
+    cases = (
+        ([-0.35, 0.0], [0.65, 0.02], config.head_on_strike_run, config.head_on_strike_lead),
+        ([0.35, 0.0], [0.80, 0.02], config.strike_run, config.strike_lead),
+    )
     assert config.head_on_strike_run < config.strike_run and config.head_on_strike_lead < config.strike_lead
     for v, ee, run, lead in cases:
         s = _hit_state(skill, [BASE_X - 0.6, 0.0], v, ee)
@@ -1184,13 +1314,26 @@ def test_hit_task_pucks_sliding_at_our_end_are_met_head_on_and_scored():
     def agent(hit):
         def make(kind):
             config = HierarchicalAgentConfig.for_task("hit")
-            return HierarchicalAgent(kind, 0.02, dataclasses.replace(config, skills=dataclasses.replace(config.skills, hit=hit)))
+            return HierarchicalAgent(
+                kind, 0.02, dataclasses.replace(config, skills=dataclasses.replace(config.skills, hit=hit))
+            )
+
         return make
 
     scores = {}
-    for name, hit in (("head-on", HitConfig()), ("old", HitConfig(head_on_strike_run=None, meet_line_x=0.80, circle_clearance=0.03))):
-        scores[name] = Evaluate("hit", agent=agent(hit), episodes=2, noise=False, show_progress=False,
-                                task_episodes=SlidingAtUs("hit", "iiwa", 0), opponent=False)["success_rate"]
+    for name, hit in (
+        ("head-on", HitConfig()),
+        ("old", HitConfig(head_on_strike_run=None, meet_line_x=0.80, circle_clearance=0.03)),
+    ):
+        scores[name] = Evaluate(
+            "hit",
+            agent=agent(hit),
+            episodes=2,
+            noise=False,
+            show_progress=False,
+            task_episodes=SlidingAtUs("hit", "iiwa", 0),
+            opponent=False,
+        )["success_rate"]
     assert scores == {"head-on": 1.0, "old": 0.0}, scores
 
 
@@ -1255,8 +1398,12 @@ def test_hit_lets_a_puck_drift_off_a_long_rim_before_striking_it():
     goal = np.array(HitConfig().goal)
     waiting = HitSkill(7, 0.04815, 0.02, HitConfig(meet=False, wall_wait_y=0.44))
     default = HitSkill(7, 0.04815, 0.02, HitConfig(meet=False))
-    for skill, v, expected in ((waiting, [0.0, -0.1], ADJUST), (waiting, [0.0, 0.0], ACCELERATE),
-                               (waiting, [0.0, 0.1], ACCELERATE), (default, [0.0, -0.1], ACCELERATE)):
+    for skill, v, expected in (
+        (waiting, [0.0, -0.1], ADJUST),
+        (waiting, [0.0, 0.0], ACCELERATE),
+        (waiting, [0.0, 0.1], ACCELERATE),
+        (default, [0.0, -0.1], ACCELERATE),
+    ):
         # the ee behind the puck's predicted place on the line to the goal (aligned)
         ahead = skill.predicted_puck(_hit_state(skill, puck, v, puck - [0.15, 0.0]))
         ee = ahead - 0.15 * (goal - ahead) / np.linalg.norm(goal - ahead)
@@ -1286,8 +1433,7 @@ def test_hit_waits_before_striking_a_slow_puck_but_not_a_moving_one():
     skill = HitSkill(7, 0.04815, 0.02, config)
     puck = np.array([BASE_X - 0.5, 0.0])
     ee = puck - np.array([0.15, 0.0])  # right behind it on the line to the goal
-    for v, steps, expected in (([0.05, 0.0], 10, ADJUST), ([0.05, 0.0], 39, ACCELERATE),
-                               ([0.3, 0.0], 0, ACCELERATE)):
+    for v, steps, expected in (([0.05, 0.0], 10, ADJUST), ([0.05, 0.0], 39, ACCELERATE), ([0.3, 0.0], 0, ACCELERATE)):
         s = _hit_state(skill, puck, v, ee)
         out, _, _ = skill.act(skill.start(s), steps, s)
         assert out[0] == expected, (v, steps, out[0])

@@ -27,8 +27,15 @@ def test_puck_prediction_is_bit_identical_to_the_numpy_loop():
     rng = np.random.default_rng(0)
     bounces = 0
     for _ in range(300):
-        x = np.array([rng.uniform(0.6, 2.4), rng.uniform(-0.45, 0.45), *rng.uniform(-3, 3, 2),
-                      rng.uniform(-np.pi, np.pi), rng.uniform(-20, 20)])
+        x = np.array(
+            [
+                rng.uniform(0.6, 2.4),
+                rng.uniform(-0.45, 0.45),
+                *rng.uniform(-3, 3, 2),
+                rng.uniform(-np.pi, np.pi),
+                rng.uniform(-20, 20),
+            ]
+        )
         if rng.random() < 0.1:
             x[2:4] = rng.uniform(-0.005, 0.005, 2)  # a puck at rest
         horizon, stop = rng.uniform(0.0, 1.5), rng.choice([0.0, 0.6])

@@ -200,6 +200,7 @@ def test_fsm_system_steps_in_a_diagram():
 
 def test_switcher_system_reads_the_agent_state():
     from airhockey.systems.observation_builder import agent_state_layout
+
     switcher = TaskSwitcher(7, [0.65, 0.0])
     context = switcher.CreateDefaultContext()
     state = np.zeros(len(agent_state_layout(7)))
@@ -215,8 +216,15 @@ class CountingSkill(SkillController):
     """Counts its steps; done at 3."""
 
     def __init__(self):
-        super().__init__(HIT, num_joints=7, output_name="ee_target", output_size=2, memory_size=1,
-                         control_period=0.02, name="counting_skill")
+        super().__init__(
+            HIT,
+            num_joints=7,
+            output_name="ee_target",
+            output_size=2,
+            memory_size=1,
+            control_period=0.02,
+            name="counting_skill",
+        )
 
     def start(self, s):
         return np.zeros(1)

@@ -13,7 +13,7 @@ def joint_cubic(q0, q1, duration, T):
     n = int(round(duration / T))
     for k in range(1, n + 1):
         s = k / n
-        q = q0 + (q1 - q0) * (3 * s * s - 2 * s ** 3)
+        q = q0 + (q1 - q0) * (3 * s * s - 2 * s**3)
         dq = (q1 - q0) * (6 * s - 6 * s * s) / duration
         out.append(np.concatenate([q, dq]))
     return out
@@ -35,7 +35,9 @@ def test_joint_cubic_is_tracked_to_5_mm(scenario, side):
     errors = []
     for command in commands:
         step_control(sim, {side: command})
-        errors.append(np.linalg.norm(kin.position_R(command[:robot.num_joints]) - sim.world.ee_position(sim.context, side)))
+        errors.append(
+            np.linalg.norm(kin.position_R(command[: robot.num_joints]) - sim.world.ee_position(sim.context, side))
+        )
     assert errors[-1] < 0.005, errors[-1]
     assert max(errors) < 0.01, max(errors)  # during the motion too
 
@@ -109,7 +111,7 @@ def test_challenge_gravity_compensation_leaves_the_iiwa_sitting_low_as_measured(
         hold = np.concatenate([robot.q_home, np.zeros(robot.num_joints)])
         for _ in range(100):  # 2 s: settled
             step_control(sim, {"home": hold})
-        dq = 1000 * (sim.world.robot_state(sim.context, "home")[:robot.num_joints] - robot.q_home)
+        dq = 1000 * (sim.world.robot_state(sim.context, "home")[: robot.num_joints] - robot.q_home)
         offset = 1000 * (sim.world.ee_position(sim.context, "home") - kin.position_R(robot.q_home))
         if mode == "perfect":
             assert np.max(np.abs(offset)) < 0.01 and np.max(np.abs(dq)) < 0.01, (offset, dq)

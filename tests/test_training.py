@@ -11,8 +11,7 @@ import airhockey.training  # noqa: F401  (registers the envs)
 from airhockey.training.curriculum import CurriculumConfig, level_at, level_start
 from airhockey.training.envs import AirHockeySkillEnv, EnvConfig, hit_triangle_reward
 
-ENVS = ["AirHockeyDefend-v0", "AirHockeyCounterAttack-v0", "AirHockeyHome-v0", "AirHockeyHit-v0",
-        "AirHockeyPrepare-v0"]
+ENVS = ["AirHockeyDefend-v0", "AirHockeyCounterAttack-v0", "AirHockeyHome-v0", "AirHockeyHit-v0", "AirHockeyPrepare-v0"]
 
 
 @pytest.mark.slow
@@ -287,8 +286,9 @@ def test_pgpe_step_moves_mu_toward_the_better_side_and_adapts_sigma():
     still_mu, still_sigma = pgpe_step(mu, sigma, eps, same, same, baseline=-0.5, config=config)
     assert np.array_equal(still_mu, mu) and np.array_equal(still_sigma, sigma)
     # perturbations that score worse than mu on the same episodes shrink sigma along them
-    _, shrunk = pgpe_step(mu, sigma, 2.0 * eps, np.array([-1.0, -1.0]), np.array([-0.9, -0.9]), baseline=0.0,
-                          config=config)
+    _, shrunk = pgpe_step(
+        mu, sigma, 2.0 * eps, np.array([-1.0, -1.0]), np.array([-0.9, -0.9]), baseline=0.0, config=config
+    )
     assert shrunk[0] < sigma[0] and shrunk[1] < sigma[1]
     with pytest.raises(ValueError, match="PGPE skill"):
         PgpeConfig(skill="defend")
@@ -335,9 +335,12 @@ def test_pgpe_parameters_are_checked_and_an_invalid_sample_scores_the_floor():
     from airhockey.training.pgpe import DEFAULTS, PgpeConfig, evaluate_theta, tunable_parameters
 
     assert tunable_parameters("hit", ["strike_speed", "strike_lead"]) == {"strike_speed": 1.3, "strike_lead": 0.2}
-    for names, message in ((["strike_sped"], "not a tunable field of HitConfig"), (["theta"], "not a tunable"),
-                           (["min_adjust_steps"], "not a finite non-zero float"),
-                           (["strike_lead", "strike_lead"], "listed twice")):
+    for names, message in (
+        (["strike_sped"], "not a tunable field of HitConfig"),
+        (["theta"], "not a tunable"),
+        (["min_adjust_steps"], "not a finite non-zero float"),
+        (["strike_lead", "strike_lead"], "listed twice"),
+    ):
         with pytest.raises(ValueError, match=message):
             PgpeConfig(parameters=names)
     with pytest.raises(ValueError, match="not a tunable field of PrepareConfig"):
@@ -371,12 +374,21 @@ def test_pgpe_can_start_a_parameter_off_its_default_and_still_tracks_the_default
     with pytest.raises(ValueError, match="give a start"):
         PgpeConfig(skill="prepare", parameters=["end_touch_gap"], tune_theta=False)
     with pytest.raises(ValueError, match="not among the parameters"):
-        PgpeConfig(skill="prepare", parameters=["end_touch_gap"], start={"end_touch_gap": 0.03, "tilt_deg": 5.0},
-                   tune_theta=False)
+        PgpeConfig(
+            skill="prepare",
+            parameters=["end_touch_gap"],
+            start={"end_touch_gap": 0.03, "tilt_deg": 5.0},
+            tune_theta=False,
+        )
     with pytest.raises(ValueError, match="its start 0.0"):
         PgpeConfig(skill="prepare", parameters=["end_touch_gap"], start={"end_touch_gap": 0.0}, tune_theta=False)
-    config = dataclasses.replace(PgpeConfig.smoke("prepare"), parameters=["end_touch_gap"], start={"end_touch_gap": 0.03},
-                                 tune_theta=False, horizon=40)
+    config = dataclasses.replace(
+        PgpeConfig.smoke("prepare"),
+        parameters=["end_touch_gap"],
+        start={"end_touch_gap": 0.03},
+        tune_theta=False,
+        horizon=40,
+    )
     result = TrainPgpe(config, tmp_path / "run", show_progress=False)
     assert result["parameters_default"] == {"end_touch_gap": None}
     assert result["parameters_start"] == {"end_touch_gap": 0.03}
@@ -394,8 +406,9 @@ def test_pgpe_generation_on_local_ray_matches_the_process_pool(tmp_path):
     local = TrainPgpe(config, tmp_path / "local", backend=LocalBackend(1), show_progress=False)
     ray_result = TrainPgpe(config, tmp_path / "ray", backend=RayBackend(num_cpus=2), show_progress=False)
     assert ray_result["theta"] == local["theta"]  # the seed fixes the generation
-    assert (tmp_path / "ray" / "progress.csv").read_text() .splitlines()[1].split(",")[1:4] == \
-        (tmp_path / "local" / "progress.csv").read_text().splitlines()[1].split(",")[1:4]
+    assert (tmp_path / "ray" / "progress.csv").read_text().splitlines()[1].split(",")[1:4] == (
+        tmp_path / "local" / "progress.csv"
+    ).read_text().splitlines()[1].split(",")[1:4]
 
 
 @pytest.mark.slow
@@ -405,12 +418,17 @@ def test_training_entry_points_run_in_smoke_mode(tmp_path, argv):
     import sys
 
     run_dir = tmp_path / "run"
-    result = subprocess.run([sys.executable, "-m", "airhockey.diagrams.cli", *argv, "--run-dir", str(run_dir)],
-                            capture_output=True, text=True, timeout=300)
+    result = subprocess.run(
+        [sys.executable, "-m", "airhockey.diagrams.cli", *argv, "--run-dir", str(run_dir)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     assert (run_dir / "learning_curve.png").is_file() and (run_dir / "config.yaml").is_file()
-    plot = subprocess.run([sys.executable, "-m", "airhockey.diagrams.cli", "plot", str(run_dir)],
-                          capture_output=True, text=True)
+    plot = subprocess.run(
+        [sys.executable, "-m", "airhockey.diagrams.cli", "plot", str(run_dir)], capture_output=True, text=True
+    )
     assert plot.returncode == 0 and "wrote" in plot.stdout
     if argv[1] == "pgpe":  # a finished PGPE run ships as it is: theta.json with its record
         from airhockey.training.artifacts import ShipRun
@@ -491,8 +509,12 @@ def test_a_hand_over_env_ends_the_skills_episode_where_its_done_rule_fires():
         world, context = env._world, env._sim.context
         status = world.referee_status(context)
         ended, success = TaskEpisodes("defend", "iiwa", 0).status(
-            world.puck_state(context), goals_for=status["goals_home"], goals_against=status["goals_away"],
-            reset=status["serves"] > env._serves, steps=info["steps"])
+            world.puck_state(context),
+            goals_for=status["goals_home"],
+            goals_against=status["goals_away"],
+            reset=status["serves"] > env._serves,
+            steps=info["steps"],
+        )
         assert ended and info["success"] == success
         q = world.robot_state(context, "home")[:7]
         # The same start without the hand-over: the skill's action runs on to the task's end.

@@ -46,8 +46,9 @@ def test_the_default_tournament_is_parallel_and_equals_one_worker(monkeypatch):
     one = Tournament(workers=1, **kwargs)
 
     def played(result):
-        return [{k: v for k, v in game.items() if k not in ("agent_step_ms", "penalty_points")}
-                for game in result["games"]]
+        return [
+            {k: v for k, v in game.items() if k not in ("agent_step_ms", "penalty_points")} for game in result["games"]
+        ]
 
     assert played(default) == played(one)
     with pytest.raises(ValueError, match="workers"):

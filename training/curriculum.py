@@ -50,8 +50,9 @@ class CurriculumConfig:
         def mid(u, v):
             return tuple(0.5 * (np.asarray(u) + np.asarray(v)))
 
-        return LevelConfig(x=mid(e.x, h.x), y=0.5 * (e.y + h.y), speed=mid(e.speed, h.speed),
-                           heading=0.5 * (e.heading + h.heading))
+        return LevelConfig(
+            x=mid(e.x, h.x), y=0.5 * (e.y + h.y), speed=mid(e.speed, h.speed), heading=0.5 * (e.heading + h.heading)
+        )
 
 
 def level_at(config: CurriculumConfig, epoch: float) -> float:

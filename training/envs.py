@@ -40,8 +40,13 @@ from ..systems.skill import Skill
 from ..systems.table_geometry import TableGeometry
 from .curriculum import CurriculumConfig, level_start
 
-LAYER = {"defend": "atacom_double", "counter_attack": "atacom_double", "home": "atacom_double",
-         "hit": "diff_ik", "prepare": "diff_ik"}
+LAYER = {
+    "defend": "atacom_double",
+    "counter_attack": "atacom_double",
+    "home": "atacom_double",
+    "hit": "diff_ik",
+    "prepare": "diff_ik",
+}
 VIOLATIONS = ("joint_pos", "joint_vel", "ee", "link")
 
 
@@ -51,7 +56,9 @@ class RewardConfig:
 
     goal_against: float = -100.0  # the puck enters our goal
     interaction: float = 10.0  # first touch of the puck in the episode
-    puck_speed: float = 1.0  # defend: -w |v_puck| per step after the touch; counter-attack: +w |v_puck| once moving away
+    puck_speed: float = (
+        1.0  # defend: -w |v_puck| per step after the touch; counter-attack: +w |v_puck| once moving away
+    )
     goal_for: float = 1000.0  # counter-attack: a goal scored
     home_distance: float = 1.0  # home: -w ||q - q_home|| per step
     constraint: float = 1.0  # r_c = -w * (number of constraint types violated this step)
@@ -134,9 +141,12 @@ class AirHockeySkillEnv(gym.Env):
         self._n = spec.num_joints
         self._q_home = spec.q_home
         layer = LAYER[config.task]
-        self._world, chains = MakeNoisyWorld(load_scenario(config.robot),
-                                             NoiseModel() if config.noise else NoiseModel.off(),
-                                             layers={"home": layer}, use_commanded_joints=config.commanded_joints)
+        self._world, chains = MakeNoisyWorld(
+            load_scenario(config.robot),
+            NoiseModel() if config.noise else NoiseModel.off(),
+            layers={"home": layer},
+            use_commanded_joints=config.commanded_joints,
+        )
         self._chain = chains["home"]
         self._sim = WorldSimulation(self._world, seed=config.seed)
         self._episodes = TaskEpisodes(config.task, config.robot, config.seed)
@@ -153,7 +163,9 @@ class AirHockeySkillEnv(gym.Env):
         self._home_starts = config.home_starts
         self._episode = 0
         self._rng = np.random.default_rng(config.seed)
-        self._fallback = _fallback_skill(config.task, config.robot, self._world.control_period) if config.residual > 0.0 else None
+        self._fallback = (
+            _fallback_skill(config.task, config.robot, self._world.control_period) if config.residual > 0.0 else None
+        )
         if config.hand_over:
             self._skill = self._fallback or _fallback_skill(config.task, config.robot, self._world.control_period)
             # the agent's return-home skill, with its shipped policy
@@ -183,7 +195,11 @@ class AirHockeySkillEnv(gym.Env):
         self._episode += 1
         task = self.config.task
         if task in ("defend", "counter_attack"):
-            puck, q, v = level_start(self.config.curriculum, self._level, np.random.default_rng(episode_seed)), None, None
+            puck, q, v = (
+                level_start(self.config.curriculum, self._level, np.random.default_rng(episode_seed)),
+                None,
+                None,
+            )
         else:
             start = TaskEpisodes(task, self.config.robot, episode_seed, self._home_starts).start(0)
             puck, q, v = start.puck, start.q, start.v
@@ -213,11 +229,12 @@ class AirHockeySkillEnv(gym.Env):
         if bad.size:
             # Clipping would turn inf into a bang-bang action and NaN would reach the reward: a
             # learner's bug must not pass as a legal step into a replay buffer.
-            raise ValueError(f"{self.env_name}: action has non-finite entries "
-                             + ", ".join(f"[{i}] = {action[i]}" for i in bad))
+            raise ValueError(
+                f"{self.env_name}: action has non-finite entries " + ", ".join(f"[{i}] = {action[i]}" for i in bad)
+            )
         action = np.clip(action, -1.0, 1.0)  # finite actions outside the box are clipped (documented)
         reward, terminated, truncated, success = self._advance(self._map_action(action))
-        reward -= self.config.rewards.effort * float(np.mean(action ** 2))
+        reward -= self.config.rewards.effort * float(np.mean(action**2))
         if not (terminated or truncated) and self._handing_over():
             # The agent's FSM would now run Home (SPEC section 11: defend / counter-attack end on a
             # hit, the puck moving away or slowing down); the env plays the rest of the task with
@@ -236,9 +253,17 @@ class AirHockeySkillEnv(gym.Env):
         observation = self._observation()
         if not (math.isfinite(reward) and np.all(np.isfinite(observation))):
             # Never hand a learner a NaN: stop here, where the step that made it is known.
-            raise RuntimeError(f"{self.env_name}: step {self._steps} of episode {self._episode} gave a non-finite "
-                               f"reward ({reward}) or observation ({observation})")
-        return observation, float(reward), terminated, truncated, self._info(success if terminated or truncated else False)
+            raise RuntimeError(
+                f"{self.env_name}: step {self._steps} of episode {self._episode} gave a non-finite "
+                f"reward ({reward}) or observation ({observation})"
+            )
+        return (
+            observation,
+            float(reward),
+            terminated,
+            truncated,
+            self._info(success if terminated or truncated else False),
+        )
 
     @property
     def env_name(self) -> str:
@@ -256,10 +281,14 @@ class AirHockeySkillEnv(gym.Env):
         status = world.referee_status(context)
         puck = world.puck_state(context)
         raw = self._raw_port.Eval(context)
-        q = raw[4:4 + self._n]
-        q_measured = world.robot_state(context, "home")[:self._n]
-        status_args = dict(goals_for=status["goals_home"], goals_against=status["goals_away"],
-                           reset=status["serves"] > self._serves, q=q_measured)
+        q = raw[4 : 4 + self._n]
+        q_measured = world.robot_state(context, "home")[: self._n]
+        status_args = dict(
+            goals_for=status["goals_home"],
+            goals_against=status["goals_away"],
+            reset=status["serves"] > self._serves,
+            q=q_measured,
+        )
         # A real end of the task (goal, return, stop, out ...), whatever the time limit:
         terminated, success = self._episodes.status(puck, steps=0, **status_args)
         truncated = not terminated and self._steps >= self.config.horizon
@@ -303,7 +332,9 @@ class AirHockeySkillEnv(gym.Env):
             return np.array([lo + 0.5 * (action[0] + 1.0) * (hi - lo), action[1] * self._y_max])
         if self._fallback is not None:
             s = self._raw_port.Eval(self._sim.context)  # one evaluation for the fallback and the fade
-            scale = self.config.residual * residual_fade(self._fallback.view.q(s), self._q_home, self.config.residual_fade)
+            scale = self.config.residual * residual_fade(
+                self._fallback.view.q(s), self._q_home, self.config.residual_fade
+            )
             return residual_action(self._fallback_action_at(s), action, scale)
         return action
 
@@ -312,8 +343,12 @@ class AirHockeySkillEnv(gym.Env):
 
     def _info(self, success: bool) -> dict:
         counts = self._violations_port.Eval(self._sim.context)
-        return {"success": bool(success), "violations": {name: int(counts[i]) for i, name in enumerate(VIOLATIONS)},
-                "curriculum_level": self._level, "steps": self._steps}
+        return {
+            "success": bool(success),
+            "violations": {name: int(counts[i]) for i, name in enumerate(VIOLATIONS)},
+            "curriculum_level": self._level,
+            "steps": self._steps,
+        }
 
     def _reward(self, puck, raw, q, status, violated_now) -> float:
         w = self.config.rewards
@@ -351,7 +386,7 @@ class AirHockeySkillEnv(gym.Env):
         """SPEC section 11's hit reward (robot frame R)."""
         w = self.config.rewards
         n = self._n
-        ee, v_ee = raw[4 + 2 * n:6 + 2 * n], raw[6 + 2 * n:8 + 2 * n]
+        ee, v_ee = raw[4 + 2 * n : 6 + 2 * n], raw[6 + 2 * n : 8 + 2 * n]
         p = raw[0:2]
         if status["goals_home"] > 0:
             return 1.0 / (1.0 - w.hit_gamma)
@@ -396,8 +431,17 @@ def _fallback_skill(task: str, robot: str, control_period: float):
 
 def register_envs() -> None:
     """Registers the five envs with gymnasium (idempotent)."""
-    for name, task in (("AirHockeyDefend-v0", "defend"), ("AirHockeyCounterAttack-v0", "counter_attack"),
-                       ("AirHockeyHome-v0", "home"), ("AirHockeyHit-v0", "hit"), ("AirHockeyPrepare-v0", "prepare")):
+    for name, task in (
+        ("AirHockeyDefend-v0", "defend"),
+        ("AirHockeyCounterAttack-v0", "counter_attack"),
+        ("AirHockeyHome-v0", "home"),
+        ("AirHockeyHit-v0", "hit"),
+        ("AirHockeyPrepare-v0", "prepare"),
+    ):
         if name not in gym.registry:
-            gym.register(id=name, entry_point="airhockey.training.envs:AirHockeySkillEnv",
-                         kwargs={"task": task}, max_episode_steps=None)
+            gym.register(
+                id=name,
+                entry_point="airhockey.training.envs:AirHockeySkillEnv",
+                kwargs={"task": task},
+                max_episode_steps=None,
+            )

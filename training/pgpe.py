@@ -132,8 +132,10 @@ def tunable_parameters(skill: str, names, start: dict | None = None) -> dict:
     out = {}
     for name in names:
         if name == "theta" or name not in fields:
-            raise ValueError(f"PGPE parameter {name!r} is not a tunable field of {cls.__name__} "
-                             f"(float fields: {sorted(n for n in fields if isinstance(getattr(defaults, n), float))})")
+            raise ValueError(
+                f"PGPE parameter {name!r} is not a tunable field of {cls.__name__} "
+                f"(float fields: {sorted(n for n in fields if isinstance(getattr(defaults, n), float))})"
+            )
         if name in out:
             raise ValueError(f"PGPE parameter {name!r} is listed twice")
         value = start.get(name, getattr(defaults, name))
@@ -148,8 +150,11 @@ def tunable_parameters(skill: str, names, start: dict | None = None) -> dict:
 
 def skill_config(skill: str, theta, parameters: dict | None = None):
     """The skill's default config with ``theta`` and the given parameters (ValueError if invalid)."""
-    return dataclasses.replace(SKILL_CONFIGS[skill](), theta=tuple(float(v) for v in theta),
-                               **{k: float(v) for k, v in (parameters or {}).items()})
+    return dataclasses.replace(
+        SKILL_CONFIGS[skill](),
+        theta=tuple(float(v) for v in theta),
+        **{k: float(v) for k, v in (parameters or {}).items()},
+    )
 
 
 @dataclasses.dataclass
@@ -171,8 +176,9 @@ def _rig(skill: str, robot: str, noise: bool) -> FitnessRig:
     if key not in _RIGS:
         world, chains = MakeNoisyWorld(load_scenario(robot), NoiseModel() if noise else NoiseModel.off())
         agent = load_agent("hierarchical", robot, world.control_period, task=skill)
-        _RIGS[key] = FitnessRig(WorldSimulation(world), chains["home"], agent,
-                                agent.systems.skills[Skill[skill.upper()]])
+        _RIGS[key] = FitnessRig(
+            WorldSimulation(world), chains["home"], agent, agent.systems.skills[Skill[skill.upper()]]
+        )
     return _RIGS[key]
 
 
@@ -204,8 +210,9 @@ def episode_fitness(skill: str, rig: FitnessRig, gen: TaskEpisodes, k: int, hori
         seen["puck"] = puck
 
     try:
-        record = RunTaskEpisode(rig.simulation, rig.chain, rig.agent, gen, k, seed, fixed_step_time=1e-3,
-                                on_step=on_step)
+        record = RunTaskEpisode(
+            rig.simulation, rig.chain, rig.agent, gen, k, seed, fixed_step_time=1e-3, on_step=on_step
+        )
         success, steps = record["success"], record["length"]
     except _Horizon:
         success, steps = False, horizon
@@ -241,6 +248,7 @@ def evaluate_theta(job) -> tuple:
 
 
 # ---------------------------------------------------------------- backends
+
 
 class LocalBackend:
     """A process pool on this machine (``workers`` processes; 1 runs in this process)."""
@@ -280,8 +288,15 @@ class RayBackend:
     retried. ``replaced`` counts the workers replaced. ``on_dispatch(backend, index, actor)``, if
     given, is called after each job is sent (tests use it to kill a worker mid-generation)."""
 
-    def __init__(self, address: str | None = None, num_cpus: int | None = None, *, actors: int | None = None,
-                 max_retries: int = 3, on_dispatch=None):
+    def __init__(
+        self,
+        address: str | None = None,
+        num_cpus: int | None = None,
+        *,
+        actors: int | None = None,
+        max_retries: int = 3,
+        on_dispatch=None,
+    ):
         try:
             import ray
         except ImportError:
@@ -350,6 +365,7 @@ class RayBackend:
 
 # ---------------------------------------------------------------- the optimiser
 
+
 def pgpe_step(mu, sigma, eps, r_plus, r_minus, baseline, config: PgpeConfig):
     """One PGPE update (symmetric sampling, adaptive sigma); returns (mu, sigma). ``baseline`` is
     mu's own fitness on the generation's episodes. A generation whose samples all score the same
@@ -362,7 +378,7 @@ def pgpe_step(mu, sigma, eps, r_plus, r_minus, baseline, config: PgpeConfig):
     r_t = (r_plus - r_minus) / 2.0 / scale
     r_s = ((r_plus + r_minus) / 2.0 - baseline) / scale
     mu = mu + config.lr_mu * (eps * r_t[:, None]).sum(0) / len(eps)
-    grad_sigma = (((eps ** 2 - sigma ** 2) / sigma) * r_s[:, None]).sum(0) / len(eps)
+    grad_sigma = (((eps**2 - sigma**2) / sigma) * r_s[:, None]).sum(0) / len(eps)
     sigma = np.clip(sigma + config.lr_sigma * grad_sigma, config.sigma_min, config.sigma_max)
     return mu, sigma
 
@@ -393,17 +409,46 @@ def TrainPgpe(config: PgpeConfig, run_dir: Path, backend=None, show_progress: bo
 
     def job(relative, episode_seed):
         value = values(relative)
-        return (config.skill, config.robot, config.noise, tuple(theta_of(value).tolist()),
-                dict(zip(extra, value[split:].tolist())), episode_seed, config.episodes, config.horizon)
+        return (
+            config.skill,
+            config.robot,
+            config.noise,
+            tuple(theta_of(value).tolist()),
+            dict(zip(extra, value[split:].tolist())),
+            episode_seed,
+            config.episodes,
+            config.horizon,
+        )
 
     def default_job(episode_seed):  # the skill config's own defaults (a start does not move them)
-        return (config.skill, config.robot, config.noise, tuple(theta_default.tolist()), {}, episode_seed,
-                config.episodes, config.horizon)
+        return (
+            config.skill,
+            config.robot,
+            config.noise,
+            tuple(theta_default.tolist()),
+            {},
+            episode_seed,
+            config.episodes,
+            config.horizon,
+        )
 
     with (run_dir / "progress.csv").open("w", newline="") as f:
         writer = csv.writer(f)
-        writer.writerow(["generation", "fitness_mu", "fitness_mean", "fitness_best", "fitness_default", "evaluations",
-                         "env_steps", "env_steps_per_s", "wall_s"] + names + [f"sigma_{n}" for n in names])
+        writer.writerow(
+            [
+                "generation",
+                "fitness_mu",
+                "fitness_mean",
+                "fitness_best",
+                "fitness_default",
+                "evaluations",
+                "env_steps",
+                "env_steps_per_s",
+                "wall_s",
+            ]
+            + names
+            + [f"sigma_{n}" for n in names]
+        )
         for g in range(config.generations):
             t0 = time.time()
             rng = np.random.default_rng([config.seed, g])
@@ -416,11 +461,24 @@ def TrainPgpe(config: PgpeConfig, run_dir: Path, backend=None, show_progress: bo
             steps_total += steps
             evaluations += len(results)
             f_default = results[-1][0] if config.track_default else float("nan")
-            fitness = np.array([r[0] for r in results[:len(thetas)]])
-            f_mu, r_plus, r_minus = fitness[0], fitness[1:1 + config.pairs], fitness[1 + config.pairs:]
+            fitness = np.array([r[0] for r in results[: len(thetas)]])
+            f_mu, r_plus, r_minus = fitness[0], fitness[1 : 1 + config.pairs], fitness[1 + config.pairs :]
             # the row records the mu that was evaluated (fitness_mu); the update follows
-            row = [g, f_mu, float(np.mean(fitness[1:])), float(fitness.max()), f_default, len(results), steps,
-                   steps / max(time.time() - t0, 1e-9), time.time() - start] + list(values(mu)) + list(sigma)
+            row = (
+                [
+                    g,
+                    f_mu,
+                    float(np.mean(fitness[1:])),
+                    float(fitness.max()),
+                    f_default,
+                    len(results),
+                    steps,
+                    steps / max(time.time() - t0, 1e-9),
+                    time.time() - start,
+                ]
+                + list(values(mu))
+                + list(sigma)
+            )
             # sigma's baseline is mu on the same episodes: a running mean over generations would
             # mix in how hard each generation's new episodes are
             mu, sigma = pgpe_step(mu, sigma, eps, r_plus, r_minus, f_mu, config)
@@ -428,22 +486,35 @@ def TrainPgpe(config: PgpeConfig, run_dir: Path, backend=None, show_progress: bo
             f.flush()
             rows.append(row)
             if show_progress and sys.stderr.isatty():
-                sys.stderr.write(f"\rpgpe {config.skill} generation {g + 1}/{config.generations} fitness(mu) {f_mu:.2f} "
-                                 f"mean {np.mean(fitness[1:]):.2f} default {f_default:.2f}")
+                sys.stderr.write(
+                    f"\rpgpe {config.skill} generation {g + 1}/{config.generations} fitness(mu) {f_mu:.2f} "
+                    f"mean {np.mean(fitness[1:]):.2f} default {f_default:.2f}"
+                )
                 sys.stderr.flush()
     if show_progress and sys.stderr.isatty():
         sys.stderr.write("\n")
     backend.close()
     value = values(mu)
     wall = time.time() - start
-    result = {"skill": config.skill, "robot": config.robot, "theta": theta_of(value).tolist(),
-              "parameters": dict(zip(extra, value[split:].tolist())),
-              "theta_default": theta_default.tolist(), "parameters_default": defaults,
-              "parameters_start": extra, "tune_theta": config.tune_theta,
-              "sigma": dict(zip(names, sigma.tolist())), "generations": config.generations,
-              "evaluations": evaluations, "episodes": evaluations * config.episodes,
-              "env_steps": steps_total, "env_steps_per_s": steps_total / max(wall, 1e-9), "wall_time_s": wall,
-              "fitness_mu_first": rows[0][1], "fitness_mu_last": rows[-1][1]}
+    result = {
+        "skill": config.skill,
+        "robot": config.robot,
+        "theta": theta_of(value).tolist(),
+        "parameters": dict(zip(extra, value[split:].tolist())),
+        "theta_default": theta_default.tolist(),
+        "parameters_default": defaults,
+        "parameters_start": extra,
+        "tune_theta": config.tune_theta,
+        "sigma": dict(zip(names, sigma.tolist())),
+        "generations": config.generations,
+        "evaluations": evaluations,
+        "episodes": evaluations * config.episodes,
+        "env_steps": steps_total,
+        "env_steps_per_s": steps_total / max(wall, 1e-9),
+        "wall_time_s": wall,
+        "fitness_mu_first": rows[0][1],
+        "fitness_mu_last": rows[-1][1],
+    }
     (run_dir / "theta.json").write_text(json.dumps(result, indent=1) + "\n")
     (run_dir / "summary.json").write_text(json.dumps(result, indent=1) + "\n")
     return result
@@ -467,8 +538,12 @@ def PlotPgpe(run_dir: Path, out: Path | None = None) -> Path:
     # Each generation plays new episodes, so the fitness itself mostly shows how hard they were;
     # the lower panel shows mu against the default on the same episodes.
     fig, (ax, gap) = plt.subplots(2, 1, figsize=(6, 5.5), sharex=True, gridspec_kw={"height_ratios": [3, 2]})
-    for key, label in (("fitness_mu", "fitness of mu"), ("fitness_mean", "population mean"), ("fitness_best", "best"),
-                       ("fitness_default", "default, same episodes")):
+    for key, label in (
+        ("fitness_mu", "fitness of mu"),
+        ("fitness_mean", "population mean"),
+        ("fitness_best", "best"),
+        ("fitness_default", "default, same episodes"),
+    ):
         values = column(key)
         if not all(math.isnan(v) for v in values):
             ax.plot(g, values, label=label, linestyle="--" if key == "fitness_default" else "-")
@@ -485,4 +560,3 @@ def PlotPgpe(run_dir: Path, out: Path | None = None) -> Path:
     fig.savefig(out, dpi=110)
     plt.close(fig)
     return out
-

@@ -61,7 +61,9 @@ class SacConfig:
     residual: float = 0.0
     residual_fade: float = 0.0  # [rad] the residual part fades out within this of q_home (EnvConfig.residual_fade)
     commanded_joints: bool = False  # the observation's q / dq from the previous command (EnvConfig.commanded_joints)
-    hand_over: bool = False  # the episode ends when the skill's done rule fires, the rest played by Home (EnvConfig.hand_over)
+    hand_over: bool = (
+        False  # the episode ends when the skill's done rule fires, the rest played by Home (EnvConfig.hand_over)
+    )
     torch_threads: int = 1  # torch's intra-op threads for the updates (small nets: 1 is fastest)
     # Residual runs start from the fallback: the actor's mean layer starts at zero and its log-std
     # bias at this value (exp(-2) = 0.14 of the action box before the residual scale); None keeps
@@ -74,15 +76,24 @@ class SacConfig:
             raise ValueError(f"SAC task must be one of {list(SAC_TASKS)}, got {self.task!r}")
         if self.robot not in ("iiwa", "planar"):
             raise ValueError(f"robot must be 'iiwa' or 'planar', got {self.robot!r}")
-        for name in ("total_steps", "n_envs", "buffer_size", "batch_size", "episodes_per_epoch", "curriculum_epochs",
-                     "torch_threads"):
+        for name in (
+            "total_steps",
+            "n_envs",
+            "buffer_size",
+            "batch_size",
+            "episodes_per_epoch",
+            "curriculum_epochs",
+            "torch_threads",
+        ):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         unknown = set(self.rewards) - {f.name for f in dataclasses.fields(RewardConfig)}
         if unknown:
             raise ValueError(f"rewards: unknown terms {sorted(unknown)}")
         if set(self.curriculum_levels) - {"easy", "hard"}:
-            raise ValueError(f"curriculum_levels: only 'easy' and 'hard' can be set, got {sorted(self.curriculum_levels)}")
+            raise ValueError(
+                f"curriculum_levels: only 'easy' and 'hard' can be set, got {sorted(self.curriculum_levels)}"
+            )
         for name, fields in self.curriculum_levels.items():
             unknown = set(fields) - {f.name for f in dataclasses.fields(LevelConfig)}
             if unknown:
@@ -95,11 +106,22 @@ class SacConfig:
             levels[name] = dataclasses.replace(getattr(CurriculumConfig(), name), **fields)
         curriculum = CurriculumConfig(total_epochs=self.curriculum_epochs, **levels)
         level = 0.0 if self.task in ("defend", "counter_attack") else 2.0
-        return EnvConfig(task=self.task, robot=self.robot, noise=self.noise, horizon=self.horizon,
-                         rewards=RewardConfig(**self.rewards), curriculum=curriculum, curriculum_level=level,
-                         home_starts=self.home_starts, home_random_puck=self.home_random_puck,
-                         residual=self.residual, residual_fade=self.residual_fade,
-                         commanded_joints=self.commanded_joints, hand_over=self.hand_over, seed=self.seed)
+        return EnvConfig(
+            task=self.task,
+            robot=self.robot,
+            noise=self.noise,
+            horizon=self.horizon,
+            rewards=RewardConfig(**self.rewards),
+            curriculum=curriculum,
+            curriculum_level=level,
+            home_starts=self.home_starts,
+            home_random_puck=self.home_random_puck,
+            residual=self.residual,
+            residual_fade=self.residual_fade,
+            commanded_joints=self.commanded_joints,
+            hand_over=self.hand_over,
+            seed=self.seed,
+        )
 
     @classmethod
     def from_yaml(cls, path) -> "SacConfig":
@@ -114,9 +136,20 @@ class SacConfig:
 
     @classmethod
     def smoke(cls, task: str = "defend", robot: str = "iiwa") -> "SacConfig":
-        return cls(task=task, robot=robot, total_steps=300, n_envs=1, learning_starts=100, batch_size=32,
-                   buffer_size=1000, hidden=[16, 16], horizon=50, episodes_per_epoch=2, curriculum_epochs=4,
-                   checkpoint_every=200)
+        return cls(
+            task=task,
+            robot=robot,
+            total_steps=300,
+            n_envs=1,
+            learning_starts=100,
+            batch_size=32,
+            buffer_size=1000,
+            hidden=[16, 16],
+            horizon=50,
+            episodes_per_epoch=2,
+            curriculum_epochs=4,
+            checkpoint_every=200,
+        )
 
 
 def _make_env(config: EnvConfig, rank: int):
@@ -125,14 +158,19 @@ def _make_env(config: EnvConfig, rank: int):
 
         env = AirHockeySkillEnv(dataclasses.replace(config, seed=config.seed * 1000 + rank))
         return Monitor(env, info_keywords=("success",))
+
     return build
 
 
 def policy_file_config(config, total_steps: int) -> dict:
     """What an exported policy file records: its task, robot and steps, and for a residual policy
     its scale and the intercept fallback it was trained on (the skill keeps that one)."""
-    out = {"task": config.task, "robot": config.robot, "total_steps": int(total_steps),
-           "residual": float(config.residual)}
+    out = {
+        "task": config.task,
+        "robot": config.robot,
+        "total_steps": int(total_steps),
+        "residual": float(config.residual),
+    }
     if getattr(config, "residual_fade", 0.0) > 0.0:
         out["residual_fade"] = float(config.residual_fade)
     if config.residual > 0.0 and config.task in ("defend", "counter_attack"):
@@ -223,11 +261,23 @@ def TrainSac(config: SacConfig, run_dir: Path, *, resume: bool = False, show_pro
         trainer.update(saved)
         trainer["start_wall"] = time.time()
     else:
-        model = SAC("MlpPolicy", venv, learning_rate=config.learning_rate, buffer_size=config.buffer_size,
-                    batch_size=config.batch_size, gamma=config.gamma, tau=config.tau,
-                    learning_starts=config.learning_starts, train_freq=config.train_freq,
-                    gradient_steps=config.gradient_steps, ent_coef=config.ent_coef,
-                    policy_kwargs={"net_arch": list(config.hidden)}, seed=config.seed, device="cpu", verbose=0)
+        model = SAC(
+            "MlpPolicy",
+            venv,
+            learning_rate=config.learning_rate,
+            buffer_size=config.buffer_size,
+            batch_size=config.batch_size,
+            gamma=config.gamma,
+            tau=config.tau,
+            learning_starts=config.learning_starts,
+            train_freq=config.train_freq,
+            gradient_steps=config.gradient_steps,
+            ent_coef=config.ent_coef,
+            policy_kwargs={"net_arch": list(config.hidden)},
+            seed=config.seed,
+            device="cpu",
+            verbose=0,
+        )
         if config.init_log_std is not None:
             start_from_zero_mean(model, config.init_log_std)
     model.set_logger(logger)
@@ -238,8 +288,9 @@ def TrainSac(config: SacConfig, run_dir: Path, *, resume: bool = False, show_pro
         trainer_now = dict(trainer)
         trainer_now["wall_before"] = trainer["wall_before"] + time.time() - trainer["start_wall"]
         with state_file.open("wb") as f:
-            pickle.dump({"trainer": trainer_now, "torch_rng": torch.get_rng_state(),
-                         "numpy_rng": np.random.get_state()}, f)
+            pickle.dump(
+                {"trainer": trainer_now, "torch_rng": torch.get_rng_state(), "numpy_rng": np.random.get_state()}, f
+            )
 
     class Progress(BaseCallback):
         def _on_step(self) -> bool:
@@ -259,12 +310,15 @@ def TrainSac(config: SacConfig, run_dir: Path, *, resume: bool = False, show_pro
             if steps % config.checkpoint_every < venv.num_envs:
                 save()
                 # each checkpoint's actor too, so that a run's checkpoints can be evaluated apart
-                export_policy(self.model, run_dir / "checkpoints" / f"policy_{steps}.pt",
-                              policy_file_config(config, steps))
+                export_policy(
+                    self.model, run_dir / "checkpoints" / f"policy_{steps}.pt", policy_file_config(config, steps)
+                )
             if show_progress and sys.stderr.isatty() and steps % 100 < venv.num_envs:
                 frac = min(1.0, steps / config.total_steps)
-                sys.stderr.write(f"\rsac {config.task} [{'#' * int(30 * frac):<30}] {steps}/{config.total_steps} "
-                                 f"episodes {trainer['episodes']} level {level:.2f} success {np.mean(recent) if recent else 0:.2f}")
+                sys.stderr.write(
+                    f"\rsac {config.task} [{'#' * int(30 * frac):<30}] {steps}/{config.total_steps} "
+                    f"episodes {trainer['episodes']} level {level:.2f} success {np.mean(recent) if recent else 0:.2f}"
+                )
                 sys.stderr.flush()
             return True
 
@@ -280,10 +334,16 @@ def TrainSac(config: SacConfig, run_dir: Path, *, resume: bool = False, show_pro
     if show_progress and sys.stderr.isatty():
         sys.stderr.write("\n")
     venv.close()
-    summary = {"task": config.task, "robot": config.robot, "env_steps": int(model.num_timesteps),
-               "episodes": trainer["episodes"], "wall_time_s": wall, "env_steps_per_s": remaining / wall if wall else 0.0,
-               "success_rate_last_100": float(np.mean(trainer["successes"][-100:])) if trainer["successes"] else 0.0,
-               "run_dir": str(run_dir)}
+    summary = {
+        "task": config.task,
+        "robot": config.robot,
+        "env_steps": int(model.num_timesteps),
+        "episodes": trainer["episodes"],
+        "wall_time_s": wall,
+        "env_steps_per_s": remaining / wall if wall else 0.0,
+        "success_rate_last_100": float(np.mean(trainer["successes"][-100:])) if trainer["successes"] else 0.0,
+        "run_dir": str(run_dir),
+    }
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     return summary
 
@@ -315,9 +375,11 @@ def PlotRun(run_dir: Path, out: Path | None = None) -> Path:
 
     # The curriculum level is drawn too: training success falls as the starts get harder.
     fig, axes = plt.subplots(1, 3, figsize=(14, 3.5))
-    for ax, name, label in ((axes[0], "rollout/ep_rew_mean", "mean episode reward"),
-                            (axes[1], "rollout/success_rate_100", "success (last 100 episodes)"),
-                            (axes[2], "curriculum/level", "curriculum level (0 easy, 2 hard)")):
+    for ax, name, label in (
+        (axes[0], "rollout/ep_rew_mean", "mean episode reward"),
+        (axes[1], "rollout/success_rate_100", "success (last 100 episodes)"),
+        (axes[2], "curriculum/level", "curriculum level (0 easy, 2 hard)"),
+    ):
         xs, ys = column(name)
         ax.plot(xs, ys)
         ax.set_xlabel("env steps")

@@ -9,7 +9,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from .puck_impacts import PUCK_MASS, PUCK_YAW_INERTIA, ImpactLaw
 from .robot_frame import BASE_X
 from .table_geometry import TableGeometry
-from .tickets import untimed
+from .tickets import declare_value_cache, untimed
 
 
 @dataclasses.dataclass(frozen=True)
@@ -94,7 +94,7 @@ class PuckKalmanFilter(LeafSystem):
     ``rejects_before_reinit`` consecutive rejections (e.g. after a mallet hit, which the model does
     not know) the filter restarts on the data.
 
-    The output is the posterior at the current time (the whole state vector on ``posterior``),
+    The output is the posterior at the current time (the whole state vector in a cache entry),
     computed from the stored posterior of the
     previous control step and the current measurement; the periodic update stores it. So the
     estimate an agent reads between two simulator steps is up to date, and (x, P) live in the
@@ -108,7 +108,6 @@ class PuckKalmanFilter(LeafSystem):
         output_ports:
         - estimate
         - covariance
-        - posterior
     """
 
     def __init__(
@@ -163,10 +162,9 @@ class PuckKalmanFilter(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
         self.DeclareVectorOutputPort("estimate", 6, self._CalcEstimate, prerequisites_of_calc=untimed(self))
         self.DeclareVectorOutputPort("covariance", 4, self._CalcCovariance, prerequisites_of_calc=untimed(self))
-        # The posterior, computed once per step (cached by the Context); the outputs and the update read it.
-        self._posterior_port = self.DeclareVectorOutputPort(
-            "posterior", STATE_SIZE, self._CalcPosterior, prerequisites_of_calc=untimed(self)
-        )
+        # The posterior, computed once per step (a cache entry on inputs, state and parameters); the
+        # outputs and the update read it.
+        self._posterior_cache = declare_value_cache(self, "posterior", np.zeros(STATE_SIZE), self._posterior_value)
 
     def Reset(self, context) -> None:
         """Forgets the puck: the next measurement initialises the filter."""
@@ -617,13 +615,13 @@ class PuckKalmanFilter(LeafSystem):
         s[_RAW] = z
         return self._store(s, [(1.0, x, P, yaw, P_yaw)])
 
-    def _CalcPosterior(self, context, output: BasicVector):
+    def _posterior_value(self, context) -> np.ndarray:
         obs = self._obs_port.Eval(context)
         state = context.get_discrete_state(self._index).get_value()
-        output.SetFromVector(self.step(state, obs[0:3]))
+        return np.array(self.step(state, obs[0:3]), dtype=float)
 
     def _posterior(self, context) -> np.ndarray:
-        return self._posterior_port.Eval(context)
+        return self._posterior_cache.Eval(context)
 
     def _Update(self, context, discrete_state):
         discrete_state.set_value(self._index, self._posterior(context))

@@ -205,8 +205,8 @@ def BenchmarkEnvs(steps: int = 300, seed: int = 0) -> dict:
         for _ in range(steps):
             raw = lo + 0.5 * (np.asarray(obs, float) + 1.0) * (hi - lo)
             controller.GetInputPort("agent_state").FixValue(context, raw)
-            out = controller.get_output_port(1).Eval(context)
-            context.SetDiscreteState(controller.GetOutputPort("next_state").Eval(context))
+            out = controller.get_command_output_port().Eval(context)
+            context.SetDiscreteState(controller.next_state(context))
             if skill in (Skill.HIT, Skill.PREPARE):  # an ee target back onto the env's [-1, 1] box
                 x_lo, x_hi = base._x_range
                 out = np.array([2 * (out[0] - x_lo) / (x_hi - x_lo) - 1, out[1] / base._y_max])

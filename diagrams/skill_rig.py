@@ -68,7 +68,7 @@ def MakeSkillRig(
         robot = world.robot(side)
         system = builder.AddSystem(MakeSkill(skill, robot.spec.kind, world.control_period, configs))
         builder.Connect(chain.observation.GetOutputPort("agent_state_raw"), system.GetInputPort("agent_state"))
-        builder.Connect(system.get_output_port(1), chain.layer.get_input_port(0))
+        builder.Connect(system.get_command_output_port(), chain.layer.get_input_port(0))
         held["skill"] = system
         return [side]
 

@@ -86,7 +86,6 @@ class AtacomLayer(JointCommandLayer):
         - previous_command (optional)
         - enabled (optional)
         output_ports:
-        - next_state
         - command
         - status
     """

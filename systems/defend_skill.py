@@ -46,7 +46,6 @@ class DefendSkill(InterceptSkill):
         - agent_state
         - active_skill
         output_ports:
-        - next_state
         - action
         - done
     """

@@ -104,7 +104,6 @@ class DiffIkConstraintLayer(JointCommandLayer):
         - enabled (optional)
         - strike_direction (optional)
         output_ports:
-        - next_state
         - command
         - status
     """

@@ -242,7 +242,6 @@ class HitSkill(SkillController):
         - active_skill
         - opponent_ee (optional)
         output_ports:
-        - next_state
         - ee_target
         - done
         - shot
@@ -331,11 +330,11 @@ class HitSkill(SkillController):
 
     def _CalcShot(self, context, output: BasicVector):
         """[shot (an index into shot_selection.SHOTS), aim x, aim y, margin [s]] of the current strike."""
-        memory = self._next_port.Eval(context)[2 : 2 + 11]
+        memory = self._next_cache.Eval(context)[2 : 2 + 11]
         output.SetFromVector([memory[7], memory[9], memory[10], memory[8]])
 
     def _CalcDirection(self, context, output: BasicVector):
-        x = self._next_port.Eval(context)
+        x = self._next_cache.Eval(context)
         direction = np.zeros(2)
         if x[0] > 0.5 and x[2] != FINAL:
             w = x[2 + 9 : 2 + 11] - self.view.puck(self._state_port.Eval(context))

@@ -3,7 +3,7 @@
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from .tickets import untimed
+from .tickets import declare_value_cache
 
 
 class JointCommandLayer(LeafSystem):
@@ -29,7 +29,6 @@ class JointCommandLayer(LeafSystem):
         - previous_command (optional)
         - enabled (optional)
         output_ports:
-        - next_state
         - command
         - status
     """
@@ -46,11 +45,9 @@ class JointCommandLayer(LeafSystem):
         self._enabled_port = self.DeclareVectorInputPort("enabled", 1)
         self._index = self.DeclareDiscreteState(self.initial_state(q_initial))
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
-        # The next state is computed once per step: the outputs and the update read this port, whose
-        # value the Context caches until a state or an input changes.
-        self._next_port = self.DeclareVectorOutputPort(
-            "next_state", 2 * n + num_status, self._CalcNext, prerequisites_of_calc=untimed(self)
-        )
+        # The next state is computed once per step: the outputs and the update read this cache
+        # entry, whose value the Context keeps until an input, the state or a parameter changes.
+        self._next_cache = declare_value_cache(self, "next_state", np.zeros(2 * n + num_status), self._next_value)
         self.DeclareVectorOutputPort("command", 2 * n, self._CalcCommand)
         self.DeclareVectorOutputPort("status", num_status, self._CalcStatus)
 
@@ -74,14 +71,18 @@ class JointCommandLayer(LeafSystem):
             return state
         return self.step(state, self._input_port.Eval(context))
 
-    def _CalcNext(self, context, output: BasicVector):
-        output.SetFromVector(self._next(context))
+    def _next_value(self, context) -> np.ndarray:
+        return np.array(self._next(context), dtype=float)
+
+    def next_state(self, context) -> np.ndarray:
+        """The state the periodic update stores at this step (cached; do not modify)."""
+        return self._next_cache.Eval(context)
 
     def _Update(self, context, discrete_state):
-        discrete_state.set_value(self._index, self._next_port.Eval(context))
+        discrete_state.set_value(self._index, self._next_cache.Eval(context))
 
     def _CalcCommand(self, context, output: BasicVector):
-        output.SetFromVector(self._next_port.Eval(context)[: 2 * self._n])
+        output.SetFromVector(self._next_cache.Eval(context)[: 2 * self._n])
 
     def _CalcStatus(self, context, output: BasicVector):
-        output.SetFromVector(self._next_port.Eval(context)[2 * self._n :])
+        output.SetFromVector(self._next_cache.Eval(context)[2 * self._n :])

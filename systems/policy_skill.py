@@ -64,7 +64,6 @@ class PolicySkill(SkillController):
         - agent_state
         - active_skill
         output_ports:
-        - next_state
         - action
         - done
     """
@@ -336,7 +335,6 @@ class InterceptSkill(PolicySkill):
         - agent_state
         - active_skill
         output_ports:
-        - next_state
         - action
         - done
     """

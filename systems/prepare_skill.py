@@ -133,7 +133,6 @@ class PrepareSkill(SkillController):
         - agent_state
         - active_skill
         output_ports:
-        - next_state
         - ee_target
         - done
     """

@@ -32,7 +32,6 @@ class ReturnHomeSkill(PolicySkill):
         - agent_state
         - active_skill
         output_ports:
-        - next_state
         - action
         - done
     """

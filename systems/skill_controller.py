@@ -5,7 +5,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from .observation_builder import agent_state_layout
 from .skill import Skill
-from .tickets import untimed
+from .tickets import declare_value_cache
 
 
 class AgentStateView:
@@ -68,7 +68,6 @@ class SkillController(LeafSystem):
         - agent_state
         - active_skill
         output_ports:
-        - next_state
         - ee_target or action
         - done
     """
@@ -95,11 +94,12 @@ class SkillController(LeafSystem):
         self._active_port = self.DeclareVectorInputPort("active_skill", 1)
         self._index = self.DeclareDiscreteState(np.zeros(2 + memory_size + output_size))
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
-        # Computed once per step (cached by the Context); the output and the update read it.
-        self._next_port = self.DeclareVectorOutputPort(
-            "next_state", 2 + memory_size + output_size, self._CalcNext, prerequisites_of_calc=untimed(self)
+        # Computed once per step (a cache entry on inputs, state and parameters); the output and
+        # the update read it.
+        self._next_cache = declare_value_cache(
+            self, "next_state", np.zeros(2 + memory_size + output_size), self._next_value
         )
-        self.DeclareVectorOutputPort(output_name, output_size, self._CalcOutput)
+        self._command_port = self.DeclareVectorOutputPort(output_name, output_size, self._CalcOutput)
         self._done_port = self.DeclareVectorOutputPort(
             "done", 1, self._CalcDone, prerequisites_of_calc={self._state_port.ticket(), self.all_state_ticket()}
         )
@@ -133,6 +133,14 @@ class SkillController(LeafSystem):
             return True
         return int(round(self._active_port.Eval(context)[0])) == int(self.skill)
 
+    def get_command_output_port(self):
+        """The skill's command (``ee_target`` or ``action``)."""
+        return self._command_port
+
+    def next_state(self, context) -> np.ndarray:
+        """The state the periodic update stores at this step (cached; do not modify)."""
+        return self._next_cache.Eval(context)
+
     def memory(self, context) -> np.ndarray:
         """The stored memory (for tests and logging)."""
         x = context.get_discrete_state(self._index).get_value()
@@ -156,14 +164,14 @@ class SkillController(LeafSystem):
         memory, steps, output = self.act(memory, steps, s)
         return np.concatenate([[1.0, float(steps)], memory, output])
 
-    def _CalcNext(self, context, output: BasicVector):
-        output.SetFromVector(self._next(context))
+    def _next_value(self, context) -> np.ndarray:
+        return np.array(self._next(context), dtype=float)
 
     def _Update(self, context, discrete_state):
-        discrete_state.set_value(self._index, self._next_port.Eval(context))
+        discrete_state.set_value(self._index, self._next_cache.Eval(context))
 
     def _CalcOutput(self, context, output: BasicVector):
-        output.SetFromVector(self._next_port.Eval(context)[2 + self._memory :])
+        output.SetFromVector(self._next_cache.Eval(context)[2 + self._memory :])
 
     def _CalcDone(self, context, output: BasicVector):
         x = context.get_discrete_state(self._index).get_value()

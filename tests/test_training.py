@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -246,14 +247,82 @@ def test_sac_config_yaml_rejects_unknown_keys(tmp_path):
 
     path = tmp_path / "c.yaml"
     path.write_text("task: defend\nlearnig_rate: 0.1\n")
-    with pytest.raises(ValueError, match="unknown keys"):
+    with pytest.raises(ValueError, match="learnig_rate"):
         SacConfig.from_yaml(path)
     with pytest.raises(ValueError, match="SAC task"):
         SacConfig(task="hit")
-    with pytest.raises(ValueError, match="curriculum_levels.hard: unknown fields"):
-        SacConfig(curriculum_levels={"hard": {"sped": [1.0, 5.0]}})
-    with pytest.raises(ValueError, match="only 'easy' and 'hard'"):
-        SacConfig(curriculum_levels={"medium": {}})
+    for text, name in (
+        ("curriculum_levels: {hard: {sped: [1.0, 5.0]}}", "sped"),
+        ("curriculum_levels: {medium: {}}", "medium"),
+        ("rewards: {succes_bonus: 1.0}", "succes_bonus"),
+    ):
+        path.write_text(f"task: defend\n{text}\n")
+        with pytest.raises(ValueError, match=name):
+            SacConfig.from_yaml(path)
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "total_steps: many",
+        "total_steps: 1.5",
+        "ent_coef: auto_0.2x",
+        "hidden: [wide]",
+        "hidden: wide",
+        "noise: [true]",
+        "curriculum_levels: {hard: {speed: fast}}",
+        "rewards: {effort: lots}",
+    ],
+)
+def test_sac_config_yaml_rejects_bad_types(tmp_path, text):
+    from airhockey.training.sac import SacConfig
+
+    path = tmp_path / "c.yaml"
+    path.write_text(f"task: defend\n{text}\n")
+    with pytest.raises(ValueError, match=str(path)):
+        SacConfig.from_yaml(path)
+
+
+def test_sac_config_yaml_is_typed_and_reads_older_records(tmp_path):
+    from airhockey.training.envs import RewardConfig
+    from airhockey.training.sac import SacConfig
+
+    path = tmp_path / "c.yaml"
+    path.write_text("task: home\nent_coef: 0.05\nhidden: [16, 16]\nrewards: {effort: 2}\n")
+    config = SacConfig.from_yaml(path)
+    assert config.ent_coef == 0.05 and config.sb3_ent_coef() == 0.05 and config.hidden == [16, 16]
+    assert config.rewards == RewardConfig(effort=2.0)
+    assert SacConfig().sb3_ent_coef() == "auto"
+    assert SacConfig(ent_coef_init=0.1).sb3_ent_coef() == "auto_0.1"
+    # Run records written before the typed schema spell the learned coefficient as SB3 does.
+    for old, init in (("auto", 1.0), ("auto_0.1", 0.1)):
+        path.write_text(f"task: defend\nent_coef: {old}\n")
+        config = SacConfig.from_yaml(path)
+        assert config.ent_coef is None and config.ent_coef_init == init and config.sb3_ent_coef() == old
+    # What a run writes (config.yaml in its folder) loads back to the same config.
+    import yaml
+
+    config = SacConfig.from_yaml(Path(__file__).parents[1] / "training/configs/sac_defend_iiwa.yaml")
+    path.write_text(yaml.safe_dump(dataclasses.asdict(config), sort_keys=False))
+    assert SacConfig.from_yaml(path) == config
+
+
+@pytest.mark.parametrize(
+    "text,match",
+    [
+        ("skill: hit\npairz: 2\n", "pairz"),
+        ("skill: hit\npairs: two\n", "two"),
+        ("skill: hit\nparameters: strike_run\n", "parameters"),
+        ("skill: hit\nstart: {strike_run: far}\n", "far"),
+    ],
+)
+def test_pgpe_config_yaml_rejects_unknown_keys_and_bad_types(tmp_path, text, match):
+    from airhockey.training.pgpe import PgpeConfig
+
+    path = tmp_path / "c.yaml"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=match):
+        PgpeConfig.from_yaml(path)
 
 
 def test_curriculum_level_overrides_reach_the_env_starts(tmp_path):

@@ -42,6 +42,7 @@ from ..systems.hit_skill import DEFAULT_HIT_THETA, HitConfig
 from ..systems.noise_injector import NoiseModel
 from ..systems.prepare_skill import DEFAULT_PREPARE_THETA, PrepareConfig
 from ..systems.skill import Skill
+from .config_yaml import load_config
 from .envs import hit_triangle_reward
 
 DEFAULTS = {"hit": DEFAULT_HIT_THETA, "prepare": DEFAULT_PREPARE_THETA}
@@ -65,11 +66,11 @@ class PgpeConfig:
     horizon: int = HORIZON  # control steps per episode at most (the harness's 500; less: smoke runs)
     # Float fields of the skill's config tuned along with theta, each relative to its default
     # (e.g. the hit's strike_speed and mallet_restitution, which its aim models).
-    parameters: list = dataclasses.field(default_factory=list)
+    parameters: list[str] = dataclasses.field(default_factory=list)
     # Where the search of a named parameter starts, when not at its default (e.g. a rule that is
     # off by default, its field None): {name: value}, each finite and non-zero, and the search runs
     # relative to it. The tracked default stays the skill config's own.
-    start: dict = dataclasses.field(default_factory=dict)
+    start: dict[str, float] = dataclasses.field(default_factory=dict)
     # False: theta stays at its default and only ``parameters`` are searched (a run that tunes a
     # rule parameter whose effect theta's perturbations would bury in noise).
     tune_theta: bool = True
@@ -102,11 +103,8 @@ class PgpeConfig:
 
     @classmethod
     def from_yaml(cls, path) -> "PgpeConfig":
-        data = yaml.safe_load(Path(path).read_text()) or {}
-        unknown = set(data) - {f.name for f in dataclasses.fields(cls)}
-        if unknown:
-            raise ValueError(f"{path}: unknown keys {sorted(unknown)}")
-        return cls(**data)
+        """Loaded with ``yaml_load_typed``: unknown keys and values of the wrong type are rejected."""
+        return load_config(cls, path)
 
 
 # ---------------------------------------------------------------- fitness (runs in workers)

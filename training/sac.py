@@ -21,10 +21,46 @@ import yaml
 from ..systems.counter_attack_skill import CounterAttackConfig
 from ..systems.defend_skill import DefendConfig
 from ..systems.policy_network import PolicyNetwork
+from .config_yaml import load_config
 from .curriculum import CurriculumConfig, LevelConfig, level_at
 from .envs import AirHockeySkillEnv, EnvConfig, RewardConfig
 
 SAC_TASKS = ("defend", "counter_attack", "home")
+
+
+@dataclasses.dataclass
+class LevelOverride:
+    """Fields of a curriculum start level (``LevelConfig``) to override; None keeps the seed's."""
+
+    x: list[float] | None = None  # [min, max]
+    y: float | None = None
+    speed: list[float] | None = None  # [min, max]
+    heading: float | None = None
+
+    def apply(self, level: LevelConfig) -> LevelConfig:
+        fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        fields = {k: tuple(v) if isinstance(v, list) else v for k, v in fields.items() if v is not None}
+        return dataclasses.replace(level, **fields)
+
+
+@dataclasses.dataclass
+class CurriculumLevels:
+    """Overrides of the easy and hard start levels; medium stays halfway."""
+
+    easy: LevelOverride = dataclasses.field(default_factory=LevelOverride)
+    hard: LevelOverride = dataclasses.field(default_factory=LevelOverride)
+
+
+def _migrate_record(data: dict) -> dict:
+    """Keys of older config files: ``ent_coef: auto`` / ``auto_<initial value>`` (SB3's strings)."""
+    ent_coef = data.get("ent_coef")
+    if isinstance(ent_coef, str):
+        if ent_coef == "auto":
+            data["ent_coef"] = None
+        elif ent_coef.startswith("auto_"):
+            data["ent_coef"] = None
+            data.setdefault("ent_coef_init", float(ent_coef[len("auto_") :]))
+    return data
 
 
 @dataclasses.dataclass
@@ -43,16 +79,18 @@ class SacConfig:
     learning_starts: int = 2_000
     train_freq: int = 1  # gradient steps happen every this many env steps (per worker)
     gradient_steps: int = 1
-    hidden: list = dataclasses.field(default_factory=lambda: [128, 128])
-    ent_coef: str = "auto"
+    hidden: list[int] = dataclasses.field(default_factory=lambda: [128, 128])
+    # The entropy coefficient: a fixed value, or None: learned (SB3's "auto"), from ent_coef_init.
+    ent_coef: float | None = None
+    ent_coef_init: float = 1.0
     episodes_per_epoch: int = 30  # the seed's epoch: this many finished episodes
     curriculum_epochs: int = 200  # the schedule's length in epochs (the seed's 8000, scaled down)
-    # Overrides of the easy / hard start levels (LevelConfig fields: x, y, speed, heading), e.g.
-    # {hard: {speed: [1.0, 5.0]}}; medium stays halfway. Empty: the seed's levels.
-    curriculum_levels: dict = dataclasses.field(default_factory=dict)
+    # Overrides of the easy / hard start levels, e.g. {hard: {speed: [1.0, 5.0]}}; medium stays
+    # halfway. Empty: the seed's levels.
+    curriculum_levels: CurriculumLevels = dataclasses.field(default_factory=CurriculumLevels)
     noise: bool = True
     horizon: int = 500
-    rewards: dict = dataclasses.field(default_factory=dict)  # RewardConfig fields to override
+    rewards: RewardConfig = RewardConfig()  # in YAML, the terms to change from their defaults
     checkpoint_every: int = 20_000  # env steps
     home_starts: str | None = None  # home task: an `airhockey harvest` file of start configurations
     home_random_puck: bool = True  # home task: the puck starts anywhere (EnvConfig.home_random_puck)
@@ -87,23 +125,26 @@ class SacConfig:
         ):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
-        unknown = set(self.rewards) - {f.name for f in dataclasses.fields(RewardConfig)}
-        if unknown:
-            raise ValueError(f"rewards: unknown terms {sorted(unknown)}")
-        if set(self.curriculum_levels) - {"easy", "hard"}:
-            raise ValueError(
-                f"curriculum_levels: only 'easy' and 'hard' can be set, got {sorted(self.curriculum_levels)}"
-            )
-        for name, fields in self.curriculum_levels.items():
-            unknown = set(fields) - {f.name for f in dataclasses.fields(LevelConfig)}
-            if unknown:
-                raise ValueError(f"curriculum_levels.{name}: unknown fields {sorted(unknown)}")
+        if not isinstance(self.rewards, RewardConfig):
+            raise ValueError(f"rewards must be a RewardConfig, got {self.rewards!r}")
+        if not isinstance(self.curriculum_levels, CurriculumLevels):
+            raise ValueError(f"curriculum_levels must be a CurriculumLevels, got {self.curriculum_levels!r}")
+        if self.ent_coef is not None and not self.ent_coef > 0.0:
+            raise ValueError(f"ent_coef must be > 0 or None (learned), got {self.ent_coef}")
+        if not self.ent_coef_init > 0.0:
+            raise ValueError(f"ent_coef_init must be > 0, got {self.ent_coef_init}")
+
+    def sb3_ent_coef(self):
+        """``ent_coef`` as stable-baselines3 takes it: a float, or "auto" / "auto_<initial value>"."""
+        if self.ent_coef is not None:
+            return float(self.ent_coef)
+        return "auto" if self.ent_coef_init == 1.0 else f"auto_{self.ent_coef_init}"
 
     def env_config(self) -> EnvConfig:
-        levels = {}
-        for name, fields in self.curriculum_levels.items():
-            fields = {k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()}
-            levels[name] = dataclasses.replace(getattr(CurriculumConfig(), name), **fields)
+        levels = {
+            name: getattr(self.curriculum_levels, name).apply(getattr(CurriculumConfig(), name))
+            for name in ("easy", "hard")
+        }
         curriculum = CurriculumConfig(total_epochs=self.curriculum_epochs, **levels)
         level = 0.0 if self.task in ("defend", "counter_attack") else 2.0
         return EnvConfig(
@@ -111,7 +152,7 @@ class SacConfig:
             robot=self.robot,
             noise=self.noise,
             horizon=self.horizon,
-            rewards=RewardConfig(**self.rewards),
+            rewards=self.rewards,
             curriculum=curriculum,
             curriculum_level=level,
             home_starts=self.home_starts,
@@ -125,14 +166,8 @@ class SacConfig:
 
     @classmethod
     def from_yaml(cls, path) -> "SacConfig":
-        data = yaml.safe_load(Path(path).read_text()) or {}
-        if not isinstance(data, dict):
-            raise ValueError(f"{path}: expected a mapping of SacConfig fields")
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = set(data) - known
-        if unknown:
-            raise ValueError(f"{path}: unknown keys {sorted(unknown)}; known: {sorted(known)}")
-        return cls(**data)
+        """Loaded with ``yaml_load_typed``: unknown keys and values of the wrong type are rejected."""
+        return load_config(cls, path, migrate=_migrate_record)
 
     @classmethod
     def smoke(cls, task: str = "defend", robot: str = "iiwa") -> "SacConfig":
@@ -272,7 +307,7 @@ def TrainSac(config: SacConfig, run_dir: Path, *, resume: bool = False, show_pro
             learning_starts=config.learning_starts,
             train_freq=config.train_freq,
             gradient_steps=config.gradient_steps,
-            ent_coef=config.ent_coef,
+            ent_coef=config.sb3_ent_coef(),
             policy_kwargs={"net_arch": list(config.hidden)},
             seed=config.seed,
             device="cpu",

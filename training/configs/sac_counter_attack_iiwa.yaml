@@ -20,7 +20,8 @@ learning_starts: 5000
 train_freq: 1
 gradient_steps: 1
 hidden: [128, 128]
-ent_coef: auto_0.1
+ent_coef: null  # learned (SB3's auto), starting at ent_coef_init
+ent_coef_init: 0.1
 episodes_per_epoch: 30
 curriculum_epochs: 40
 curriculum_levels: {hard: {speed: [1.0, 5.0]}}

@@ -25,7 +25,8 @@ learning_starts: 3000
 train_freq: 1
 gradient_steps: 1
 hidden: [128, 128]
-ent_coef: auto_0.1
+ent_coef: null  # learned (SB3's auto), starting at ent_coef_init
+ent_coef_init: 0.1
 episodes_per_epoch: 30
 curriculum_epochs: 48
 curriculum_levels:

@@ -18,7 +18,8 @@ gamma: 0.98
 tau: 0.005
 learning_starts: 2000
 hidden: [128, 128]
-ent_coef: auto_0.1
+ent_coef: null  # learned (SB3's auto), starting at ent_coef_init
+ent_coef_init: 0.1
 episodes_per_epoch: 30
 curriculum_epochs: 60
 noise: true

@@ -48,7 +48,7 @@ from .envs import hit_triangle_reward
 DEFAULTS = {"hit": DEFAULT_HIT_THETA, "prepare": DEFAULT_PREPARE_THETA}
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class PgpeConfig:
     skill: str = "hit"  # hit | prepare
     robot: str = "iiwa"

@@ -28,7 +28,7 @@ from .envs import AirHockeySkillEnv, EnvConfig, RewardConfig
 SAC_TASKS = ("defend", "counter_attack", "home")
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class LevelOverride:
     """Fields of a curriculum start level (``LevelConfig``) to override; None keeps the seed's."""
 
@@ -43,7 +43,7 @@ class LevelOverride:
         return dataclasses.replace(level, **fields)
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class CurriculumLevels:
     """Overrides of the easy and hard start levels; medium stays halfway."""
 
@@ -63,7 +63,7 @@ def _migrate_record(data: dict) -> dict:
     return data
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class SacConfig:
     """A SAC run. Every field is documented; YAML keys must match (unknown keys are rejected)."""
 

@@ -59,6 +59,8 @@ def shot_on_goal(
     # the velocity at u is v0 (1 - k u).
     u_max = math.inf if k <= 0.0 else 1.0 / k
     for _ in range(max_bounces + 1):
+        if vx == 0.0:  # a tiny x velocity can underflow to zero at a bounce: the puck never gets there
+            return 0
         u_line = (line - x) / vx
         if u_line < 0.0:  # already beyond the goal line
             return 0

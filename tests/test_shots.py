@@ -86,3 +86,8 @@ def test_a_match_summary_reports_shots_on_goal():
         load_scenario("iiwa_vs_iiwa"), {"home": "hold", "away": "hold"}, steps=20, seed=0, show_progress=False
     )
     assert summary["shots_on_goal"] == {"home": 0, "away": 0}  # a served puck at rest, never struck
+
+
+def test_an_x_velocity_that_underflows_at_a_bounce_is_no_shot():
+    """The smallest x velocity vanishes at a rim bounce (x 0.85 x decay): no shot, not a division by zero."""
+    assert shot_on_goal([0.0, 0.0, 0.0, 5e-324, 3.0, 0.0]) == 0

@@ -1,0 +1,42 @@
+"""The task's hierarchical agent with config fields overridden from the ABLATION environment
+variable (JSON), for the paired runs of report/game_tactics/README.md:
+
+    ABLATION='{"diff_ik": {"strike_posture_gain": 0.0}}' \
+        airhockey evaluate --task hit --agent report/game_tactics/ablation_agent.py ...
+
+Keys: ``hit`` (HitConfig fields; ``shots`` a dict of ShotConfig fields), ``diff_ik``
+(DiffIkConfig fields; ``max_ee_acceleration`` and ``reach`` for the iiwa), ``rules``
+(SwitcherRules fields). ABLATION_TASK names the task whose agent is built (default hit; ``full``:
+the game's agent).
+"""
+
+import dataclasses
+import json
+import os
+
+from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
+from airhockey.systems.shot_selection import ShotConfig
+
+
+def make_agent(kind: str):
+    task = os.environ.get("ABLATION_TASK", "hit")
+    config = HierarchicalAgentConfig.for_task(None if task == "full" else task)
+    overrides = json.loads(os.environ.get("ABLATION", "{}"))
+    unknown = set(overrides) - {"hit", "diff_ik", "rules"}
+    if unknown:
+        raise ValueError(f"ABLATION keys must be hit, diff_ik or rules, got {sorted(unknown)}")
+    if "hit" in overrides:
+        hit = dict(overrides["hit"])
+        if "shots" in hit:
+            hit["shots"] = ShotConfig(**hit["shots"])
+        skills = dataclasses.replace(config.skills, hit=dataclasses.replace(config.skills.hit, **hit))
+        config = dataclasses.replace(config, skills=skills)
+    if "diff_ik" in overrides:
+        diff_ik = dict(overrides["diff_ik"])
+        for name in ("max_ee_acceleration", "reach"):
+            if name in diff_ik:
+                diff_ik[name] = getattr(config.diff_ik, name) | {"iiwa": diff_ik[name]}
+        config = dataclasses.replace(config, diff_ik=dataclasses.replace(config.diff_ik, **diff_ik))
+    if "rules" in overrides:
+        config = dataclasses.replace(config, rules=dataclasses.replace(config.rules, **overrides["rules"]))
+    return HierarchicalAgent(kind, 0.02, config)

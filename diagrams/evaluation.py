@@ -16,6 +16,7 @@ import importlib.util
 import math
 import multiprocessing
 import os
+import pickle
 import time
 from pathlib import Path
 
@@ -56,6 +57,14 @@ def idle_cores() -> int:
     except (AttributeError, OSError):
         busy = 0.0
     return max(1, min(cores, int(cores - busy + 0.5)))
+
+
+def _picklable(*objects) -> bool:
+    try:
+        pickle.dumps(objects)
+    except (pickle.PicklingError, AttributeError, TypeError):
+        return False
+    return True
 
 
 def default_workers(jobs: int, jobs_per_worker: int = 1) -> int:
@@ -323,7 +332,13 @@ def Evaluate(
     start = time.perf_counter()
     indices = [k for k in range(episodes) if k not in done]
     if workers is None:
-        workers = default_workers(len(indices), EPISODES_PER_WORKER)
+        # a local agent factory or episode generator cannot reach a worker process: play here
+        workers = default_workers(len(indices), EPISODES_PER_WORKER) if _picklable(agent, task_episodes) else 1
+    elif workers > 1 and not _picklable(agent, task_episodes):
+        raise ValueError(
+            f"workers={workers} needs an agent and task_episodes that pickle (a name, a path or a "
+            f"module-level factory); {agent!r} or {task_episodes!r} does not: use workers=1"
+        )
     if not indices:
         records = []
     elif workers == 1:

@@ -53,3 +53,22 @@ def test_the_default_tournament_is_parallel_and_equals_one_worker(monkeypatch):
     assert played(default) == played(one)
     with pytest.raises(ValueError, match="workers"):
         Tournament(workers=0, **kwargs)
+
+
+def test_a_local_agent_factory_is_played_in_this_process_by_default_and_refused_for_workers(monkeypatch):
+    """A factory defined in a function does not pickle: by default the evaluation plays it in this
+    process, however many cores are idle; asked for workers it says why it cannot."""
+    from airhockey.diagrams.robots import robot_spec
+    from airhockey.diagrams.simulate import HoldHomeAgent
+
+    monkeypatch.setattr(evaluation, "idle_cores", lambda: 2)
+    monkeypatch.setattr(evaluation, "EPISODES_PER_WORKER", 1)
+    spec = robot_spec("iiwa")
+
+    def hold(kind):
+        return HoldHomeAgent([*spec.q_home, *[0.0] * spec.num_joints])
+
+    result = Evaluate("defend", agent=hold, episodes=2, noise=False, show_progress=False, fixed_step_time=0.001)
+    assert result["workers"] == 1 and result["episodes"] == 2
+    with pytest.raises(ValueError, match="pickle"):
+        Evaluate("defend", agent=hold, episodes=2, workers=2, show_progress=False)

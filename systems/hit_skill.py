@@ -344,10 +344,7 @@ class HitSkill(SkillController):
         output.SetFromVector(direction)
 
     def act(self, memory, steps, s):
-        """One step; ``memory`` without the shot entries (its first 7) starts with the direct shot."""
         c = self.config
-        if len(memory) == 7:
-            memory = np.concatenate([memory, [DIRECT, math.inf, *c.goal]])
         shot, margin, aim = memory[7], memory[8], memory[9:11]
         if (
             c.shot_selection

@@ -1138,6 +1138,13 @@ def test_the_shipped_home_policy_reaches_home_wherever_the_puck_is():
     assert results["default"]["done_step_mean"] <= results[None]["done_step_mean"], results
 
 
+def _direct_shot():
+    """The hit memory's shot entries of a strike at the goal's centre: [shot, margin, aim x, aim y]."""
+    from airhockey.systems.shot_selection import DIRECT
+
+    return [DIRECT, math.inf, *HitConfig().goal]
+
+
 def _hit_state(skill, puck, v_puck, ee):
     """A hit skill's agent state with the puck (R), its velocity and the ee (R) set, the rest zero."""
     from airhockey.systems.observation_builder import agent_state_layout
@@ -1351,7 +1358,7 @@ def test_hit_follows_through_only_after_a_planned_strike():
         s = _hit_state(skill, puck, [0.0, 0.0], ee)
         s[skill.view._contact] = 1.0
         for phase in (ADJUST, WAIT, ACCELERATE, STRIKE):
-            memory = np.array([phase, 0.3, math.pi, 0.0, 0.0, *ee])
+            memory = np.array([phase, 0.3, math.pi, 0.0, 0.0, *ee, *_direct_shot()])
             out, _, _ = skill.act(memory, 2, s)
             follows = phase in (ACCELERATE, STRIKE) or unplanned
             assert (out[0] == FINAL) == follows, (unplanned, phase, out[0])
@@ -1369,7 +1376,7 @@ def test_hit_brakes_the_arm_after_the_follow_through_before_it_is_done():
     assert (config.final_steps, config.brake_speed, config.brake_max_steps) == (5, 0.2, 15)
     skill = HitSkill(7, 0.04815, 0.02, config)
     ee, aim = np.array([BASE_X - 0.3, -0.28]), np.array([BASE_X - 0.06, -0.23])
-    memory = np.array([FINAL, 0.0, 0.0, 0.0, 0.0, *aim])
+    memory = np.array([FINAL, 0.0, 0.0, 0.0, 0.0, *aim, *_direct_shot()])
     vx = agent_state_layout(7).index("ee_vx")
 
     def state(ee_speed):

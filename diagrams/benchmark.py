@@ -33,6 +33,10 @@ TARGETS = {
     "env_steps_per_s": 1000.0,
     "defend_episodes_per_s": 4.0,
 }
+# Issue 31: the game tactics may add at most this to the agent's median step, and no step of the
+# agent with them may take longer than the max (quiet machine).
+TACTICS_EXTRA_MEDIAN_MS = 0.3
+TACTICS_MAX_STEP_MS = 20.0
 
 
 def BenchmarkScenario(name: str, *, steps: int, repeats: int, seed: int = 0) -> dict:
@@ -281,6 +285,58 @@ def _target_row(name, value, target, *, higher_is_better=True, challenge=None, w
     return row
 
 
+def without_game_tactics(config):
+    """``config`` without the game tactics: no shot selection (the hit aims at the goal centre),
+    no strike-posture pull in the skills' DiffIK, and SPEC section 11's switcher rules."""
+    import dataclasses
+
+    skills = dataclasses.replace(config.skills, hit=dataclasses.replace(config.skills.hit, shot_selection=False))
+    return dataclasses.replace(
+        config,
+        skills=skills,
+        diff_ik=dataclasses.replace(config.diff_ik, strike_posture_gain=0.0),
+        rules=dataclasses.replace(config.rules, slowing_damping_rate=None),
+    )
+
+
+def BenchmarkTactics(steps: int = 1500, repeats: int = 3, seed: int = 0) -> dict:
+    """The game tactics' cost on the agent's step: the hierarchical agent as it ships and
+    :func:`without_game_tactics`, each (home) against the baseline in iiwa_vs_iiwa with noise on,
+    in alternating matches of this run; the median over the repeats of each match's median step,
+    and the largest step seen."""
+    from .hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
+    from .match import RunMatch
+
+    if steps < 1 or repeats < 1:
+        raise ValueError(f"tactics benchmark needs steps >= 1 and repeats >= 1, got {steps} and {repeats}")
+    scenario = load_scenario("iiwa_vs_iiwa")
+    period = 0.02
+    variants = {
+        "with_tactics": HierarchicalAgentConfig(),
+        "without_tactics": without_game_tactics(HierarchicalAgentConfig()),
+    }
+    agents = {name: HierarchicalAgent("iiwa", period, config) for name, config in variants.items()}
+    medians = {name: [] for name in variants}
+    largest = {name: 0.0 for name in variants}
+    for r in range(repeats):
+        order = list(variants) if r % 2 == 0 else list(reversed(variants))
+        for name in order:
+            summary = RunMatch(
+                scenario, {"home": agents[name], "away": "baseline"}, steps=steps, seed=seed, show_progress=False
+            )
+            home = summary["agent_step_ms"]["per_side"]["home"]
+            medians[name].append(home["median"])
+            largest[name] = max(largest[name], home["max"])
+    result = {
+        name: {"median_ms": statistics.median(medians[name]), "medians_ms": medians[name], "max_ms": largest[name]}
+        for name in variants
+    }
+    result["extra_median_ms"] = result["with_tactics"]["median_ms"] - result["without_tactics"]["median_ms"]
+    result["steps"] = steps
+    result["repeats"] = repeats
+    return result
+
+
 def TargetTable(report: dict) -> list:
     """Each speed target against the same run's figures: met or missed by how much, the ratio to
     the challenge's SPEC section 12 figure (> 1: faster here) and to the world alone."""
@@ -326,6 +382,24 @@ def TargetTable(report: dict) -> list:
                 r["env_steps_per_s"],
                 TARGETS["env_steps_per_s"],
                 challenge=CHALLENGE_DEFEND_STEPS,
+            )
+        )
+    tactics = report.get("game_tactics")
+    if tactics is not None:
+        rows.append(
+            _target_row(
+                "game tactics' extra step median ms",
+                tactics["extra_median_ms"],
+                TACTICS_EXTRA_MEDIAN_MS,
+                higher_is_better=False,
+            )
+        )
+        rows.append(
+            _target_row(
+                "agent with tactics, largest step ms",
+                tactics["with_tactics"]["max_ms"],
+                TACTICS_MAX_STEP_MS,
+                higher_is_better=False,
             )
         )
     evaluate = report.get("evaluate")

@@ -205,7 +205,9 @@ def cmd_tournament(args) -> int:
             f"game {g['game']}: {args.agent} at {g['our_side']}, score home {g['score']['home']} - away "
             f"{g['score']['away']}, goals for {g['goals_for']} against {g['goals_against']}, shots on goal for "
             f"{g['shots_for']} against {g['shots_against']} (median speed {_speed(g['shot_speed_for'])} / "
-            f"{_speed(g['shot_speed_against'])} m/s), HOME {g['home_share']:.0%} of our steps, "
+            f"{_speed(g['shot_speed_against'])} m/s), HOME {g['home_share']:.0%} of our steps "
+            f"({g['home_share_puck_on_our_half']:.0%} of those with the puck on our half, "
+            f"{g['puck_on_our_half']:.0%} of the game), faults given {g['faults_for']} taken {g['faults_against']}, "
             f"penalty home {g['penalty_points']['home']:.1f} away "
             f"{g['penalty_points']['away']:.1f} (limit {g['penalty_limit']:.1f}): {g['result']}"
         )
@@ -215,7 +217,9 @@ def cmd_tournament(args) -> int:
         f"win rate {tot['win_rate']:.2f}; goals for {tot['goals_for']} against {tot['goals_against']} "
         f"({tot['goals_per_game']['for']:.2f} / {tot['goals_per_game']['against']:.2f} per game); "
         f"shots on goal for {tot['shots_for']} against {tot['shots_against']}; HOME {tot['home_share']:.0%} of our "
-        f"steps; {tot['drawn_on_our_penalty']} goal leads of ours drawn on penalty"
+        f"steps ({tot['home_share_puck_on_our_half']:.0%} with the puck on our half, where it lay "
+        f"{tot['puck_on_our_half']:.0%} of the time); faults given {tot['faults_for']} taken {tot['faults_against']}; "
+        f"{tot['drawn_on_our_penalty']} goal leads of ours drawn on penalty"
     )
     if args.json:
         WriteJson(result, Path(args.json))
@@ -232,6 +236,7 @@ def cmd_report(args) -> int:
         episodes=args.episodes,
         games=args.games,
         game_steps=args.game_steps,
+        mirror_games=args.mirror_games,
         workers=args.workers,
         seed=args.seed,
     )
@@ -341,6 +346,7 @@ def cmd_bench(args) -> int:
         BenchmarkLayers,
         BenchmarkMatch,
         BenchmarkScenario,
+        BenchmarkTactics,
         TargetTable,
     )
 
@@ -350,6 +356,7 @@ def cmd_bench(args) -> int:
         results[name] = BenchmarkScenario(name, steps=args.steps, repeats=args.repeats)
     layers = BenchmarkLayers("iiwa", calls=args.layer_calls)
     match = BenchmarkMatch(steps=args.match_steps) if args.match_steps > 0 else None
+    tactics = BenchmarkTactics(steps=args.tactics_steps) if args.tactics_steps > 0 else None
     envs = BenchmarkEnvs(steps=args.env_steps) if args.env_steps > 0 else None
     evaluate = BenchmarkEvaluate(episodes=args.evaluate_episodes) if args.evaluate_episodes > 0 else None
     scaling = BenchmarkEvaluationScaling(episodes=args.scaling_episodes) if args.scaling_episodes > 0 else None
@@ -366,6 +373,8 @@ def cmd_bench(args) -> int:
     }
     if match is not None:
         report["match_agents"] = match
+    if tactics is not None:
+        report["game_tactics"] = tactics
     if envs is not None:
         report["gym_envs"] = envs
     if evaluate is not None:
@@ -391,6 +400,14 @@ def cmd_bench(args) -> int:
             r = match[f"{name}_step_ms"]
             print(f"{name:<38} {r['median']:>10.3f} {r['p99']:>8.3f} {r['max']:>8.3f}")
         print(f"(match loop {match['control_steps_per_s']:.0f} control steps/s; the targets are in the table below)")
+    if tactics is not None:
+        print(f"\n{'hierarchical step in a match (iiwa)':<38} {'median ms':>10} {'max ms':>8}")
+        for name in ("without_tactics", "with_tactics"):
+            r = tactics[name]
+            print(f"{name.replace('_', ' '):<38} {r['median_ms']:>10.3f} {r['max_ms']:>8.3f}")
+        print(
+            f"(the tactics add {tactics['extra_median_ms']:+.3f} ms to the median, {tactics['repeats']} matches each)"
+        )
     if envs is not None:
         print(f"\n{'gym env (its skill in the loop)':<38} {'env steps/s':>12}")
         for name, r in envs.items():
@@ -406,7 +423,7 @@ def cmd_bench(args) -> int:
         )
     report["targets"] = TargetTable(report)
     if report["targets"]:
-        print(f"\n{'target (issue 33)':<40} {'value':>9} {'target':>8} {'vs challenge':>13} {'vs world':>9}  result")
+        print(f"\n{'target':<40} {'value':>9} {'target':>8} {'vs challenge':>13} {'vs world':>9}  result")
         for row in report["targets"]:
             challenge = f"{row['vs_challenge']:.1f}x" if row.get("vs_challenge") is not None else "-"
             world = f"{row['vs_world_alone']:.2f}" if row.get("vs_world_alone") is not None else "-"
@@ -569,6 +586,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=1000, help="episodes per task and agent (default 1000)")
     p.add_argument("--games", type=int, default=4, help="tournament games (default 4)")
     p.add_argument("--game-steps", type=int, default=15_000, help="control steps per game (default 15000)")
+    p.add_argument(
+        "--mirror-games", type=int, default=1, help="games of ours against ours, --game-steps long (default 1; 0: none)"
+    )
     p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_report)
@@ -654,6 +674,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=6,
         help="defend episodes of the one-worker evaluation rate (default 6; 0 skips it)",
+    )
+    p.add_argument(
+        "--tactics-steps",
+        type=int,
+        default=1000,
+        help="control steps of each match that times the hierarchical agent with and without its game "
+        "tactics, three of each, alternating (default 1000; 0 skips it)",
     )
     p.add_argument(
         "--profile",

@@ -502,6 +502,10 @@ def Tournament(
         totals[key] = sum(r[key] for r in results)
     totals["goals_per_game"] = {"for": totals["goals_for"] / games, "against": totals["goals_against"] / games}
     totals["home_share"] = float(np.mean([r["home_share"] for r in results]))
+    totals["puck_on_our_half"] = float(np.mean([r["puck_on_our_half"] for r in results]))
+    totals["home_share_puck_on_our_half"] = float(np.mean([r["home_share_puck_on_our_half"] for r in results]))
+    totals["faults_for"] = sum(r["faults_for"] for r in results)
+    totals["faults_against"] = sum(r["faults_against"] for r in results)
     totals["drawn_on_our_penalty"] = sum(r["drawn_on_penalty"]["ours"] for r in results)
     return {
         "ours": ours,
@@ -541,6 +545,7 @@ def _play_game(job) -> dict:
         "blocks_with_violation",
         "agent_step_ms",
         "skill_steps",
+        "skill_steps_by_puck_half",
     )
     keep += ("agent_errors", "stopped")  # failed agent steps (RunMatch): played as late steps
     ours_view = {
@@ -553,6 +558,13 @@ def _play_game(job) -> dict:
     }
     steps_by_skill = summary["skill_steps"][our_side]
     ours_view["home_share"] = steps_by_skill.get("HOME", 0) / max(1, sum(steps_by_skill.values()))
+    # Where the puck lay: the share of steps on our half, and our HOME share of those steps (on
+    # the opponent's half the switcher's rules send us home).
+    own = summary["skill_steps_by_puck_half"][our_side]["own"]
+    ours_view["puck_on_our_half"] = sum(own.values()) / max(1, sum(steps_by_skill.values()))
+    ours_view["home_share_puck_on_our_half"] = own.get("HOME", 0) / max(1, sum(own.values()))
+    ours_view["faults_for"] = summary["faults"][our_side]  # 15 s faults given away by us
+    ours_view["faults_against"] = summary["faults"][other]
     # a goal lead that the penalty rule turned into a draw (SPEC section 8)
     score = summary["score"]
     ours_view["drawn_on_penalty"] = {

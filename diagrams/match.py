@@ -240,6 +240,9 @@ def RunMatch(
         world.visualizer.StartRecording()
     step_times = {side: [] for side in world.sides}
     modes = {side: Counter() for side in world.sides}
+    # the same steps split by where the puck lay: on that side's own half or the other's
+    modes_by_half = {side: {"own": Counter(), "other": Counter()} for side in world.sides}
+    own_half_sign = {"home": -1.0, "away": 1.0}  # the home robot defends T x < 0
     transitions = {side: Counter() for side in world.sides}
     last_mode = {side: None for side in world.sides}
     late = {side: 0 for side in world.sides}
@@ -304,7 +307,11 @@ def RunMatch(
                 markers.show_shot(side, aim, sim.time)
         _, serve = sim.step(commands)
         played = k + 1
-        shots.update(world.puck_state(sim.context), world.mallet_hit_count(sim.context))
+        puck = world.puck_state(sim.context)
+        shots.update(puck, world.mallet_hit_count(sim.context))
+        for side in players:
+            half = "own" if own_half_sign[side] * puck[0] > 0.0 else "other"
+            modes_by_half[side][half][last_mode[side]] += 1
         if serve is not None:  # the robots went home with the serve: the agents start over
             for agent in players.values():
                 agent.reset()
@@ -349,6 +356,9 @@ def RunMatch(
         "violation_steps": violations,
         "blocks_with_violation": block_violations,
         "skill_steps": {side: dict(modes[side]) for side in world.sides},
+        "skill_steps_by_puck_half": {
+            side: {half: dict(counts) for half, counts in modes_by_half[side].items()} for side in world.sides
+        },
         "skill_transitions": {side: dict(transitions[side]) for side in world.sides},
         "agent_step_ms": {
             "median": float(np.median(np.concatenate(list(ms.values())))),

@@ -14,6 +14,70 @@ AGENTS = ("hierarchical", "baseline")
 # SPEC section 12: the challenge's baseline agent, official evaluator, 100 episodes per task
 # (7-DoF; penalty points over those 100 episodes). Quoted, not measured here.
 CHALLENGE_BASELINE = {"hit": (0.40, 21.0), "defend": (0.71, 10.5), "prepare": (0.77, 7.5)}
+CHALLENGE_PLANAR_HIT = 0.99  # 3dof-hit, same table
+# SPEC section 2: the baseline's smash peaks at 1.30 m/s of ee speed; pucks leave a hit at 1.5-2.3 m/s.
+CHALLENGE_SMASH_EE_SPEED = 1.30
+CHALLENGE_PUCK_AFTER_HIT = (1.5, 2.3)
+# The game's targets (issue 31), from our agent's point of view.
+GAME_TARGETS = {
+    "win_rate": 0.70,
+    "goals_per_game": 3.0,
+    "home_share": 0.40,
+    "mirror_goals_per_game": 2.0,
+    "planar_hit_noise_off": 0.95,
+    "hit_ee_speed_at_contact": 1.3,
+    "hit_puck_speed_after": 1.9,
+}
+
+
+def GameTargets(tournament: dict, mirror: dict | None = None, planar_hit: dict | None = None, hit: dict | None = None):
+    """The game's targets against a tournament's totals (and, where given, the ours-vs-ours games,
+    the 3-DoF hit with noise off and the hit task's strikes): rows of figure, value, target, met."""
+    tot = tournament["totals"]
+    t = GAME_TARGETS
+    rows = [
+        ("win rate against the baseline", tot["win_rate"], f">= {t['win_rate']:.2f}", tot["win_rate"] >= t["win_rate"]),
+        (
+            "goals for per game",
+            tot["goals_per_game"]["for"],
+            f">= {t['goals_per_game']:.1f}",
+            tot["goals_per_game"]["for"] >= t["goals_per_game"],
+        ),
+        ("games lost", tot["losses"], "0", tot["losses"] == 0),
+        ("goal leads drawn on our penalty", tot["drawn_on_our_penalty"], "0", tot["drawn_on_our_penalty"] == 0),
+        ("15 s faults given away", tot["faults_for"], "0", tot["faults_for"] == 0),
+        (
+            "HOME share of our steps",
+            tot["home_share"],
+            f"<= {t['home_share']:.2f}",
+            tot["home_share"] <= t["home_share"],
+        ),
+    ]
+    if mirror is not None:
+        per_game = (mirror["totals"]["goals_for"] + mirror["totals"]["goals_against"]) / len(mirror["games"])
+        steps = mirror["steps_per_game"]
+        rows.append(
+            (
+                f"ours vs ours: goals per {steps} steps",
+                per_game,
+                f">= {t['mirror_goals_per_game']:.1f}",
+                per_game >= t["mirror_goals_per_game"],
+            )
+        )
+    if planar_hit is not None:
+        rate = planar_hit["success_rate"]
+        rows.append(
+            ("3-DoF hit, noise off", rate, f">= {t['planar_hit_noise_off']:.2f}", rate >= t["planar_hit_noise_off"])
+        )
+    strikes = (hit or {}).get("strikes") or {}
+    for key, name, target in (
+        ("ee_speed_at_contact", "hit: ee speed at contact, median [m/s]", t["hit_ee_speed_at_contact"]),
+        ("puck_speed_after", "hit: puck speed after, median [m/s]", t["hit_puck_speed_after"]),
+    ):
+        if strikes.get(key):
+            value = strikes[key]["median"]
+            rows.append((name, value, f">= {target:.1f}", value >= target))
+    return [{"figure": f, "value": v, "target": target, "met": bool(m)} for f, v, target, m in rows]
 
 
 # What an evaluation's result depends on besides its settings: the package's code, models,
@@ -99,7 +163,19 @@ def _plots(out: Path, results: dict, tournament: dict) -> list[str]:
     return written
 
 
-def _markdown(results: dict, tournament: dict, settings: dict, plots: list[str], replays: list[str]) -> str:
+def _speeds(p) -> str:
+    return "-" if not p else f"{p['median']:.2f} / {p['p90']:.2f}"
+
+
+def _markdown(
+    results: dict,
+    tournament: dict,
+    settings: dict,
+    plots: list[str],
+    replays: list[str],
+    mirror: dict | None = None,
+    planar_hit: dict | None = None,
+) -> str:
     lines = [
         "# Evaluation report",
         "",
@@ -122,6 +198,29 @@ def _markdown(results: dict, tournament: dict, settings: dict, plots: list[str],
                 f"{v['ee']} / {v['link']} / {v['computation_time']} | {t['mean']:.2f} / {t['p99']:.2f} / {t['max']:.2f} "
                 f"| {ref[0]:.2f}, {ref[1]:.1f} |"
             )
+    lines += [
+        "",
+        "## Strikes in the hit task",
+        "",
+        f"The challenge's baseline smashes at a peak ee speed of {CHALLENGE_SMASH_EE_SPEED:.2f} m/s, and pucks "
+        f"leave its hits at {CHALLENGE_PUCK_AFTER_HIT[0]}-{CHALLENGE_PUCK_AFTER_HIT[1]} m/s (SPEC section 2).",
+        "",
+        "| agent | episodes struck | ee speed at contact, median / p90 [m/s] | puck speed after, median / p90 [m/s] | peak ee speed, median / p90 [m/s] |",
+        "|---|---|---|---|---|",
+    ]
+    for agent in AGENTS:
+        st = results[agent]["hit"].get("strikes") or {}
+        lines.append(
+            f"| {agent} | {st.get('episodes_struck', '-')} | {_speeds(st.get('ee_speed_at_contact'))} | "
+            f"{_speeds(st.get('puck_speed_after'))} | {_speeds(st.get('peak_ee_speed_struck'))} |"
+        )
+    if planar_hit is not None:
+        lines += [
+            "",
+            f"3-DoF hit, hierarchical, noise off, {planar_hit['episodes']} episodes: "
+            f"{planar_hit['success_rate']:.3f} ({planar_hit['success_ci95'][0]:.3f}-{planar_hit['success_ci95'][1]:.3f}); "
+            f"the challenge's baseline has {CHALLENGE_PLANAR_HIT:.2f} on 3dof-hit (SPEC section 12).",
+        ]
     tot = tournament["totals"]
     lines += [
         "",
@@ -130,20 +229,41 @@ def _markdown(results: dict, tournament: dict, settings: dict, plots: list[str],
         f"hierarchical vs baseline: {tot['wins']} wins, {tot['draws']} draws, {tot['losses']} losses "
         f"(win rate {tot['win_rate']:.2f}) over {len(tournament['games'])} games of "
         f"{tournament['steps_per_game']} steps. RL3 Polimi reported a 50 % win rate in the final phase "
-        "(SPEC section 12).",
+        "(SPEC section 12). "
+        f"Goals {tot['goals_for']} - {tot['goals_against']} ({tot['goals_per_game']['for']:.2f} - "
+        f"{tot['goals_per_game']['against']:.2f} per game); HOME {tot['home_share']:.0%} of our steps, "
+        f"{tot['home_share_puck_on_our_half']:.0%} of those with the puck on our half, where it lay "
+        f"{tot['puck_on_our_half']:.0%} of the time; 15 s faults given {tot['faults_for']}, taken "
+        f"{tot['faults_against']}.",
         "",
-        "| game | ours at | score home - away | ours: goals for - against | ours: shots on goal for - against | penalty home / away (limit) | ours: blocks with joint_pos / joint_vel / ee / link | result |",
-        "|---|---|---|---|---|---|---|---|",
+        "| game | ours at | score home - away | ours: goals for - against | ours: shots on goal for - against | shot speed for / against, median [m/s] | ours: HOME share (puck on our half) | faults given / taken | penalty home / away (limit) | ours: blocks with joint_pos / joint_vel / ee / link | result |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for g in tournament["games"]:
         b = g["blocks_with_violation"][g["our_side"]]
+        speed = " / ".join(
+            "-" if not g[key] else f"{g[key]['median']:.2f}" for key in ("shot_speed_for", "shot_speed_against")
+        )
         lines.append(
             f"| {g['game']} | {g['our_side']} | {g['score']['home']} - {g['score']['away']} | "
-            f"{g['goals_for']} - {g['goals_against']} | {g['shots_for']} - {g['shots_against']} | "
+            f"{g['goals_for']} - {g['goals_against']} | {g['shots_for']} - {g['shots_against']} | {speed} | "
+            f"{g['home_share']:.0%} ({g['home_share_puck_on_our_half']:.0%}) | {g['faults_for']} / {g['faults_against']} | "
             f"{g['penalty_points']['home']:.1f} / {g['penalty_points']['away']:.1f} ({g['penalty_limit']:.1f}) | "
             f"{b['joint_pos']} / {b['joint_vel']} / {b['ee']} / {b['link']} | {g['result']} |"
         )
-    lines += ["", "Targets: each skill >= 0.90 success with 0 joint_pos, ee and link violations; win rate >= 0.70.", ""]
+    if mirror is not None:
+        mt = mirror["totals"]
+        lines += [
+            "",
+            f"Ours against ours, {len(mirror['games'])} games of {mirror['steps_per_game']} steps: goals "
+            f"{mt['goals_for'] + mt['goals_against']} in all, shots on goal {mt['shots_for'] + mt['shots_against']}.",
+        ]
+    lines += ["", "## Targets", "", "| figure | value | target | result |", "|---|---|---|---|"]
+    for row in GameTargets(tournament, mirror, planar_hit, results["hierarchical"]["hit"]):
+        value = row["value"]
+        shown = f"{value:.2f}" if isinstance(value, float) else str(value)
+        lines.append(f"| {row['figure']} | {shown} | {row['target']} | {'met' if row['met'] else 'missed'} |")
+    lines += ["", "Each skill's target: >= 0.90 success with 0 joint_pos, ee and link violations.", ""]
     lines += ["## Plots", ""] + [f"![{p}]({p})" for p in plots]
     lines += ["", "## Replays", ""] + [f"- [{r}]({r})" for r in replays] + [""]
     return "\n".join(lines)
@@ -156,12 +276,16 @@ def WriteReport(
     episodes: int = 1000,
     games: int = 4,
     game_steps: int = 15_000,
+    mirror_games: int = 1,
     workers: int = 2,
     seed: int = 0,
 ) -> Path:
-    """Runs the evaluation and writes ``out/README.md``, ``results.json``, plots and replays."""
+    """Runs the evaluation and writes ``out/README.md``, ``results.json``, plots and replays.
+    ``mirror_games``: games of ours against ours (0: none), ``game_steps`` long."""
+    if not isinstance(mirror_games, int) or mirror_games < 0:
+        raise ValueError(f"mirror_games must be an integer >= 0, got {mirror_games!r}")
     if quick:
-        episodes, games, game_steps = 3, 1, 300
+        episodes, games, game_steps, mirror_games = 3, 1, 300, min(mirror_games, 1)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
@@ -215,6 +339,40 @@ def WriteReport(
         {"games": games, "steps": game_steps, "seed": seed, "code": code},
         lambda: Tournament(games=games, steps=game_steps, seed=seed, workers=min(workers, games), show_progress=False),
     )
+    print(
+        f"report: evaluating hierarchical on the 3-DoF hit, noise off ({episodes} episodes)",
+        file=sys.stderr,
+        flush=True,
+    )
+    planar_hit = cached(
+        "hierarchical_planar_hit_noise_off",
+        {"episodes": episodes, "seed": seed, "code": code},
+        lambda: Evaluate(
+            "hit",
+            agent="hierarchical",
+            kind="planar",
+            episodes=episodes,
+            seed=seed,
+            noise=False,
+            workers=workers,
+            show_progress=False,
+        ),
+    )
+    mirror = None
+    if mirror_games:
+        print(f"report: ours against ours ({mirror_games} games of {game_steps} steps)", file=sys.stderr, flush=True)
+        mirror = cached(
+            "mirror",
+            {"games": mirror_games, "steps": game_steps, "seed": seed, "code": code},
+            lambda: Tournament(
+                games=mirror_games,
+                steps=game_steps,
+                opponent="hierarchical",
+                seed=seed,
+                workers=min(workers, mirror_games),
+                show_progress=False,
+            ),
+        )
     replays = []
     for task in REPORT_TASKS:
         name = f"replay_{task}.html"
@@ -224,19 +382,34 @@ def WriteReport(
     command = (
         "airhockey report --quick"
         if quick
-        else (f"airhockey report --episodes {episodes} --games {games} --game-steps {game_steps} --workers {workers}")
+        else (
+            f"airhockey report --episodes {episodes} --games {games} --game-steps {game_steps} "
+            f"--mirror-games {mirror_games} --workers {workers}"
+        )
     )
     settings = {
         "episodes": episodes,
         "games": games,
+        "mirror_games": mirror_games,
         "game_steps": game_steps,
         "seed": seed,
         "wall_time_s": time.perf_counter() - start,
         "command": command,
     }
     (out / "results.json").write_text(
-        json.dumps({"settings": settings, "tasks": results, "tournament": tournament}, indent=1) + "\n"
+        json.dumps(
+            {
+                "settings": settings,
+                "tasks": results,
+                "planar_hit_noise_off": planar_hit,
+                "tournament": tournament,
+                "mirror": mirror,
+                "targets": GameTargets(tournament, mirror, planar_hit, results["hierarchical"]["hit"]),
+            },
+            indent=1,
+        )
+        + "\n"
     )
     readme = out / "README.md"
-    readme.write_text(_markdown(results, tournament, settings, plots, replays))
+    readme.write_text(_markdown(results, tournament, settings, plots, replays, mirror, planar_hit))
     return readme

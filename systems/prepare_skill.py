@@ -80,6 +80,10 @@ class PrepareConfig:
     # touch this deep [m], past the clearance (None: the clip alone). Side pucks keep the clip:
     # with the touch their pushes, pinned to the long rim, sent more pucks across the centre.
     rim_touch_depth: float | None = 0.015
+    # A side puck that the clip keeps out of reach altogether (nearer a long rim than the clipped
+    # target's line plus the contact distance) gets the touch as well: with the clip alone the
+    # skill timed out, went home and came back, and the puck stayed on our half until the fault.
+    side_rim_touch: bool = True
     adjust_timeout_steps: int = 100
     accelerate_timeout_steps: int = 75
 
@@ -231,7 +235,8 @@ class PrepareSkill(SkillController):
         of a back-band puck it should touch (see ``rim_touch_depth``)."""
         clipped = np.array([max(target[0], self._x_min), np.clip(target[1], -self._y_max, self._y_max)])
         depth = self.config.rim_touch_depth
-        if depth is None or puck[0] >= self.config.back_band_x:
+        out_of_reach = self.config.side_rim_touch and abs(puck[1]) - self._y_max > self._contact
+        if depth is None or (puck[0] >= self.config.back_band_x and not out_of_reach):
             return clipped
         reach = self._contact - depth
         off = clipped - puck

@@ -83,6 +83,8 @@ def test_bench_reports_the_documented_keys(tmp_path, capsys):
                 "50",
                 "--match-steps",
                 "60",
+                "--tactics-steps",
+                "30",
                 "--env-steps",
                 "20",
                 "--scaling-episodes",
@@ -111,11 +113,17 @@ def test_bench_reports_the_documented_keys(tmp_path, capsys):
         "AirHockeyHit-v0",
         "AirHockeyPrepare-v0",
     }
+    tactics = data["game_tactics"]
+    assert len(tactics["with_tactics"]["medians_ms"]) == len(tactics["without_tactics"]["medians_ms"]) == 3
+    assert tactics["extra_median_ms"] == pytest.approx(
+        tactics["with_tactics"]["median_ms"] - tactics["without_tactics"]["median_ms"]
+    )
     assert data["evaluation_scaling"]["workers"]["1"]["speedup"] == pytest.approx(1.0)
     assert data["evaluate"]["episodes_per_s"] > 0
     assert {row["figure"] for row in data["targets"]} >= {
         "match control steps/s",
         "evaluate defend episodes/s (1 worker)",
+        "game tactics' extra step median ms",
     }
 
 
@@ -190,3 +198,19 @@ def test_evaluate_hit_has_the_opponent_unless_no_opponent(tmp_path, capsys):
         == 0
     )
     assert json.loads(out.read_text())["opponent"] is False
+
+
+def test_the_agent_without_game_tactics_aims_at_the_centre_with_spec_rules():
+    from airhockey.diagrams.benchmark import without_game_tactics
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgentConfig
+    from airhockey.systems.skill import Skill
+    from airhockey.systems.task_switcher import SwitcherRules, propose
+
+    shipped = HierarchicalAgentConfig()
+    old = without_game_tactics(shipped)
+    assert shipped.skills.hit.shot_selection and not old.skills.hit.shot_selection
+    assert shipped.diff_ik.strike_posture_gain > 0 and old.diff_ik.strike_posture_gain == 0
+    # a puck sliding away that will stop on our half: attacked with the tactics, waited for without
+    puck, v = (0.8, 0.1), (0.25, 0.0)
+    assert propose(shipped.rules, puck, v) == Skill.HIT
+    assert propose(old.rules, puck, v) == propose(SwitcherRules(), puck, v) == Skill.HOME

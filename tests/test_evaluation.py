@@ -185,6 +185,13 @@ def test_tournament_alternates_sides_and_counts():
     for key in ("goals_for", "goals_against", "shots_for", "shots_against"):
         assert tot[key] == sum(g[key] for g in result["games"])
     assert tot["goals_per_game"] == {"for": tot["goals_for"] / 2, "against": tot["goals_against"] / 2}
+    for g in result["games"]:  # faults and where the puck lay, from ours' point of view
+        ours, other = g["our_side"], "away" if g["our_side"] == "home" else "home"
+        assert (g["faults_for"], g["faults_against"]) == (g["faults"][ours], g["faults"][other])
+        own = g["skill_steps_by_puck_half"][ours]["own"]
+        assert g["puck_on_our_half"] == pytest.approx(sum(own.values()) / 200)
+        assert 0.0 <= g["home_share_puck_on_our_half"] <= 1.0
+    assert tot["faults_for"] == sum(g["faults_for"] for g in result["games"])
 
 
 @pytest.mark.slow
@@ -212,6 +219,49 @@ def test_quick_report_is_written(tmp_path):
         assert (folder / name).stat().st_size > 1000, name
     data = json.loads((folder / "results.json").read_text())
     assert set(data["tasks"]) == {"hierarchical", "baseline"}
+    assert "## Targets" in text and "ours vs ours" in text and "3-DoF hit, noise off" in text
+    assert data["mirror"]["opponent"] == "hierarchical" and data["planar_hit_noise_off"]["episodes"] == 3
+
+
+def test_the_report_s_game_targets_are_met_or_missed_by_their_figures():
+    from airhockey.diagrams.report import GameTargets
+
+    def tournament(wins, goals_for, faults, home_share, losses=0, drawn=0):
+        games = 4
+        return {
+            "games": [{}] * games,
+            "steps_per_game": 15000,
+            "totals": {
+                "win_rate": wins / games,
+                "losses": losses,
+                "goals_for": goals_for,
+                "goals_against": 0,
+                "goals_per_game": {"for": goals_for / games, "against": 0.0},
+                "drawn_on_our_penalty": drawn,
+                "faults_for": faults,
+                "home_share": home_share,
+            },
+        }
+
+    def met(rows):
+        return {row["figure"]: row["met"] for row in rows}
+
+    good = met(GameTargets(tournament(3, 12, 0, 0.4)))
+    assert all(good.values()) and len(good) == 6
+    bad = met(GameTargets(tournament(2, 11, 1, 0.41, losses=1, drawn=1)))
+    assert not any(bad.values())
+    mirror = tournament(0, 3, 0, 0.5) | {"games": [{}, {}]}
+    mirror["totals"]["goals_against"] = 1
+    rows = GameTargets(tournament(3, 12, 0, 0.4), mirror, {"success_rate": 0.95})
+    assert {r["figure"]: (r["value"], r["met"]) for r in rows[-2:]} == {
+        "ours vs ours: goals per 15000 steps": (2.0, True),
+        "3-DoF hit, noise off": (0.95, True),
+    }
+    strikes = {"strikes": {"ee_speed_at_contact": {"median": 1.2}, "puck_speed_after": {"median": 1.9}}}
+    assert met(GameTargets(tournament(3, 12, 0, 0.4), hit=strikes)) == good | {
+        "hit: ee speed at contact, median [m/s]": False,
+        "hit: puck speed after, median [m/s]": True,
+    }
 
 
 @pytest.mark.slow

@@ -88,6 +88,30 @@ def test_a_match_summary_reports_shots_on_goal():
     assert summary["shots_on_goal"] == {"home": 0, "away": 0}  # a served puck at rest, never struck
 
 
+def test_a_match_summary_splits_each_side_s_steps_by_the_puck_s_half():
+    """Each side's skill steps, split by whether the puck lay on that side's own half (home's is
+    T x < 0) after the step: the two halves add up to the side's steps."""
+    from airhockey.diagrams.match import RunMatch
+    from airhockey.diagrams.scenario import load_scenario
+
+    xs = []
+    summary = RunMatch(
+        load_scenario("iiwa_vs_iiwa"),
+        {"home": "hold", "away": "hold"},
+        steps=30,
+        seed=1,
+        show_progress=False,
+        on_step=lambda k, sim, players: xs.append(sim.world.puck_state(sim.context)[0]),
+    )
+    xs = np.array(xs)
+    split = summary["skill_steps_by_puck_half"]
+    assert sum(split["home"]["own"].values()) == int((xs < 0).sum())
+    assert sum(split["away"]["own"].values()) == int((xs > 0).sum())
+    for side in ("home", "away"):
+        halves = split[side]
+        assert sum(halves["own"].values()) + sum(halves["other"].values()) == sum(summary["skill_steps"][side].values())
+
+
 def test_an_x_velocity_that_underflows_at_a_bounce_is_no_shot():
     """The smallest x velocity vanishes at a rim bounce (x 0.85 x decay): no shot, not a division by zero."""
     assert shot_on_goal([0.0, 0.0, 0.0, 5e-324, 3.0, 0.0]) == 0

@@ -344,6 +344,58 @@ def test_the_prepare_push_reaches_a_corner_puck_past_the_rim_clearance():
         PrepareConfig(rim_touch_depth=-0.01)
 
 
+def test_a_side_puck_resting_against_a_long_rim_gets_the_touch_the_clip_keeps_from_it():
+    """Against a long rim the clipped push target lies farther from the puck than the contact
+    distance, whatever the law wants: such a puck gets the touch, drawn in to 1.5 cm deep."""
+    from airhockey.systems.prepare_skill import PrepareSkill
+    from airhockey.systems.robot_frame import BASE_X
+    from airhockey.systems.table_geometry import TableGeometry
+
+    table = TableGeometry()
+    contact = table.puck_radius + 0.04815
+    for sign in (1.0, -1.0):
+        puck = np.array([BASE_X - 0.70, sign * (table.half_width - table.puck_radius)])
+        through = puck + 0.01 * np.array([-math.cos(math.radians(30.0)), -sign * math.sin(math.radians(30.0))])
+        old = PrepareSkill(7, 0.04815, 0.02, PrepareConfig(side_rim_touch=False)).clip_push_target(puck, through)
+        assert np.linalg.norm(old - puck) > contact
+        new = PrepareSkill(7, 0.04815, 0.02).clip_push_target(puck, through)
+        assert np.linalg.norm(new - puck) == pytest.approx(contact - 0.015)
+
+
+@pytest.mark.parametrize("side_rim_touch", [True, False])
+def test_the_game_agent_moves_a_puck_resting_against_a_long_rim_on_our_half(side_rim_touch):
+    """A puck at rest against a long rim on our half (noise off, the game's agent): with the
+    touch the prepare push moves it within 5 s; with the clip alone the mallet stops short of it,
+    and the puck stays there until the 15 s fault."""
+    import dataclasses
+
+    from airhockey.diagrams.agent_chain import MakeNoisyWorld
+    from airhockey.diagrams.evaluation import StartTaskEpisode
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
+    from airhockey.diagrams.task_episodes import TaskStart
+    from airhockey.diagrams.world import WorldSimulation
+    from airhockey.systems.table_geometry import TableGeometry
+
+    table = TableGeometry()
+    world, chains = MakeNoisyWorld(load_scenario("iiwa"), NoiseModel.off())
+    sim = WorldSimulation(world, seed=0)
+    start = np.array([-0.70, table.half_width - table.puck_radius, 0.0, 0.0, 0.0, 0.0])
+    StartTaskEpisode(sim, chains["home"], TaskStart(start), 0)
+    config = HierarchicalAgentConfig()
+    prepare = dataclasses.replace(config.skills.prepare, side_rim_touch=side_rim_touch)
+    agent = HierarchicalAgent(
+        "iiwa",
+        world.control_period,
+        dataclasses.replace(config, skills=dataclasses.replace(config.skills, prepare=prepare)),
+    )
+    agent.reset()
+    observation = world.diagram.GetOutputPort("home_noisy_observation")
+    for _ in range(250):
+        sim.step({"home": agent.draw_action(observation.Eval(sim.context))})
+    moved = np.linalg.norm(world.puck_state(sim.context)[:2] - start[:2])
+    assert (moved > 0.05) == side_rim_touch, moved
+
+
 @pytest.mark.slow
 def test_the_prepare_agent_brings_more_back_band_pucks_forward_with_the_end_wall_push():
     """The harness's first 16 back-band prepare episodes of seeds 0 and 1 (noise on, the prepare

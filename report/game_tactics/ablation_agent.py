@@ -6,7 +6,7 @@ variable (JSON), for the paired runs of report/game_tactics/README.md:
 
 Keys: ``hit`` (HitConfig fields; ``shots`` a dict of ShotConfig fields), ``diff_ik``
 (DiffIkConfig fields; ``max_ee_acceleration`` and ``reach`` for the iiwa), ``rules``
-(SwitcherRules fields). ABLATION_TASK names the task whose agent is built (default hit; ``full``:
+(SwitcherRules fields), ``prepare`` (PrepareConfig fields). ABLATION_TASK names the task whose agent is built (default hit; ``full``:
 the game's agent).
 """
 
@@ -22,9 +22,12 @@ def make_agent(kind: str):
     task = os.environ.get("ABLATION_TASK", "hit")
     config = HierarchicalAgentConfig.for_task(None if task == "full" else task)
     overrides = json.loads(os.environ.get("ABLATION", "{}"))
-    unknown = set(overrides) - {"hit", "diff_ik", "rules"}
+    unknown = set(overrides) - {"hit", "diff_ik", "rules", "prepare"}
     if unknown:
-        raise ValueError(f"ABLATION keys must be hit, diff_ik or rules, got {sorted(unknown)}")
+        raise ValueError(f"ABLATION keys must be hit, diff_ik, rules or prepare, got {sorted(unknown)}")
+    if "prepare" in overrides:
+        prepare = dataclasses.replace(config.skills.prepare, **overrides["prepare"])
+        config = dataclasses.replace(config, skills=dataclasses.replace(config.skills, prepare=prepare))
     if "hit" in overrides:
         hit = dict(overrides["hit"])
         if "shots" in hit:

@@ -40,6 +40,12 @@ class HitConfig:
     # sideways, and the DiffIK's acceleration cap (shared by turning and speeding up) needs the
     # run to turn it onto the line before the contact; a longer run costs reach.
     circle_clearance: float = 0.06
+    # [m] With a number, the circle (and so the strike's run) is as far off the puck as the ee box
+    # leaves room behind it along the aim, up to this, and never less than circle_clearance: the
+    # DiffIK's acceleration cap sets the ee speed a run reaches (v = sqrt(2 a d)). None: the
+    # fixed clearance. ``run_box_margin`` [m] keeps the circle off the box faces.
+    max_run: float | None = None
+    run_box_margin: float = 0.01
     follow_through: float = 0.25  # [m] the aim point runs at most this far past the puck centre
     final_steps: int = 5  # follow-through steps after contact, then done
     # After the follow-through the ee is held where it is until it is slower than ``brake_speed``
@@ -153,6 +159,7 @@ class HitConfig:
             )
         positive = ("strike_lead", "head_on_strike_lead", "strike_speed", "reposition_speed", "wall_wait_y")
         non_negative = (
+            "run_box_margin",
             "meet_min_speed",
             "strike_run",
             "meet_slack",
@@ -160,7 +167,7 @@ class HitConfig:
             "min_adjust_speed",
             "wall_wait_speed",
         )
-        for name in ("head_on_strike_run", "brake_speed"):
+        for name in ("head_on_strike_run", "brake_speed", "max_run"):
             if getattr(self, name) is not None:
                 non_negative += (name,)
         for name in positive + non_negative:
@@ -284,6 +291,9 @@ class HitSkill(SkillController):
         self._contact = table.puck_radius + mallet_radius
         self._table = table
         self._goal = np.asarray(config.goal, float)
+        # the box the ee centre keeps to (the DiffIK's: the mallet inside the rims), less the margin
+        self._box_x_min = BASE_X - table.half_length + mallet_radius + config.run_box_margin
+        self._box_y_max = table.half_width - mallet_radius - config.run_box_margin
         if not (math.isfinite(mallet_friction) and mallet_friction >= 0):
             raise ValueError(f"mallet_friction must be finite and >= 0, got {mallet_friction!r}")
         self._friction = mallet_friction
@@ -316,6 +326,25 @@ class HitSkill(SkillController):
         lead = min(np.linalg.norm(self.view.ee(s) - puck) / c.lead_speed, c.max_lead)
         k = c.puck_damping_rate
         return puck + v * ((1.0 - math.exp(-k * lead)) / k if k > 0 else lead)
+
+    def clearance(self, puck) -> float:
+        """How far off the puck [m, beyond the contact distance] the ee circles: ``max_run``
+        where the box leaves that much room behind the puck along the aim, less where it does not,
+        and never below ``circle_clearance`` (see HitConfig.max_run)."""
+        c = self.config
+        if c.max_run is None:
+            return c.circle_clearance
+        g = self._aim - puck
+        norm = np.linalg.norm(g)
+        if norm < 1e-9:
+            return c.circle_clearance
+        back = -g / norm
+        room = math.inf
+        if back[0] < -1e-9:
+            room = min(room, (self._box_x_min - puck[0]) / back[0])
+        if abs(back[1]) > 1e-9:
+            room = min(room, (math.copysign(self._box_y_max, back[1]) - puck[1]) / back[1])
+        return float(np.clip(room - self._contact, c.circle_clearance, max(c.max_run, c.circle_clearance)))
 
     def correction(self, puck, phi: float):
         """(correction in degrees, direction of phi that reduces it)."""
@@ -389,6 +418,7 @@ class HitSkill(SkillController):
         if phase == ADJUST:
             r, phi = math.hypot(d[0], d[1]), math.atan2(d[1], d[0])
         start_phase = phase
+        clearance = self.clearance(puck)
         # a slow puck is struck only once the filter has had min_adjust_steps more samples of it
         hold = bool(np.linalg.norm(self.view.puck_velocity(s)) < c.min_adjust_speed and steps + 1 < c.min_adjust_steps)
         hold = hold or self.leaving_wall(puck, s)  # let a puck at a long rim drift off it first
@@ -397,7 +427,7 @@ class HitSkill(SkillController):
                 correction, direction = self.correction(puck, phi)
                 dbeta = min((th0 + th1 * t * c.tick) * correction, correction)
                 phi += direction * math.radians(dbeta)
-                r = max(r - th2, self._contact + c.circle_clearance)
+                r = max(r - th2, self._contact + clearance)
                 if correction - dbeta <= c.aligned_deg and not hold:
                     phase, t, ds = ACCELERATE, -1, th2
             else:

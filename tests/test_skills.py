@@ -245,6 +245,32 @@ def test_the_skills_speed_headroom_strikes_faster_without_violations():
     assert shots["skills"] > shots["default"] + 0.1, shots
 
 
+def test_hit_run_up_takes_the_room_behind_the_puck_up_to_max_run():
+    """With ``max_run`` the ee circles as far off the puck as the ee box leaves room along the
+    aim: the whole run in the open, less near our end wall or a long rim, never under
+    circle_clearance; without it, circle_clearance everywhere."""
+    from airhockey.systems.robot_frame import BASE_X
+
+    fixed = HitSkill(7, 0.04815, 0.02)
+    skill = HitSkill(7, 0.04815, 0.02, HitConfig(max_run=0.15))
+    contact = 0.03165 + 0.04815
+    x_min = BASE_X - 0.974 + 0.04815 + 0.01
+    open_puck = np.array([BASE_X - 0.45, 0.0])
+    assert fixed.clearance(open_puck) == 0.06
+    assert skill.clearance(open_puck) == pytest.approx(0.15)
+    near_end = np.array([x_min + contact + 0.10, 0.0])  # 10 cm of room behind it, straight at the goal
+    assert skill.clearance(near_end) == pytest.approx(0.10)
+    assert skill.clearance(np.array([x_min + contact + 0.02, 0.0])) == pytest.approx(0.06)
+    # a puck off the centre line: the room runs along the aim, back toward the rim on its side
+    side = np.array([BASE_X - 0.45, 0.40])
+    room = skill.clearance(side)
+    assert 0.06 <= room < 0.15
+    back = side - (skill._aim - side) / np.linalg.norm(skill._aim - side) * (contact + room)
+    assert back[1] == pytest.approx(0.519 - 0.04815 - 0.01)
+    with pytest.raises(ValueError, match="max_run"):
+        HitConfig(max_run=-0.1)
+
+
 def test_hit_theta_is_validated():
     with pytest.raises(ValueError, match="4 finite numbers"):
         HitConfig(theta=(1.0, 2.0, 3.0))

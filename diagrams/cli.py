@@ -50,7 +50,7 @@ def cmd_simulate(args) -> int:
 
 def cmd_play(args) -> int:
     from ..systems.noise_injector import NoiseModel
-    from .match import RunMatch
+    from .harness.match import RunMatch
     from .simulate import WriteJson
 
     scenario = load_scenario(args.scenario, args.override)
@@ -118,7 +118,7 @@ def _noise_flag(value: str) -> bool:
 
 
 def cmd_evaluate(args) -> int:
-    from .evaluation import Evaluate
+    from .harness.evaluation import Evaluate
     from .simulate import WriteJson
 
     if args.fixed_step_ms is not None and not (math.isfinite(args.fixed_step_ms) and args.fixed_step_ms > 0.0):
@@ -175,7 +175,7 @@ def cmd_evaluate(args) -> int:
 
 def _records_args(args) -> dict:
     """Evaluate's records_file / resume from --records, --json (records beside it) and --resume."""
-    from .episode_records import records_path_for
+    from .harness.episode_records import records_path_for
 
     path = args.records or (records_path_for(args.json) if args.json else None)
     if args.resume and path is None:
@@ -188,7 +188,7 @@ def _speed(percentiles) -> str:
 
 
 def cmd_tournament(args) -> int:
-    from .evaluation import Tournament
+    from .harness.evaluation import Tournament
     from .simulate import WriteJson
 
     result = Tournament(
@@ -224,7 +224,7 @@ def cmd_tournament(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from .report import WriteReport
+    from .harness.report import WriteReport
 
     out = WriteReport(
         Path(args.out),
@@ -282,7 +282,7 @@ def cmd_train(args) -> int:
 
 
 def cmd_harvest(args) -> int:
-    from .harvest import HarvestConfigurations, WriteHarvest
+    from .harness.harvest import HarvestConfigurations, WriteHarvest
 
     data = HarvestConfigurations(episodes=args.episodes, kind=args.robot, seed=args.seed, every=args.every)
     out = WriteHarvest(data, Path(args.out))
@@ -318,7 +318,7 @@ def cmd_graph(args) -> int:
 
     scenario = load_scenario(args.scenario, args.override)
     if args.agents:
-        from .match import MakeMatchDiagram
+        from .harness.match import MakeMatchDiagram
 
         names = {"home": "hierarchical", "away": "baseline"}
         world, _ = MakeMatchDiagram(scenario, {r.side: names[r.side] for r in scenario.robots})
@@ -334,7 +334,7 @@ def cmd_graph(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .benchmark import (
+    from .harness.benchmark import (
         BenchmarkEnvs,
         BenchmarkEvaluate,
         BenchmarkEvaluationScaling,
@@ -355,7 +355,7 @@ def cmd_bench(args) -> int:
     scaling = BenchmarkEvaluationScaling(episodes=args.scaling_episodes) if args.scaling_episodes > 0 else None
     profile = None
     if args.profile:
-        from .profile import ProfileMatch
+        from .harness.profile import ProfileMatch
 
         profile = ProfileMatch(steps=args.profile_steps)
     report = {
@@ -415,7 +415,7 @@ def cmd_bench(args) -> int:
                 f"{row['figure']:<40} {row['value']:>9.2f} {row['target']:>8.2f} {challenge:>13} {world:>9}  {result}"
             )
     if profile is not None:
-        from .profile import PrintProfile
+        from .harness.profile import PrintProfile
 
         PrintProfile(profile)
     text = json.dumps(report, indent=2)
@@ -428,8 +428,8 @@ def cmd_bench(args) -> int:
 
 
 def cmd_soak(args) -> int:
+    from .harness.soak import RunSoak
     from .simulate import WriteJson
-    from .soak import RunSoak
 
     result = RunSoak(steps=args.steps, seed=args.seed, warmup=args.warmup, noise=_noise_flag(args.noise))
     rss = result["rss_mb"]

@@ -33,10 +33,10 @@ from ..systems.skill import Skill
 from ..systems.skill_fsm import SkillFsm
 from ..systems.skill_selector import ACTION_SKILLS, TARGET_SKILLS, SkillSelector
 from ..systems.task_switcher import SwitcherRules, TaskSwitcher
+from .harness.task_episodes import HIT_REGION_X, HIT_WIDTH
 from .robots import robot_spec
 from .simulate import late_step_command
 from .skills import SKILLS_DIFF_IK, MakeSkill, SkillConfigs
-from .task_episodes import HIT_REGION_X, HIT_WIDTH
 
 # The skills an agent evaluated on one task may use (SPEC section 7 scores one task at a time: a
 # prepared puck must stay put, a defended one must not be counter-attacked).

@@ -1,7 +1,7 @@
 """How many comment and docstring lines of a source file carry run figures (seeds, episode
 counts, "x / y" tallies, "0.80 against ..."):
 
-    python docs/comment_figures.py systems/hit_skill.py diagrams/evaluation.py
+    python docs/comment_figures.py systems/hit_skill.py diagrams/harness/evaluation.py
 """
 
 import ast

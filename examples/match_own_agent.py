@@ -11,7 +11,7 @@ import json
 
 import numpy as np
 
-from airhockey.diagrams.match import RunMatch
+from airhockey.diagrams.harness.match import RunMatch
 from airhockey.diagrams.robots import robot_spec
 from airhockey.diagrams.scenario import load_scenario
 

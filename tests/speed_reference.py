@@ -46,7 +46,7 @@ def _world_step_state(world, context, sides) -> list:
 def match_fingerprint(steps: int = MATCH_STEPS, seed: int = 11, run_match=None, **kwargs) -> dict:
     """A hierarchical (home) vs baseline (away) match with noise; the deadline is out of reach so
     that the load of the machine cannot make a late step."""
-    from airhockey.diagrams.match import RunMatch
+    from airhockey.diagrams.harness.match import RunMatch
     from airhockey.diagrams.scenario import load_scenario
 
     run_match = run_match or RunMatch
@@ -90,8 +90,8 @@ EPISODES = (("defend", 0), ("defend", 1), ("hit", 0), ("prepare", 0), ("counter_
 
 def episode_fingerprints(seed: int = 0) -> dict:
     """A few task episodes of the hierarchical agent (task configuration) with a fixed step time."""
-    from airhockey.diagrams.evaluation import MakeTaskWorld, RunTaskEpisode, load_agent, task_opponent
-    from airhockey.diagrams.task_episodes import TaskEpisodes
+    from airhockey.diagrams.harness.evaluation import MakeTaskWorld, RunTaskEpisode, load_agent, task_opponent
+    from airhockey.diagrams.harness.task_episodes import TaskEpisodes
     from airhockey.diagrams.world import WorldSimulation
     from airhockey.systems.noise_injector import NoiseModel
 

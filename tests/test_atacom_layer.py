@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from airhockey.diagrams.safety_evaluation import RandomActionEpisodes
+from airhockey.diagrams.harness.safety_evaluation import RandomActionEpisodes
 from airhockey.systems.atacom_layer import AtacomConfig, AtacomLayer
 
 MODES = ["double_integrator", "single_integrator"]

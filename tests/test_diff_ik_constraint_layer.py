@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from airhockey.diagrams.safety_evaluation import RandomTargetEpisodes
+from airhockey.diagrams.harness.safety_evaluation import RandomTargetEpisodes
 from airhockey.systems.diff_ik_constraint_layer import DiffIkConstraintLayer
 
 

@@ -6,15 +6,15 @@ import json
 import pytest
 
 from airhockey.diagrams.cli import main
-from airhockey.diagrams.episode_records import records_path_for
-from airhockey.diagrams.evaluation import Evaluate
+from airhockey.diagrams.harness.episode_records import records_path_for
+from airhockey.diagrams.harness.evaluation import Evaluate
 
 # An agent file: the task's hierarchical agent that, when the environment says so, is interrupted
 # (KeyboardInterrupt, as Ctrl-C) at its N-th step, mid-episode.
 AGENT = """
 import os
 
-from airhockey.diagrams.evaluation import load_agent
+from airhockey.diagrams.harness.evaluation import load_agent
 
 
 class Interruptible:

@@ -7,9 +7,9 @@ import sys
 import numpy as np
 import pytest
 
-from airhockey.diagrams.evaluation import Evaluate, Tournament, deployability, load_agent, wilson_interval
+from airhockey.diagrams.harness.evaluation import Evaluate, Tournament, deployability, load_agent, wilson_interval
+from airhockey.diagrams.harness.task_episodes import RimHomeEpisodes, TaskEpisodes, TaskStart
 from airhockey.diagrams.robots import robot_spec
-from airhockey.diagrams.task_episodes import RimHomeEpisodes, TaskEpisodes, TaskStart
 
 
 class WristTwister:
@@ -229,7 +229,7 @@ def test_the_home_task_through_the_harness_starts_the_agent_from_where_the_arm_i
 def test_report_parts_are_keyed_to_the_package_code(tmp_path):
     """A report reuses a saved evaluation only while the code and models it ran with are unchanged:
     the key's digest follows every source and model file, and nothing else."""
-    from airhockey.diagrams.report import SOURCE_FOLDERS, source_digest
+    from airhockey.diagrams.harness.report import SOURCE_FOLDERS, source_digest
 
     for folder in SOURCE_FOLDERS:
         (tmp_path / folder).mkdir()

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from airhockey.diagrams.evaluation import MakeTaskWorld
+from airhockey.diagrams.harness.evaluation import MakeTaskWorld
 from airhockey.diagrams.world import WorldSimulation
 from airhockey.systems.figure_eight_opponent import (
     FigureEightOpponent,

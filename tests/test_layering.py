@@ -12,16 +12,16 @@ ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("systems", "diagrams", "training", "models")
 # Entry points that run training on the user's command (``airhockey train``, ``ship``, ``plot``;
 # the benchmark's env throughput): they sit on top of everything, so they may import training.
-ENTRY_POINTS = {"diagrams.cli", "diagrams.benchmark"}
+ENTRY_POINTS = {"diagrams.cli", "diagrams.harness.benchmark"}
 
 
 def project_modules() -> dict[str, Path]:
     """{'systems.referee': path, 'diagrams': path of its __init__, ...}"""
     modules = {}
     for package in PACKAGES:
-        for path in sorted((ROOT / package).glob("*.py")):
-            name = package if path.stem == "__init__" else f"{package}.{path.stem}"
-            modules[name] = path
+        for path in sorted((ROOT / package).rglob("*.py")):
+            parts = (package, *path.relative_to(ROOT / package).with_suffix("").parts)
+            modules[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
     return modules
 
 
@@ -96,7 +96,7 @@ def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 def test_the_graph_sees_the_known_imports():
     graph = import_graph()
     assert "systems.robot_specs" in graph["systems.robot_kinematics"]
-    assert "diagrams.world" in graph["diagrams.match"]
+    assert "diagrams.world" in graph["diagrams.harness.match"]
     assert "training.sac" in graph["diagrams.cli"]  # a function-local import
 
 

@@ -7,8 +7,8 @@ import re
 import numpy as np
 import pytest
 
-from airhockey.diagrams.evaluation import Tournament
-from airhockey.diagrams.match import MAX_AGENT_ERRORS_IN_A_ROW, RunMatch
+from airhockey.diagrams.harness.evaluation import Tournament
+from airhockey.diagrams.harness.match import MAX_AGENT_ERRORS_IN_A_ROW, RunMatch
 from airhockey.diagrams.robots import robot_spec
 from airhockey.diagrams.scenario import load_scenario
 

@@ -8,8 +8,8 @@ from pathlib import Path
 
 from pydrake.systems.framework import Diagram, LeafSystem
 
-from airhockey.diagrams.evaluation import MakeTaskWorld
-from airhockey.diagrams.match import MakeMatchDiagram
+from airhockey.diagrams.harness.evaluation import MakeTaskWorld
+from airhockey.diagrams.harness.match import MakeMatchDiagram
 from airhockey.diagrams.scenario import load_scenario
 from airhockey.systems.noise_injector import NoiseModel
 

@@ -3,7 +3,7 @@
 import pytest
 from pydrake.systems.framework import LeafSystem
 
-from airhockey.diagrams.profile import ProfileMatch, rate_label
+from airhockey.diagrams.harness.profile import ProfileMatch, rate_label
 
 
 def test_rate_labels():
@@ -28,7 +28,7 @@ def test_profile_charges_every_callback_to_a_region_and_a_rate():
 
 
 def test_target_table_says_met_or_by_how_much_it_is_missed():
-    from airhockey.diagrams.benchmark import TargetTable
+    from airhockey.diagrams.harness.benchmark import TargetTable
 
     report = {
         "scenarios": {"iiwa_vs_iiwa": {"control_steps_per_s": 800.0}},

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from airhockey.diagrams.filter_evaluation import EvaluatePuckFilter
+from airhockey.diagrams.harness.filter_evaluation import EvaluatePuckFilter
 from airhockey.systems.puck_impacts import ImpactLaw
 from airhockey.systems.puck_kalman_filter import STATE_SIZE, STATS_INDEX, KalmanConfig, PuckKalmanFilter
 

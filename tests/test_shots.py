@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from conftest import make_sim, place_puck
 
-from airhockey.diagrams.match import ShotCounter
+from airhockey.diagrams.harness.match import ShotCounter
 from airhockey.systems.table_geometry import TableGeometry, shot_on_goal
 
 
@@ -79,7 +79,7 @@ def test_a_strike_counts_once_per_side():
 
 
 def test_a_match_summary_reports_shots_on_goal():
-    from airhockey.diagrams.match import RunMatch
+    from airhockey.diagrams.harness.match import RunMatch
     from airhockey.diagrams.scenario import load_scenario
 
     summary = RunMatch(

@@ -6,8 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from airhockey.diagrams.harness.skill_rig import MakeSkillRig
 from airhockey.diagrams.scenario import load_scenario
-from airhockey.diagrams.skill_rig import MakeSkillRig
 from airhockey.diagrams.skills import MakeSkill, SkillConfigs
 from airhockey.systems.defend_skill import DefendSkill
 from airhockey.systems.diff_ik_constraint_layer import DiffIkConstraintLayer
@@ -32,7 +32,7 @@ def run_until(rig, steps, stop):
 def play_task_episode(world, sim, chain, agent, episodes, k):
     """One harness episode (``RunTaskEpisode``, world seed 0, agent step fixed at 1 ms): its record
     and where the puck ended (T x, y)."""
-    from airhockey.diagrams.evaluation import RunTaskEpisode
+    from airhockey.diagrams.harness.evaluation import RunTaskEpisode
 
     ends = []
     record = RunTaskEpisode(
@@ -55,8 +55,8 @@ def assert_prepare_outcomes(starts, cases):
     import dataclasses
 
     from airhockey.diagrams.agent_chain import MakeNoisyWorld
+    from airhockey.diagrams.harness.task_episodes import TaskEpisodes, TaskStart
     from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
-    from airhockey.diagrams.task_episodes import TaskEpisodes, TaskStart
     from airhockey.diagrams.world import WorldSimulation
 
     class FixedStarts(TaskEpisodes):
@@ -355,9 +355,9 @@ def test_the_prepare_agent_brings_more_back_band_pucks_forward_with_the_end_wall
     import dataclasses
 
     from airhockey.diagrams.agent_chain import MakeNoisyWorld
-    from airhockey.diagrams.evaluation import RunTaskEpisode
+    from airhockey.diagrams.harness.evaluation import RunTaskEpisode
+    from airhockey.diagrams.harness.task_episodes import TaskEpisodes
     from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
-    from airhockey.diagrams.task_episodes import TaskEpisodes
     from airhockey.diagrams.world import WorldSimulation
 
     world, chains = MakeNoisyWorld(load_scenario("iiwa"), NoiseModel())
@@ -477,8 +477,8 @@ def test_defend_hands_over_to_home_after_the_catch_not_at_the_contact_flag():
     import dataclasses
 
     from airhockey.diagrams.agent_chain import MakeNoisyWorld
+    from airhockey.diagrams.harness.task_episodes import TaskEpisodes, TaskStart
     from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
-    from airhockey.diagrams.task_episodes import TaskEpisodes, TaskStart
     from airhockey.diagrams.world import WorldSimulation
 
     class SlowShots(TaskEpisodes):
@@ -518,7 +518,7 @@ def test_defend_starts_on_a_fast_puck_still_on_the_opponents_half():
     centre line; starting it at once (SwitcherRules.fast_approach_beyond_home_x) stops it. The
     catch alone, without a defend policy: the test is of the switcher's rule."""
     from airhockey.diagrams.agent_chain import MakeNoisyWorld
-    from airhockey.diagrams.task_episodes import TaskEpisodes, TaskStart
+    from airhockey.diagrams.harness.task_episodes import TaskEpisodes, TaskStart
     from airhockey.diagrams.world import WorldSimulation
     from airhockey.systems.defend_skill import DefendConfig
 
@@ -1019,7 +1019,7 @@ def test_the_defend_task_agent_with_the_shipped_policy_stops_the_pucks():
     harness on 60 SPEC defend starts (seed 1, noise on, the agent step fixed at 1 ms so that the
     machine's load does not count): at least 0.80 succeed (the training issue's target; 3 000
     episodes on seeds 0-5 and 10-18 gave 0.914) and no constraint is violated."""
-    from airhockey.diagrams.evaluation import Evaluate
+    from airhockey.diagrams.harness.evaluation import Evaluate
 
     assert MakeSkill(Skill.DEFEND, "iiwa", 0.02).uses_policy
     result = Evaluate("defend", episodes=60, seed=1, show_progress=False, fixed_step_time=0.001)
@@ -1034,7 +1034,7 @@ def test_the_along_path_catch_defends_more_pucks_than_the_catch_along_x():
     puck's crossing, giving way along x at 0.4 of its speed from 0.15 s before), no constraint
     violated. A late agent step (``computation_time``) is left out: it measures the machine's load,
     and the full suite on two cores has made one."""
-    from airhockey.diagrams.evaluation import Evaluate
+    from airhockey.diagrams.harness.evaluation import Evaluate
     from airhockey.systems.defend_skill import DefendConfig
     from airhockey.systems.policy_skill import InterceptConfig
 
@@ -1071,7 +1071,7 @@ def test_slow_pucks_met_on_the_0_74_line_are_stopped_more_often_than_on_the_0_80
     on seeds 4 / 5, so the line stays at 0.74."""
     import dataclasses
 
-    from airhockey.diagrams.evaluation import Evaluate
+    from airhockey.diagrams.harness.evaluation import Evaluate
     from airhockey.systems.defend_skill import DefendConfig
 
     default = DefendConfig().intercept
@@ -1089,7 +1089,7 @@ def test_the_shipped_counter_attack_policy_does_as_well_as_the_fallback():
     """SPEC section 7 counter-attack starts, noise on, 60 seeded episodes (seed 1): the residual
     policy returns as many pucks at speed as the strike fallback it was trained on (the shipped
     record measures parity over 600 episodes), with no constraint violated."""
-    from airhockey.diagrams.task_episodes import RunSkillEpisodes
+    from airhockey.diagrams.harness.task_episodes import RunSkillEpisodes
 
     trained = RunSkillEpisodes("counter_attack", episodes=60, seed=1, noise=NoiseModel())
     fallback = RunSkillEpisodes(
@@ -1109,7 +1109,7 @@ def test_the_shipped_home_policy_reaches_home_wherever_the_puck_is():
     env's starts): the shipped residual policy settles within 0.05 rad of q_home every time, with
     no joint_pos or ee violation, and reaches the skill's end (ee within 5 cm) no later on average
     than the fallback (the record's 100-episode figures: 26.5 against 29.0 steps)."""
-    from airhockey.diagrams.task_episodes import RunSkillEpisodes, TaskEpisodes, TaskStart
+    from airhockey.diagrams.harness.task_episodes import RunSkillEpisodes, TaskEpisodes, TaskStart
     from airhockey.training.envs import random_resting_or_slow_puck
 
     class PuckAnywhere(TaskEpisodes):
@@ -1307,9 +1307,9 @@ def test_hit_task_pucks_sliding_at_our_end_are_met_head_on_and_scored():
     figure-8 opponent turns one of the two away."""
     import dataclasses
 
-    from airhockey.diagrams.evaluation import Evaluate
+    from airhockey.diagrams.harness.evaluation import Evaluate
+    from airhockey.diagrams.harness.task_episodes import TaskEpisodes, TaskStart
     from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
-    from airhockey.diagrams.task_episodes import TaskEpisodes, TaskStart
 
     # the puck in T: x, y, yaw, x_dot, y_dot, yaw rate
     starts = ([-0.5854, -0.0720, 0.0, -0.3743, 0.0111, -0.4636], [-0.5905, -0.2242, 0.0, -0.3160, 0.0024, -1.898])

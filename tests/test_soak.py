@@ -1,9 +1,9 @@
-"""The long game's watcher (diagrams/soak.py): memory, solver failures and non-finite state."""
+"""The long game's watcher (diagrams/harness/soak.py): memory, solver failures and non-finite state."""
 
 import pytest
 
 from airhockey.diagrams.cli import main
-from airhockey.diagrams.soak import RSS_GROWTH_LIMIT_MB, RunSoak, resident_mb
+from airhockey.diagrams.harness.soak import RSS_GROWTH_LIMIT_MB, RunSoak, resident_mb
 
 
 @pytest.mark.slow

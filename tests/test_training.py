@@ -367,7 +367,7 @@ def test_pgpe_step_moves_mu_toward_the_better_side_and_adapts_sigma():
 def test_the_hit_fitness_counts_a_goal_scored_after_the_shot_reading():
     # A resting puck on the goal line is struck straight in; the goal comes over a second after
     # the contact, well after the 0.3 s triangle reading, and must still give the goal's 100.
-    from airhockey.diagrams.task_episodes import TaskEpisodes, TaskStart
+    from airhockey.diagrams.harness.task_episodes import TaskEpisodes, TaskStart
     from airhockey.training.pgpe import _rig, episode_fitness
 
     class StraightShot(TaskEpisodes):
@@ -384,9 +384,9 @@ def test_the_pgpe_fitness_scores_the_harness_episodes():
     # PGPE tunes what `airhockey evaluate --no-opponent` measures (its rig is the single-robot
     # world): the same starts, world seeds and agent, so a goal in the fitness is a success in the
     # harness, episode by episode.
-    from airhockey.diagrams.evaluation import Evaluate
+    from airhockey.diagrams.harness.evaluation import Evaluate
+    from airhockey.diagrams.harness.task_episodes import TaskEpisodes
     from airhockey.diagrams.skills import apply_shipped_tuning
-    from airhockey.diagrams.task_episodes import TaskEpisodes
     from airhockey.systems.hit_skill import HitConfig
     from airhockey.systems.skill import Skill
     from airhockey.training.pgpe import _rig, episode_fitness
@@ -509,8 +509,8 @@ def test_training_entry_points_run_in_smoke_mode(tmp_path, argv):
 
 @pytest.mark.slow
 def test_harvested_configurations_feed_the_home_task(tmp_path):
-    from airhockey.diagrams.harvest import HarvestConfigurations, LoadHarvest, WriteHarvest
-    from airhockey.diagrams.task_episodes import TaskEpisodes
+    from airhockey.diagrams.harness.harvest import HarvestConfigurations, LoadHarvest, WriteHarvest
+    from airhockey.diagrams.harness.task_episodes import TaskEpisodes
 
     data = HarvestConfigurations(episodes=1, steps=40, every=20, show_progress=False)
     assert data["q"].shape == (8, 7) and set(data["task"]) == {0, 1, 2, 3}
@@ -554,7 +554,7 @@ def test_a_hand_over_env_ends_the_skills_episode_where_its_done_rule_fires():
     skill's done rule fires after the puck was seen coming; the rest of the task was played by
     the return-home skill inside that step (the step count runs on past the agent's steps, the
     arm goes back toward home) and the episode is judged on the task's own end."""
-    from airhockey.diagrams.task_episodes import TaskEpisodes
+    from airhockey.diagrams.harness.task_episodes import TaskEpisodes
 
     config = EnvConfig(task="defend", residual=0.3, hand_over=True, noise=False, horizon=500)
     env = AirHockeySkillEnv(config)

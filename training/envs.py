@@ -28,10 +28,10 @@ import gymnasium as gym
 import numpy as np
 
 from ..diagrams.agent_chain import MakeNoisyWorld
+from ..diagrams.harness.task_episodes import HORIZON, TaskEpisodes
 from ..diagrams.robots import robot_spec
 from ..diagrams.scenario import load_scenario
 from ..diagrams.skills import MakeSkill, SkillConfigs
-from ..diagrams.task_episodes import HORIZON, TaskEpisodes
 from ..diagrams.world import WorldSimulation
 from ..systems.noise_injector import NoiseModel
 from ..systems.policy_skill import residual_action, residual_fade

@@ -34,9 +34,9 @@ import numpy as np
 import yaml
 
 from ..diagrams.agent_chain import MakeNoisyWorld
-from ..diagrams.evaluation import RunTaskEpisode, load_agent
+from ..diagrams.harness.evaluation import RunTaskEpisode, load_agent
+from ..diagrams.harness.task_episodes import HIT_REGION_X, HIT_WIDTH, HORIZON, TaskEpisodes
 from ..diagrams.scenario import load_scenario
-from ..diagrams.task_episodes import HIT_REGION_X, HIT_WIDTH, HORIZON, TaskEpisodes
 from ..diagrams.world import WorldSimulation
 from ..systems.hit_skill import DEFAULT_HIT_THETA, HitConfig
 from ..systems.noise_injector import NoiseModel

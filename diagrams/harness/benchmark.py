@@ -5,9 +5,9 @@ import time
 
 import numpy as np
 
-from .scenario import load_scenario
-from .simulate import AgentCommands, HoldHomeAgent, scenario_with_serve_speed
-from .world import MakeWorld, WorldSimulation
+from ..scenario import load_scenario
+from ..simulate import AgentCommands, HoldHomeAgent, scenario_with_serve_speed
+from ..world import MakeWorld, WorldSimulation
 
 # SPEC section 12: the challenge's MuJoCo environment on a 2-core machine like ours, "hold home"
 # column (control steps per second, single process). Quoted, not measured here.
@@ -99,10 +99,10 @@ def BenchmarkLayers(kind: str = "iiwa", calls: int = 500, seed: int = 0) -> dict
     Each layer runs its step function on a realistic stream: the safety layers on random targets
     and actions (their own state carried over), the filter on a noisy bouncing puck.
     """
-    from ..systems.atacom_layer import AtacomLayer
-    from ..systems.diff_ik_constraint_layer import DiffIkConstraintLayer
-    from ..systems.puck_impacts import ImpactLaw
-    from ..systems.puck_kalman_filter import STATE_SIZE, PuckKalmanFilter
+    from ...systems.atacom_layer import AtacomLayer
+    from ...systems.diff_ik_constraint_layer import DiffIkConstraintLayer
+    from ...systems.puck_impacts import ImpactLaw
+    from ...systems.puck_kalman_filter import STATE_SIZE, PuckKalmanFilter
 
     if calls < 1:
         raise ValueError(f"layer benchmark needs calls >= 1, got {calls}")
@@ -181,9 +181,9 @@ def BenchmarkEnvs(steps: int = 300, seed: int = 0) -> dict:
 
     import airhockey.training  # noqa: F401  (registers the envs)
 
-    from ..systems.observation_builder import agent_state_bounds
-    from ..systems.skill import Skill
-    from .skills import MakeSkill, SkillConfigs
+    from ...systems.observation_builder import agent_state_bounds
+    from ...systems.skill import Skill
+    from ..skills import MakeSkill, SkillConfigs
 
     if steps < 1:
         raise ValueError(f"env benchmark needs steps >= 1, got {steps}")
@@ -239,7 +239,7 @@ def BenchmarkEvaluationScaling(episodes: int = 8, workers=(1, 2), seed: int = 0)
 def BenchmarkEvaluate(task: str = "defend", episodes: int = 6, seed: int = 0) -> dict:
     """Episodes per second of one worker of ``airhockey evaluate --task`` (hierarchical, noise on),
     the world and agent built before the clock starts, as in a long run."""
-    from ..systems.noise_injector import NoiseModel
+    from ...systems.noise_injector import NoiseModel
     from .evaluation import MakeTaskWorld, RunTaskEpisode, load_agent, task_opponent
     from .task_episodes import TaskEpisodes
 

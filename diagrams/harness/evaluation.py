@@ -22,20 +22,20 @@ from pathlib import Path
 
 import numpy as np
 
-from ..systems.constraint_monitor import VIOLATION_TYPES
-from ..systems.figure_eight_opponent import FigureEightOpponent
-from ..systems.noise_injector import NoiseModel
-from .agent_chain import MakeNoisyWorld
-from .baseline_agent import BaselineAgent, BaselineAgentConfig
+from ...systems.constraint_monitor import VIOLATION_TYPES
+from ...systems.figure_eight_opponent import FigureEightOpponent
+from ...systems.noise_injector import NoiseModel
+from ..agent_chain import MakeNoisyWorld
+from ..baseline_agent import BaselineAgent, BaselineAgentConfig
+from ..hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
+from ..robots import robot_spec
+from ..scenario import load_scenario
+from ..simulate import HoldHomeAgent, MakeReplayMeshcat, WriteReplay, late_step_command, progress
+from ..world import WorldSimulation
 from .episode_records import EpisodeRecords, append_record
-from .hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
 from .match import RunMatch
-from .robots import robot_spec
-from .scenario import load_scenario
-from .simulate import HoldHomeAgent, MakeReplayMeshcat, WriteReplay, late_step_command, progress
 from .strikes import StrikeRecorder, strike_summary
 from .task_episodes import HORIZON, TASKS, TaskEpisodes
-from .world import WorldSimulation
 
 BUILTIN_AGENTS = ("hierarchical", "baseline", "hold", "hierarchical-full", "baseline-full")
 STEP_DEADLINE = 0.02  # [s] a slower agent step: the previous command, at rest (SPEC section 8)

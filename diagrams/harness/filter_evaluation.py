@@ -5,12 +5,12 @@ import dataclasses
 
 import numpy as np
 
-from ..systems.noise_injector import NoiseModel
-from ..systems.puck_kalman_filter import KalmanConfig
-from .agent_chain import MakeNoisyWorld
-from .scenario import load_scenario
-from .simulate import scenario_with_serve_speed
-from .world import WorldSimulation
+from ...systems.noise_injector import NoiseModel
+from ...systems.puck_kalman_filter import KalmanConfig
+from ..agent_chain import MakeNoisyWorld
+from ..scenario import load_scenario
+from ..simulate import scenario_with_serve_speed
+from ..world import WorldSimulation
 
 
 @dataclasses.dataclass

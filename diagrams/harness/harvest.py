@@ -11,10 +11,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..systems.noise_injector import NoiseModel
-from .robots import robot_spec
-from .scenario import load_scenario
-from .simulate import progress
+from ...systems.noise_injector import NoiseModel
+from ..robots import robot_spec
+from ..scenario import load_scenario
+from ..simulate import progress
 from .skill_rig import MakeSkillRig
 from .task_episodes import LoadHarvest, TaskEpisodes  # noqa: F401  (LoadHarvest: the reader, kept here too)
 

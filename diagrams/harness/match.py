@@ -27,16 +27,16 @@ from pathlib import Path
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 
-from ..systems.constraint_monitor import VIOLATION_TYPES
-from ..systems.noise_injector import NoiseModel
-from ..systems.table_geometry import TableGeometry, shot_on_goal
-from .agent_chain import MakeNoisyWorld
-from .baseline_agent import AddBaselineAgent, BaselineAgent
-from .hierarchical_agent import AddHierarchicalAgent, HierarchicalAgent
-from .scenario import Scenario
-from .simulate import HoldHomeAgent, MakeReplayMeshcat, WriteReplay, late_step_command, progress
+from ...systems.constraint_monitor import VIOLATION_TYPES
+from ...systems.noise_injector import NoiseModel
+from ...systems.table_geometry import TableGeometry, shot_on_goal
+from ..agent_chain import MakeNoisyWorld
+from ..baseline_agent import AddBaselineAgent, BaselineAgent
+from ..hierarchical_agent import AddHierarchicalAgent, HierarchicalAgent
+from ..scenario import Scenario
+from ..simulate import HoldHomeAgent, MakeReplayMeshcat, WriteReplay, late_step_command, progress
+from ..world import WorldSimulation
 from .strikes import percentiles
-from .world import WorldSimulation
 
 AGENTS = ("hierarchical", "baseline", "hold")
 BLOCK_STEPS = 500

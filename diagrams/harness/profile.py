@@ -121,9 +121,9 @@ def ProfileMatch(steps: int = 1000, seed: int = 0) -> dict:
     control step of each region and, per region, each system callback's rate, calls and
     exclusive milliseconds per control step, largest first.
     """
+    from ..scenario import load_scenario
+    from ..world import WorldSimulation
     from . import match as match_module
-    from .scenario import load_scenario
-    from .world import WorldSimulation
 
     if steps < 1:
         raise ValueError(f"profile needs steps >= 1, got {steps}")

@@ -6,8 +6,8 @@ import sys
 import time
 from pathlib import Path
 
+from ..robots import model_path
 from .evaluation import Evaluate, ReplayEpisode, Tournament
-from .robots import model_path
 
 REPORT_TASKS = ("hit", "defend", "prepare")
 AGENTS = ("hierarchical", "baseline")

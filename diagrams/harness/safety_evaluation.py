@@ -4,12 +4,12 @@ import dataclasses
 
 import numpy as np
 
-from ..systems.diff_ik_constraint_layer import DiffIkConstraintLayer
-from ..systems.noise_injector import NoiseModel
-from .agent_chain import MakeNoisyWorld
-from .robots import robot_spec
-from .scenario import load_scenario
-from .world import WorldSimulation
+from ...systems.diff_ik_constraint_layer import DiffIkConstraintLayer
+from ...systems.noise_injector import NoiseModel
+from ..agent_chain import MakeNoisyWorld
+from ..robots import robot_spec
+from ..scenario import load_scenario
+from ..world import WorldSimulation
 
 
 @dataclasses.dataclass

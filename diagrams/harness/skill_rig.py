@@ -12,14 +12,14 @@ the scenario holds home through its exported ``<side>_command``.
 
 import dataclasses
 
-from ..systems.diff_ik_constraint_layer import DiffIkConfig
-from ..systems.noise_injector import NoiseModel
-from ..systems.puck_kalman_filter import KalmanConfig
-from ..systems.skill import Skill
-from .agent_chain import MakeNoisyWorld
-from .scenario import Scenario
-from .skills import SKILL_LAYER, SKILLS_DIFF_IK, MakeSkill, SkillConfigs
-from .world import World, WorldSimulation
+from ...systems.diff_ik_constraint_layer import DiffIkConfig
+from ...systems.noise_injector import NoiseModel
+from ...systems.puck_kalman_filter import KalmanConfig
+from ...systems.skill import Skill
+from ..agent_chain import MakeNoisyWorld
+from ..scenario import Scenario
+from ..skills import SKILL_LAYER, SKILLS_DIFF_IK, MakeSkill, SkillConfigs
+from ..world import World, WorldSimulation
 
 
 @dataclasses.dataclass

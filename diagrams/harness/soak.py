@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..systems.noise_injector import NoiseModel
-from .hierarchical_agent import HierarchicalAgent
+from ...systems.noise_injector import NoiseModel
+from ..hierarchical_agent import HierarchicalAgent
+from ..scenario import load_scenario
 from .match import RunMatch
-from .scenario import load_scenario
 
 RSS_GROWTH_LIMIT_MB = 50.0  # the bound on growth after the warm-up
 

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 
-from ..systems.table_geometry import TableGeometry
+from ...systems.table_geometry import TableGeometry
 
 
 def percentiles(values) -> dict | None:

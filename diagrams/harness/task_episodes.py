@@ -13,13 +13,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..systems.diff_ik_constraint_layer import DiffIkConstraintLayer
-from ..systems.noise_injector import NoiseModel
-from ..systems.seeding import check_seed
-from .robots import robot_spec
-from .scenario import load_scenario
+from ...systems.diff_ik_constraint_layer import DiffIkConstraintLayer
+from ...systems.noise_injector import NoiseModel
+from ...systems.seeding import check_seed
+from ..robots import robot_spec
+from ..scenario import load_scenario
+from ..skills import SkillConfigs
 from .skill_rig import MakeSkillRig
-from .skills import SkillConfigs
 
 TASKS = ("hit", "defend", "prepare", "counter_attack", "home")
 HIT_WIDTH = 0.519 - 0.03165 - 2 * 0.04815  # 0.39105

@@ -32,8 +32,8 @@ from ..systems.shot_selection import SHOTS
 from ..systems.skill import Skill
 from ..systems.skill_fsm import SkillFsm
 from ..systems.skill_selector import ACTION_SKILLS, TARGET_SKILLS, SkillSelector
+from ..systems.table_geometry import HIT_REGION_X, HIT_WIDTH
 from ..systems.task_switcher import SwitcherRules, TaskSwitcher
-from .harness.task_episodes import HIT_REGION_X, HIT_WIDTH
 from .robots import robot_spec
 from .simulate import late_step_command
 from .skills import SKILLS_DIFF_IK, MakeSkill, SkillConfigs

@@ -5,6 +5,11 @@ import math
 
 import numpy as np
 
+# SPEC section 7's hit region (T): where defend and prepare leave the puck, x in (X_MIN, X_MAX] and
+# |y| < HIT_WIDTH (the half width less the puck and a mallet's diameter).
+HIT_REGION_X = (-0.8, -0.2)
+HIT_WIDTH = 0.519 - 0.03165 - 2 * 0.04815  # 0.39105
+
 
 @dataclasses.dataclass(frozen=True)
 class TableGeometry:

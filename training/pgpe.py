@@ -35,13 +35,14 @@ import yaml
 
 from ..diagrams.agent_chain import MakeNoisyWorld
 from ..diagrams.harness.evaluation import RunTaskEpisode, load_agent
-from ..diagrams.harness.task_episodes import HIT_REGION_X, HIT_WIDTH, HORIZON, TaskEpisodes
+from ..diagrams.harness.task_episodes import HORIZON, TaskEpisodes
 from ..diagrams.scenario import load_scenario
 from ..diagrams.world import WorldSimulation
 from ..systems.hit_skill import DEFAULT_HIT_THETA, HitConfig
 from ..systems.noise_injector import NoiseModel
 from ..systems.prepare_skill import DEFAULT_PREPARE_THETA, PrepareConfig
 from ..systems.skill import Skill
+from ..systems.table_geometry import HIT_REGION_X, HIT_WIDTH
 from .config_yaml import load_config
 from .envs import hit_triangle_reward
 

@@ -16,16 +16,14 @@ import numpy as np
 from ...systems.diff_ik_constraint_layer import DiffIkConstraintLayer
 from ...systems.noise_injector import NoiseModel
 from ...systems.seeding import check_seed
+from ...systems.table_geometry import HIT_REGION_X, HIT_WIDTH
 from ..robots import robot_spec
 from ..scenario import load_scenario
 from ..skills import SkillConfigs
 from .skill_rig import MakeSkillRig
 
 TASKS = ("hit", "defend", "prepare", "counter_attack", "home")
-HIT_WIDTH = 0.519 - 0.03165 - 2 * 0.04815  # 0.39105
 HORIZON = 500  # control steps per episode (10 s)
-# The hit region (T): where defend and prepare leave the puck, x in (X_MIN, X_MAX], |y| < HIT_WIDTH.
-HIT_REGION_X = (-0.8, -0.2)
 
 
 @dataclasses.dataclass(frozen=True)

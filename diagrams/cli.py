@@ -318,7 +318,7 @@ def cmd_graph(args) -> int:
 
     scenario = load_scenario(args.scenario, args.override)
     if args.agents:
-        from .harness.match import MakeMatchDiagram
+        from .match_diagram import MakeMatchDiagram
 
         names = {"home": "hierarchical", "away": "baseline"}
         world, _ = MakeMatchDiagram(scenario, {r.side: names[r.side] for r in scenario.robots})

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from airhockey.diagrams.baseline_agent import BaselineAgent
-from airhockey.diagrams.harness.match import MakeMatchDiagram, RunMatch, winner
+from airhockey.diagrams.harness.match import RunMatch, winner
 from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
+from airhockey.diagrams.match_diagram import MakeMatchDiagram
 from airhockey.diagrams.robots import robot_spec
 from airhockey.diagrams.scenario import load_scenario
 

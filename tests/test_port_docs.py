@@ -9,7 +9,7 @@ from pathlib import Path
 from pydrake.systems.framework import Diagram, LeafSystem
 
 from airhockey.diagrams.harness.evaluation import MakeTaskWorld
-from airhockey.diagrams.harness.match import MakeMatchDiagram
+from airhockey.diagrams.match_diagram import MakeMatchDiagram
 from airhockey.diagrams.scenario import load_scenario
 from airhockey.systems.noise_injector import NoiseModel
 

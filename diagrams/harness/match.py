@@ -15,8 +15,8 @@ receives a non-finite command and one bad step cannot end a tournament game. The
 stops: ``stopped`` names the side, the step and the last error, and the summary covers the steps
 played.
 
-``MakeMatchDiagram`` builds the same match with both agents embedded in one diagram, for
-``airhockey graph --agents``.
+``diagrams/match_diagram.py: MakeMatchDiagram`` builds the same match with both agents embedded
+in one diagram, for ``airhockey graph --agents``.
 """
 
 import math
@@ -25,14 +25,13 @@ from collections import Counter
 from pathlib import Path
 
 import numpy as np
-from pydrake.systems.framework import DiagramBuilder
 
 from ...systems.constraint_monitor import VIOLATION_TYPES
 from ...systems.noise_injector import NoiseModel
 from ...systems.table_geometry import TableGeometry, shot_on_goal
 from ..agent_chain import MakeNoisyWorld
-from ..baseline_agent import AddBaselineAgent, BaselineAgent
-from ..hierarchical_agent import AddHierarchicalAgent, HierarchicalAgent
+from ..baseline_agent import BaselineAgent
+from ..hierarchical_agent import HierarchicalAgent
 from ..scenario import Scenario
 from ..simulate import HoldHomeAgent, MakeReplayMeshcat, WriteReplay, late_step_command, progress
 from ..world import WorldSimulation
@@ -371,38 +370,3 @@ def RunMatch(
     if html is not None:
         summary["html"] = str(html)
     return summary
-
-
-def MakeMatchDiagram(scenario: Scenario, agents: dict, noise: NoiseModel = NoiseModel()):
-    """The world with both agents embedded in one diagram (for rendering the full system graph).
-
-    ``agents`` maps sides to ``hierarchical`` or ``baseline``. Returns (world, {side: systems}).
-    The agents' observation inputs take the NoiseInjector's 6 + 2n values; in a two-robot iiwa
-    world the opponent's ee is the chain's ``opponent_ee`` port, which feeds the hierarchical
-    agent's shot selection.
-    """
-    embedded = {}
-
-    def connect(builder: DiagramBuilder, world, chains):
-        for side, name in agents.items():
-            robot = world.robot(side)
-            chain = chains[side]
-            if name == "hierarchical":
-                systems = AddHierarchicalAgent(builder, robot.spec.kind, world.control_period, prefix=f"{side}_agent_")
-                command = systems.selector.GetOutputPort("command")
-            elif name == "baseline":
-                systems = AddBaselineAgent(builder, robot.spec.kind, world.control_period, prefix=f"{side}_agent_")
-                command = systems.command_port()
-            else:
-                raise ValueError(f"cannot embed agent {name!r}; expected 'hierarchical' or 'baseline'")
-            for port in systems.observation_inputs:
-                builder.Connect(chain.noise.GetOutputPort("noisy_observation"), port)
-            opponent_input = getattr(systems, "opponent_input", None)
-            if opponent_input is not None and chain.opponent_ee is not None:
-                builder.Connect(chain.opponent_ee, opponent_input)
-            builder.Connect(command, chain.noise.GetInputPort("command"))
-            embedded[side] = systems
-        return list(agents)
-
-    world, _ = MakeNoisyWorld(scenario, noise, connect=connect)
-    return world, embedded

@@ -334,8 +334,8 @@ def cmd_graph(args) -> int:
 
 
 def cmd_bench(args) -> int:
+    from ..training.benchmark import BenchmarkEnvs
     from .harness.benchmark import (
-        BenchmarkEnvs,
         BenchmarkEvaluate,
         BenchmarkEvaluationScaling,
         BenchmarkLayers,

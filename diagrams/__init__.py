@@ -1,1 +1,2 @@
-"""Diagram builders (``Make*``), scenarios and the command-line entry point."""
+"""Diagram builders (``Make*``, ``Add*``), scenarios, the ``airhockey`` command (``cli.py``) and,
+in ``harness/``, the evaluation harness."""

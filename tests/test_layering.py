@@ -1,8 +1,10 @@
-"""The import direction of the package: training -> diagrams -> systems, and no import cycles.
+"""The import direction of the package, by role, and no import cycles.
 
-Every module's imports are read with ``ast``, function-local ones included: ``systems`` imports
-nothing from ``diagrams`` or ``training``, ``diagrams`` nothing from ``training`` (but for the
-entry points below), and no project module reaches itself through its imports.
+Every module's imports are read with ``ast``, function-local ones included. The roles, from the
+bottom: ``systems`` (the LeafSystems), the builders (``diagrams``' top level), the harness
+(``diagrams/harness/``), ``training``, and the entry point (``diagrams/cli.py``, the ``airhockey``
+command). A module imports only from its own role and the roles below it; training uses the
+harness's public names only; no project module reaches itself through its imports.
 """
 
 import ast
@@ -10,9 +12,25 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("systems", "diagrams", "training", "models")
-# Entry points that run training on the user's command (``airhockey train``, ``ship``, ``plot``;
-# the benchmark's env throughput): they sit on top of everything, so they may import training.
-ENTRY_POINTS = {"diagrams.cli", "diagrams.harness.benchmark"}
+ENTRY_POINTS = {"diagrams.cli"}
+# What each role may import (models/ holds data, so any role may read it).
+ALLOWED = {
+    "systems": {"systems", "models"},
+    "builders": {"systems", "builders", "models"},
+    "harness": {"systems", "builders", "harness", "models"},
+    "training": {"systems", "builders", "harness", "training", "models"},
+    "entry": {"systems", "builders", "harness", "training", "entry", "models"},
+    "models": {"models"},
+}
+
+
+def role(name: str) -> str:
+    if name in ENTRY_POINTS:
+        return "entry"
+    if name == "diagrams.harness" or name.startswith("diagrams.harness."):
+        return "harness"
+    package = name.split(".")[0]
+    return "builders" if package == "diagrams" else package
 
 
 def project_modules() -> dict[str, Path]:
@@ -98,24 +116,36 @@ def test_the_graph_sees_the_known_imports():
     assert "systems.robot_specs" in graph["systems.robot_kinematics"]
     assert "diagrams.world" in graph["diagrams.harness.match"]
     assert "training.sac" in graph["diagrams.cli"]  # a function-local import
+    assert "diagrams.harness.evaluation" in graph["training.pgpe"]
 
 
-def test_systems_import_nothing_from_diagrams_or_training():
+def test_the_roles():
+    assert role("systems.referee") == "systems"
+    assert role("diagrams") == role("diagrams.world") == role("diagrams.match_diagram") == "builders"
+    assert role("diagrams.harness") == role("diagrams.harness.evaluation") == "harness"
+    assert role("diagrams.cli") == "entry"
+    assert role("training.pgpe") == "training"
+
+
+def test_each_role_imports_only_itself_and_the_roles_below():
+    """systems <- builders <- harness <- training <- entry point: the builders import no harness
+    module, the harness no entry point, and only the entry point imports training."""
     bad = {
-        name: sorted(t for t in targets if t.split(".")[0] in ("diagrams", "training"))
+        name: sorted(t for t in targets if role(t) not in ALLOWED[role(name)])
         for name, targets in import_graph().items()
-        if name.split(".")[0] == "systems"
     }
     assert not {k: v for k, v in bad.items() if v}
 
 
-def test_diagrams_import_training_only_in_the_entry_points():
-    bad = {
-        name: sorted(t for t in targets if t.split(".")[0] == "training")
-        for name, targets in import_graph().items()
-        if name.split(".")[0] == "diagrams" and name not in ENTRY_POINTS
-    }
-    assert not {k: v for k, v in bad.items() if v}
+def test_training_uses_the_harness_public_names_only():
+    bad = []
+    for name, path in project_modules().items():
+        if role(name) != "training":
+            continue
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.ImportFrom) and "harness" in (node.module or "").split("."):
+                bad += [f"{name}: {node.module}.{a.name}" for a in node.names if a.name.startswith("_")]
+    assert bad == []
 
 
 def test_no_import_cycles():

@@ -56,10 +56,25 @@ def default_theta_path(kind: str, skill: Skill) -> Path:
     return THETA_DIR / kind / f"{skill.name.lower()}.json"
 
 
-def shipped_record_without_artifact(artifact: Path) -> bool:
-    """Whether ``artifact`` is missing although its training record (``<skill>_training/`` beside
-    it, written by ``airhockey ship``) says one was shipped: a deleted file, not a robot without one."""
-    return not artifact.is_file() and (artifact.parent / f"{artifact.stem}_training").is_dir()
+SHIPPED_LIST = "shipped.json"  # {kind: [file name, ...]} in POLICY_DIR and THETA_DIR
+
+
+def listed_as_shipped(artifact: Path) -> bool:
+    """Whether ``artifact`` (``<dir>/<kind>/<file>``) is in its ``<dir>/shipped.json``, which
+    ``airhockey ship`` keeps. The list installs with the package (the training records do not), so
+    a missing listed file is an error, never a silent fall-back to the rule-based skill."""
+    listing = artifact.parents[1] / SHIPPED_LIST
+    return listing.is_file() and artifact.name in json.loads(listing.read_text()).get(artifact.parent.name, [])
+
+
+def missing_shipped_artifact(artifact: Path, expected: str) -> MissingArtifactError:
+    return artifact_error(
+        artifact,
+        f"no such {expected}, though {artifact.parents[1] / SHIPPED_LIST} lists it as shipped (a deleted file "
+        "or an incomplete install)",
+        f"the shipped {expected}",
+        MissingArtifactError,
+    )
 
 
 def _number(v) -> bool:
@@ -111,7 +126,9 @@ def shipped_tuning(kind: str, skill: Skill):
     """The tuning shipped for ``skill`` (a PGPE result file, see ``load_tuning``): (theta,
     {field: value}), or None when none was shipped for ``kind``."""
     path = default_theta_path(kind, skill)
-    if not path.is_file() and not shipped_record_without_artifact(path):
+    if not path.is_file():
+        if listed_as_shipped(path):
+            raise missing_shipped_artifact(path, f"{skill.name.lower()} theta file")
         return None
     return load_tuning(path, skill)
 
@@ -158,7 +175,9 @@ class SkillConfigs:
             return None
         if choice == "default":
             path = default_policy_path(kind, skill)
-            if not path.is_file() and not shipped_record_without_artifact(path):
+            if not path.is_file():
+                if listed_as_shipped(path):
+                    raise missing_shipped_artifact(path, "policy file")
                 return None  # none shipped for this robot: the rule-based fallback
             return PolicyNetwork.load(path)
         return PolicyNetwork.load(choice)

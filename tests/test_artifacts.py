@@ -106,13 +106,34 @@ def test_a_garbage_shipped_policy_stops_the_hierarchical_agent_with_the_file_nam
 
 
 def test_a_deleted_shipped_artifact_fails_while_a_robot_without_one_falls_back(models_copy):
-    (models_copy / "policies" / "iiwa" / "home.pt").unlink()  # its home_training/ record stays
-    with pytest.raises(ArtifactError, match="home.pt: no such policy file"):
+    (models_copy / "policies" / "iiwa" / "home.pt").unlink()
+    with pytest.raises(ArtifactError, match="home.pt: no such policy file, though .*shipped.json lists it"):
         MakeSkill(Skill.HOME, "iiwa", 0.02)
     (models_copy / "theta" / "iiwa" / "hit.json").unlink()
-    with pytest.raises(ArtifactError, match="hit.json: no such hit theta file"):
+    with pytest.raises(ArtifactError, match="hit.json: no such hit theta file, though .*shipped.json lists it"):
         MakeSkill(Skill.HIT, "iiwa", 0.02)
     assert MakeSkill(Skill.DEFEND, "planar", 0.02).policy is None  # nothing shipped for the planar arm
+
+
+def test_an_install_without_the_training_records_still_fails_on_a_missing_shipped_policy(models_copy):
+    """A wheel carries the artifacts and shipped.json but not the <skill>_training/ records: a
+    missing policy there stops the agent instead of giving the rule-based skill in its place."""
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent
+
+    for record in [*models_copy.glob("*/*/*_training")]:
+        shutil.rmtree(record)
+    (models_copy / "policies" / "iiwa" / "defend.pt").unlink()
+    with pytest.raises(FileNotFoundError, match="defend.pt: no such policy file, though .*shipped.json lists it"):
+        HierarchicalAgent("iiwa")
+    assert MakeSkill(Skill.DEFEND, "iiwa", 0.02, SkillConfigs(policies={"defend": None})).policy is None  # asked for
+
+
+def test_shipped_json_lists_exactly_the_shipped_artifacts():
+    for folder, pattern in ((skills.POLICY_DIR, "*/*.pt"), (skills.THETA_DIR, "*/*.json")):
+        listed = json.loads((folder / skills.SHIPPED_LIST).read_text())
+        assert sorted(f"{kind}/{name}" for kind, names in listed.items() for name in names) == sorted(
+            str(p.relative_to(folder)) for p in folder.glob(pattern)
+        )
 
 
 @pytest.mark.parametrize(
@@ -170,6 +191,7 @@ def test_ship_checks_a_policy_before_writing_anything(tmp_path):
     assert not models.exists()  # nothing written
     _good_policy().save(policy)
     assert ShipRun(run, destination_root=models) == models / "policies" / "iiwa" / "defend.pt"
+    assert json.loads((models / "policies" / "shipped.json").read_text()) == {"iiwa": ["defend.pt"]}
 
 
 def test_ship_checks_a_theta_file_before_writing_anything(tmp_path):
@@ -186,3 +208,9 @@ def test_ship_checks_a_theta_file_before_writing_anything(tmp_path):
     assert not models.exists()
     theta.write_text(json.dumps({"skill": "hit", "robot": "iiwa", "theta": [0.01, 0.03, 3e-4, 1e-4]}))
     assert ShipRun(run, destination_root=models) == models / "theta" / "iiwa" / "hit.json"
+    (models / "theta" / "shipped.json").write_text('{"iiwa": ["prepare.json"], "planar": ["hit.json"]}')
+    ShipRun(run, destination_root=models)  # added to what is listed
+    assert json.loads((models / "theta" / "shipped.json").read_text()) == {
+        "iiwa": ["hit.json", "prepare.json"],
+        "planar": ["hit.json"],
+    }

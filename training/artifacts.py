@@ -5,7 +5,10 @@
 - a SAC run's ``policy.pt`` to ``models/policies/<robot>/<task>.pt``, or a PGPE run's
   ``theta.json`` to ``models/theta/<robot>/<skill>.json`` (the paths of ``diagrams/skills.py``);
 - the run's record next to it, in ``<task>_training/``: ``config.yaml``, ``progress.csv``,
-  ``learning_curve.png``, ``summary.json`` (and, if the caller measured it, ``evaluation.json``).
+  ``learning_curve.png``, ``summary.json`` (and, if the caller measured it, ``evaluation.json``);
+
+and lists the artifact in ``shipped.json`` (``models/policies/`` or ``models/theta/``), which
+installs with the package while the records stay in the repository.
 
 A missing record file is an error: an artifact is not shipped without its config and curve. The
 artifact is loaded and checked before anything is written (``validate_artifact``): a policy the
@@ -19,7 +22,14 @@ from pathlib import Path
 import yaml
 
 from ..diagrams.robots import robot_spec
-from ..diagrams.skills import MakeSkill, SkillConfigs, default_policy_path, default_theta_path, load_tuning
+from ..diagrams.skills import (
+    SHIPPED_LIST,
+    MakeSkill,
+    SkillConfigs,
+    default_policy_path,
+    default_theta_path,
+    load_tuning,
+)
 from ..systems.policy_network import artifact_error
 from ..systems.skill import Skill
 
@@ -57,7 +67,17 @@ def ShipRun(run_dir, evaluation: dict | None = None, *, destination_root: Path |
     if evaluation is not None:
         (record / "evaluation.json").write_text(json.dumps(evaluation, indent=1) + "\n")
     shutil.copy2(source, target)
+    list_as_shipped(target)
     return target
+
+
+def list_as_shipped(target: Path) -> None:
+    """Adds ``target`` (``<dir>/<kind>/<file>``) to ``<dir>/shipped.json``: from now on a missing
+    copy of it is an error, not the rule-based fallback (``diagrams/skills.py: listed_as_shipped``)."""
+    listing = target.parents[1] / SHIPPED_LIST
+    shipped = json.loads(listing.read_text()) if listing.is_file() else {}
+    shipped[target.parent.name] = sorted({*shipped.get(target.parent.name, []), target.name})
+    listing.write_text(json.dumps(dict(sorted(shipped.items())), indent=1) + "\n")
 
 
 def validate_artifact(path, skill: Skill, robot: str) -> None:

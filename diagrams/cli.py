@@ -241,6 +241,7 @@ def cmd_report(args) -> int:
 
 def cmd_train(args) -> int:
     if args.algorithm == "sac":
+        from ..training.envs import EnvConfig
         from ..training.sac import PlotRun, SacConfig, TrainSac
 
         if args.smoke:
@@ -248,12 +249,12 @@ def cmd_train(args) -> int:
         elif args.config:
             config = SacConfig.from_yaml(args.config)
         else:
-            config = SacConfig(task=args.task, robot=args.robot)
-        run_dir = Path(args.run_dir or f"runs/sac_{config.task}_{config.robot}")
+            config = SacConfig(env=EnvConfig(task=args.task, robot=args.robot))
+        run_dir = Path(args.run_dir or f"runs/sac_{config.env.task}_{config.env.robot}")
         summary = TrainSac(config, run_dir, resume=args.resume)
         PlotRun(run_dir)
         print(
-            f"sac {config.task} ({config.robot}): {summary['env_steps']} env steps, {summary['episodes']} episodes "
+            f"sac {config.env.task} ({config.env.robot}): {summary['env_steps']} env steps, {summary['episodes']} episodes "
             f"in {summary['wall_time_s']:.0f} s ({summary['env_steps_per_s']:.0f} env steps/s); success over the "
             f"last 100 episodes {summary['success_rate_last_100']:.2f}; run in {run_dir}"
         )

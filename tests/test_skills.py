@@ -987,9 +987,9 @@ def test_the_shipped_defend_policy_is_the_recorded_run_on_the_current_catch():
     record = path.parent / "defend_training"
     recorded = SacConfig.from_yaml(record / "config.yaml")
     assert recorded == SacConfig.from_yaml(Path(__file__).parents[1] / "training/configs/sac_defend_iiwa.yaml")
-    assert recorded.rewards.effort > 0.0 and recorded.hand_over and recorded.commanded_joints
+    assert recorded.env.rewards.effort > 0.0 and recorded.env.hand_over and recorded.env.commanded_joints
     shipped = MakeSkill(Skill.DEFEND, "iiwa", 0.02)
-    assert shipped.uses_policy and shipped.residual_scale == recorded.residual == 0.1
+    assert shipped.uses_policy and shipped.residual_scale == recorded.env.residual == 0.1
     assert shipped.policy.config["total_steps"] == recorded.total_steps
     assert (
         shipped.base_intercept
@@ -1006,7 +1006,7 @@ def test_the_shipped_defend_policy_is_the_recorded_run_on_the_current_catch():
         "residual_policy_100k.pt",
     ):
         assert (previous / name).is_file(), name
-    assert SacConfig.from_yaml(previous / "config.yaml").rewards.effort == 0.0  # the default: no effort term
+    assert SacConfig.from_yaml(previous / "config.yaml").env.rewards.effort == 0.0  # the default: no effort term
     hosted = MakeSkill(
         Skill.DEFEND, "iiwa", 0.02, SkillConfigs(policies={"defend": str(previous / "residual_policy_100k.pt")})
     )

@@ -246,17 +246,22 @@ def test_sac_config_yaml_rejects_unknown_keys(tmp_path):
     from airhockey.training.sac import SacConfig
 
     path = tmp_path / "c.yaml"
-    path.write_text("task: defend\nlearnig_rate: 0.1\n")
+    path.write_text("env: {task: defend}\nlearnig_rate: 0.1\n")
     with pytest.raises(ValueError, match="learnig_rate"):
         SacConfig.from_yaml(path)
     with pytest.raises(ValueError, match="SAC task"):
-        SacConfig(task="hit")
+        SacConfig(env=EnvConfig(task="hit"))
     for text, name in (
         ("curriculum_levels: {hard: {sped: [1.0, 5.0]}}", "sped"),
         ("curriculum_levels: {medium: {}}", "medium"),
-        ("rewards: {succes_bonus: 1.0}", "succes_bonus"),
+        ("env: {task: defend, rewards: {succes_bonus: 1.0}}", "succes_bonus"),
+        ("env: {task: defend, horizn: 100}", "horizn"),
+        ("env: {curriculum_level: 1.0}", "env.curriculum_level is set by curriculum_epochs"),
+        ("env: {curriculum: {total_epochs: 3}}", "env.curriculum is set by curriculum_epochs"),
+        ("env: {curriculum: {first_switch: [0.1, 0.2]}}", "first_switch: a tuple field"),
+        ("seed: 1\nenv: {seed: 2}", "env fields: give them under env, once"),
     ):
-        path.write_text(f"task: defend\n{text}\n")
+        path.write_text(f"{text}\n")
         with pytest.raises(ValueError, match=name):
             SacConfig.from_yaml(path)
 
@@ -269,16 +274,15 @@ def test_sac_config_yaml_rejects_unknown_keys(tmp_path):
         "ent_coef: auto_0.2x",
         "hidden: [wide]",
         "hidden: wide",
-        "noise: [true]",
         "curriculum_levels: {hard: {speed: fast}}",
-        "rewards: {effort: lots}",
+        "seed: many",  # an env field given flat, as older records do
     ],
 )
 def test_sac_config_yaml_rejects_bad_types(tmp_path, text):
     from airhockey.training.sac import SacConfig
 
     path = tmp_path / "c.yaml"
-    path.write_text(f"task: defend\n{text}\n")
+    path.write_text(f"env: {{task: defend}}\n{text}\n")
     with pytest.raises(ValueError, match=str(path)):
         SacConfig.from_yaml(path)
 
@@ -288,23 +292,33 @@ def test_sac_config_yaml_is_typed_and_reads_older_records(tmp_path):
     from airhockey.training.sac import SacConfig
 
     path = tmp_path / "c.yaml"
-    path.write_text("task: home\nent_coef: 0.05\nhidden: [16, 16]\nrewards: {effort: 2}\n")
+    path.write_text("env: {task: home, rewards: {effort: 2}}\nent_coef: 0.05\nhidden: [16, 16]\n")
     config = SacConfig.from_yaml(path)
     assert config.ent_coef == 0.05 and config.sb3_ent_coef() == 0.05 and config.hidden == [16, 16]
-    assert config.rewards == RewardConfig(effort=2.0)
+    assert config.env.rewards == RewardConfig(effort=2.0) and config.env_config().task == "home"
+    for text in ("env: {noise: [true]}", "env: {rewards: {effort: lots}}"):
+        path.write_text(text + "\n")
+        with pytest.raises(ValueError, match=str(path)):
+            SacConfig.from_yaml(path)
+    # Records written before ``env:`` give the env's fields at the top level.
+    path.write_text("task: home\nrewards: {effort: 2}\nseed: 3\nhidden: [16, 16]\n")
+    assert SacConfig.from_yaml(path) == dataclasses.replace(
+        config, env=EnvConfig(task="home", rewards=RewardConfig(effort=2.0), seed=3), ent_coef=None
+    )
     assert SacConfig().sb3_ent_coef() == "auto"
     assert SacConfig(ent_coef_init=0.1).sb3_ent_coef() == "auto_0.1"
     # Run records written before the typed schema spell the learned coefficient as SB3 does.
     for old, init in (("auto", 1.0), ("auto_0.1", 0.1)):
-        path.write_text(f"task: defend\nent_coef: {old}\n")
+        path.write_text(f"env: {{task: defend}}\nent_coef: {old}\n")
         config = SacConfig.from_yaml(path)
         assert config.ent_coef is None and config.ent_coef_init == init and config.sb3_ent_coef() == old
     # What a run writes (config.yaml in its folder) loads back to the same config.
     import yaml
 
     config = SacConfig.from_yaml(Path(__file__).parents[1] / "training/configs/sac_defend_iiwa.yaml")
-    path.write_text(yaml.safe_dump(dataclasses.asdict(config), sort_keys=False))
+    path.write_text(config.to_yaml())
     assert SacConfig.from_yaml(path) == config
+    assert yaml.safe_load(config.to_yaml())["env"]["hand_over"] is True
 
 
 @pytest.mark.parametrize(
@@ -329,7 +343,7 @@ def test_curriculum_level_overrides_reach_the_env_starts(tmp_path):
     from airhockey.training.sac import SacConfig
 
     path = tmp_path / "c.yaml"
-    path.write_text("task: defend\ncurriculum_levels: {hard: {speed: [1.0, 1.5]}}\n")
+    path.write_text("env: {task: defend}\ncurriculum_levels: {hard: {speed: [1.0, 1.5]}}\n")
     curriculum = SacConfig.from_yaml(path).env_config().curriculum
     assert curriculum.hard.speed == (1.0, 1.5) and curriculum.easy == CurriculumConfig().easy
     rng = np.random.default_rng(0)
@@ -542,11 +556,11 @@ def test_an_exported_residual_policy_names_the_fallback_it_was_trained_on():
     from airhockey.systems.defend_skill import DefendConfig
     from airhockey.training.sac import SacConfig, policy_file_config
 
-    residual = dc.replace(SacConfig.smoke("defend"), residual=0.3)
+    residual = dc.replace(SacConfig.smoke("defend").env_config(), residual=0.3)
     config = policy_file_config(residual, 1000)
     assert config["residual"] == 0.3 and config["total_steps"] == 1000
     assert config["intercept"] == dc.asdict(DefendConfig().intercept)
-    assert "intercept" not in policy_file_config(SacConfig.smoke("defend"), 1000)
+    assert "intercept" not in policy_file_config(SacConfig.smoke("defend").env_config(), 1000)
 
 
 def test_a_hand_over_env_ends_the_skills_episode_where_its_done_rule_fires():

@@ -65,7 +65,8 @@ def _is_dataclass_type(t) -> bool:
 
 
 def _check_lists(cls, data, where: str) -> None:
-    """Drake's loader reads a string given for a list field as its characters: rejected here."""
+    """Drake's loader reads a string given for a list field as its characters, and does not
+    check tuple fields: both rejected here."""
     if not isinstance(data, dict):
         return
     hints = typing.get_type_hints(cls)
@@ -76,6 +77,8 @@ def _check_lists(cls, data, where: str) -> None:
         options = typing.get_args(t) if isinstance(t, types.UnionType) else (t,)
         if _is_dataclass_type(t):
             _check_lists(t, value, f"{where}{name}.")
+        elif any(o is tuple or typing.get_origin(o) is tuple for o in options):
+            raise ValueError(f"{where}{name}: a tuple field, which YAML cannot set")
         elif any(typing.get_origin(o) is list for o in options) and not (value is None or isinstance(value, list)):
             raise ValueError(f"{where}{name}: expected a list, got {value!r}")
 

@@ -23,7 +23,7 @@ from ..systems.defend_skill import DefendConfig
 from ..systems.policy_network import PolicyNetwork
 from .config_yaml import load_config
 from .curriculum import CurriculumConfig, LevelConfig, level_at
-from .envs import AirHockeySkillEnv, EnvConfig, RewardConfig
+from .envs import AirHockeySkillEnv, EnvConfig
 
 SAC_TASKS = ("defend", "counter_attack", "home")
 
@@ -51,8 +51,21 @@ class CurriculumLevels:
     hard: LevelOverride = dataclasses.field(default_factory=LevelOverride)
 
 
+# The env fields the SAC schedule sets (from curriculum_epochs, curriculum_levels and the task);
+# every other EnvConfig field is the run's to choose, under ``env:``.
+SCHEDULED_ENV_FIELDS = ("curriculum", "curriculum_level")
+ENV_FIELDS = tuple(f.name for f in dataclasses.fields(EnvConfig) if f.name not in SCHEDULED_ENV_FIELDS)
+
+
 def _migrate_record(data: dict) -> dict:
-    """Keys of older config files: ``ent_coef: auto`` / ``auto_<initial value>`` (SB3's strings)."""
+    """Keys of older config files: the env's fields at the top level (before ``env:``), and
+    ``ent_coef: auto`` / ``auto_<initial value>`` (SB3's strings)."""
+    flat = [k for k in ENV_FIELDS if k in data]
+    if flat:
+        env = data.get("env") or {}
+        if not isinstance(env, dict) or set(flat) & set(env):
+            raise ValueError(f"{sorted(flat)} are env fields: give them under env, once")
+        data["env"] = {**{k: data.pop(k) for k in flat}, **env}
     ent_coef = data.get("ent_coef")
     if isinstance(ent_coef, str):
         if ent_coef == "auto":
@@ -67,8 +80,10 @@ def _migrate_record(data: dict) -> dict:
 class SacConfig:
     """A SAC run. Every field is documented; YAML keys must match (unknown keys are rejected)."""
 
-    task: str = "defend"  # defend | counter_attack | home
-    robot: str = "iiwa"  # iiwa | planar
+    # The envs (training/envs.py, every field documented there): task (defend | counter_attack |
+    # home), robot, noise, horizon, rewards (in YAML, the terms to change), home_starts, residual,
+    # commanded_joints, hand_over, ... and the run's seed. Their curriculum is the schedule below.
+    env: EnvConfig = EnvConfig()
     total_steps: int = 200_000  # environment steps over all workers
     n_envs: int = 2  # subprocess workers
     learning_rate: float = 3e-4
@@ -88,32 +103,21 @@ class SacConfig:
     # Overrides of the easy / hard start levels, e.g. {hard: {speed: [1.0, 5.0]}}; medium stays
     # halfway. Empty: the seed's levels.
     curriculum_levels: CurriculumLevels = dataclasses.field(default_factory=CurriculumLevels)
-    noise: bool = True
-    horizon: int = 500
-    rewards: RewardConfig = RewardConfig()  # in YAML, the terms to change from their defaults
     checkpoint_every: int = 20_000  # env steps
-    home_starts: str | None = None  # home task: an `airhockey harvest` file of start configurations
-    home_random_puck: bool = True  # home task: the puck starts anywhere (EnvConfig.home_random_puck)
-    # > 0: a residual policy: the env adds this times the action to the skill's rule-based fallback
-    # (EnvConfig.residual); the exported policy file records it and the skill applies the same sum
-    residual: float = 0.0
-    residual_fade: float = 0.0  # [rad] the residual part fades out within this of q_home (EnvConfig.residual_fade)
-    commanded_joints: bool = False  # the observation's q / dq from the previous command (EnvConfig.commanded_joints)
-    hand_over: bool = (
-        False  # the episode ends when the skill's done rule fires, the rest played by Home (EnvConfig.hand_over)
-    )
     torch_threads: int = 1  # torch's intra-op threads for the updates (small nets: 1 is fastest)
     # Residual runs start from the fallback: the actor's mean layer starts at zero and its log-std
     # bias at this value (exp(-2) = 0.14 of the action box before the residual scale); None keeps
     # SB3's initialisation.
     init_log_std: float | None = None
-    seed: int = 0
 
     def __post_init__(self):
-        if self.task not in SAC_TASKS:
-            raise ValueError(f"SAC task must be one of {list(SAC_TASKS)}, got {self.task!r}")
-        if self.robot not in ("iiwa", "planar"):
-            raise ValueError(f"robot must be 'iiwa' or 'planar', got {self.robot!r}")
+        if not isinstance(self.env, EnvConfig):
+            raise ValueError(f"env must be an EnvConfig, got {self.env!r}")
+        if self.env.task not in SAC_TASKS:
+            raise ValueError(f"SAC task must be one of {list(SAC_TASKS)}, got {self.env.task!r}")
+        for name in SCHEDULED_ENV_FIELDS:
+            if getattr(self.env, name) != getattr(EnvConfig(), name):
+                raise ValueError(f"env.{name} is set by curriculum_epochs, curriculum_levels and the task")
         for name in (
             "total_steps",
             "n_envs",
@@ -125,8 +129,6 @@ class SacConfig:
         ):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
-        if not isinstance(self.rewards, RewardConfig):
-            raise ValueError(f"rewards must be a RewardConfig, got {self.rewards!r}")
         if not isinstance(self.curriculum_levels, CurriculumLevels):
             raise ValueError(f"curriculum_levels must be a CurriculumLevels, got {self.curriculum_levels!r}")
         if self.ent_coef is not None and not self.ent_coef > 0.0:
@@ -146,23 +148,15 @@ class SacConfig:
             for name in ("easy", "hard")
         }
         curriculum = CurriculumConfig(total_epochs=self.curriculum_epochs, **levels)
-        level = 0.0 if self.task in ("defend", "counter_attack") else 2.0
-        return EnvConfig(
-            task=self.task,
-            robot=self.robot,
-            noise=self.noise,
-            horizon=self.horizon,
-            rewards=self.rewards,
-            curriculum=curriculum,
-            curriculum_level=level,
-            home_starts=self.home_starts,
-            home_random_puck=self.home_random_puck,
-            residual=self.residual,
-            residual_fade=self.residual_fade,
-            commanded_joints=self.commanded_joints,
-            hand_over=self.hand_over,
-            seed=self.seed,
-        )
+        level = 0.0 if self.env.task in ("defend", "counter_attack") else 2.0
+        return dataclasses.replace(self.env, curriculum=curriculum, curriculum_level=level)
+
+    def to_yaml(self) -> str:
+        """What ``from_yaml`` reads back to this config (the run folder's ``config.yaml``)."""
+        data = dataclasses.asdict(self)
+        for name in SCHEDULED_ENV_FIELDS:
+            del data["env"][name]
+        return yaml.safe_dump(data, sort_keys=False)
 
     @classmethod
     def from_yaml(cls, path) -> "SacConfig":
@@ -172,15 +166,13 @@ class SacConfig:
     @classmethod
     def smoke(cls, task: str = "defend", robot: str = "iiwa") -> "SacConfig":
         return cls(
-            task=task,
-            robot=robot,
+            env=EnvConfig(task=task, robot=robot, horizon=50),
             total_steps=300,
             n_envs=1,
             learning_starts=100,
             batch_size=32,
             buffer_size=1000,
             hidden=[16, 16],
-            horizon=50,
             episodes_per_epoch=2,
             curriculum_epochs=4,
             checkpoint_every=200,
@@ -197,7 +189,7 @@ def _make_env(config: EnvConfig, rank: int):
     return build
 
 
-def policy_file_config(config, total_steps: int) -> dict:
+def policy_file_config(config: EnvConfig, total_steps: int) -> dict:
     """What an exported policy file records: its task, robot and steps, and for a residual policy
     its scale and the intercept fallback it was trained on (the skill keeps that one)."""
     out = {
@@ -206,7 +198,7 @@ def policy_file_config(config, total_steps: int) -> dict:
         "total_steps": int(total_steps),
         "residual": float(config.residual),
     }
-    if getattr(config, "residual_fade", 0.0) > 0.0:
+    if config.residual_fade > 0.0:
         out["residual_fade"] = float(config.residual_fade)
     if config.residual > 0.0 and config.task in ("defend", "counter_attack"):
         skill_config = DefendConfig() if config.task == "defend" else CounterAttackConfig()
@@ -278,7 +270,7 @@ def TrainSac(config: SacConfig, run_dir: Path, *, resume: bool = False, show_pro
     state_file = run_dir / "trainer_state.pkl"
     if resume and not checkpoint.is_file():
         raise ValueError(f"--resume: no checkpoint in {run_dir}")
-    (run_dir / "config.yaml").write_text(yaml.safe_dump(dataclasses.asdict(config), sort_keys=False))
+    (run_dir / "config.yaml").write_text(config.to_yaml())
     env_config = config.env_config()
     makers = [_make_env(env_config, rank) for rank in range(config.n_envs)]
     venv = SubprocVecEnv(makers, start_method="spawn") if config.n_envs > 1 else DummyVecEnv(makers)
@@ -309,7 +301,7 @@ def TrainSac(config: SacConfig, run_dir: Path, *, resume: bool = False, show_pro
             gradient_steps=config.gradient_steps,
             ent_coef=config.sb3_ent_coef(),
             policy_kwargs={"net_arch": list(config.hidden)},
-            seed=config.seed,
+            seed=config.env.seed,
             device="cpu",
             verbose=0,
         )
@@ -335,7 +327,7 @@ def TrainSac(config: SacConfig, run_dir: Path, *, resume: bool = False, show_pro
                     trainer["successes"].append(bool(info.get("success", False)))
             epoch = trainer["episodes"] / config.episodes_per_epoch
             level = level_at(env_config.curriculum, epoch)
-            if config.task in ("defend", "counter_attack"):
+            if env_config.task in ("defend", "counter_attack"):
                 self.training_env.env_method("set_curriculum_level", level)
             recent = trainer["successes"][-100:]
             self.logger.record("curriculum/epoch", epoch)
@@ -346,12 +338,12 @@ def TrainSac(config: SacConfig, run_dir: Path, *, resume: bool = False, show_pro
                 save()
                 # each checkpoint's actor too, so that a run's checkpoints can be evaluated apart
                 export_policy(
-                    self.model, run_dir / "checkpoints" / f"policy_{steps}.pt", policy_file_config(config, steps)
+                    self.model, run_dir / "checkpoints" / f"policy_{steps}.pt", policy_file_config(env_config, steps)
                 )
             if show_progress and sys.stderr.isatty() and steps % 100 < venv.num_envs:
                 frac = min(1.0, steps / config.total_steps)
                 sys.stderr.write(
-                    f"\rsac {config.task} [{'#' * int(30 * frac):<30}] {steps}/{config.total_steps} "
+                    f"\rsac {env_config.task} [{'#' * int(30 * frac):<30}] {steps}/{config.total_steps} "
                     f"episodes {trainer['episodes']} level {level:.2f} success {np.mean(recent) if recent else 0:.2f}"
                 )
                 sys.stderr.flush()
@@ -362,7 +354,7 @@ def TrainSac(config: SacConfig, run_dir: Path, *, resume: bool = False, show_pro
     model.learn(total_timesteps=remaining, callback=Progress(), reset_num_timesteps=not resume, log_interval=1)
     wall = time.time() - start
     save()
-    export_policy(model, run_dir / "policy.pt", policy_file_config(config, int(model.num_timesteps)))
+    export_policy(model, run_dir / "policy.pt", policy_file_config(env_config, int(model.num_timesteps)))
     # The update that would come next, done on the uninterrupted model: a resume from the
     # checkpoint must reproduce it exactly (tests/test_training.py).
     (run_dir / "next_update.json").write_text(json.dumps({"checksum": next_update_checksum(model)}) + "\n")
@@ -370,8 +362,8 @@ def TrainSac(config: SacConfig, run_dir: Path, *, resume: bool = False, show_pro
         sys.stderr.write("\n")
     venv.close()
     summary = {
-        "task": config.task,
-        "robot": config.robot,
+        "task": env_config.task,
+        "robot": env_config.robot,
         "env_steps": int(model.num_timesteps),
         "episodes": trainer["episodes"],
         "wall_time_s": wall,

@@ -7,8 +7,14 @@
 # policy on top of the strike fallback (0.4 of the action box, starting from a zero mean); the
 # seed's curriculum shape over 40 epochs of 30 episodes with the hard level's speeds widened to
 # 1-5 m/s (the SPEC starts' 1-3 m/s included); a bonus for the SPEC success.
-task: counter_attack
-robot: iiwa
+env:  # the envs (EnvConfig, training/envs.py)
+  task: counter_attack
+  robot: iiwa
+  noise: true
+  horizon: 150
+  rewards: {success_bonus: 50.0}
+  residual: 0.4
+  seed: 0
 total_steps: 150000
 n_envs: 1
 learning_rate: 0.0003
@@ -25,11 +31,6 @@ ent_coef_init: 0.1
 episodes_per_epoch: 30
 curriculum_epochs: 40
 curriculum_levels: {hard: {speed: [1.0, 5.0]}}
-noise: true
-horizon: 150
 checkpoint_every: 25000
-rewards: {success_bonus: 50.0}
-residual: 0.4
 torch_threads: 1
 init_log_std: -1.5
-seed: 0

@@ -12,8 +12,16 @@
 # Harness, 200 episodes on each of seeds 0-5 and 10-18: 2 743 / 3 000 against 2 758 for the catch
 # alone (19 gained, 34 lost). The same config without the effort term (previous_run/ in the
 # record) stopped fewer: 28 gained, 51 lost over 2 300 paired episodes.
-task: defend
-robot: iiwa
+env:  # the envs (EnvConfig, training/envs.py)
+  task: defend
+  robot: iiwa
+  noise: true
+  horizon: 500
+  rewards: {success_bonus: 50.0, effort: 1.0}
+  residual: 0.1
+  commanded_joints: true
+  hand_over: true
+  seed: 0
 total_steps: 100000
 n_envs: 1
 learning_rate: 0.0003
@@ -32,13 +40,6 @@ curriculum_epochs: 48
 curriculum_levels:
   easy: {x: [0.45, 0.65], y: 0.4, speed: [1.0, 2.0], heading: 0.2}
   hard: {x: [0.29, 0.65], y: 0.4, speed: [1.0, 3.0], heading: 0.5}
-noise: true
-horizon: 500
-rewards: {success_bonus: 50.0, effort: 1.0}
 checkpoint_every: 20000
-residual: 0.1
 torch_threads: 1
 init_log_std: -1.5
-commanded_joints: true
-hand_over: true
-seed: 0

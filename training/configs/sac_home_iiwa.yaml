@@ -7,8 +7,16 @@
 # action box, starting from a zero mean) that fades out within 0.2 rad of q_home, so that the
 # fallback settles the arm at home: without the fade a policy left a steady offset of about 0.1 rad,
 # and one trained with the puck waiting on the opponent's half went wrong when the puck was elsewhere.
-task: home
-robot: iiwa
+env:  # the envs (EnvConfig, training/envs.py)
+  task: home
+  robot: iiwa
+  noise: true
+  horizon: 100
+  home_starts: training/data/home_starts_iiwa.npz
+  home_random_puck: true
+  residual: 0.3
+  residual_fade: 0.2
+  seed: 0
 total_steps: 80000
 n_envs: 1
 learning_rate: 0.0003
@@ -22,13 +30,6 @@ ent_coef: null  # learned (SB3's auto), starting at ent_coef_init
 ent_coef_init: 0.1
 episodes_per_epoch: 30
 curriculum_epochs: 60
-noise: true
-horizon: 100
 checkpoint_every: 10000
-home_starts: training/data/home_starts_iiwa.npz
-home_random_puck: true
-residual: 0.3
-residual_fade: 0.2
 torch_threads: 1
 init_log_std: -1.5
-seed: 0

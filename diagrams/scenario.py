@@ -69,48 +69,32 @@ class TableConfig:
         return TableGeometry(self.length / 2, self.width / 2, self.goal_width / 2, self.puck_radius)
 
 
-_LAW = ImpactLaw()
+def _impact_law(self) -> ImpactLaw:
+    """The law these fields set (for the world, the filter and the skills' predictions)."""
+    return ImpactLaw(**{f.name: getattr(self, f.name) for f in dataclasses.fields(ImpactLaw)})
 
 
-@dataclasses.dataclass
-class PuckPhysicsConfig:
-    """The analytic impact law and the puck's damping; the law's fields mirror
-    ``systems.puck_impacts.ImpactLaw``, whose defaults (SPEC section 2) they take."""
-
-    rim_restitution: float = _LAW.rim_restitution
-    """Normal restitution e_n of rim bounces at puck speeds up to ``rim_slow_speed``."""
-    rim_restitution_drop: float = _LAW.rim_restitution_drop
-    """e_n is this much lower from ``rim_fast_speed`` on, linear in the speed in between."""
-    rim_slow_speed: float = _LAW.rim_slow_speed
-    """[m/s]"""
-    rim_fast_speed: float = _LAW.rim_fast_speed
-    """[m/s]"""
-    rim_tangential_ratio: float = _LAW.rim_tangential_ratio
-    """v_t' / v_t of a rim bounce without incoming spin; the impulse acts on the contact point's
-    slip v_t - omega r, so spin changes it (and the outgoing spin)."""
-    rim_friction: float = _LAW.rim_friction
-    """Coulomb bound of the rim's tangential impulse."""
-    mallet_restitution: float = _LAW.mallet_restitution
-    """Restitution e of mallet hits (an infinitely heavy mallet) from ``mallet_fast_speed`` on."""
-    mallet_restitution_drop: float = _LAW.mallet_restitution_drop
-    """e is this much lower up to ``mallet_slow_speed``, linear in between."""
-    mallet_slow_speed: float = _LAW.mallet_slow_speed
-    """[m/s] relative speed at the hit."""
-    mallet_fast_speed: float = _LAW.mallet_fast_speed
-    """[m/s]"""
-    contact_time: float = _LAW.contact_time
-    """[s] The soft mallet contact's duration: the law reads the mallet's velocity this much after
-    first touch, and squeezes a puck that would meet a rim and the mallet within it."""
-    linear_damping: float = 0.005
-    """Puck linear damping per axis [N s/m]; speed decays as exp(-damping / mass * t)."""
-    yaw_damping: float = 2e-6
-    """Puck yaw damping [N m s/rad]."""
-    gate_contacts: bool = True
-    """Skip the 1 kHz impact check in control steps where no contact can occur (exact; tested)."""
-
-    def impact_law(self) -> ImpactLaw:
-        """The law these fields set (for the world, the filter and the skills' predictions)."""
-        return ImpactLaw(**{f.name: getattr(self, f.name) for f in dataclasses.fields(ImpactLaw)})
+# The puck's physics: the analytic impact law, whose fields, defaults (SPEC section 2) and
+# documentation are ``systems.puck_impacts.ImpactLaw``'s, under the same keys, and the puck's
+# damping. The law's fields are taken from it rather than holding an ImpactLaw because the YAML
+# loader sets fields one by one, which the frozen law forbids, and ``puck:`` keeps its flat keys.
+PuckPhysicsConfig = dataclasses.make_dataclass(
+    "PuckPhysicsConfig",
+    [(f.name, f.type, dataclasses.field(default=f.default)) for f in dataclasses.fields(ImpactLaw)]
+    + [
+        # Puck linear damping per axis [N s/m]; speed decays as exp(-damping / mass * t).
+        ("linear_damping", float, dataclasses.field(default=0.005)),
+        # Puck yaw damping [N m s/rad].
+        ("yaw_damping", float, dataclasses.field(default=2e-6)),
+        # Skip the 1 kHz impact check in control steps where no contact can occur (exact; tested).
+        ("gate_contacts", bool, dataclasses.field(default=True)),
+    ],
+    namespace={
+        "impact_law": _impact_law,
+        "__doc__": "The impact law's fields (ImpactLaw) and the puck's damping.",
+        "__module__": __name__,
+    },
+)
 
 
 _RULES = RefereeRules()

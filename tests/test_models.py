@@ -97,10 +97,16 @@ def test_robots_are_gravity_free_and_bases_where_spec_says(two_iiwas):
 
 
 def test_scenario_sections_take_their_fields_and_defaults_from_the_systems():
-    """One source per parameter: the YAML-facing configs mirror the systems' own dataclasses."""
+    """One source per parameter: the YAML-facing configs take the systems' own dataclasses' fields."""
     law = {f.name: f.default for f in dataclasses.fields(ImpactLaw)}
     puck = PuckPhysicsConfig()
     assert {name: getattr(puck, name) for name in law} == law
+    assert [f.name for f in dataclasses.fields(PuckPhysicsConfig)] == [
+        *law,
+        "linear_damping",
+        "yaw_damping",
+        "gate_contacts",
+    ]
     assert puck.impact_law() == ImpactLaw()
     assert TableConfig().geometry() == TableGeometry()
     rules = RefereeRules()

@@ -2,7 +2,7 @@
 
 import pytest
 
-from airhockey.diagrams import evaluation
+from airhockey.diagrams.harness import evaluation
 from airhockey.diagrams.harness.evaluation import Evaluate, Tournament, default_workers
 
 TIMINGS = {"wall_time_s", "episodes_per_s", "agent_step_ms", "agent_step_ms_histogram", "workers"}

@@ -32,6 +32,7 @@ from ..diagrams.skills import (
 )
 from ..systems.policy_network import artifact_error
 from ..systems.skill import Skill
+from .sac import SacConfig
 
 RECORD = ("config.yaml", "progress.csv", "learning_curve.png", "summary.json")
 
@@ -50,7 +51,8 @@ def ShipRun(run_dir, evaluation: dict | None = None, *, destination_root: Path |
         name, robot = config["skill"], config["robot"]
         source, target = run_dir / "theta.json", default_theta_path(robot, Skill[name.upper()])
     elif (run_dir / "policy.pt").is_file():
-        name, robot = config["task"], config["robot"]
+        env = SacConfig.from_yaml(config_file).env  # also a record from before SacConfig.env
+        name, robot = env.task, env.robot
         source, target = run_dir / "policy.pt", default_policy_path(robot, Skill[name.upper()])
     else:
         raise ValueError(f"{run_dir} has neither policy.pt (SAC) nor theta.json (PGPE): has the run finished?")

@@ -50,7 +50,7 @@ def cmd_simulate(args) -> int:
 
 def cmd_play(args) -> int:
     from ..systems.noise_injector import NoiseModel
-    from .match import RunMatch
+    from .harness.match import RunMatch
     from .simulate import WriteJson
 
     scenario = load_scenario(args.scenario, args.override)
@@ -118,7 +118,7 @@ def _noise_flag(value: str) -> bool:
 
 
 def cmd_evaluate(args) -> int:
-    from .evaluation import Evaluate
+    from .harness.evaluation import Evaluate
     from .simulate import WriteJson
 
     if args.fixed_step_ms is not None and not (math.isfinite(args.fixed_step_ms) and args.fixed_step_ms > 0.0):
@@ -175,7 +175,7 @@ def cmd_evaluate(args) -> int:
 
 def _records_args(args) -> dict:
     """Evaluate's records_file / resume from --records, --json (records beside it) and --resume."""
-    from .episode_records import records_path_for
+    from .harness.episode_records import records_path_for
 
     path = args.records or (records_path_for(args.json) if args.json else None)
     if args.resume and path is None:
@@ -188,7 +188,7 @@ def _speed(percentiles) -> str:
 
 
 def cmd_tournament(args) -> int:
-    from .evaluation import Tournament
+    from .harness.evaluation import Tournament
     from .simulate import WriteJson
 
     result = Tournament(
@@ -228,7 +228,7 @@ def cmd_tournament(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from .report import WriteReport
+    from .harness.report import WriteReport
 
     out = WriteReport(
         Path(args.out),
@@ -246,6 +246,7 @@ def cmd_report(args) -> int:
 
 def cmd_train(args) -> int:
     if args.algorithm == "sac":
+        from ..training.envs import EnvConfig
         from ..training.sac import PlotRun, SacConfig, TrainSac
 
         if args.smoke:
@@ -253,12 +254,12 @@ def cmd_train(args) -> int:
         elif args.config:
             config = SacConfig.from_yaml(args.config)
         else:
-            config = SacConfig(task=args.task, robot=args.robot)
-        run_dir = Path(args.run_dir or f"runs/sac_{config.task}_{config.robot}")
+            config = SacConfig(env=EnvConfig(task=args.task, robot=args.robot))
+        run_dir = Path(args.run_dir or f"runs/sac_{config.env.task}_{config.env.robot}")
         summary = TrainSac(config, run_dir, resume=args.resume)
         PlotRun(run_dir)
         print(
-            f"sac {config.task} ({config.robot}): {summary['env_steps']} env steps, {summary['episodes']} episodes "
+            f"sac {config.env.task} ({config.env.robot}): {summary['env_steps']} env steps, {summary['episodes']} episodes "
             f"in {summary['wall_time_s']:.0f} s ({summary['env_steps_per_s']:.0f} env steps/s); success over the "
             f"last 100 episodes {summary['success_rate_last_100']:.2f}; run in {run_dir}"
         )
@@ -287,7 +288,7 @@ def cmd_train(args) -> int:
 
 
 def cmd_harvest(args) -> int:
-    from .harvest import HarvestConfigurations, WriteHarvest
+    from .harness.harvest import HarvestConfigurations, WriteHarvest
 
     data = HarvestConfigurations(episodes=args.episodes, kind=args.robot, seed=args.seed, every=args.every)
     out = WriteHarvest(data, Path(args.out))
@@ -323,7 +324,7 @@ def cmd_graph(args) -> int:
 
     scenario = load_scenario(args.scenario, args.override)
     if args.agents:
-        from .match import MakeMatchDiagram
+        from .match_diagram import MakeMatchDiagram
 
         names = {"home": "hierarchical", "away": "baseline"}
         world, _ = MakeMatchDiagram(scenario, {r.side: names[r.side] for r in scenario.robots})
@@ -339,8 +340,8 @@ def cmd_graph(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .benchmark import (
-        BenchmarkEnvs,
+    from ..training.benchmark import BenchmarkEnvs
+    from .harness.benchmark import (
         BenchmarkEvaluate,
         BenchmarkEvaluationScaling,
         BenchmarkLayers,
@@ -362,7 +363,7 @@ def cmd_bench(args) -> int:
     scaling = BenchmarkEvaluationScaling(episodes=args.scaling_episodes) if args.scaling_episodes > 0 else None
     profile = None
     if args.profile:
-        from .profile import ProfileMatch
+        from .harness.profile import ProfileMatch
 
         profile = ProfileMatch(steps=args.profile_steps)
     report = {
@@ -432,7 +433,7 @@ def cmd_bench(args) -> int:
                 f"{row['figure']:<40} {row['value']:>9.2f} {row['target']:>8.2f} {challenge:>13} {world:>9}  {result}"
             )
     if profile is not None:
-        from .profile import PrintProfile
+        from .harness.profile import PrintProfile
 
         PrintProfile(profile)
     text = json.dumps(report, indent=2)
@@ -445,8 +446,8 @@ def cmd_bench(args) -> int:
 
 
 def cmd_soak(args) -> int:
+    from .harness.soak import RunSoak
     from .simulate import WriteJson
-    from .soak import RunSoak
 
     result = RunSoak(steps=args.steps, seed=args.seed, warmup=args.warmup, noise=_noise_flag(args.noise))
     rss = result["rss_mb"]

@@ -201,7 +201,7 @@ def test_evaluate_hit_has_the_opponent_unless_no_opponent(tmp_path, capsys):
 
 
 def test_the_agent_without_game_tactics_aims_at_the_centre_with_spec_rules():
-    from airhockey.diagrams.benchmark import without_game_tactics
+    from airhockey.diagrams.harness.benchmark import without_game_tactics
     from airhockey.diagrams.hierarchical_agent import HierarchicalAgentConfig
     from airhockey.systems.skill import Skill
     from airhockey.systems.task_switcher import SwitcherRules, propose

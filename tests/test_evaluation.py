@@ -224,7 +224,7 @@ def test_quick_report_is_written(tmp_path):
 
 
 def test_the_report_s_game_targets_are_met_or_missed_by_their_figures():
-    from airhockey.diagrams.report import GameTargets
+    from airhockey.diagrams.harness.report import GameTargets
 
     def tournament(wins, goals_for, faults, home_share, losses=0, drawn=0):
         games = 4

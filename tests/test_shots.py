@@ -91,7 +91,7 @@ def test_a_match_summary_reports_shots_on_goal():
 def test_a_match_summary_splits_each_side_s_steps_by_the_puck_s_half():
     """Each side's skill steps, split by whether the puck lay on that side's own half (home's is
     T x < 0) after the step: the two halves add up to the side's steps."""
-    from airhockey.diagrams.match import RunMatch
+    from airhockey.diagrams.harness.match import RunMatch
     from airhockey.diagrams.scenario import load_scenario
 
     xs = []

@@ -396,9 +396,9 @@ def test_the_game_agent_moves_a_puck_resting_against_a_long_rim_on_our_half(side
     import dataclasses
 
     from airhockey.diagrams.agent_chain import MakeNoisyWorld
-    from airhockey.diagrams.evaluation import StartTaskEpisode
+    from airhockey.diagrams.harness.evaluation import StartTaskEpisode
     from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
-    from airhockey.diagrams.task_episodes import TaskStart
+    from airhockey.diagrams.harness.task_episodes import TaskStart
     from airhockey.diagrams.world import WorldSimulation
     from airhockey.systems.table_geometry import TableGeometry
 

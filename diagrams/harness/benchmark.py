@@ -260,7 +260,7 @@ def BenchmarkTactics(steps: int = 1500, repeats: int = 3, seed: int = 0) -> dict
     :func:`without_game_tactics`, each (home) against the baseline in iiwa_vs_iiwa with noise on,
     in alternating matches of this run; the median over the repeats of each match's median step,
     and the largest step seen."""
-    from .hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
+    from ..hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
     from .match import RunMatch
 
     if steps < 1 or repeats < 1:

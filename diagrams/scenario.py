@@ -101,6 +101,10 @@ class PuckPhysicsConfig:
     contact_time: float = _LAW.contact_time
     """[s] The soft mallet contact's duration: the law reads the mallet's velocity this much after
     first touch, and squeezes a puck that would meet a rim and the mallet within it."""
+    mallet_tangential_restitution: float = _LAW.mallet_tangential_restitution
+    """Tangential restitution of mallet hits (the share of the contact point's slip returned) up
+    to ``mallet_slow_speed``, 0 (sticking) from ``mallet_fast_speed`` on, bounded by the mallet's
+    friction: a slow push leaves more spin than a sticking contact."""
     linear_damping: float = 0.005
     """Puck linear damping per axis [N s/m]; speed decays as exp(-damping / mass * t)."""
     yaw_damping: float = 2e-6

@@ -62,6 +62,12 @@ class ImpactLaw:
     """[s] How long the reference's soft mallet contact lasts. The law reads the mallet's velocity
     this much after first touch (v + a t: an accelerating strike gives more), and a puck that would
     meet the rim and the mallet within it is squeezed between them (it does not rebound)."""
+    mallet_tangential_restitution: float = 1.0
+    """Tangential restitution beta of mallet hits at relative speeds up to ``mallet_slow_speed``,
+    falling linearly to 0 at ``mallet_fast_speed``: the tangential impulse reverses beta of the
+    contact point's slip (0: it sticks, 1: the slip is returned), bounded by the mallet's friction.
+    The reference's soft contact leaves more spin on a slow push than a sticking one; strikes from
+    ``mallet_fast_speed`` on stick as before."""
 
     def validate(self, prefix: str = "") -> "ImpactLaw":
         """Raises ValueError naming the first bad field (``prefix`` + name); returns self."""
@@ -69,7 +75,7 @@ class ImpactLaw:
             value = getattr(self, f.name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ValueError(f"{prefix}{f.name}: must be a finite number >= 0, got {value!r}")
-        for name in ("rim_restitution", "rim_tangential_ratio", "mallet_restitution"):
+        for name in ("rim_restitution", "rim_tangential_ratio", "mallet_restitution", "mallet_tangential_restitution"):
             if getattr(self, name) > 1:
                 raise ValueError(f"{prefix}{name}: must be in [0, 1], got {getattr(self, name)!r}")
         for drop, base in (
@@ -98,6 +104,28 @@ class ImpactLaw:
         return self.mallet_restitution - self.mallet_restitution_drop * (
             1.0 - _ramp(speed, self.mallet_slow_speed, self.mallet_fast_speed)
         )
+
+    def mallet_beta(self, speed: float) -> float:
+        """Tangential restitution of a mallet hit at the relative speed ``speed``."""
+        return self.mallet_tangential_restitution * (1.0 - _ramp(speed, self.mallet_slow_speed, self.mallet_fast_speed))
+
+    def mallet_impulse(
+        self,
+        u_n: float,
+        u_t: float,
+        speed: float,
+        friction: float,
+        radius: float,
+        mass: float = PUCK_MASS,
+        inertia: float = PUCK_YAW_INERTIA,
+    ) -> tuple[float, float]:
+        """(J_n, J_t) of a hit by an infinitely heavy mallet: u_n < 0 the contact point's relative
+        velocity along the mallet's normal into the puck, u_t along t = z x n, ``speed`` the
+        relative speed of the centres. J_n reverses u_n with e(speed); J_t reverses beta(speed) of
+        the slip u_t (the disc's effective mass m / (1 + m r^2 / I)), bounded by ``friction`` J_n."""
+        J_n = -mass * (1.0 + self.mallet_e(speed)) * u_n
+        J_t = -(1.0 + self.mallet_beta(speed)) * u_t / (1.0 / mass + radius * radius / inertia)
+        return J_n, max(-friction * J_n, min(friction * J_n, J_t))
 
     def rim_bounce(
         self,
@@ -155,9 +183,10 @@ class PuckImpacts(LeafSystem):
       first touch (``v_m + a_m contact_time``, a_m estimated from the mallet's velocity at the last
       control ticks), as the reference's soft contact lasts that long and the mallet keeps
       accelerating through it. The relative normal velocity is reversed and scaled by
-      ``e_mallet(relative speed)``; a Coulomb friction impulse (coefficient per mallet, limited by
-      mu times the normal impulse) acts on the contact point's relative tangential velocity, the
-      mallet's surface turning with the ee's yaw rate, coupling the puck's spin;
+      ``e_mallet(relative speed)``; a tangential impulse reverses ``beta(relative speed)`` of the
+      contact point's relative tangential velocity (``ImpactLaw.mallet_impulse``; beta 0 sticks),
+      limited by the mallet's Coulomb coefficient times the normal impulse, the mallet's surface
+      turning with the ee's yaw rate, coupling the puck's spin;
     - a squeeze: a puck that would meet a rim and a mallet pushing it into that rim within one
       contact time is not bounced between the two. It moves into the rim, or away from it, no
       faster than the mallet does (``_pinned``); and when both touch it in the same step it slides
@@ -390,12 +419,9 @@ class PuckImpacts(LeafSystem):
                 u = u_c
             else:  # braking that hard it would have left the puck: the first touch's velocity
                 v_c = v_m
-            u_n = float(u @ n)
-            e_m = law.mallet_e(math.hypot(*(v - v_c)))
-            J_n = -self._m * (1 + e_m) * u_n
-            u_t = float(u @ t)
-            J_t = -u_t / (1 / self._m + r * r / self._I)
-            J_t = max(-spec.friction * J_n, min(spec.friction * J_n, J_t))
+            J_n, J_t = law.mallet_impulse(
+                float(u @ n), float(u @ t), math.hypot(*(v - v_c)), spec.friction, r, self._m, self._I
+            )
             v = v + (J_n * n + J_t * t) / self._m
             w = w - r * J_t / self._I
             v = self._pinned_after_hit(v, n, v_c, contacts, tau)

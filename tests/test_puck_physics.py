@@ -264,29 +264,61 @@ def test_slow_push_gives_1_32_times_the_mallet_speed(scenario, speed):
     assert abs(ratio - 1.32) <= 0.03, ratio
 
 
-def test_the_mallets_yaw_rate_turns_the_puck_through_friction():
-    """The iiwa's mallet (friction 1) turns with the ee's yaw rate: a central push across the
-    table, where the arm swings, leaves spin; the frictionless planar arm leaves none. The sticking
-    impulse gives the puck's contact point the mallet surface's speed R_m omega_m."""
-    for scenario, spins in (("iiwa", True), ("planar", False)):
-        sim = make_sim(scenario)
-        world, robot = sim.world, sim.world.robot("home")
-        start = EeKinematics(world, "home").position_R(robot.q_home)[:2]
-        d = np.array([0.0, -1.0])
+def push_across(scenario, speed, direction=(0.0, -1.0)):
+    """A central push across the table (where the arm swings, so the mallet turns with the ee's
+    yaw rate): the ee ramps up to ``speed`` in 0.1 s, then meets a resting puck. Returns the
+    mallet's velocity and the puck's state per ms, and the first touch's index."""
+    sim = make_sim(scenario)
+    world, robot = sim.world, sim.world.robot("home")
+    start = EeKinematics(world, "home").position_R(robot.q_home)[:2]
+    d = np.array(direction)
+    a = speed / 0.1
 
-        def path(t):
-            if t < 0.1:
-                return start + d * 1.5 * t * t, d * 3.0 * t
-            return start + d * (0.015 + 0.3 * (t - 0.1)), d * 0.3
+    def path(t):
+        if t < 0.1:
+            return start + d * 0.5 * a * t * t, d * a * t
+        return start + d * (0.05 * speed + speed * (t - 0.1)), d * speed
 
-        puck_R = start + d * (0.015 + 0.03 + robot.spec.mallet_radius + R)
-        mallet_v, puck = drive_mallet(scenario, path, 0.45, robot.frame.point_to_table(puck_R))
-        k = int(np.argmax(np.hypot(puck[:, 3], puck[:, 4]) > 1e-9))
-        assert k > 0
-        if spins:
-            assert 0.2 <= abs(puck[k, 5]) <= 1.0, puck[k, 5]
-        else:
-            assert puck[k, 5] == 0.0
+    puck_R = start + d * (0.05 * speed + 0.03 + robot.spec.mallet_radius + R)
+    mallet_v, puck = drive_mallet(scenario, path, 0.45, robot.frame.point_to_table(puck_R))
+    k = int(np.argmax(np.hypot(puck[:, 3], puck[:, 4]) > 1e-9))
+    assert k > 0, "the mallet never reached the puck"
+    return mallet_v, puck, k
+
+
+@pytest.mark.parametrize("speed", [0.3, 0.45])
+@pytest.mark.parametrize("direction", [(0.0, -1.0), (0.0, 1.0)])
+def test_a_push_leaves_about_1_4_rad_s_of_spin(speed, direction):
+    """SPEC 2: a push leaves about 1.4 rad/s on the puck (issue 32's tolerance: +-1 rad/s). The
+    iiwa's mallet turns with the ee's yaw rate and its slow soft contact returns the slip
+    (mallet_tangential_restitution); the spin's sense follows the arm's swing."""
+    _, puck, k = push_across("iiwa", speed, direction)
+    later = puck[k + 100]
+    assert abs(abs(later[5]) - 1.4) <= 1.0, later[5]
+    assert math.copysign(1.0, later[5]) == -direction[1]
+    assert abs(math.hypot(later[3], later[4]) / speed - 1.32) <= 0.03  # the push's ratio holds
+
+
+def test_the_frictionless_planar_mallet_leaves_no_spin():
+    _, puck, k = push_across("planar", 0.3)
+    assert np.all(puck[k:, 5] == 0.0)
+
+
+@pytest.mark.parametrize("beta", [0.0, 0.5, 1.0])
+def test_the_mallets_tangential_impulse_returns_beta_of_the_slip_bounded_by_friction(beta):
+    """The disc's contact point leaves with -beta of its slip (beta 0: it sticks) while the
+    friction bound does not bind; a strike from mallet_fast_speed on sticks whatever beta."""
+    law = ImpactLaw(mallet_tangential_restitution=beta)
+    m, inertia = 0.010, 5e-6
+    u_n, u_t = -0.3, 0.02
+    J_n, J_t = law.mallet_impulse(u_n, u_t, 0.3, 1.0, R, m, inertia)
+    slip_after = u_t + J_t / m + R * R * J_t / inertia  # v_t' - omega' r, omega' = -r J_t / I
+    assert abs(slip_after + beta * u_t) <= 1e-12
+    assert abs(J_n / m - (1 + law.mallet_e(0.3)) * 0.3) <= 1e-12
+    _, J_fast = law.mallet_impulse(u_n, u_t, law.mallet_fast_speed, 1.0, R, m, inertia)
+    assert abs(u_t + J_fast / m + R * R * J_fast / inertia) <= 1e-12
+    _, J_bound = law.mallet_impulse(u_n, u_t, 0.3, 0.01, R, m, inertia)
+    assert abs(J_bound) == pytest.approx(0.01 * J_n) and J_bound * u_t < 0
 
 
 def prepare_push(angle_deg, gap=0.02, peak=0.45, end=0.2):

@@ -11,6 +11,7 @@ from ..systems.diff_ik_constraint_layer import DiffIkConfig
 from ..systems.hit_skill import HitConfig, HitSkill
 from ..systems.policy_network import MissingArtifactError, PolicyNetwork, artifact_error
 from ..systems.prepare_skill import PrepareConfig, PrepareSkill
+from ..systems.puck_impacts import ImpactLaw
 from ..systems.return_home_skill import ReturnHomeConfig, ReturnHomeSkill
 from ..systems.skill import Skill
 from .robots import model_path, robot_spec
@@ -142,6 +143,9 @@ class SkillConfigs:
     defend: DefendConfig = DefendConfig()
     counter_attack: CounterAttackConfig = CounterAttackConfig()
     policies: dict = dataclasses.field(default_factory=lambda: {s.name.lower(): "default" for s in POLICY_SKILLS})
+    # The puck's impact law the skills' path predictions use: the world's scenario's
+    # (``PuckPhysicsConfig.impact_law()``); the default is the world's default.
+    impact_law: ImpactLaw = ImpactLaw()
     # Hit and prepare take the shipped PGPE tuning (models/theta/<kind>/<skill>.json: theta and
     # any tuned parameters) in the fields their config still has at the default.
     use_shipped_theta: bool = True
@@ -174,7 +178,14 @@ def MakeSkill(skill: Skill, kind: str, control_period: float, configs: SkillConf
         if configs.use_shipped_theta:
             config = apply_shipped_tuning(config, kind, skill)
         if skill == Skill.HIT:
-            return HitSkill(n, spec.mallet_radius, control_period, config, mallet_friction=spec.mallet_friction)
+            return HitSkill(
+                n,
+                spec.mallet_radius,
+                control_period,
+                config,
+                mallet_friction=spec.mallet_friction,
+                impact_law=configs.impact_law,
+            )
         return PrepareSkill(n, spec.mallet_radius, control_period, config)
     policy = configs.policy(kind, skill)
     if skill == Skill.HOME:

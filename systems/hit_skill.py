@@ -6,12 +6,13 @@ import math
 import numpy as np
 from pydrake.systems.framework import BasicVector
 
-from .puck_impacts import ImpactLaw
+from .policy_skill import slide_for
+from .puck_impacts import PUCK_MASS, ImpactLaw
 from .robot_frame import BASE_X
 from .shot_selection import DIRECT, ShotConfig, choose_shot
 from .skill import Skill
 from .skill_controller import SkillController
-from .table_geometry import TableGeometry, fold_between_rims
+from .table_geometry import TableGeometry
 from .tickets import untimed
 
 # Submitted theta of the reference team (SPEC section 11).
@@ -60,14 +61,13 @@ class HitConfig:
     mallet_restitution: float = 0.45
     # A moving puck (faster than ``meet_min_speed``) is met, not chased: the mallet waits
     # ``strike_run`` behind the contact point at the puck's predicted place at a meeting time
-    # (damped slide, side rims unfolded) and strikes ``strike_lead`` before it. The meeting time
-    # is one of ``meet_times`` at which the puck is still on our half, no nearer our end than
+    # (damped slide, side rims by the skill's ``impact_law``) and strikes ``strike_lead`` before
+    # it. The meeting time is one of ``meet_times`` at which the puck is still on our half, no nearer our end than
     # ``meet_line_x``, and the wait point lies within reach in time (at ``reposition_speed``,
     # with ``meet_slack`` to spare): of those, the one with the puck nearest
     # ``meet_preferred_x``; it is then counted down. The contact normal is solved for the puck's
-    # own velocity at the meeting, so that the puck leaves for the goal (restitution
-    # ``mallet_restitution``, the mallet at ``strike_speed``; a sticking contact takes a third of
-    # the tangential relative velocity).
+    # own velocity at the meeting, so that the puck leaves for the goal (the mallet at
+    # ``strike_speed``, the hit by the skill's ``impact_law`` and mallet friction).
     meet: bool = True
     meet_min_speed: float = 0.1  # [m/s]
     meet_times: tuple = tuple(round(0.3 + 0.1 * i, 1) for i in range(18))  # [s] 0.3 ... 2.0
@@ -505,14 +505,11 @@ class HitSkill(SkillController):
         puck, v = self.view.puck(s), self.view.puck_velocity(s)
         if math.hypot(v[0], v[1]) < c.meet_min_speed or tau <= 0.0:
             return None
-        k = c.puck_damping_rate
-        travel = (1.0 - math.exp(-k * tau)) / k if k > 0 else tau
-        x = puck[0] + v[0] * travel
+        # The side rims bounce it by the scenario's law (their tangential loss slows x too).
+        point, v_meet = slide_for(puck, v, tau, table, damping=c.puck_damping_rate, law=self._law)
+        x, y = float(point[0]), float(point[1])
         if not c.meet_line_x <= x <= c.meet_max_x:
             return None
-        y, reflections = fold_between_rims(puck[1] + v[1] * travel, table.half_width - table.puck_radius)
-        v_meet = math.exp(-k * tau) * np.array([v[0], v[1] * (-1.0) ** reflections])
-        point = np.array([x, y])
         if abs(y) > c.wall_wait_y:
             return None  # no strike from behind it there (HitConfig.wall_wait_y)
         g = self._aim - point
@@ -527,8 +524,10 @@ class HitSkill(SkillController):
             d = n if ee is None else aim_direction(point - self._contact * n, ee, n)  # the mallet's direction
             u_n, u_t = c.strike_speed * float(d @ n), c.strike_speed * float(d @ t)
             v_n, v_t = float(v_meet @ n), float(v_meet @ t)
-            out_n = v_n + (1.0 + c.mallet_restitution) * (u_n - v_n)
-            out_t = v_t - (v_t - u_t) / 3.0 if self._friction > 0 else v_t
+            # The hit by the scenario's mallet law (a spinless puck, the mallet not turning).
+            speed = math.hypot(v_n - u_n, v_t - u_t)
+            J_n, J_t = self._law.mallet_impulse(v_n - u_n, v_t - u_t, speed, self._friction, table.puck_radius)
+            out_n, out_t = v_n + J_n / PUCK_MASS, v_t + J_t / PUCK_MASS
             angle -= math.remainder(angle + math.atan2(out_t, out_n) - goal_angle, 2 * math.pi)
         return point, np.array([math.cos(angle), math.sin(angle)]), v_meet
 

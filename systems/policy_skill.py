@@ -288,6 +288,47 @@ def predict_path_to_line(
     return None
 
 
+def slide_for(
+    puck,
+    velocity,
+    duration: float,
+    table: TableGeometry = TableGeometry(),
+    *,
+    damping: float = 0.5,
+    law: ImpactLaw = ImpactLaw(),
+    spin: float = 0.0,
+    max_bounces: int = 8,
+):
+    """Where a free puck is ``duration`` s on, and its velocity then: ((x, y), (vx, vy)).
+
+    The velocity decays as e^(-``damping`` t) along straight legs (a leg covers
+    (1 - e^(-c t)) / c times its start velocity); at a side rim (the centre at +-(half_width -
+    puck_radius)) it bounces by ``law`` (``ImpactLaw.rim_bounce``, carrying the spin it leaves).
+    Only the side rims: x is left unbounded (the callers limit it). Past ``max_bounces`` the
+    path folds on elastically, as a puck that grazes the rim that often hardly moves across."""
+    x, y = float(puck[0]), float(puck[1])
+    vx, vy = float(velocity[0]), float(velocity[1])
+    half = table.half_width - table.puck_radius
+    y = min(max(y, -half), half)
+    c, left = max(damping, 0.0), max(duration, 0.0)
+    for _ in range(max_bounces):
+        u_rim = (half - y) / vy if vy > 1e-9 else ((-half - y) / vy if vy < -1e-9 else math.inf)
+        t_rim = math.inf if c * u_rim >= 1.0 else (u_rim if c == 0.0 else -math.log(1.0 - c * u_rim) / c)
+        if t_rim >= left:
+            break
+        x, y = x + vx * u_rim, math.copysign(half, vy)
+        decay = math.exp(-c * t_rim)
+        side = 1.0 if vy > 0 else -1.0
+        # The rim at +half has inward normal -y and tangent t = z x n = +x; the one at -half, +y and -x.
+        v_n, v_t, spin = law.rim_bounce(-side * decay * vy, side * decay * vx, spin, table.puck_radius)
+        vx, vy = side * v_t, -side * v_n
+        left -= t_rim
+    travel = left if c == 0.0 else (1.0 - math.exp(-c * left)) / c
+    y, reflections = fold_between_rims(y + vy * travel, half)
+    decay = math.exp(-c * left)
+    return np.array([x + vx * travel, y]), decay * np.array([vx, vy * (-1.0) ** reflections])
+
+
 def _along_path_target(view, s, puck, v, config: InterceptConfig, mallet_radius: float, table: TableGeometry):
     """``intercept_target`` with the mallet on the puck's path: it waits where the path crosses
     the line and, within ``meet_time`` of the contact, moves at ``meet_speed`` times the puck's

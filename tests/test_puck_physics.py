@@ -386,3 +386,21 @@ def test_no_tunnelling_through_a_mallet_at_10_m_s(scenario, offset):
             closest = min(closest, float(np.hypot(*(p - p_m))))
     assert closest >= R + robot.spec.mallet_radius - 0.002, closest
     assert world.puck_state(sim.context)[3] > 0  # it bounced back
+
+
+@pytest.mark.parametrize("spin", [0.0, 10.0])
+def test_the_skills_slide_prediction_follows_the_world_through_two_rim_bounces(sim, spin):
+    """``slide_for`` (the hit skill's meeting plan) predicts the puck where the world takes it,
+    across two side-rim bounces by the law, also with incoming spin."""
+    from airhockey.systems.policy_skill import slide_for
+
+    start, velocity = np.array([-0.5, 0.1]), np.array([0.8, 2.0])
+    place_puck(sim, *start, vx=velocity[0], vy=velocity[1], yaw_rate=spin)
+    times, states = record_puck_ms(sim, 1.3)
+    bounces = int(np.sum(np.sign(states[1:, 4]) != np.sign(states[:-1, 4])))
+    assert bounces == 2
+    for k in (299, 699, 1299):
+        t = times[k] - (times[0] - 0.001)
+        p, v = slide_for(start, velocity, t, damping=0.5, law=LAW, spin=spin)
+        assert np.hypot(*(p - states[k, :2])) <= 0.005, (t, p, states[k, :2])  # an elastic fold: 4-45 cm
+        assert np.hypot(*(v - states[k, 3:5])) <= 0.02, (t, v, states[k, 3:5])

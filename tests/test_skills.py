@@ -1444,3 +1444,29 @@ def test_hit_waits_before_striking_a_slow_puck_but_not_a_moving_one():
         s = _hit_state(skill, puck, v, ee)
         out, _, _ = skill.act(skill.start(s), steps, s)
         assert out[0] == expected, (v, steps, out[0])
+
+
+def test_hit_meeting_plan_predicts_rim_bounces_by_the_scenarios_law():
+    """The meeting plan's puck comes off a side rim by the law the skill is given (through
+    ``SkillConfigs.impact_law``), not by an elastic reflection: a softer rim's puck is met
+    nearer the rim and slower across."""
+    from airhockey.systems.policy_skill import slide_for
+    from airhockey.systems.puck_impacts import ImpactLaw
+    from airhockey.systems.robot_frame import BASE_X
+
+    config = HitConfig(meet_preferred_x=None, meet_max_lateral=1.0)
+    puck, v = np.array([BASE_X - 0.1, 0.35]), np.array([-0.6, 0.8])  # toward the left rim, then our half
+    tau = 0.5
+    soft = ImpactLaw(rim_restitution=0.5, rim_restitution_drop=0.0)
+    plans = {}
+    for name, law in (("default", ImpactLaw()), ("soft", soft)):
+        skill = MakeSkill(Skill.HIT, "iiwa", 0.02, SkillConfigs(hit=config, impact_law=law, use_shipped_theta=False))
+        s = _hit_state(skill, puck, v, [0.0, 0.0])
+        point, v_meet = slide_for(puck, v, tau, damping=config.puck_damping_rate, law=law)
+        assert v_meet[1] < 0  # it has bounced
+        plan = skill._meet_plan(s, tau)
+        assert plan is not None
+        assert np.allclose(plan[0], point) and np.allclose(plan[2], v_meet)
+        plans[name] = plan
+    assert plans["soft"][0][1] > plans["default"][0][1] + 0.02
+    assert abs(plans["soft"][2][1]) < abs(plans["default"][2][1])

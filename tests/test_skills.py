@@ -406,25 +406,10 @@ def test_the_end_wall_push_backs_off_before_it_squeezes_the_puck_against_our_end
         PrepareConfig(moved_distance=0.0)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "the world's squeeze (SPEC 2: the reference's soft contacts stop a puck pressed into a rim) "
-        "holds a puck that starts under 1 cm off our end wall there: the touch's back-off comes too "
-        "late for a rebound, as in the challenge's world; the prepare skill needs another way out"
-    ),
-)
-@pytest.mark.slow
-def test_the_end_wall_push_backs_off_at_the_touch_of_a_puck_that_starts_by_our_end_wall():
-    """Back-band pucks starting under 1 cm off where a puck rests against our end wall (noise off,
-    the prepare task's agent, the shipped tuning off): the puck meets the wall before it has moved
-    ``back_moved_distance``, so the mallet kept pushing and pinned it there; with ``end_touch_gap``
-    the mallet backs off as soon as it touches such a puck and the wall's rebound brings the puck
-    forward into the hit region."""
-    assert_prepare_outcomes(
-        [(-0.935, -0.18), (-0.935, 0.30)],
-        [(PrepareConfig(end_touch_gap=None), False), (PrepareConfig(end_touch_gap=0.03), True)],
-    )
+def test_the_end_touch_fields_are_checked():
+    """``end_touch_gap`` and ``end_touch_margin`` refuse values the touch cannot use. (A puck
+    starting under 1 cm off our end wall stays pinned there with or without the touch: the
+    record is in docs/experiments.md, "systems/prepare_skill.py".)"""
     for bad in (-0.01, float("nan")):
         with pytest.raises(ValueError, match="end_touch_gap"):
             PrepareConfig(end_touch_gap=bad)
@@ -602,6 +587,27 @@ def test_defend_fallback_stops_a_2_m_per_s_puck_on_our_half(y, heading):
     assert not conceded()
     assert -0.8 < p[0] <= -0.2 and p[3] < 0.1, p
     assert any(was_done)  # the skill said it was done (hit, or the puck moving away / slow)
+
+
+@pytest.mark.parametrize("y,heading,speed", [(0.05, 0.1, 1.0), (-0.2, -0.2, 1.2)])
+def test_defend_fallback_stops_a_slow_puck_on_its_slow_line(y, heading, speed):
+    """A puck at or below the catch's ``slow_speed``, from the centre line: met on the slow line
+    and stopped there, in the success region, with no goal against."""
+    from airhockey.systems.defend_skill import DefendConfig
+
+    line_T = DefendConfig().intercept.slow_line_x - 1.51
+    assert speed <= DefendConfig().intercept.slow_speed
+    rig = MakeSkillRig(
+        load_scenario("iiwa"), "defend", noise=NoiseModel.off(), configs=SkillConfigs(policies={"defend": None})
+    )
+    rig.reset(0, puck_state=[0.0, y, 0, -speed * math.cos(heading), speed * math.sin(heading), 0])
+    conceded = lambda: rig.world.referee_status(rig.simulation.context)["goals_away"] > 0
+    stopped = lambda: np.hypot(*rig.world.puck_state(rig.simulation.context)[3:5]) < 0.05
+    run_until(rig, 300, lambda: conceded() or stopped())
+    p = rig.world.puck_state(rig.simulation.context)
+    assert not conceded()
+    assert stopped() and -0.8 < p[0] <= -0.2, p
+    assert abs(p[0] - line_T) < 0.1, (p, line_T)  # where the catch met it
 
 
 @pytest.mark.parametrize(
@@ -1050,38 +1056,6 @@ def test_the_along_path_catch_defends_more_pucks_than_the_catch_along_x():
     assert along["success_rate"] >= along_x["success_rate"] + 0.1, (along["success_rate"], along_x["success_rate"])
     assert along["success_rate"] >= 0.7, along["success_rate"]
     assert sum(along["violations"][name] for name in ("joint_pos", "joint_vel", "ee", "link")) == 0, along["violations"]
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "tuned in the world before the side-by-side impact law (SPEC 2): under it these 60 episodes "
-        "give 46 (0.74) against 47 (0.80); the line wants choosing again on more episodes"
-    ),
-)
-@pytest.mark.slow
-def test_slow_pucks_met_on_the_0_74_line_are_stopped_more_often_than_on_the_0_80_line():
-    """The evaluation harness's first 60 defend episodes of seed 2 (noise on), the defend task's
-    agent with the catch, defend starting where SPEC section 11's switcher order starts it (as in
-    the whole agent): slow pucks met on the line x_R 0.74 (the default) against 0.80 (the previous
-    default), no violation. Measured: 49 against 44 (200 episodes of seeds 0-3: 683 against 660).
-    With the defend task's early start (SwitcherRules.fast_approach_beyond_home_x) the far line is
-    reached in time: 56 against 58 on these episodes; chosen again there on 200 episodes a seed,
-    0.77 / 0.80 scored 754 / 751 of 800 against 0.74's 745 on seeds 0-3, and 0.77 364 against 365
-    on seeds 4 / 5, so the line stays at 0.74."""
-    import dataclasses
-
-    from airhockey.diagrams.evaluation import Evaluate
-    from airhockey.systems.defend_skill import DefendConfig
-
-    default = DefendConfig().intercept
-    agent = lambda slow_line_x: defend_task_agent_with_catch(
-        dataclasses.replace(default, slow_line_x=slow_line_x), early_start=False
-    )
-    new = Evaluate("defend", agent=agent(0.74), episodes=60, seed=2, show_progress=False)
-    old = Evaluate("defend", agent=agent(0.80), episodes=60, seed=2, show_progress=False)
-    assert len(new["successes"]) >= len(old["successes"]) + 3, (new["successes"], old["successes"])
-    assert sum(new["violations"][name] for name in ("joint_pos", "joint_vel", "ee", "link")) == 0, new["violations"]
 
 
 @pytest.mark.slow

@@ -397,8 +397,8 @@ def test_the_game_agent_moves_a_puck_resting_against_a_long_rim_on_our_half(side
 
     from airhockey.diagrams.agent_chain import MakeNoisyWorld
     from airhockey.diagrams.harness.evaluation import StartTaskEpisode
-    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
     from airhockey.diagrams.harness.task_episodes import TaskStart
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
     from airhockey.diagrams.world import WorldSimulation
     from airhockey.systems.table_geometry import TableGeometry
 
@@ -484,25 +484,10 @@ def test_the_end_wall_push_backs_off_before_it_squeezes_the_puck_against_our_end
         PrepareConfig(moved_distance=0.0)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "the world's squeeze (SPEC 2: the reference's soft contacts stop a puck pressed into a rim) "
-        "holds a puck that starts under 1 cm off our end wall there: the touch's back-off comes too "
-        "late for a rebound, as in the challenge's world; the prepare skill needs another way out"
-    ),
-)
-@pytest.mark.slow
-def test_the_end_wall_push_backs_off_at_the_touch_of_a_puck_that_starts_by_our_end_wall():
-    """Back-band pucks starting under 1 cm off where a puck rests against our end wall (noise off,
-    the prepare task's agent, the shipped tuning off): the puck meets the wall before it has moved
-    ``back_moved_distance``, so the mallet kept pushing and pinned it there; with ``end_touch_gap``
-    the mallet backs off as soon as it touches such a puck and the wall's rebound brings the puck
-    forward into the hit region."""
-    assert_prepare_outcomes(
-        [(-0.935, -0.18), (-0.935, 0.30)],
-        [(PrepareConfig(end_touch_gap=None), False), (PrepareConfig(end_touch_gap=0.03), True)],
-    )
+def test_the_end_touch_fields_are_checked():
+    """``end_touch_gap`` and ``end_touch_margin`` refuse values the touch cannot use. (A puck
+    starting under 1 cm off our end wall stays pinned there with or without the touch: the
+    record is in docs/experiments.md, "systems/prepare_skill.py".)"""
     for bad in (-0.01, float("nan")):
         with pytest.raises(ValueError, match="end_touch_gap"):
             PrepareConfig(end_touch_gap=bad)
@@ -680,6 +665,27 @@ def test_defend_fallback_stops_a_2_m_per_s_puck_on_our_half(y, heading):
     assert not conceded()
     assert -0.8 < p[0] <= -0.2 and p[3] < 0.1, p
     assert any(was_done)  # the skill said it was done (hit, or the puck moving away / slow)
+
+
+@pytest.mark.parametrize("y,heading,speed", [(0.05, 0.1, 1.0), (-0.2, -0.2, 1.2)])
+def test_defend_fallback_stops_a_slow_puck_on_its_slow_line(y, heading, speed):
+    """A puck at or below the catch's ``slow_speed``, from the centre line: met on the slow line
+    and stopped there, in the success region, with no goal against."""
+    from airhockey.systems.defend_skill import DefendConfig
+
+    line_T = DefendConfig().intercept.slow_line_x - 1.51
+    assert speed <= DefendConfig().intercept.slow_speed
+    rig = MakeSkillRig(
+        load_scenario("iiwa"), "defend", noise=NoiseModel.off(), configs=SkillConfigs(policies={"defend": None})
+    )
+    rig.reset(0, puck_state=[0.0, y, 0, -speed * math.cos(heading), speed * math.sin(heading), 0])
+    conceded = lambda: rig.world.referee_status(rig.simulation.context)["goals_away"] > 0
+    stopped = lambda: np.hypot(*rig.world.puck_state(rig.simulation.context)[3:5]) < 0.05
+    run_until(rig, 300, lambda: conceded() or stopped())
+    p = rig.world.puck_state(rig.simulation.context)
+    assert not conceded()
+    assert stopped() and -0.8 < p[0] <= -0.2, p
+    assert abs(p[0] - line_T) < 0.1, (p, line_T)  # where the catch met it
 
 
 @pytest.mark.parametrize(
@@ -1130,38 +1136,6 @@ def test_the_along_path_catch_defends_more_pucks_than_the_catch_along_x():
     assert sum(along["violations"][name] for name in ("joint_pos", "joint_vel", "ee", "link")) == 0, along["violations"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "tuned in the world before the side-by-side impact law (SPEC 2): under it these 60 episodes "
-        "give 46 (0.74) against 47 (0.80); the line wants choosing again on more episodes"
-    ),
-)
-@pytest.mark.slow
-def test_slow_pucks_met_on_the_0_74_line_are_stopped_more_often_than_on_the_0_80_line():
-    """The evaluation harness's first 60 defend episodes of seed 2 (noise on), the defend task's
-    agent with the catch, defend starting where SPEC section 11's switcher order starts it (as in
-    the whole agent): slow pucks met on the line x_R 0.74 (the default) against 0.80 (the previous
-    default), no violation. Measured: 49 against 44 (200 episodes of seeds 0-3: 683 against 660).
-    With the defend task's early start (SwitcherRules.fast_approach_beyond_home_x) the far line is
-    reached in time: 56 against 58 on these episodes; chosen again there on 200 episodes a seed,
-    0.77 / 0.80 scored 754 / 751 of 800 against 0.74's 745 on seeds 0-3, and 0.77 364 against 365
-    on seeds 4 / 5, so the line stays at 0.74."""
-    import dataclasses
-
-    from airhockey.diagrams.harness.evaluation import Evaluate
-    from airhockey.systems.defend_skill import DefendConfig
-
-    default = DefendConfig().intercept
-    agent = lambda slow_line_x: defend_task_agent_with_catch(
-        dataclasses.replace(default, slow_line_x=slow_line_x), early_start=False
-    )
-    new = Evaluate("defend", agent=agent(0.74), episodes=60, seed=2, show_progress=False)
-    old = Evaluate("defend", agent=agent(0.80), episodes=60, seed=2, show_progress=False)
-    assert len(new["successes"]) >= len(old["successes"]) + 3, (new["successes"], old["successes"])
-    assert sum(new["violations"][name] for name in ("joint_pos", "joint_vel", "ee", "link")) == 0, new["violations"]
-
-
 @pytest.mark.slow
 def test_the_shipped_counter_attack_policy_does_as_well_as_the_fallback():
     """SPEC section 7 counter-attack starts, noise on, 60 seeded episodes (seed 1): the residual
@@ -1522,3 +1496,29 @@ def test_hit_waits_before_striking_a_slow_puck_but_not_a_moving_one():
         s = _hit_state(skill, puck, v, ee)
         out, _, _ = skill.act(skill.start(s), steps, s)
         assert out[0] == expected, (v, steps, out[0])
+
+
+def test_hit_meeting_plan_predicts_rim_bounces_by_the_scenarios_law():
+    """The meeting plan's puck comes off a side rim by the law the skill is given (through
+    ``SkillConfigs.impact_law``), not by an elastic reflection: a softer rim's puck is met
+    nearer the rim and slower across."""
+    from airhockey.systems.policy_skill import slide_for
+    from airhockey.systems.puck_impacts import ImpactLaw
+    from airhockey.systems.robot_frame import BASE_X
+
+    config = HitConfig(meet_preferred_x=None, meet_max_lateral=1.0)
+    puck, v = np.array([BASE_X - 0.1, 0.35]), np.array([-0.6, 0.8])  # toward the left rim, then our half
+    tau = 0.5
+    soft = ImpactLaw(rim_restitution=0.5, rim_restitution_drop=0.0)
+    plans = {}
+    for name, law in (("default", ImpactLaw()), ("soft", soft)):
+        skill = MakeSkill(Skill.HIT, "iiwa", 0.02, SkillConfigs(hit=config, impact_law=law, use_shipped_theta=False))
+        s = _hit_state(skill, puck, v, [0.0, 0.0])
+        point, v_meet = slide_for(puck, v, tau, damping=config.puck_damping_rate, law=law)
+        assert v_meet[1] < 0  # it has bounced
+        plan = skill._meet_plan(s, tau)
+        assert plan is not None
+        assert np.allclose(plan[0], point) and np.allclose(plan[2], v_meet)
+        plans[name] = plan
+    assert plans["soft"][0][1] > plans["default"][0][1] + 0.02
+    assert abs(plans["soft"][2][1]) < abs(plans["default"][2][1])

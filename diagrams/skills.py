@@ -29,20 +29,21 @@ POLICY_SKILLS = (Skill.HOME, Skill.DEFEND, Skill.COUNTER_ATTACK)
 POLICY_DIR = model_path("policies")
 
 # The DiffIkConstraintLayer under the ee skills (hit, prepare) of our agent and of the skill rig.
-# Its speed headroom is 0.95 of the joint velocity limits instead of the layer's default 0.8 (the
-# QP still keeps every joint within 0.85 of them): the strikes leave faster (median puck speed
-# 1.12 against 0.95 m/s) and a shot aimed in reaches the goal against the episode's damping; the
-# hit skill alone scored 114 against 100 of 200 noise-on starts (seed 0), with no violation.
+# Its least-norm speed cut sits above the QP's own joint velocity bounds (0.85 of the limits):
+# the QP, using the null space, reaches about a quarter more ee speed along a strike than the
+# least-norm solution allows, and scales the velocity down itself where that is not enough.
 # The planar arm's ee turns onto the strike line at 8 m/s^2 as the iiwa's does (at the layer's
 # 2.5 the strike curved and the puck left up to 7 deg off the aim), but brakes at the box faces
 # at no more than its joints deliver.
-# While the hit skill circles and strikes, the null space turns the arm toward more ee speed
-# along the strike (DiffIkConfig.strike_posture_gain).
+# While the hit skill circles and strikes, the null space is pulled a long step (1 rad) up the
+# directional manipulability: the arm reaches a posture with more ee speed along the strike
+# before it strikes (DiffIkConfig.strike_posture_gain). Figures: docs/game_tactics.md.
 SKILLS_DIFF_IK = DiffIkConfig(
-    speed_headroom=0.95,
+    speed_headroom=1.2,
     max_ee_acceleration={"iiwa": 8.0, "planar": 8.0},
     box_braking_limit={"iiwa": math.inf, "planar": 1.28},
-    strike_posture_gain=6.0,
+    strike_posture_gain=12.0,
+    strike_posture_step=1.0,
 )
 THETA_DIR = model_path("theta")
 

@@ -43,9 +43,9 @@ class HitConfig:
     circle_clearance: float = 0.06
     # [m] With a number, the circle (and so the strike's run) is as far off the puck as the ee box
     # leaves room behind it along the aim, up to this, and never less than circle_clearance: the
-    # DiffIK's acceleration cap sets the ee speed a run reaches (v = sqrt(2 a d)). None: the
-    # fixed clearance. ``run_box_margin`` [m] keeps the circle off the box faces.
-    max_run: float | None = None
+    # DiffIK's acceleration cap sets the ee speed a run reaches (v = sqrt(2 a d)), and the 6 cm
+    # clearance left a strike short of its speed. None: the fixed clearance. ``run_box_margin`` [m] keeps the circle off the box faces.
+    max_run: float | None = 0.15
     run_box_margin: float = 0.01
     follow_through: float = 0.25  # [m] the aim point runs at most this far past the puck centre
     final_steps: int = 5  # follow-through steps after contact, then done

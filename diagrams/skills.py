@@ -37,13 +37,16 @@ POLICY_DIR = model_path("policies")
 # at no more than its joints deliver.
 # While the hit skill circles and strikes, the null space is pulled a long step (1 rad) up the
 # directional manipulability: the arm reaches a posture with more ee speed along the strike
-# before it strikes (DiffIkConfig.strike_posture_gain). Figures: docs/game_tactics.md.
+# before it strikes (DiffIkConfig.strike_posture_gain). The iiwa's targets may lie 1.32 m from
+# its base: at the layer's 1.25 a puck at rest by a long rim near the centre line was out of
+# reach, and stayed on our half until the 15 s fault. Figures: docs/game_tactics.md.
 SKILLS_DIFF_IK = DiffIkConfig(
     speed_headroom=1.2,
     max_ee_acceleration={"iiwa": 8.0, "planar": 8.0},
     box_braking_limit={"iiwa": math.inf, "planar": 1.28},
     strike_posture_gain=12.0,
     strike_posture_step=1.0,
+    reach={"iiwa": 1.32, "planar": 1.3},
 )
 THETA_DIR = model_path("theta")
 

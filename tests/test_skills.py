@@ -423,6 +423,35 @@ def test_the_game_agent_moves_a_puck_resting_against_a_long_rim_on_our_half(side
     assert (moved > 0.05) == side_rim_touch, moved
 
 
+@pytest.mark.parametrize("reach", [1.32, 1.25])
+def test_the_game_agent_strikes_a_puck_at_rest_by_a_long_rim_near_the_centre_line(reach):
+    """A puck at rest by a long rim just on our side of the centre line (R x 1.285, |y| 0.44;
+    noise off, the game's agent): within the skills' DiffIK reach of 1.32 m the hit skill
+    strikes it off our half; at the layer's default 1.25 m the mallet cannot get to it, and
+    the puck stays until the 15 s fault."""
+    import dataclasses
+
+    from airhockey.diagrams.agent_chain import MakeNoisyWorld
+    from airhockey.diagrams.harness.evaluation import StartTaskEpisode
+    from airhockey.diagrams.harness.task_episodes import TaskStart
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
+    from airhockey.diagrams.world import WorldSimulation
+
+    world, chains = MakeNoisyWorld(load_scenario("iiwa"), NoiseModel.off())
+    sim = WorldSimulation(world, seed=0)
+    start = np.array([-0.225, -0.442, 0.0, 0.0, 0.0, 0.0])
+    StartTaskEpisode(sim, chains["home"], TaskStart(start), 0)
+    config = HierarchicalAgentConfig()
+    diff_ik = dataclasses.replace(config.diff_ik, reach=config.diff_ik.reach | {"iiwa": reach})
+    agent = HierarchicalAgent("iiwa", world.control_period, dataclasses.replace(config, diff_ik=diff_ik))
+    agent.reset()
+    observation = world.diagram.GetOutputPort("home_noisy_observation")
+    for _ in range(200):
+        sim.step({"home": agent.draw_action(observation.Eval(sim.context))})
+    moved = np.linalg.norm(world.puck_state(sim.context)[:2] - start[:2])
+    assert (moved > 0.1) == (reach == HierarchicalAgentConfig().diff_ik.reach["iiwa"]), moved
+
+
 @pytest.mark.slow
 def test_the_prepare_agent_brings_more_back_band_pucks_forward_with_the_end_wall_push():
     """The harness's first 16 back-band prepare episodes of seeds 0 and 1 (noise on, the prepare

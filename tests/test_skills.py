@@ -371,6 +371,26 @@ def test_the_prepare_push_reaches_a_corner_puck_past_the_rim_clearance():
         PrepareConfig(rim_touch_depth=-0.01)
 
 
+def puck_moved_by_the_game_agent(start_xy, config, steps: int) -> float:
+    """How far the game's agent (``config``) moves a puck put at rest at T ``start_xy`` in the
+    single-iiwa world (noise off) in ``steps`` control steps [m]."""
+    from airhockey.diagrams.agent_chain import MakeNoisyWorld
+    from airhockey.diagrams.harness.evaluation import StartTaskEpisode
+    from airhockey.diagrams.harness.task_episodes import TaskStart
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent
+    from airhockey.diagrams.world import WorldSimulation
+
+    world, chains = MakeNoisyWorld(load_scenario("iiwa"), NoiseModel.off())
+    sim = WorldSimulation(world, seed=0)
+    StartTaskEpisode(sim, chains["home"], TaskStart(np.array([*start_xy, 0.0, 0.0, 0.0, 0.0])), 0)
+    agent = HierarchicalAgent("iiwa", world.control_period, config)
+    agent.reset()
+    observation = world.diagram.GetOutputPort("home_noisy_observation")
+    for _ in range(steps):
+        sim.step({"home": agent.draw_action(observation.Eval(sim.context))})
+    return float(np.linalg.norm(world.puck_state(sim.context)[:2] - np.asarray(start_xy)))
+
+
 def test_a_side_puck_resting_against_a_long_rim_gets_the_touch_the_clip_keeps_from_it():
     """Against a long rim the clipped push target lies farther from the puck than the contact
     distance, whatever the law wants: such a puck gets the touch, drawn in to 1.5 cm deep."""
@@ -396,30 +416,14 @@ def test_the_game_agent_moves_a_puck_resting_against_a_long_rim_on_our_half(side
     and the puck stays there until the 15 s fault."""
     import dataclasses
 
-    from airhockey.diagrams.agent_chain import MakeNoisyWorld
-    from airhockey.diagrams.harness.evaluation import StartTaskEpisode
-    from airhockey.diagrams.harness.task_episodes import TaskStart
-    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
-    from airhockey.diagrams.world import WorldSimulation
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgentConfig
     from airhockey.systems.table_geometry import TableGeometry
 
     table = TableGeometry()
-    world, chains = MakeNoisyWorld(load_scenario("iiwa"), NoiseModel.off())
-    sim = WorldSimulation(world, seed=0)
-    start = np.array([-0.70, table.half_width - table.puck_radius, 0.0, 0.0, 0.0, 0.0])
-    StartTaskEpisode(sim, chains["home"], TaskStart(start), 0)
     config = HierarchicalAgentConfig()
     prepare = dataclasses.replace(config.skills.prepare, side_rim_touch=side_rim_touch)
-    agent = HierarchicalAgent(
-        "iiwa",
-        world.control_period,
-        dataclasses.replace(config, skills=dataclasses.replace(config.skills, prepare=prepare)),
-    )
-    agent.reset()
-    observation = world.diagram.GetOutputPort("home_noisy_observation")
-    for _ in range(250):
-        sim.step({"home": agent.draw_action(observation.Eval(sim.context))})
-    moved = np.linalg.norm(world.puck_state(sim.context)[:2] - start[:2])
+    config = dataclasses.replace(config, skills=dataclasses.replace(config.skills, prepare=prepare))
+    moved = puck_moved_by_the_game_agent((-0.70, table.half_width - table.puck_radius), config, 250)
     assert (moved > 0.05) == side_rim_touch, moved
 
 
@@ -431,24 +435,11 @@ def test_the_game_agent_strikes_a_puck_at_rest_by_a_long_rim_near_the_centre_lin
     the puck stays until the 15 s fault."""
     import dataclasses
 
-    from airhockey.diagrams.agent_chain import MakeNoisyWorld
-    from airhockey.diagrams.harness.evaluation import StartTaskEpisode
-    from airhockey.diagrams.harness.task_episodes import TaskStart
-    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
-    from airhockey.diagrams.world import WorldSimulation
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgentConfig
 
-    world, chains = MakeNoisyWorld(load_scenario("iiwa"), NoiseModel.off())
-    sim = WorldSimulation(world, seed=0)
-    start = np.array([-0.225, -0.442, 0.0, 0.0, 0.0, 0.0])
-    StartTaskEpisode(sim, chains["home"], TaskStart(start), 0)
     config = HierarchicalAgentConfig()
     diff_ik = dataclasses.replace(config.diff_ik, reach=config.diff_ik.reach | {"iiwa": reach})
-    agent = HierarchicalAgent("iiwa", world.control_period, dataclasses.replace(config, diff_ik=diff_ik))
-    agent.reset()
-    observation = world.diagram.GetOutputPort("home_noisy_observation")
-    for _ in range(200):
-        sim.step({"home": agent.draw_action(observation.Eval(sim.context))})
-    moved = np.linalg.norm(world.puck_state(sim.context)[:2] - start[:2])
+    moved = puck_moved_by_the_game_agent((-0.225, -0.442), dataclasses.replace(config, diff_ik=diff_ik), 200)
     assert (moved > 0.1) == (reach == HierarchicalAgentConfig().diff_ik.reach["iiwa"]), moved
 
 

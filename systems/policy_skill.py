@@ -281,10 +281,7 @@ def predict_path_to_line(
         vx, vy = vx * scale, vy * scale
         if tau_line <= tau_rim:
             return np.array([line_x, y]), t, np.array([vx, vy])
-        # The rim at +half has inward normal -y and tangent t = z x n = +x; the one at -half, +y and -x.
-        side = 1.0 if vy > 0 else -1.0
-        v_n, v_t, spin = law.rim_bounce(-side * vy, side * vx, spin, table.puck_radius)
-        vx, vy = side * v_t, -side * v_n
+        vx, vy, spin = law.long_rim_bounce(vx, vy, spin, table.puck_radius)
     return None
 
 
@@ -318,10 +315,7 @@ def slide_for(
             break
         x, y = x + vx * u_rim, math.copysign(half, vy)
         decay = math.exp(-c * t_rim)
-        side = 1.0 if vy > 0 else -1.0
-        # The rim at +half has inward normal -y and tangent t = z x n = +x; the one at -half, +y and -x.
-        v_n, v_t, spin = law.rim_bounce(-side * decay * vy, side * decay * vx, spin, table.puck_radius)
-        vx, vy = side * v_t, -side * v_n
+        vx, vy, spin = law.long_rim_bounce(decay * vx, decay * vy, spin, table.puck_radius)
         left -= t_rim
     travel = left if c == 0.0 else (1.0 - math.exp(-c * left)) / c
     y, reflections = fold_between_rims(y + vy * travel, half)

@@ -147,6 +147,14 @@ class ImpactLaw:
         J_t = max(-bound, min(bound, -(1.0 - self.rim_tangential_ratio) * mass * u))
         return -e * v_n, v_t + J_t / mass, omega - radius * J_t / inertia
 
+    def long_rim_bounce(self, vx: float, vy: float, omega: float, radius: float) -> tuple[float, float, float]:
+        """(vx', vy', omega') in the table's axes of a bounce off the long rim the puck moves
+        toward (+y for vy > 0): ``rim_bounce`` in that rim's frame. The rim at +y has inward
+        normal -y and tangent t = z x n = +x; the one at -y, +y and -x."""
+        side = 1.0 if vy > 0 else -1.0
+        v_n, v_t, omega = self.rim_bounce(-side * vy, side * vx, omega, radius)
+        return side * v_t, -side * v_n, omega
+
 
 @dataclasses.dataclass(frozen=True)
 class MalletSpec:

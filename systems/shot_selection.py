@@ -88,11 +88,7 @@ def trace_shot(
         if bounce == max_bounces:
             return segments, None
         x, y = x + vx * u_wall, math.copysign(wall, vy)
-        vx, vy = decay * vx, decay * vy
-        # the rim's inward normal n is -sign(y) along y, and its tangent t = z x n is sign(y) along x
-        side = math.copysign(1.0, y)
-        v_n, v_t, _ = law.rim_bounce(-side * vy, side * vx, 0.0, table.puck_radius)
-        vx, vy = side * v_t, -side * v_n
+        vx, vy, _ = law.long_rim_bounce(decay * vx, decay * vy, 0.0, table.puck_radius)
         t = t1
     return segments, None
 

@@ -404,3 +404,13 @@ def test_the_skills_slide_prediction_follows_the_world_through_two_rim_bounces(s
         p, v = slide_for(start, velocity, t, damping=0.5, law=LAW, spin=spin)
         assert np.hypot(*(p - states[k, :2])) <= 0.005, (t, p, states[k, :2])  # an elastic fold: 4-45 cm
         assert np.hypot(*(v - states[k, 3:5])) <= 0.02, (t, v, states[k, 3:5])
+
+
+def test_a_long_rim_bounce_in_table_axes_is_the_rim_law_in_that_rim_s_frame():
+    """Toward +y the rim's inward normal is -y and its tangent +x; toward -y, +y and -x: the
+    table-axes bounce is ``rim_bounce`` there, mirrored between the two rims."""
+    law = ImpactLaw()
+    r = 0.03165
+    v_n, v_t, w = law.rim_bounce(-1.0, 1.5, 4.0, r)
+    assert law.long_rim_bounce(1.5, 1.0, 4.0, r) == (v_t, -v_n, w)
+    assert law.long_rim_bounce(-1.5, -1.0, 4.0, r) == (-v_t, v_n, w)

@@ -6,6 +6,7 @@ import math
 import numpy as np
 
 from .joint_command_layer import JointCommandLayer
+from .robot_frame import EE_BOX_X_MIN, EE_BOX_Y_MAX
 from .robot_kinematics import RobotKinematics
 
 MODES = ("double_integrator", "single_integrator")
@@ -55,7 +56,7 @@ class AtacomConfig:
 class AtacomLayer(JointCommandLayer):
     """Maps ``action`` in [-1, 1]^n to ``[q_des; dq_des]`` that move on the constraint manifold.
 
-    Constraints ``c(q) <= 0``: joint position limits, the ee table box (x >= 0.58415, |y| <= 0.47085)
+    Constraints ``c(q) <= 0``: joint position limits, the ee table box (x >= EE_BOX_X_MIN, |y| <= EE_BOX_Y_MAX)
     and height band of SPEC section 6 tightened by margins, and for the iiwa the elbow and wrist
     heights. Each gets a slack through the soft corner ``s = log(1 + exp(beta mu)) / beta`` so that
     ``c + s = 0`` defines a manifold, whose tangent space is the null space of the augmented
@@ -126,8 +127,8 @@ class AtacomLayer(JointCommandLayer):
         # gain its random actions broke the bounds.
         self._normalised = mode == "double_integrator"
         self._u_limit = spec.acceleration_limits if mode == "double_integrator" else k.v_max
-        self._x_min = 0.58415 + config.ee_margin
-        self._y_max = 0.47085 - config.ee_margin
+        self._x_min = EE_BOX_X_MIN + config.ee_margin
+        self._y_max = EE_BOX_Y_MAX - config.ee_margin
         self._z_lo = spec.ee_height - (config.ee_height_band - config.ee_margin / 2)
         self._z_hi = spec.ee_height + (config.ee_height_band - config.ee_margin / 2)
         self._spatial = n == 7

@@ -5,6 +5,7 @@ import dataclasses
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from .robot_frame import EE_BOX_X_MIN, EE_BOX_Y_MAX
 from .robot_kinematics import RobotKinematics
 
 VIOLATION_TYPES = ("joint_pos", "joint_vel", "ee", "link")
@@ -16,8 +17,8 @@ class ConstraintBounds:
     """The evaluator's bounds, in the robot frame R (SPEC section 6)."""
 
     limit_fraction: float = 0.95  # joint_pos and joint_vel: within 95 % of the limits
-    ee_x_min: float = 0.58415
-    ee_y_abs_max: float = 0.47085
+    ee_x_min: float = EE_BOX_X_MIN
+    ee_y_abs_max: float = EE_BOX_Y_MAX
     ee_z_tolerance: float = 0.02  # around the desired ee height
     link_z_min: float = 0.25  # iiwa elbow and wrist
 

@@ -11,7 +11,7 @@ from pydrake.multibody.inverse_kinematics import (
 )
 
 from .joint_command_layer import JointCommandLayer
-from .robot_frame import BASE_X
+from .robot_frame import BASE_X, ee_box
 from .robot_kinematics import RobotKinematics
 from .table_geometry import TableGeometry
 
@@ -150,9 +150,10 @@ class DiffIkConstraintLayer(JointCommandLayer):
         params.set_joint_centering_gain(config.nominal_gain * np.eye(n))
         self._params = params
         r_m = spec.mallet_radius
-        self._x_min = 0.58415 + config.table_margin
+        box_x_min, box_y_max = ee_box(table, r_m)
+        self._x_min = box_x_min + config.table_margin
         self._x_max = BASE_X + table.half_length - r_m - 0.0065
-        self._y_max = 0.47085 - config.table_margin
+        self._y_max = box_y_max - config.table_margin
         self._ee_height = spec.ee_height
         self._reach = config.reach[kind]
         self._max_ee_acceleration = config.max_ee_acceleration[kind]

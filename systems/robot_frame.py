@@ -5,8 +5,21 @@ import math
 
 import numpy as np
 
+from .table_geometry import TableGeometry
+
 BASE_X = 1.51  # |x| of each robot base in T
 BASE_Z = -0.1  # z of each robot base in T
+MALLET_RADIUS = 0.04815  # both robots' (RobotSpec.mallet_radius)
+
+
+def ee_box(table: TableGeometry = TableGeometry(), mallet_radius: float = MALLET_RADIUS) -> tuple[float, float]:
+    """(x_min, |y| max) of the box the mallet centre keeps to in R (SPEC section 6's ee
+    constraint): x from our end rim plus a mallet radius, |y| up to a long rim less one. Rounded to
+    the inputs' digits, so that a sum's last-bit error does not move the bound."""
+    return round(BASE_X - table.half_length + mallet_radius, 9), round(table.half_width - mallet_radius, 9)
+
+
+EE_BOX_X_MIN, EE_BOX_Y_MAX = ee_box()  # 0.58415, 0.47085
 
 
 @dataclasses.dataclass(frozen=True)

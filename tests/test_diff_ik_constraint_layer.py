@@ -212,3 +212,25 @@ def test_a_bad_strike_posture_gain_is_rejected():
 
     with pytest.raises(ValueError, match="strike_posture_gain"):
         DiffIkConfig(strike_posture_gain=-1.0)
+
+
+@pytest.mark.parametrize("kind", ["iiwa", "planar"])
+def test_the_layers_and_the_monitor_keep_spec_section_6_s_ee_box_from_the_table_and_the_mallet(kind):
+    from airhockey.diagrams.robots import robot_spec
+    from airhockey.systems.atacom_layer import AtacomLayer
+    from airhockey.systems.constraint_monitor import ConstraintBounds
+    from airhockey.systems.robot_frame import ee_box
+    from airhockey.systems.table_geometry import TableGeometry
+
+    box = ee_box(TableGeometry(), robot_spec(kind).mallet_radius)
+    assert box == (0.58415, 0.47085)  # SPEC section 6, exactly (the monitor compares against it)
+    assert (ConstraintBounds().ee_x_min, ConstraintBounds().ee_y_abs_max) == box
+    layer = DiffIkConstraintLayer(kind, 0.02)
+    assert layer._x_min - layer._c.table_margin == pytest.approx(box[0], abs=1e-12)
+    assert layer._y_max + layer._c.table_margin == pytest.approx(box[1], abs=1e-12)
+    atacom = AtacomLayer(kind, 0.02)
+    assert atacom._x_min - atacom._c.ee_margin == pytest.approx(box[0], abs=1e-12)
+    assert atacom._y_max + atacom._c.ee_margin == pytest.approx(box[1], abs=1e-12)
+    # a wider table widens the layer's box with it
+    wide = DiffIkConstraintLayer(kind, 0.02, table=TableGeometry(half_width=0.6))
+    assert wide._y_max + wide._c.table_margin == pytest.approx(0.6 - robot_spec(kind).mallet_radius)

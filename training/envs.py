@@ -35,7 +35,7 @@ from ..diagrams.skills import MakeSkill, SkillConfigs
 from ..diagrams.world import WorldSimulation
 from ..systems.noise_injector import NoiseModel
 from ..systems.policy_skill import residual_action, residual_fade
-from ..systems.robot_frame import BASE_X
+from ..systems.robot_frame import BASE_X, EE_BOX_X_MIN, EE_BOX_Y_MAX
 from ..systems.skill import Skill
 from ..systems.table_geometry import TableGeometry
 from .curriculum import CurriculumConfig, level_start
@@ -170,8 +170,8 @@ class AirHockeySkillEnv(gym.Env):
             self._skill = self._fallback or _fallback_skill(config.task, config.robot, self._world.control_period)
             # the agent's return-home skill, with its shipped policy
             self._home = MakeSkill(Skill.HOME, config.robot, self._world.control_period)
-        self._x_range = (0.58415, BASE_X + TableGeometry().half_length)
-        self._y_max = 0.47085
+        self._x_range = (EE_BOX_X_MIN, BASE_X + TableGeometry().half_length)
+        self._y_max = EE_BOX_Y_MAX
 
     # ---------------------------------------------------------------- curriculum
 

@@ -550,15 +550,18 @@ class HitSkill(SkillController):
         angle = goal_angle
         for _ in range(5):
             n = np.array([math.cos(angle), math.sin(angle)])
-            t = np.array([-n[1], n[0]])
             d = n if ee is None else aim_direction(point - self._contact * n, ee, n)  # the mallet's direction
+            # the law pushes along the normal as the puck's slide along the mallet turns it
+            n = self._law.hit_normal(n, v_meet - c.strike_speed * d, self._contact)
+            t = np.array([-n[1], n[0]])
             u_n, u_t = c.strike_speed * float(d @ n), c.strike_speed * float(d @ t)
             v_n, v_t = float(v_meet @ n), float(v_meet @ t)
             # The hit by the scenario's mallet law (a spinless puck, the mallet not turning).
             speed = math.hypot(v_n - u_n, v_t - u_t)
             J_n, J_t = self._law.mallet_impulse(v_n - u_n, v_t - u_t, speed, self._friction, table.puck_radius)
             out_n, out_t = v_n + J_n / PUCK_MASS, v_t + J_t / PUCK_MASS
-            angle -= math.remainder(angle + math.atan2(out_t, out_n) - goal_angle, 2 * math.pi)
+            heading = math.atan2(n[1], n[0]) + math.atan2(out_t, out_n)
+            angle -= math.remainder(heading - goal_angle, 2 * math.pi)
         return point, np.array([math.cos(angle), math.sin(angle)]), v_meet
 
     def strike_normal(self, puck, ee, approach) -> np.ndarray:
@@ -580,14 +583,16 @@ class HitSkill(SkillController):
         n = goal_dir
         for _ in range(4):
             w = aim_direction(puck - self._contact * n, ee, approach)  # the mallet's direction
-            t = np.array([-n[1], n[0]])
-            w_n, w_t = float(w @ n), float(w @ t)
+            # the law pushes along the normal as the puck's slide along the mallet turns it
+            m = self._law.hit_normal(n, -c.strike_speed * w, self._contact)
+            t = np.array([-m[1], m[0]])
+            w_n, w_t = float(w @ m), float(w @ t)
             if w_n <= 0.0:
                 break
             normal = (1.0 + c.mallet_restitution) * w_n
             tangential = min(max(w_t / 3.0, -self._friction * normal), self._friction * normal)
-            error = math.atan2(tangential, normal)  # the outgoing heading, from n
-            heading_error = math.remainder(math.atan2(n[1], n[0]) + error - goal_angle, 2 * math.pi)
+            error = math.atan2(tangential, normal)  # the outgoing heading, from the pushing normal
+            heading_error = math.remainder(math.atan2(m[1], m[0]) + error - goal_angle, 2 * math.pi)
             angle = math.atan2(n[1], n[0]) - heading_error
             n = np.array([math.cos(angle), math.sin(angle)])
         return n

@@ -15,6 +15,7 @@ from .table_geometry import TableGeometry
 # (the filter, the skills) that have no plant; the world passes its plant's values.
 PUCK_MASS = 0.010  # [kg]
 PUCK_YAW_INERTIA = 5e-6  # [kg m^2]
+PUCK_RADIUS = TableGeometry.puck_radius  # [m]
 
 
 def _ramp(speed: float, slow: float, fast: float) -> float:
@@ -62,6 +63,12 @@ class ImpactLaw:
     """[s] How long the reference's soft mallet contact lasts. The law reads the mallet's velocity
     this much after first touch (v + a t: an accelerating strike gives more), and a puck that would
     meet the rim and the mallet within it is squeezed between them (it does not rebound)."""
+    mallet_normal_drift: float = 0.35
+    """The part of ``contact_time`` over which the puck's slide along the mallet turns the hit's
+    normal: the soft contact pushes along the line of centres as it lies midway through the
+    contact, not as it lay at first touch. It matters for glancing hits (a defending mallet swept
+    across a fast puck); 0 is the first touch's normal. Fitted on paired episodes against the
+    reference (docs/impact_law.md)."""
     mallet_tangential_restitution: float = 1.0
     """Tangential restitution beta of mallet hits at relative speeds up to ``mallet_slow_speed``,
     falling linearly to 0 at ``mallet_fast_speed``: the tangential impulse reverses beta of the
@@ -75,7 +82,13 @@ class ImpactLaw:
             value = getattr(self, f.name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ValueError(f"{prefix}{f.name}: must be a finite number >= 0, got {value!r}")
-        for name in ("rim_restitution", "rim_tangential_ratio", "mallet_restitution", "mallet_tangential_restitution"):
+        for name in (
+            "rim_restitution",
+            "rim_tangential_ratio",
+            "mallet_restitution",
+            "mallet_tangential_restitution",
+            "mallet_normal_drift",
+        ):
             if getattr(self, name) > 1:
                 raise ValueError(f"{prefix}{name}: must be in [0, 1], got {getattr(self, name)!r}")
         for drop, base in (
@@ -108,6 +121,22 @@ class ImpactLaw:
     def mallet_beta(self, speed: float) -> float:
         """Tangential restitution of a mallet hit at the relative speed ``speed``."""
         return self.mallet_tangential_restitution * (1.0 - _ramp(speed, self.mallet_slow_speed, self.mallet_fast_speed))
+
+    def hit_normal(self, n, rel, contact: float) -> np.ndarray:
+        """The unit normal a mallet hit pushes the puck along: the first touch's ``n`` (from the
+        mallet's centre to the puck's, ``contact`` apart) turned by the puck's slide along the
+        mallet, its relative velocity ``rel``'s tangential part, over ``mallet_normal_drift`` of
+        the contact time; the slide is capped at a puck radius (the turn at about 20 degrees)."""
+        n = np.asarray(n, float)
+        rel = np.asarray(rel, float)
+        slide = self.mallet_normal_drift * self.contact_time * (rel - float(rel @ n) * n)
+        length = math.hypot(slide[0], slide[1])
+        if length == 0.0:
+            return n
+        if length > PUCK_RADIUS:
+            slide = slide * (PUCK_RADIUS / length)
+        d = contact * n + slide
+        return d / math.hypot(d[0], d[1])
 
     def mallet_impulse(
         self,
@@ -422,17 +451,28 @@ class PuckImpacts(LeafSystem):
             hit = True
             # The soft contact pushes on for contact_time: the mallet's velocity by then.
             v_c = v_m if a_m is None else v_m + tau * np.asarray(a_m)
+            # ... along the line of centres as it lies after the puck's slide along the mallet
+            # over mallet_normal_drift of that time (the geometric n stays for the overlap).
+            n_geo = n
+            n = law.hit_normal(n, v - v_c, dist)
+            t = np.array([-n[1], n[0]])
             u_c = v - r * w * t - v_c - w_m * spec.radius * t
             if float(u_c @ n) < 0:
                 u = u_c
             else:  # braking that hard it would have left the puck: the first touch's velocity
                 v_c = v_m
+                u = v - r * w * t - v_m - w_m * spec.radius * t
+                if float(u @ n) >= 0:  # ... and the first touch's normal, along which it closes
+                    n = n_geo
+                    t = np.array([-n[1], n[0]])
+                    u = v - r * w * t - v_m - w_m * spec.radius * t
             J_n, J_t = law.mallet_impulse(
                 float(u @ n), float(u @ t), math.hypot(*(v - v_c)), spec.friction, r, self._m, self._I
             )
             v = v + (J_n * n + J_t * t) / self._m
             w = w - r * J_t / self._I
             v = self._pinned_after_hit(v, n, v_c, contacts, tau)
+            n = n_geo
             correction = np.zeros(2)
             if gap < 0:  # already overlapping: make sure the next step separates the bodies
                 rel_n = float((v - v_m) @ n)

@@ -385,7 +385,9 @@ def test_no_tunnelling_through_a_mallet_at_10_m_s(scenario, offset):
             p = world.puck_state(sim.context)[:2]
             closest = min(closest, float(np.hypot(*(p - p_m))))
     assert closest >= R + robot.spec.mallet_radius - 0.002, closest
-    assert world.puck_state(sim.context)[3] > 0  # it bounced back
+    vx = world.puck_state(sim.context)[3]
+    # a central hit bounces it back; a glancing one turns it aside, most of its speed at us gone
+    assert vx > 0 if offset == 0.0 else vx > -0.3 * 10.0, vx
 
 
 @pytest.mark.parametrize("spin", [0.0, 10.0])
@@ -414,3 +416,32 @@ def test_a_long_rim_bounce_in_table_axes_is_the_rim_law_in_that_rim_s_frame():
     v_n, v_t, w = law.rim_bounce(-1.0, 1.5, 4.0, r)
     assert law.long_rim_bounce(1.5, 1.0, 4.0, r) == (v_t, -v_n, w)
     assert law.long_rim_bounce(-1.5, -1.0, 4.0, r) == (-v_t, v_n, w)
+
+
+@pytest.mark.parametrize("drift", [0.0, 0.5, 1.0])
+def test_a_glancing_hit_pushes_along_the_line_of_centres_after_the_slide_over_the_contact(drift):
+    """A fast puck met by a mallet swept across its path: the frictionless (planar) mallet's
+    impulse is along the line of centres as it lies after the puck has slid along the mallet for
+    mallet_normal_drift of the contact time, not along the first touch's; a head-on hit, with no
+    slide, keeps its normal."""
+    world = make_sim("planar").world
+    impacts = world.puck_impacts
+    spec = impacts._mallets[0]
+    law = ImpactLaw(mallet_normal_drift=drift)
+    params = impacts.parameter_vector(**{k: v for k, v in vars(law).items()})
+    v_puck, v_mallet = np.array([-2.0, 0.0]), np.array([0.0, 0.8])
+    contact = R + spec.radius
+    for angle, sweep in ((math.radians(30.0), v_mallet), (0.0, np.zeros(2))):
+        n_touch = np.array([math.cos(angle), math.sin(angle)])  # from the mallet's centre to the puck's
+        p = np.array([-0.3, 0.0])
+        p_m = p - (contact + 1e-4) * n_touch
+        v_after, _, hit = impacts.resolve(np.array([p[0], p[1], 0.0, *v_puck, 0.0]), [(spec, p_m, sweep)], params)
+        assert hit
+        rel = v_puck - sweep
+        d_mid = (p - p_m) + drift * law.contact_time * (rel - (rel @ n_touch) * n_touch)
+        n_mid = d_mid / np.linalg.norm(d_mid)
+        dv = v_after - v_puck
+        assert abs(dv[0] * n_mid[1] - dv[1] * n_mid[0]) <= 1e-9 * np.linalg.norm(dv)  # along n_mid
+        assert dv @ n_mid > 0
+        if not sweep.any():
+            assert np.allclose(n_mid, n_touch)

@@ -1,0 +1,236 @@
+"""Our side of the paired comparison with the challenge's own baseline in the challenge's world.
+
+The reference side (``reference_side.py``, run in a separate environment with the challenge's
+public code) plays the challenge's baseline on given puck starts and writes per-step traces. This
+script plays our BaselineAgent in our world on the same starts and compares:
+
+    python paired.py starts --out starts.json                    # our seeded starts (seed 7)
+    python paired.py trace --task defend --out ours_defend.json  # ours on our starts ...
+    python paired.py trace --task defend --starts ref_starts_defend.json --out ours_on_ref.json
+                                                                 # ... or on the reference's starts
+    python paired.py compare ref_defend.json ours_defend.json    # paired outcome and divergence
+    python paired.py fit-drift ref_defend.json --values 0 0.25 0.35 0.5
+                                                                 # the mallet law against the contacts
+
+Frames: pucks in the table frame T (the reference's world frame), commands and ee in our
+robot's frame R (x_R = x_T + 1.51). Steps are recorded after each control step, 1-based.
+"""
+
+import argparse
+import json
+import math
+import sys
+
+import numpy as np
+
+from airhockey.diagrams.harness.evaluation import MakeTaskWorld, StartTaskEpisode, load_agent
+from airhockey.diagrams.harness.task_episodes import HORIZON, TaskEpisodes, TaskStart
+from airhockey.diagrams.simulate import WorldSimulation
+from airhockey.systems.noise_injector import NoiseModel
+from airhockey.systems.robot_kinematics import RobotKinematics
+from airhockey.systems.table_geometry import TableGeometry
+
+SEED = 7
+TASKS = ("defend", "prepare", "hit")
+
+
+class GivenStarts(TaskEpisodes):
+    """A task's end and success rules with starts read from a file (x, y, yaw, vx, vy, yaw_rate in T)."""
+
+    def __init__(self, task, rows):
+        super().__init__(task, "iiwa", SEED)
+        self.rows = rows
+
+    def start(self, episode):
+        r = self.rows[episode]
+        return TaskStart(np.array([r["x"], r["y"], r.get("yaw", 0.0), r["vx"], r["vy"], r.get("yaw_rate", 0.0)]))
+
+
+class Player:
+    """Our BaselineAgent in our world (noise off, the agent's step taken as 1 ms), one task."""
+
+    def __init__(self, task, starts=None):
+        self.task = task
+        self.world, self.chain = MakeTaskWorld("iiwa", NoiseModel.off(), task == "hit")
+        self.sim = WorldSimulation(self.world, seed=SEED)
+        self.agent = load_agent("baseline", "iiwa", self.world.control_period, task)
+        self.episodes = GivenStarts(task, starts) if starts is not None else TaskEpisodes(task, "iiwa", SEED)
+        self.kin = RobotKinematics("iiwa")
+        impacts = self.world.puck_impacts
+        self.defaults = impacts.GetParameters(impacts.GetMyContextFromRoot(self.sim.context))
+
+    def play(self, k, steps=HORIZON, law=None, record=True):
+        """(success, steps) of episode k; ``law``: puck physics parameters replacing the defaults."""
+        w, sim = self.world, self.sim
+        StartTaskEpisode(sim, self.chain, self.episodes.start(k), SEED * 100_003 + k)
+        ctx = sim.context
+        impacts = w.puck_impacts
+        impacts.SetParameters(impacts.GetMyMutableContextFromRoot(ctx), **{**self.defaults, **(law or {})})
+        self.agent.reset()
+        observation = w.diagram.GetOutputPort("home_noisy_observation")
+        w.diagram.GetInputPort("home_agent_step_time").FixValue(ctx, [0.001])
+        serves = w.referee_status(ctx)["serves"]
+        out, success = [], False
+        for step in range(1, steps + 1):
+            sim.step({"home": np.asarray(self.agent.draw_action(observation.Eval(ctx)), float)})
+            puck = w.puck_state(ctx)
+            counts = w.contact_counts(ctx)
+            m = self.agent.memory
+            row = {"puck": [float(puck[i]) for i in (0, 1, 3, 4)], "rim": counts["rim_bounces"]}
+            row["hits"] = counts["mallet_hits_by_side"].get("home", 0)
+            if record:
+                q = w.robot_state(ctx, "home")[:7]
+                row |= {"tactic": m.tactic.name, "x_cmd": [float(a) for a in m.x_cmd[:2]]}
+                row |= {"ee": [float(a) for a in self.kin.ee_position(q)[:2]]}
+            out.append(row)
+            status = w.referee_status(ctx)
+            ended, success = self.episodes.status(
+                puck,
+                goals_for=status["goals_home"],
+                goals_against=status["goals_away"],
+                reset=status["serves"] > serves,
+                steps=step,
+            )
+            if ended:
+                break
+        return bool(success), out
+
+
+def first_divergence(ref_steps, our_steps, key, tol, velocity_tol=None):
+    """0-based index of the first step where ``key`` differs by more than ``tol`` (positions) or,
+    for the puck, its velocity by more than ``velocity_tol``; None when they agree throughout."""
+    for i in range(min(len(ref_steps), len(our_steps))):
+        a, b = np.asarray(ref_steps[i][key], float), np.asarray(our_steps[i][key], float)
+        if np.max(np.abs(a[:2] - b[:2])) > tol:
+            return i
+        if velocity_tol is not None and np.max(np.abs(a[2:] - b[2:])) > velocity_tol:
+            return i
+    return None
+
+
+def cmd_starts(args):
+    out = {}
+    for task in TASKS:
+        e = TaskEpisodes(task, "iiwa", SEED)
+        rows = []
+        for k in range(args.episodes):
+            p = e.start(k).puck
+            rows.append(dict(episode=k, x=p[0], y=p[1], yaw=p[2], vx=p[3], vy=p[4], yaw_rate=p[5]))
+        out[task] = rows
+    json.dump({"frame": "T", "seed": SEED, "starts": out}, open(args.out, "w"), indent=1)
+
+
+def cmd_trace(args):
+    starts = None
+    if args.starts:
+        data = json.load(open(args.starts))
+        starts = data["starts"][args.task] if "starts" in data else data
+    player = Player(args.task, starts)
+    n = args.episodes if starts is None else min(args.episodes, len(starts))
+    episodes = []
+    for k in range(n):
+        success, steps = player.play(k)
+        episodes.append({"episode": k, "success": int(success), "length": len(steps), "steps": steps})
+        print(f"\r{args.task} {k + 1}/{n}", end="", file=sys.stderr, flush=True)
+    print(file=sys.stderr)
+    rate = float(np.mean([e["success"] for e in episodes]))
+    json.dump({"success_rate": rate, "episodes": episodes}, open(args.out, "w"))
+    print(f"{args.task}: ours {rate:.3f} over {n} episodes -> {args.out}")
+
+
+def cmd_compare(args):
+    ref = {e["episode"]: e for e in json.load(open(args.ref))["episodes"]}
+    ours = {e["episode"]: e for e in json.load(open(args.ours))["episodes"]}
+    ks = sorted(set(ref) & set(ours))
+    r = np.array([int(ref[k]["success"]) for k in ks])
+    o = np.array([int(ours[k]["success"]) for k in ks])
+    both, ref_only, ours_only = int(np.sum(r & o)), int(np.sum(r & (1 - o))), int(np.sum(o & (1 - r)))
+    result = {"episodes": len(ks), "reference": float(r.mean()), "ours": float(o.mean())}
+    result |= {"both": both, "reference_only": ref_only, "ours_only": ours_only}
+    # an exact two-sided sign test on the discordant pairs (McNemar)
+    n = ref_only + ours_only
+    tail = sum(math.comb(n, i) for i in range(min(ref_only, ours_only) + 1)) / 2**n if n else 1.0
+    result["discordant_p"] = min(1.0, 2 * tail)
+    if all(ref[k]["steps"] and "x_cmd" in ref[k]["steps"][0] for k in ks):
+        puck_div, cmd_first = [], 0
+        for k in ks:
+            a, b = ref[k]["steps"], ours[k]["steps"]
+            dp = first_divergence(a, b, "puck", 0.005)
+            dc = first_divergence(a, b, "x_cmd", 0.005)
+            puck_div.append(dp)
+            cmd_first += dc is not None and (dp is None or dc < dp)
+        steps = [d + 1 for d in puck_div if d is not None]
+        result["puck_divergence_step_median"] = float(np.median(steps)) if steps else None
+        result["commands_diverged_before_the_puck"] = int(cmd_first)
+    print(json.dumps(result, indent=1))
+    if args.json:
+        json.dump(result, open(args.json, "w"), indent=1)
+
+
+def contact_events(player, ref_episodes):
+    """(episode, index, reference puck velocity) of every paired episode whose first divergence
+    is our mallet's first hit with no rim bounce from two steps before it to two steps after, the
+    reference's puck then clear of the rims: the reference's velocity two steps on is the label."""
+    table = TableGeometry()
+    rim_y, end_x = table.half_width - table.puck_radius, table.half_length - table.puck_radius
+    events = []
+    for e in ref_episodes:
+        k, ref_steps = e["episode"], e["steps"]
+        _, ours = player.play(k, min(len(ref_steps), 120), record=False)
+        i0 = first_divergence(ref_steps, ours, "puck", 0.002, 0.05)
+        if i0 is None or i0 < 2 or i0 + 2 >= min(len(ours), len(ref_steps)):
+            continue
+        if not ours[i0]["hits"] > ours[i0 - 2]["hits"] or ours[i0 + 2]["rim"] != ours[i0 - 2]["rim"]:
+            continue
+        after = ref_steps[i0 + 2]["puck"]
+        if abs(after[1]) > rim_y - 0.01 or abs(after[0]) > end_x - 0.01:
+            continue
+        events.append((k, i0, np.array(after[2:4])))
+    return events
+
+
+def cmd_fit_drift(args):
+    data = json.load(open(args.ref))
+    player = Player(args.task)
+    events = contact_events(player, data["episodes"])
+    print(f"{len(events)} contact events", file=sys.stderr)
+    rows = []
+    for value in args.values:
+        errors = []
+        for k, i0, v_ref in events:
+            _, ours = player.play(k, i0 + 3, law={"mallet_normal_drift": value}, record=False)
+            errors.append(np.array(ours[i0 + 2]["puck"][2:4]) - v_ref)
+        e = np.array(errors)
+        rows.append({"mallet_normal_drift": value, "rms": float(np.sqrt(np.mean(np.sum(e * e, axis=1))))})
+        rows[-1]["mean_error"] = [float(x) for x in e.mean(axis=0)]
+        print(json.dumps(rows[-1]))
+    if args.json:
+        json.dump({"task": args.task, "events": len(events), "fit": rows}, open(args.json, "w"), indent=1)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("starts")
+    p.add_argument("--episodes", type=int, default=100)
+    p.add_argument("--out", required=True)
+    p = sub.add_parser("trace")
+    p.add_argument("--task", choices=TASKS, required=True)
+    p.add_argument("--episodes", type=int, default=100)
+    p.add_argument("--starts")
+    p.add_argument("--out", required=True)
+    p = sub.add_parser("compare")
+    p.add_argument("ref")
+    p.add_argument("ours")
+    p.add_argument("--json")
+    p = sub.add_parser("fit-drift")
+    p.add_argument("ref")
+    p.add_argument("--task", choices=TASKS, default="defend")
+    p.add_argument("--values", type=float, nargs="+", default=[0.0, 0.25, 0.35, 0.5])
+    p.add_argument("--json")
+    args = parser.parse_args(argv)
+    {"starts": cmd_starts, "trace": cmd_trace, "compare": cmd_compare, "fit-drift": cmd_fit_drift}[args.command](args)
+
+
+if __name__ == "__main__":
+    main()

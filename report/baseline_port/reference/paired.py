@@ -37,8 +37,8 @@ TASKS = ("defend", "prepare", "hit")
 class GivenStarts(TaskEpisodes):
     """A task's end and success rules with starts read from a file (x, y, yaw, vx, vy, yaw_rate in T)."""
 
-    def __init__(self, task, rows):
-        super().__init__(task, "iiwa", SEED)
+    def __init__(self, task, rows, kind="iiwa"):
+        super().__init__(task, kind, SEED)
         self.rows = rows
 
     def start(self, episode):
@@ -49,13 +49,14 @@ class GivenStarts(TaskEpisodes):
 class Player:
     """Our BaselineAgent in our world (noise off, the agent's step taken as 1 ms), one task."""
 
-    def __init__(self, task, starts=None):
+    def __init__(self, task, starts=None, kind="iiwa"):
         self.task = task
-        self.world, self.chain = MakeTaskWorld("iiwa", NoiseModel.off(), task == "hit")
+        self.world, self.chain = MakeTaskWorld(kind, NoiseModel.off(), task == "hit" and kind == "iiwa")
         self.sim = WorldSimulation(self.world, seed=SEED)
-        self.agent = load_agent("baseline", "iiwa", self.world.control_period, task)
-        self.episodes = GivenStarts(task, starts) if starts is not None else TaskEpisodes(task, "iiwa", SEED)
-        self.kin = RobotKinematics("iiwa")
+        self.agent = load_agent("baseline", kind, self.world.control_period, task)
+        self.episodes = GivenStarts(task, starts, kind) if starts is not None else TaskEpisodes(task, kind, SEED)
+        self.kin = RobotKinematics(kind)
+        self.n = self.kin.n
         impacts = self.world.puck_impacts
         self.defaults = impacts.GetParameters(impacts.GetMyContextFromRoot(self.sim.context))
 
@@ -79,7 +80,7 @@ class Player:
             row = {"puck": [float(puck[i]) for i in (0, 1, 3, 4)], "rim": counts["rim_bounces"]}
             row["hits"] = counts["mallet_hits_by_side"].get("home", 0)
             if record:
-                q = w.robot_state(ctx, "home")[:7]
+                q = w.robot_state(ctx, "home")[: self.n]
                 row |= {"tactic": m.tactic.name, "x_cmd": [float(a) for a in m.x_cmd[:2]]}
                 row |= {"ee": [float(a) for a in self.kin.ee_position(q)[:2]]}
             out.append(row)
@@ -125,7 +126,7 @@ def cmd_trace(args):
     if args.starts:
         data = json.load(open(args.starts))
         starts = data["starts"][args.task] if "starts" in data else data
-    player = Player(args.task, starts)
+    player = Player(args.task, starts, args.robot)
     n = args.episodes if starts is None else min(args.episodes, len(starts))
     episodes = []
     for k in range(n):
@@ -191,7 +192,7 @@ def contact_events(player, ref_episodes):
 
 def cmd_fit_drift(args):
     data = json.load(open(args.ref))
-    player = Player(args.task)
+    player = Player(args.task, kind=args.robot)
     events = contact_events(player, data["episodes"])
     print(f"{len(events)} contact events", file=sys.stderr)
     rows = []
@@ -218,6 +219,7 @@ def main(argv=None):
     p.add_argument("--task", choices=TASKS, required=True)
     p.add_argument("--episodes", type=int, default=100)
     p.add_argument("--starts")
+    p.add_argument("--robot", choices=("iiwa", "planar"), default="iiwa")
     p.add_argument("--out", required=True)
     p = sub.add_parser("compare")
     p.add_argument("ref")
@@ -227,6 +229,7 @@ def main(argv=None):
     p.add_argument("ref")
     p.add_argument("--task", choices=TASKS, default="defend")
     p.add_argument("--values", type=float, nargs="+", default=[0.0, 0.25, 0.35, 0.5])
+    p.add_argument("--robot", choices=("iiwa", "planar"), default="iiwa")
     p.add_argument("--json")
     args = parser.parse_args(argv)
     {"starts": cmd_starts, "trace": cmd_trace, "compare": cmd_compare, "fit-drift": cmd_fit_drift}[args.command](args)

@@ -1,0 +1,190 @@
+#!/usr/bin/env python
+"""Measurement harness (planar copy of run_ref.py): the public Air Hockey Challenge 2023 baseline on 3dof-defend.
+
+Usage (from anywhere):
+    /tmp/ref/venv/bin/python /tmp/ref/run_planar.py sanity [--n 100] [--seed 0]
+    /tmp/ref/venv/bin/python /tmp/ref/run_planar.py starts [--n 100] [--out PATH]
+
+'sanity' uses the env's own random setup(); 'starts' imposes the puck states from /tmp/ref/starts.json.
+"""
+
+import argparse
+import json
+import os
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "src"))
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+from air_hockey_challenge.environments.planar.single import AirHockeySingle  # noqa: E402
+from air_hockey_challenge.framework.air_hockey_challenge_wrapper import AirHockeyChallengeWrapper  # noqa: E402
+from baseline.baseline_agent.baseline_agent import build_agent  # noqa: E402
+
+ENV_NAMES = {"defend": "3dof-defend"}
+
+
+def install_start_override(env):
+    """Replace the base env's setup() so that, when env._pending_start is set, the given puck state is written
+    instead of the task's random one. The robot part of setup (AirHockeySingle.setup: init joint config, universal
+    joint reset, mj_fwdPosition) is unchanged, and MuJoCo.reset() builds the first observation from _data after
+    setup(), so the first observation reflects the imposed state."""
+    base = env.base_env
+    task_setup = type(base).setup  # planar AirHockeyDefend.setup (random start)
+    base._pending_start = None
+
+    def setup(obs):
+        s = base._pending_start
+        if s is None:
+            task_setup(base, obs)
+            return
+        # same joints / same _write_data calls as the task's own setup(), plus yaw
+        base._write_data("puck_x_pos", float(s["x"]))
+        base._write_data("puck_y_pos", float(s["y"]))
+        base._write_data("puck_yaw_pos", float(s.get("yaw", 0.0)))
+        base._write_data("puck_x_vel", float(s.get("vx", 0.0)))
+        base._write_data("puck_y_vel", float(s.get("vy", 0.0)))
+        base._write_data("puck_yaw_vel", float(s.get("yaw_rate", 0.0)))
+        AirHockeySingle.setup(base, obs)  # planar robot init joints + q_*_prev + mj_fwdPosition
+        if os.environ.get("REF_NO_MJ_FORWARD") != "1":
+            mujoco.mj_forward(base._model, base._data)
+
+    base.setup = setup
+
+
+def run_episode(env, agent, start=None, record=True, horizon=None):
+    base = env.base_env
+    base._pending_start = start
+    obs = env.reset()
+    base._pending_start = None
+    agent.episode_start()
+    horizon = horizon or env.info.horizon
+    frame = base.env_info["robot"]["base_frame"][0]
+    steps = []
+    step_times = []
+    info = {"success": 0}
+    first_obs_puck = obs[:3].copy()
+    n = 0
+    done = False
+    while True:
+        t0 = time.perf_counter()
+        action = agent.draw_action(obs)
+        step_times.append(time.perf_counter() - t0)
+        obs, reward, done, info = env.step(action)
+        n += 1
+        if record:
+            st = agent.state
+            ee_world, _ = base.get_ee()  # world frame (planar_robot_1/body_ee body pos)
+            puck_w = [
+                float(base._data.joint("puck_x").qpos[0]),
+                float(base._data.joint("puck_y").qpos[0]),
+                float(base._data.joint("puck_x").qvel[0]),
+                float(base._data.joint("puck_y").qvel[0]),
+            ]
+            steps.append(
+                {
+                    "t": n,
+                    "puck": puck_w,  # world/table frame x, y, vx, vy after this step
+                    "tactic": st.tactic_current.name,
+                    "x_cmd": [float(v) for v in st.x_cmd[:2]],  # robot frame (as the agent sees it)
+                    "x_cmd_world": [float(st.x_cmd[0] + frame[0, 3]), float(st.x_cmd[1] + frame[1, 3])],
+                    "ee": [float(ee_world[0] - frame[0, 3]), float(ee_world[1] - frame[1, 3])],  # robot frame
+                    "ee_world": [float(ee_world[0]), float(ee_world[1])],
+                    "predicted_state": [float(v) for v in st.predicted_state[:2]],  # robot frame
+                    "predicted_time": float(st.predicted_time),
+                    "success_now": int(info["success"]),
+                }
+            )
+        if done or n >= horizon:
+            break
+    return {
+        "success": int(info["success"]),
+        "length": n,
+        "absorbing": bool(done),
+        "first_obs_puck_robot_frame": [float(v) for v in first_obs_puck],
+        "mean_step_time": float(np.mean(step_times)),
+        "max_step_time": float(np.max(step_times)),
+        "steps": steps,
+    }
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("mode", choices=["sanity", "starts"])
+    p.add_argument("--task", default="defend", choices=["defend"])
+    p.add_argument("--n", type=int, default=None)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=None)
+    p.add_argument("--starts", default=os.path.join(HERE, "starts.json"))
+    args = p.parse_args()
+
+    np.random.seed(args.seed)
+    env = AirHockeyChallengeWrapper(ENV_NAMES[args.task], interpolation_order=3)
+    agent = build_agent(env.env_info)
+    install_start_override(env)
+
+    t_all = time.time()
+    episodes = []
+    if args.mode == "sanity":
+        n = args.n or 20
+        for i in range(n):
+            ep = run_episode(env, agent, None, record=False)
+            ep["episode"] = i
+            episodes.append(ep)
+            print(
+                f"[{args.task} random] ep {i:3d} success={ep['success']} len={ep['length']:3d} "
+                f"absorbing={ep['absorbing']} mean_step={ep['mean_step_time'] * 1e3:.1f}ms",
+                flush=True,
+            )
+    else:
+        starts = json.load(open(args.starts))["starts"][args.task]
+        if args.n:
+            starts = starts[: args.n]
+        for s in starts:
+            ep = run_episode(env, agent, s, record=True)
+            ep["episode"] = int(s["episode"])
+            ep["start"] = s
+            fx, fy = ep["first_obs_puck_robot_frame"][:2]
+            print(
+                f"[{args.task} starts] ep {ep['episode']:3d} start=({s['x']:+.3f},{s['y']:+.3f}) "
+                f"first_obs_robot=({fx:.3f},{fy:+.3f}) [expect x+1.51={s['x'] + 1.51:.3f}] dx={fx - (s['x'] + 1.51):.1e} dy={fy - s['y']:.1e} "
+                f"success={ep['success']} len={ep['length']:3d} absorbing={ep['absorbing']} "
+                f"mean_step={ep['mean_step_time'] * 1e3:.1f}ms",
+                flush=True,
+            )
+            episodes.append(ep)
+
+    sr = float(np.mean([e["success"] for e in episodes]))
+    mst = float(np.mean([e["mean_step_time"] for e in episodes]))
+    print(
+        f"== {args.mode} {args.task}: success_rate={sr:.3f} over {len(episodes)} episodes; "
+        f"agent mean draw_action time={mst * 1e3:.2f} ms; wall={time.time() - t_all:.0f}s",
+        flush=True,
+    )
+    result = {
+        "task": ENV_NAMES[args.task],
+        "mode": args.mode,
+        "success_rate": sr,
+        "n_episodes": len(episodes),
+        "agent_mean_step_time_s": mst,
+        "frames": {
+            "puck": "world/table frame (origin table centre), [x, y, vx, vy] after the step",
+            "x_cmd, ee, predicted_state": "robot base frame (world x + 1.51); *_world = world frame",
+            "predicted_time": "agent.state.predicted_time (s)",
+        },
+        "episodes": episodes,
+    }
+    out = args.out or (
+        os.path.join(HERE, "ref_planar_defend.json")
+        if args.mode == "starts"
+        else os.path.join(HERE, f"sanity_planar_defend_seed{args.seed}.json")
+    )
+    with open(out, "w") as f:
+        json.dump(result, f)
+    print("wrote", out)
+
+
+if __name__ == "__main__":
+    main()

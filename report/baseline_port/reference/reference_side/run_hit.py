@@ -17,11 +17,13 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "src"))
+sys.path.insert(0, HERE)
 import mujoco  # noqa
 import numpy as np  # noqa
-from air_hockey_challenge.framework.air_hockey_challenge_wrapper import AirHockeyChallengeWrapper  # noqa
 from air_hockey_challenge.environments.iiwas.env_double import AirHockeyDouble  # noqa
+from air_hockey_challenge.framework.air_hockey_challenge_wrapper import AirHockeyChallengeWrapper  # noqa
 from baseline.baseline_agent.baseline_agent import build_agent  # noqa
+from common import write_puck_start  # noqa: E402
 
 
 def install_hooks(env):
@@ -34,12 +36,7 @@ def install_hooks(env):
         if s is None:
             task_setup(base, obs)
             return
-        base._write_data("puck_x_pos", float(s["x"]))
-        base._write_data("puck_y_pos", float(s["y"]))
-        base._write_data("puck_yaw_pos", float(s.get("yaw", 0.0)))
-        base._write_data("puck_x_vel", float(s.get("vx", 0.0)))
-        base._write_data("puck_y_vel", float(s.get("vy", 0.0)))
-        base._write_data("puck_yaw_vel", float(s.get("yaw_rate", 0.0)))
+        write_puck_start(base, s)
         # robot part of the setup chain, unchanged: both robots' init joints, universal joint reset, mj_fwdPosition
         AirHockeyDouble.setup(base, obs)
         # what IiwaPositionHit.setup does after super().setup(): restart the opponent's figure-8 generator

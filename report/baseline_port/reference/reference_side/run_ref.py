@@ -16,14 +16,19 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "src"))
+sys.path.insert(0, HERE)
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
-from air_hockey_challenge.environments.iiwas.env_single import AirHockeySingle  # noqa: E402
 from air_hockey_challenge.framework.air_hockey_challenge_wrapper import AirHockeyChallengeWrapper  # noqa: E402
 from baseline.baseline_agent.baseline_agent import build_agent  # noqa: E402
+from common import write_puck_start  # noqa: E402
 
-ENV_NAMES = {"defend": "7dof-defend", "prepare": "7dof-prepare"}
+ENV_NAMES = {
+    ("iiwa", "defend"): "7dof-defend",
+    ("iiwa", "prepare"): "7dof-prepare",
+    ("planar", "defend"): "3dof-defend",
+}
 
 
 def install_start_override(env):
@@ -32,7 +37,11 @@ def install_start_override(env):
     joint reset, mj_fwdPosition) is unchanged, and MuJoCo.reset() builds the first observation from _data after
     setup(), so the first observation reflects the imposed state."""
     base = env.base_env
-    task_setup = type(base).setup  # AirHockeyDefend.setup / AirHockeyPrepare.setup (random start)
+    if env.env_info["robot"]["n_joints"] == 3:
+        from air_hockey_challenge.environments.planar.single import AirHockeySingle
+    else:
+        from air_hockey_challenge.environments.iiwas.env_single import AirHockeySingle
+    task_setup = type(base).setup  # the task's own setup (random start)
     base._pending_start = None
 
     def setup(obs):
@@ -41,12 +50,7 @@ def install_start_override(env):
             task_setup(base, obs)
             return
         # same joints / same _write_data calls as the task's own setup(), plus yaw
-        base._write_data("puck_x_pos", float(s["x"]))
-        base._write_data("puck_y_pos", float(s["y"]))
-        base._write_data("puck_yaw_pos", float(s.get("yaw", 0.0)))
-        base._write_data("puck_x_vel", float(s.get("vx", 0.0)))
-        base._write_data("puck_y_vel", float(s.get("vy", 0.0)))
-        base._write_data("puck_yaw_vel", float(s.get("yaw_rate", 0.0)))
+        write_puck_start(base, s)
         AirHockeySingle.setup(base, obs)  # robot init + universal joint + mj_fwdPosition
         if os.environ.get("REF_NO_MJ_FORWARD") != "1":
             mujoco.mj_forward(base._model, base._data)
@@ -114,6 +118,7 @@ def main():
     p = argparse.ArgumentParser()
     p.add_argument("mode", choices=["sanity", "starts"])
     p.add_argument("--task", default="defend", choices=["defend", "prepare"])
+    p.add_argument("--robot", default="iiwa", choices=["iiwa", "planar"])
     p.add_argument("--n", type=int, default=None)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=None)
@@ -121,7 +126,7 @@ def main():
     args = p.parse_args()
 
     np.random.seed(args.seed)
-    env = AirHockeyChallengeWrapper(ENV_NAMES[args.task], interpolation_order=3)
+    env = AirHockeyChallengeWrapper(ENV_NAMES[(args.robot, args.task)], interpolation_order=3)
     agent = build_agent(env.env_info)
     install_start_override(env)
 
@@ -164,7 +169,7 @@ def main():
         flush=True,
     )
     result = {
-        "task": ENV_NAMES[args.task],
+        "task": ENV_NAMES[(args.robot, args.task)],
         "mode": args.mode,
         "success_rate": sr,
         "n_episodes": len(episodes),
@@ -177,7 +182,7 @@ def main():
         "episodes": episodes,
     }
     out = args.out or (
-        os.path.join(HERE, f"ref_{args.task}.json")
+        os.path.join(HERE, f"ref_{'planar_' if args.robot == 'planar' else ''}{args.task}.json")
         if args.mode == "starts"
         else os.path.join(HERE, f"sanity_{args.task}.json")
     )

@@ -65,7 +65,7 @@ class ImpactLaw:
     meet the rim and the mallet within it is squeezed between them (it does not rebound)."""
     mallet_normal_drift: float = 0.35
     """The part of ``contact_time`` over which the puck's slide along the mallet turns the hit's
-    normal: the soft contact pushes along the line of centres as it lies midway through the
+    normal: the soft contact pushes along the line of centres as it lies part-way through the
     contact, not as it lay at first touch. It matters for glancing hits (a defending mallet swept
     across a fast puck); 0 is the first touch's normal. Fitted on paired episodes against the
     reference (docs/impact_law.md)."""

@@ -23,7 +23,7 @@ import numpy as np  # noqa
 from air_hockey_challenge.environments.iiwas.env_double import AirHockeyDouble  # noqa
 from air_hockey_challenge.framework.air_hockey_challenge_wrapper import AirHockeyChallengeWrapper  # noqa
 from baseline.baseline_agent.baseline_agent import build_agent  # noqa
-from common import write_puck_start  # noqa: E402
+from common import step_record, write_puck_start  # noqa: E402
 
 
 def install_hooks(env):
@@ -92,7 +92,6 @@ def run_episode(env, agent, start=None, record=True, horizon=None):
         "puck_vmax": 0.0,
     }
     horizon = horizon or env.info.horizon
-    frame = base.env_info["robot"]["base_frame"][0]
     steps, step_times = [], []
     info = {"success": 0}
     first_obs_puck = obs[:3].copy()
@@ -110,28 +109,7 @@ def run_episode(env, agent, start=None, record=True, horizon=None):
         peak_v = max(peak_v, v)
         ee_prev = ee_world[:2].copy()
         if record:
-            st = agent.state
-            puck_w = [
-                float(base._data.joint("puck_x").qpos[0]),
-                float(base._data.joint("puck_y").qpos[0]),
-                float(base._data.joint("puck_x").qvel[0]),
-                float(base._data.joint("puck_y").qvel[0]),
-            ]
-            steps.append(
-                {
-                    "t": n,
-                    "puck": puck_w,
-                    "tactic": st.tactic_current.name,
-                    "x_cmd": [float(x) for x in st.x_cmd[:2]],
-                    "x_cmd_world": [float(st.x_cmd[0] + frame[0, 3]), float(st.x_cmd[1] + frame[1, 3])],
-                    "ee": [float(ee_world[0] - frame[0, 3]), float(ee_world[1] - frame[1, 3])],
-                    "ee_world": [float(ee_world[0]), float(ee_world[1])],
-                    "ee_speed_fd": v,
-                    "predicted_state": [float(x) for x in st.predicted_state[:2]],
-                    "predicted_time": float(st.predicted_time),
-                    "success_now": int(info["success"]),
-                }
-            )
+            steps.append(step_record(base, agent, n, ee_world, info) | {"ee_speed_fd": v})
         if done or n >= horizon:
             break
     m = base._mon

@@ -22,7 +22,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from air_hockey_challenge.framework.air_hockey_challenge_wrapper import AirHockeyChallengeWrapper  # noqa: E402
 from baseline.baseline_agent.baseline_agent import build_agent  # noqa: E402
-from common import write_puck_start  # noqa: E402
+from common import step_record, write_puck_start  # noqa: E402
 
 ENV_NAMES = {
     ("iiwa", "defend"): "7dof-defend",
@@ -65,7 +65,6 @@ def run_episode(env, agent, start=None, record=True, horizon=None):
     base._pending_start = None
     agent.episode_start()
     horizon = horizon or env.info.horizon
-    frame = base.env_info["robot"]["base_frame"][0]
     steps = []
     step_times = []
     info = {"success": 0}
@@ -79,28 +78,8 @@ def run_episode(env, agent, start=None, record=True, horizon=None):
         obs, reward, done, info = env.step(action)
         n += 1
         if record:
-            st = agent.state
-            ee_world, _ = base.get_ee()  # world frame (striker_mallet body pos)
-            puck_w = [
-                float(base._data.joint("puck_x").qpos[0]),
-                float(base._data.joint("puck_y").qpos[0]),
-                float(base._data.joint("puck_x").qvel[0]),
-                float(base._data.joint("puck_y").qvel[0]),
-            ]
-            steps.append(
-                {
-                    "t": n,
-                    "puck": puck_w,  # world/table frame x, y, vx, vy after this step
-                    "tactic": st.tactic_current.name,
-                    "x_cmd": [float(v) for v in st.x_cmd[:2]],  # robot frame (as the agent sees it)
-                    "x_cmd_world": [float(st.x_cmd[0] + frame[0, 3]), float(st.x_cmd[1] + frame[1, 3])],
-                    "ee": [float(ee_world[0] - frame[0, 3]), float(ee_world[1] - frame[1, 3])],  # robot frame
-                    "ee_world": [float(ee_world[0]), float(ee_world[1])],
-                    "predicted_state": [float(v) for v in st.predicted_state[:2]],  # robot frame
-                    "predicted_time": float(st.predicted_time),
-                    "success_now": int(info["success"]),
-                }
-            )
+            ee_world, _ = base.get_ee()  # world frame
+            steps.append(step_record(base, agent, n, ee_world, info))
         if done or n >= horizon:
             break
     return {

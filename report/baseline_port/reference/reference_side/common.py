@@ -33,3 +33,47 @@ def step_record(base, agent, n, ee_world, info) -> dict:
         "predicted_time": float(st.predicted_time),
         "success_now": int(info["success"]),
     }
+
+
+def play_episode(env, agent, start=None, record=True, horizon=None, on_start=None, on_step=None) -> dict:
+    """One episode from ``start`` (None: the task's own random start; the script's setup override
+    reads ``base._pending_start``) until the env ends it or ``horizon`` steps. ``on_start()`` runs
+    after the agent's episode start; ``on_step(ee_world)`` after each step returns fields added to
+    that step's record. Success is the wrapper's at the last step, as the evaluator scores it."""
+    import time
+
+    import numpy as np
+
+    base = env.base_env
+    base._pending_start = start
+    obs = env.reset()
+    base._pending_start = None
+    agent.episode_start()
+    if on_start is not None:
+        on_start()
+    horizon = horizon or env.info.horizon
+    steps, step_times = [], []
+    info = {"success": 0}
+    first_obs_puck = obs[:3].copy()
+    n, done = 0, False
+    while True:
+        t0 = time.perf_counter()
+        action = agent.draw_action(obs)
+        step_times.append(time.perf_counter() - t0)
+        obs, _, done, info = env.step(action)
+        n += 1
+        ee_world = base.get_ee()[0]
+        extra = on_step(ee_world) if on_step is not None else {}
+        if record:
+            steps.append(step_record(base, agent, n, ee_world, info) | extra)
+        if done or n >= horizon:
+            break
+    return {
+        "success": int(info["success"]),
+        "length": n,
+        "absorbing": bool(done),
+        "first_obs_puck_robot_frame": [float(v) for v in first_obs_puck],
+        "mean_step_time": float(np.mean(step_times)),
+        "max_step_time": float(np.max(step_times)),
+        "steps": steps,
+    }

@@ -23,7 +23,7 @@ import numpy as np  # noqa
 from air_hockey_challenge.environments.iiwas.env_double import AirHockeyDouble  # noqa
 from air_hockey_challenge.framework.air_hockey_challenge_wrapper import AirHockeyChallengeWrapper  # noqa
 from baseline.baseline_agent.baseline_agent import build_agent  # noqa
-from common import step_record, write_puck_start  # noqa: E402
+from common import play_episode, write_puck_start  # noqa: E402
 
 
 def install_hooks(env):
@@ -79,55 +79,37 @@ def install_hooks(env):
 
 def run_episode(env, agent, start=None, record=True, horizon=None):
     base = env.base_env
-    base._pending_start = start
-    obs = env.reset()
-    base._pending_start = None
-    agent.episode_start()
-    base._mon = {
-        "sub": 0,
-        "opp_touch": 0,
-        "opp_first": None,
-        "own_first": None,
-        "puck_speed_01": None,
-        "puck_vmax": 0.0,
-    }
-    horizon = horizon or env.info.horizon
-    steps, step_times = [], []
-    info = {"success": 0}
-    first_obs_puck = obs[:3].copy()
-    ee_prev = base.get_ee()[0][:2].copy()
-    peak_v = 0.0
-    n, done = 0, False
-    while True:
-        t0 = time.perf_counter()
-        action = agent.draw_action(obs)
-        step_times.append(time.perf_counter() - t0)
-        obs, reward, done, info = env.step(action)
-        n += 1
-        ee_world = base.get_ee()[0]
-        v = float(np.linalg.norm(ee_world[:2] - ee_prev) / base.dt)
-        peak_v = max(peak_v, v)
-        ee_prev = ee_world[:2].copy()
-        if record:
-            steps.append(step_record(base, agent, n, ee_world, info) | {"ee_speed_fd": v})
-        if done or n >= horizon:
-            break
+    track = {}
+
+    def on_start():
+        base._mon = {
+            "sub": 0,
+            "opp_touch": 0,
+            "opp_first": None,
+            "own_first": None,
+            "puck_speed_01": None,
+            "puck_vmax": 0.0,
+        }
+        track["ee_prev"], track["peak_v"] = base.get_ee()[0][:2].copy(), 0.0
+
+    def on_step(ee_world):
+        v = float(np.linalg.norm(ee_world[:2] - track["ee_prev"]) / base.dt)
+        track["peak_v"] = max(track["peak_v"], v)
+        track["ee_prev"] = ee_world[:2].copy()
+        return {"ee_speed_fd": v}
+
+    result = play_episode(env, agent, start, record, horizon, on_start, on_step)
     m = base._mon
     base._mon = None
-    return {
-        "success": int(info["success"]),
-        "length": n,
-        "absorbing": bool(done),
-        "first_obs_puck_robot_frame": [float(x) for x in first_obs_puck],
+    steps = result.pop("steps")
+    return result | {
         "opponent_touch": bool(m["opp_touch"] > 0),
         "opponent_touch_substeps": int(m["opp_touch"]),
         "opponent_first_touch_substep": m["opp_first"],
         "own_first_contact_substep": m["own_first"],
-        "peak_ee_speed_planar": peak_v,
+        "peak_ee_speed_planar": track["peak_v"],
         "puck_speed_0p1s_after_first_contact": m["puck_speed_01"],
         "puck_speed_max_after_first_contact": (m["puck_vmax"] if m["own_first"] is not None else None),
-        "mean_step_time": float(np.mean(step_times)),
-        "max_step_time": float(np.max(step_times)),
         "steps": steps,
     }
 

@@ -22,7 +22,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from air_hockey_challenge.framework.air_hockey_challenge_wrapper import AirHockeyChallengeWrapper  # noqa: E402
 from baseline.baseline_agent.baseline_agent import build_agent  # noqa: E402
-from common import step_record, write_puck_start  # noqa: E402
+from common import play_episode, write_puck_start  # noqa: E402
 
 ENV_NAMES = {
     ("iiwa", "defend"): "7dof-defend",
@@ -59,38 +59,7 @@ def install_start_override(env):
 
 
 def run_episode(env, agent, start=None, record=True, horizon=None):
-    base = env.base_env
-    base._pending_start = start
-    obs = env.reset()
-    base._pending_start = None
-    agent.episode_start()
-    horizon = horizon or env.info.horizon
-    steps = []
-    step_times = []
-    info = {"success": 0}
-    first_obs_puck = obs[:3].copy()
-    n = 0
-    done = False
-    while True:
-        t0 = time.perf_counter()
-        action = agent.draw_action(obs)
-        step_times.append(time.perf_counter() - t0)
-        obs, reward, done, info = env.step(action)
-        n += 1
-        if record:
-            ee_world, _ = base.get_ee()  # world frame
-            steps.append(step_record(base, agent, n, ee_world, info))
-        if done or n >= horizon:
-            break
-    return {
-        "success": int(info["success"]),
-        "length": n,
-        "absorbing": bool(done),
-        "first_obs_puck_robot_frame": [float(v) for v in first_obs_puck],
-        "mean_step_time": float(np.mean(step_times)),
-        "max_step_time": float(np.max(step_times)),
-        "steps": steps,
-    }
+    return play_episode(env, agent, start, record, horizon)
 
 
 def main():

@@ -3,7 +3,7 @@
 ::
 
     observation (challenge layout, noisy) -> PuckKalmanFilter -> ObservationBuilder -> agent_state_raw
-        agent_state_raw -> TaskSwitcher -> proposal -> SkillFsm <- done (every skill) ; SkillFsm -> active_skill
+        agent_state_raw -> TaskSwitcher -> proposal -> SkillFsm <- <skill>_done (each skill) ; SkillFsm -> active_skill
         agent_state_raw + active_skill -> Hit / Prepare -> SkillSelector.ee_target -> DiffIkConstraintLayer
         agent_state_raw + active_skill -> Home / Defend / CounterAttack -> SkillSelector.action -> AtacomLayer
         SkillSelector.command (the active layer's) -> command; previous_command -> both layers
@@ -20,7 +20,6 @@ import time
 import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import Multiplexer
 
 from ..systems.atacom_layer import AtacomConfig, AtacomLayer
 from ..systems.challenge_observation import OPPONENT_EE_SIZE, split_observation
@@ -30,7 +29,7 @@ from ..systems.puck_kalman_filter import KalmanConfig, PuckKalmanFilter
 from ..systems.robot_frame import BASE_X
 from ..systems.shot_selection import SHOTS
 from ..systems.skill import Skill
-from ..systems.skill_fsm import SkillFsm
+from ..systems.skill_fsm import SkillFsm, done_port_name
 from ..systems.skill_selector import ACTION_SKILLS, TARGET_SKILLS, SkillSelector
 from ..systems.table_geometry import HIT_REGION_X, HIT_WIDTH
 from ..systems.task_switcher import SwitcherRules, TaskSwitcher
@@ -172,9 +171,6 @@ def AddHierarchicalAgent(
     state = observation.GetOutputPort("agent_state_raw")
     builder.Connect(state, switcher.GetInputPort("agent_state"))
     builder.Connect(switcher.GetOutputPort("proposal"), fsm.GetInputPort("proposal"))
-    done = add(Multiplexer([1] * len(Skill)))
-    done.set_name(f"{prefix}skill_done")
-    builder.Connect(done.get_output_port(0), fsm.GetInputPort("done"))
     active = fsm.GetOutputPort("active_skill")
     builder.Connect(active, selector.GetInputPort("active_skill"))
     skills = {}
@@ -183,7 +179,7 @@ def AddHierarchicalAgent(
         system.set_name(f"{prefix}{system.get_name()}")
         builder.Connect(state, system.GetInputPort("agent_state"))
         builder.Connect(active, system.GetInputPort("active_skill"))
-        builder.Connect(system.GetOutputPort("done"), done.get_input_port(int(skill)))
+        builder.Connect(system.GetOutputPort("done"), fsm.GetInputPort(done_port_name(skill)))
         if skill in TARGET_SKILLS:
             builder.Connect(system.GetOutputPort("ee_target"), selector.GetInputPort(f"{skill.name.lower()}_target"))
         else:

@@ -217,8 +217,11 @@ class DiffIkConstraintLayer(JointCommandLayer):
         return out
 
     def _next(self, context) -> np.ndarray:
-        port = self._direction_port
-        self._direction = port.Eval(context) if port.HasValue(context) else None
+        # A disabled layer holds the previous command: its strike direction is not evaluated (the
+        # hit skill would compute it every step while another skill drives the arm).
+        port, enabled = self._direction_port, self._enabled_port
+        in_use = not (enabled.HasValue(context) and enabled.Eval(context)[0] < 0.5)
+        self._direction = port.Eval(context) if in_use and port.HasValue(context) else None
         return super()._next(context)
 
     def manipulability_gradient(self, q, direction) -> np.ndarray:

@@ -23,6 +23,11 @@ def next_skill(current: Skill, proposal: Skill, done: bool, urgent=(Skill.DEFEND
     return Skill.HOME
 
 
+def done_port_name(skill: Skill) -> str:
+    """The SkillFsm's input for ``skill``'s done flag."""
+    return f"{Skill(skill).name.lower()}_done"
+
+
 class SkillFsm(LeafSystem):
     """Holds the active Skill and steps it every control period.
 
@@ -32,7 +37,9 @@ class SkillFsm(LeafSystem):
     step's command, and recompute their outputs. With a discrete state all updates of a step read
     the same Context.
 
-    Inputs: ``proposal`` ([Skill]) and ``done`` (per Skill) from the TaskSwitcher. Output
+    Inputs: ``proposal`` ([Skill]) from the TaskSwitcher and ``<skill>_done`` ([0 or 1]) from each
+    skill; a step reads only the current skill's (the others are never evaluated, so an idle skill
+    does no work for it). Output
     ``active_skill`` ([Skill]) is the transition applied to the stored skill with the current
     inputs (so an agent reading it between two simulator steps sees this step's decision); the
     periodic update stores it. ``Reset`` makes Home active.
@@ -42,7 +49,11 @@ class SkillFsm(LeafSystem):
         name: SkillFsm
         input_ports:
         - proposal
-        - done
+        - home_done
+        - hit_done
+        - prepare_done
+        - defend_done
+        - counter_attack_done
         output_ports:
         - active_skill
     """
@@ -52,7 +63,7 @@ class SkillFsm(LeafSystem):
         self.set_name(name)
         self._urgent = tuple(urgent)
         self._proposal_port = self.DeclareVectorInputPort("proposal", 1)
-        self._done_port = self.DeclareVectorInputPort("done", len(Skill))
+        self._done_ports = [self.DeclareVectorInputPort(done_port_name(skill), 1) for skill in Skill]
         self._index = self.DeclareDiscreteState([float(Skill.HOME)])
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
         self.DeclareVectorOutputPort("active_skill", 1, self._CalcActive, prerequisites_of_calc=untimed(self))
@@ -66,7 +77,7 @@ class SkillFsm(LeafSystem):
     def _next(self, context) -> Skill:
         current = self.current(context)
         proposal = Skill(int(round(self._proposal_port.Eval(context)[0])))
-        done = self._done_port.Eval(context)[int(current)] > 0.5
+        done = self._done_ports[int(current)].Eval(context)[0] > 0.5
         return next_skill(current, proposal, done, self._urgent)
 
     def _Update(self, context, discrete_state):

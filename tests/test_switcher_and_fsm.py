@@ -7,7 +7,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from airhockey.systems.skill import Skill
 from airhockey.systems.skill_controller import SkillController
-from airhockey.systems.skill_fsm import SkillFsm, next_skill
+from airhockey.systems.skill_fsm import SkillFsm, done_port_name, next_skill
 from airhockey.systems.task_switcher import SwitcherRules, TaskSwitcher, propose, skill_done
 
 H, HIT, P, D, C = Skill.HOME, Skill.HIT, Skill.PREPARE, Skill.DEFEND, Skill.COUNTER_ATTACK
@@ -179,18 +179,17 @@ def test_fsm_system_steps_in_a_diagram():
     builder = DiagramBuilder()
     fsm = builder.AddSystem(SkillFsm(0.02))
     builder.ExportInput(fsm.GetInputPort("proposal"), "proposal")
-    builder.ExportInput(fsm.GetInputPort("done"), "done")
+    for skill in Skill:
+        builder.ExportInput(fsm.GetInputPort(done_port_name(skill)), done_port_name(skill))
     diagram = builder.Build()
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     seen = []
     script = [(HIT, H), (HIT, HIT), (P, None), (P, HIT), (P, H), (P, P)]  # (proposal, done skill)
     for k, (proposal, finished) in enumerate(script):
-        done = np.zeros(len(Skill))
-        if finished is not None:
-            done[int(finished)] = 1.0
         diagram.GetInputPort("proposal").FixValue(context, [float(proposal)])
-        diagram.GetInputPort("done").FixValue(context, done)
+        for skill in Skill:
+            diagram.GetInputPort(done_port_name(skill)).FixValue(context, [float(skill == finished)])
         seen.append(Skill(int(fsm.GetOutputPort("active_skill").Eval(fsm.GetMyContextFromRoot(context))[0])))
         simulator.AdvanceTo((k + 1) * 0.02)
     assert seen == [HIT, HIT, HIT, H, P, P]
@@ -260,3 +259,17 @@ def test_a_finished_skill_that_the_fsm_keeps_starts_afresh(with_fsm):
         assert done == [False, False, True, False, False, True, False]
     else:
         assert counts == [1, 2, 3, 4, 5, 6, 7], counts
+
+
+def test_fsm_reads_only_the_current_skill_s_done():
+    # The other skills' done inputs are left without a value: evaluating one would raise, so an
+    # idle skill's done is never computed for the FSM.
+    fsm = SkillFsm(0.02)
+    context = fsm.CreateDefaultContext()
+    fsm.GetInputPort("proposal").FixValue(context, [float(HIT)])
+    fsm.GetInputPort(done_port_name(H)).FixValue(context, [1.0])
+    assert Skill(int(fsm.GetOutputPort("active_skill").Eval(context)[0])) == HIT
+    fsm.Reset(context, HIT)
+    fsm.GetInputPort(done_port_name(HIT)).FixValue(context, [0.0])
+    fsm.GetInputPort("proposal").FixValue(context, [float(P)])
+    assert Skill(int(fsm.GetOutputPort("active_skill").Eval(context)[0])) == HIT

@@ -437,3 +437,27 @@ def test_evaluate_reports_the_strike_speeds_of_its_agent():
     assert strikes["puck_speed_after"]["median"] > strikes["ee_speed_at_contact"]["median"]
     assert strikes["peak_ee_speed_struck"]["median"] >= strikes["ee_speed_at_contact"]["median"]
     assert result["agent_step_ms"]["median"] > 0.0
+
+
+def test_the_report_sets_its_figures_beside_those_of_the_report_it_replaces():
+    from airhockey.diagrams.harness.report import SincePrevious
+
+    def report(rate, wins, goals, home_share=None):
+        totals = {"wins": wins, "draws": 10 - wins, "losses": 0, "goals_per_game": {"for": goals, "against": 0.1}}
+        if home_share is not None:
+            totals["home_share"] = home_share
+        task = {"success_rate": rate, "penalty_points_per_1000": 12.0}
+        return {
+            "tasks": {agent: {t: task for t in ("hit", "defend", "prepare")} for agent in ("hierarchical", "baseline")},
+            "tournament": {"totals": totals},
+        }
+
+    rows = {
+        r["figure"]: (r["before"], r["after"]) for r in SincePrevious(report(0.5, 8, 2.0), report(0.6, 10, 3.3, 0.8))
+    }
+    assert rows["hit, hierarchical: success"] == ("0.500", "0.600")
+    assert rows["tournament: wins / draws / losses"] == ("8 / 2 / 0", "10 / 0 / 0")
+    assert rows["tournament: goals for per game"] == ("2.00", "3.30")
+    # a figure the previous report did not record is left out, not shown as zero
+    assert "tournament: HOME share of our steps" not in rows
+    assert SincePrevious(None, report(0.6, 10, 3.3)) == [] and SincePrevious({"x": 1}, report(0.6, 10, 3.3)) == []

@@ -163,6 +163,65 @@ def _plots(out: Path, results: dict, tournament: dict) -> list[str]:
     return written
 
 
+def SincePrevious(previous: dict | None, current: dict) -> list[dict]:
+    """The headline figures of ``current`` (a report's results.json) beside those of the report it
+    replaced: rows of figure, before, after. Figures the previous report did not record are left
+    out; no previous report (or an unreadable one) gives no rows."""
+    if not isinstance(previous, dict) or "tasks" not in previous:
+        return []
+    rows = []
+
+    def add(name, before, after, fmt="{:.3f}"):
+        if before is not None and after is not None:
+            rows.append({"figure": name, "before": fmt.format(before), "after": fmt.format(after)})
+
+    for task in REPORT_TASKS:
+        for agent in AGENTS:
+            before = previous["tasks"].get(agent, {}).get(task, {})
+            after = current["tasks"].get(agent, {}).get(task, {})
+            add(f"{task}, {agent}: success", before.get("success_rate"), after.get("success_rate"))
+            add(
+                f"{task}, {agent}: penalty points per 1000 episodes",
+                before.get("penalty_points_per_1000"),
+                after.get("penalty_points_per_1000"),
+                "{:.0f}",
+            )
+    old, new = (previous.get("tournament") or {}).get("totals"), (current.get("tournament") or {}).get("totals")
+    if old and new:
+        rows.append(
+            {
+                "figure": "tournament: wins / draws / losses",
+                "before": f"{old['wins']} / {old['draws']} / {old['losses']}",
+                "after": f"{new['wins']} / {new['draws']} / {new['losses']}",
+            }
+        )
+        add("tournament: goals for per game", old["goals_per_game"]["for"], new["goals_per_game"]["for"], "{:.2f}")
+        add(
+            "tournament: goals against per game",
+            old["goals_per_game"]["against"],
+            new["goals_per_game"]["against"],
+            "{:.2f}",
+        )
+        for key, name, fmt in (
+            ("home_share", "tournament: HOME share of our steps", "{:.0%}"),
+            ("faults_for", "tournament: 15 s faults given", "{}"),
+            ("faults_against", "tournament: 15 s faults taken", "{}"),
+        ):
+            add(name, old.get(key), new.get(key), fmt)
+    old_m, new_m = previous.get("mirror"), current.get("mirror")
+    if old_m and new_m:
+        add(
+            "ours vs ours: goals per game",
+            (old_m["totals"]["goals_for"] + old_m["totals"]["goals_against"]) / len(old_m["games"]),
+            (new_m["totals"]["goals_for"] + new_m["totals"]["goals_against"]) / len(new_m["games"]),
+            "{:.2f}",
+        )
+    old_p, new_p = previous.get("planar_hit_noise_off"), current.get("planar_hit_noise_off")
+    if old_p and new_p:
+        add("3-DoF hit, noise off: success", old_p["success_rate"], new_p["success_rate"])
+    return rows
+
+
 def _speeds(p) -> str:
     return "-" if not p else f"{p['median']:.2f} / {p['p90']:.2f}"
 
@@ -175,6 +234,8 @@ def _markdown(
     replays: list[str],
     mirror: dict | None = None,
     planar_hit: dict | None = None,
+    since: list | None = None,
+    previous_settings: dict | None = None,
 ) -> str:
     lines = [
         "# Evaluation report",
@@ -264,6 +325,20 @@ def _markdown(
         shown = f"{value:.2f}" if isinstance(value, float) else str(value)
         lines.append(f"| {row['figure']} | {shown} | {row['target']} | {'met' if row['met'] else 'missed'} |")
     lines += ["", "Each skill's target: >= 0.90 success with 0 joint_pos, ee and link violations.", ""]
+    if since:
+        ps = previous_settings or {}
+        lines += [
+            "## Since the previous report",
+            "",
+            f"The report this one replaced: `{ps.get('command', '?')}`"
+            + (f", code {ps['code'][:12]}" if ps.get("code") else "")
+            + ". Episodes and games with the same seed; a figure moves with the code, the models and the settings.",
+            "",
+            "| figure | before | after |",
+            "|---|---|---|",
+        ]
+        lines += [f"| {r['figure']} | {r['before']} | {r['after']} |" for r in since]
+        lines.append("")
     lines += ["## Plots", ""] + [f"![{p}]({p})" for p in plots]
     lines += ["", "## Replays", ""] + [f"- [{r}]({r})" for r in replays] + [""]
     return "\n".join(lines)
@@ -281,7 +356,9 @@ def WriteReport(
     seed: int = 0,
 ) -> Path:
     """Runs the evaluation and writes ``out/README.md``, ``results.json``, plots and replays.
-    ``mirror_games``: games of ours against ours (0: none), ``game_steps`` long."""
+    ``mirror_games``: games of ours against ours (0: none), ``game_steps`` long. A results.json
+    already in ``out`` is the previous report: its headline figures appear beside the new ones
+    (:func:`SincePrevious`)."""
     if not isinstance(mirror_games, int) or mirror_games < 0:
         raise ValueError(f"mirror_games must be an integer >= 0, got {mirror_games!r}")
     if quick:
@@ -387,7 +464,13 @@ def WriteReport(
             f"--mirror-games {mirror_games} --workers {workers}"
         )
     )
+    previous = None
+    try:
+        previous = json.loads((out / "results.json").read_text())
+    except (OSError, ValueError):
+        pass  # none, or unreadable: the report has no comparison
     settings = {
+        "code": code,
         "episodes": episodes,
         "games": games,
         "mirror_games": mirror_games,
@@ -396,20 +479,29 @@ def WriteReport(
         "wall_time_s": time.perf_counter() - start,
         "command": command,
     }
-    (out / "results.json").write_text(
-        json.dumps(
-            {
-                "settings": settings,
-                "tasks": results,
-                "planar_hit_noise_off": planar_hit,
-                "tournament": tournament,
-                "mirror": mirror,
-                "targets": GameTargets(tournament, mirror, planar_hit, results["hierarchical"]["hit"]),
-            },
-            indent=1,
-        )
-        + "\n"
-    )
+    current = {
+        "settings": settings,
+        "tasks": results,
+        "planar_hit_noise_off": planar_hit,
+        "tournament": tournament,
+        "mirror": mirror,
+        "targets": GameTargets(tournament, mirror, planar_hit, results["hierarchical"]["hit"]),
+    }
+    since = SincePrevious(previous, current)
+    current["since_previous"] = {"settings": (previous or {}).get("settings"), "rows": since} if since else None
+    (out / "results.json").write_text(json.dumps(current, indent=1) + "\n")
     readme = out / "README.md"
-    readme.write_text(_markdown(results, tournament, settings, plots, replays, mirror, planar_hit))
+    readme.write_text(
+        _markdown(
+            results,
+            tournament,
+            settings,
+            plots,
+            replays,
+            mirror,
+            planar_hit,
+            since,
+            (previous or {}).get("settings"),
+        )
+    )
     return readme

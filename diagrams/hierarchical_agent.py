@@ -263,10 +263,13 @@ class DiagramAgent:
     def reset(self) -> None:
         self.context.SetTime(0.0)
         self._reset(self.context)
-        self._observation.FixValue(self.context, np.zeros(self._size))
+        # The fixed input values, kept to be overwritten in place each step (cheaper than a new
+        # FixValue, with the same invalidation of what depends on them).
+        self._fixed_observation = self._observation.FixValue(self.context, np.zeros(self._size))
         self.opponent_ee = np.full(OPPONENT_EE_SIZE, np.nan)
+        self._fixed_opponent = None
         if self._opponent is not None:
-            self._opponent.FixValue(self.context, self.opponent_ee)
+            self._fixed_opponent = self._opponent.FixValue(self.context, self.opponent_ee)
         self._simulator.Initialize()
         self._steps = 0
 
@@ -281,9 +284,9 @@ class DiagramAgent:
             raise ValueError(
                 f"{self.kind} agent's diagram takes {self._size} observation values, not {observation.shape}"
             )
-        self._observation.FixValue(self.context, observation)
-        if self._opponent is not None:
-            self._opponent.FixValue(self.context, self.opponent_ee)
+        self._fixed_observation.GetMutableData().get_mutable_value().SetFromVector(observation)
+        if self._fixed_opponent is not None:
+            self._fixed_opponent.GetMutableData().get_mutable_value().SetFromVector(self.opponent_ee)
         if self._steps == 0:
             self._reset(self.context, observation[6 : 6 + n])
         command = self._step()

@@ -11,10 +11,6 @@ from .robot_kinematics import RobotKinematics
 
 MODES = ("double_integrator", "single_integrator")
 
-# The last tangent solve of each (kind, mode, config, period): a skill's action_for and the
-# agent's layer (two AtacomLayer instances) ask for the same (q, v) in one control step.
-_LAST_SOLVE: dict = {}
-
 
 @dataclasses.dataclass(frozen=True)
 class AtacomConfig:
@@ -137,7 +133,6 @@ class AtacomLayer(JointCommandLayer):
         self._z_hi = spec.ee_height + (config.ee_height_band - config.ee_margin / 2)
         self._spatial = n == 7
         self._link_min = config.link_z_min + config.link_margin
-        self._last_solve = _LAST_SOLVE.setdefault((kind, mode, config, control_period), [None, None])
 
     @property
     def kinematics(self) -> RobotKinematics:
@@ -198,32 +193,13 @@ class AtacomLayer(JointCommandLayer):
         rhs = b + self._c.error_gain / self._T * (psi + s)
         return J, ds, rhs, scale, int(np.sum(ds < 0.5 * self._c.slack_scale))
 
-    def _tangent(self, q, v):
-        """(J, scale, active, A, w) at (q, v): the manifold and the parts of :meth:`project` that do
-        not depend on the action. The last result is kept for every layer of the same settings
-        (the arrays are shared: callers do not modify them)."""
-        q, v = np.asarray(q, float), np.asarray(v, float)
-        key = (q.tobytes(), v.tobytes())
-        last = self._last_solve
-        if last[0] == key:
-            return last[1]
-        J, ds, rhs, scale, active = self._manifold(q, v)
-        d2 = 1.0 / (ds * ds)
-        JtD = J.T * d2  # J^T D^-2
-        A = np.eye(J.shape[1]) + JtD @ J
-        w = d2 * rhs - d2 * (J @ np.linalg.solve(A, JtD @ rhs))
-        result = (J, scale, active, A, w)
-        last[0], last[1] = key, result
-        return result
-
     def control(self, q, v, action):
         """The joint velocity (single) or acceleration (double) for ``action`` at state (q, v)."""
-        J, scale, active, A, w = self._tangent(q, v)
+        J, ds, rhs, scale, active = self._manifold(q, v)
         alpha = np.clip(action, -1.0, 1.0) * scale
         if self._normalised:
             alpha = alpha + J.T @ (J @ alpha)  # A_0 alpha, A_0 = I + J^T J (every slack at ds = 1)
-        # project(J, ds, alpha, rhs), with its action-free part from the tangent solve
-        return np.linalg.solve(A, alpha) - J.T @ w, active
+        return self.project(J, ds, alpha, rhs), active
 
     def action_for(self, q, v, u_desired) -> np.ndarray:
         """The action (clipped to [-1, 1]) whose control at (q, v) is closest to ``u_desired``.
@@ -232,7 +208,11 @@ class AtacomLayer(JointCommandLayer):
         (double integrator) or velocities (single): u = A^-1 alpha - J^T w, so alpha = A (u + J^T w).
         Away from the constraints the result is exact; near them the clip and the manifold bend it.
         """
-        J, scale, _, A, w = self._tangent(q, v)
+        J, ds, rhs, scale, _ = self._manifold(q, v)
+        d2 = 1.0 / (ds * ds)
+        JtD = J.T * d2
+        A = np.eye(J.shape[1]) + JtD @ J
+        w = d2 * rhs - d2 * (J @ np.linalg.solve(A, JtD @ rhs))
         alpha = A @ (np.asarray(u_desired, float) + J.T @ w)
         if self._normalised:
             alpha = np.linalg.solve(np.eye(J.shape[1]) + J.T @ J, alpha)

@@ -255,6 +255,20 @@ class DiagramAgent:
         self._opponent = diagram.GetInputPort("opponent_ee") if diagram.HasInputPort("opponent_ee") else None
         self._command = diagram.GetOutputPort("command")
         self._size = self._observation.size()
+        # A diagram of discrete state alone with one periodic update (every control period, at
+        # offset 0) is stepped by evaluating that update directly: the Simulator would run the
+        # same callbacks on the same Context, with the cost of its event handling. A diagram with
+        # abstract or continuous state (the baseline's tactics), or other update periods, goes
+        # through the Simulator. Publish events are not run on the direct path; the agents'
+        # diagrams declare none.
+        attribute = diagram.GetUniquePeriodicDiscreteUpdateAttribute()
+        self._direct_update = (
+            self.context.num_abstract_states() == 0
+            and self.context.num_continuous_states() == 0
+            and attribute is not None
+            and attribute.period_sec() == control_period
+            and attribute.offset_sec() == 0.0
+        )
         self.opponent_ee = np.full(OPPONENT_EE_SIZE, np.nan)
         self._steps = 0
         self.step_times = []
@@ -297,7 +311,11 @@ class DiagramAgent:
         """The command for the observation just fixed, and the diagram advanced by one period."""
         command = self._command.Eval(self.context).copy()
         self._steps += 1
-        self._simulator.AdvanceTo(self._steps * self.control_period)
+        if self._direct_update:
+            self.context.SetDiscreteState(self.diagram.EvalUniquePeriodicDiscreteUpdate(self.context))
+            self.context.SetTime(self._steps * self.control_period)
+        else:
+            self._simulator.AdvanceTo(self._steps * self.control_period)
         return command
 
 

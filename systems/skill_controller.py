@@ -53,7 +53,7 @@ class SkillController(LeafSystem):
     the AtacomLayer) and ``done`` (1 when the skill has finished).
 
     State: ``[active, steps, memory..., output...]``, where ``steps`` counts the control steps of the
-    current phase. As in the layers, the outputs are computed from the stored state of the previous
+    current phase (the output part is the last active step's: an idle skill's update stores nothing). As in the layers, the outputs are computed from the stored state of the previous
     step and the current inputs, and the periodic update stores the result, so a skill activated
     in this step acts in this step. ``done`` reads only the stored state and the agent state: it
     is what the SkillFsm uses to decide this step's skill, and it cannot depend on that decision.
@@ -168,6 +168,11 @@ class SkillController(LeafSystem):
         return np.array(self._next(context), dtype=float)
 
     def _Update(self, context, discrete_state):
+        # Idle at the last step and still idle: the update would store the same flags and memory
+        # (only the idle output, which nothing reads from the state), so the step's idle skills
+        # leave their state as it is and skip computing it.
+        if context.get_discrete_state(self._index).get_value()[0] < 0.5 and not self.is_active(context):
+            return
         discrete_state.set_value(self._index, self._next_cache.Eval(context))
 
     def _CalcOutput(self, context, output: BasicVector):

@@ -273,3 +273,21 @@ def test_fsm_reads_only_the_current_skill_s_done():
     fsm.GetInputPort(done_port_name(HIT)).FixValue(context, [0.0])
     fsm.GetInputPort("proposal").FixValue(context, [float(P)])
     assert Skill(int(fsm.GetOutputPort("active_skill").Eval(context)[0])) == HIT
+
+
+def test_a_skill_made_idle_and_active_again_starts_afresh_and_keeps_its_memory_while_idle():
+    """An idle skill's update stores nothing after its first idle step; its flags still say idle,
+    so the next activation starts from ``start``."""
+    skill = CountingSkill()
+    context = skill.CreateDefaultContext()
+    skill.GetInputPort("agent_state").FixValue(context, np.zeros(skill.view.size))
+    simulator = Simulator(skill, context)
+    counts, active = [], []
+    for k, proposal in enumerate([HIT, HIT, P, P, P, HIT, HIT]):
+        skill.GetInputPort("active_skill").FixValue(context, [float(proposal)])
+        simulator.AdvanceTo((k + 1) * 0.02)
+        x = context.get_discrete_state(0).get_value()
+        counts.append(int(skill.memory(context)[0]))
+        active.append(bool(x[0] > 0.5))
+    assert active == [True, True, False, False, False, True, True]
+    assert counts == [1, 2, 2, 2, 2, 1, 2], counts

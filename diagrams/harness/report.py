@@ -240,9 +240,20 @@ def _markdown(
     lines = [
         "# Evaluation report",
         "",
+        "The game tactics' figures (shot selection, the strike posture, the 3-DoF hit, a 20-game tournament) are in "
+        "[game_tactics/README.md](game_tactics/README.md); the baseline against the challenge's in "
+        "[baseline_port/README.md](baseline_port/README.md).",
+        "",
         f"Settings: {settings['episodes']} episodes per task and agent, noise on, seed {settings['seed']}, "
         f"iiwa, the hit task with its figure-8 opponent (SPEC section 7); tournament {settings['games']} games of {settings['game_steps']} steps, sides alternating. "
-        f"Wall time {settings['wall_time_s']:.0f} s. Regenerate with `{settings['command']}`.",
+        f"Wall time {settings['wall_time_s']:.0f} s"
+        + (
+            f" (besides {', '.join(settings['reused_parts'])}: computed by an earlier run with the same code "
+            "and settings, kept in `parts/`)"
+            if settings.get("reused_parts")
+            else ""
+        )
+        + f". Regenerate with `{settings['command']}`.",
         "",
         "| task | agent | success (95 % CI) | penalty points per 1000 episodes | class | episodes with joint_pos / joint_vel / ee / link / time | step ms mean / p99 / max | challenge baseline (SPEC 12): success, penalty per 100 episodes |",
         "|---|---|---|---|---|---|---|---|",
@@ -373,11 +384,14 @@ def WriteReport(
     parts.mkdir(exist_ok=True)
     code = source_digest()
 
+    reused = []  # the parts taken from out/parts: their time is not in this run's wall time
+
     def cached(name: str, key: dict, run):
         path = parts / f"{name}.json"
         if path.is_file():
             saved = json.loads(path.read_text())
             if saved.get("key") == key:
+                reused.append(name)
                 return saved["result"]
         result = run()
         path.write_text(json.dumps({"key": key, "result": result}) + "\n")
@@ -477,6 +491,7 @@ def WriteReport(
         "game_steps": game_steps,
         "seed": seed,
         "wall_time_s": time.perf_counter() - start,
+        "reused_parts": reused,
         "command": command,
     }
     current = {

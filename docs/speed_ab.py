@@ -1,0 +1,115 @@
+"""The agents' step, this checkout against an older one, interleaved step by step in one process.
+
+On a shared machine the speed of one process drifts by tens of percent within seconds, so two
+runs one after the other compare the machine as much as the code. Here both versions of an agent
+take the same observations in turn, the order swapped every step, and each step is timed alone:
+whatever the machine does falls on both. The commands of the two must be bit-identical (checked
+at every step).
+
+    git worktree add /tmp/old <commit>
+    python docs/speed_ab.py --old /tmp/old [--agent hierarchical|baseline] [--steps 1500] [--rounds 3]
+
+The observations are the home side's in a seeded match of this checkout (hierarchical at home
+against the baseline, iiwa_vs_iiwa, noise on); the older tree is imported as ``airhockey_old``.
+"""
+
+import argparse
+import importlib
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+FOLDERS = ("diagrams", "systems", "training", "models")
+
+
+def import_old(root: Path):
+    """The package of the checkout at ``root`` under the name ``airhockey_old``."""
+    for folder in FOLDERS:
+        if not (root / folder).is_dir():
+            raise SystemExit(f"{root} is not a checkout of this project: it has no {folder}/")
+    shadow = Path(tempfile.mkdtemp(prefix="speed_ab_")) / "airhockey_old"
+    shadow.mkdir()
+    (shadow / "__init__.py").write_text("")
+    for folder in FOLDERS:
+        (shadow / folder).symlink_to(root.resolve() / folder)
+    sys.path.insert(0, str(shadow.parent))
+    return importlib.import_module("airhockey_old.diagrams.hierarchical_agent")
+
+
+def record_observations(steps: int, seed: int) -> list:
+    """The home agent's observations in a match, with None where the agents were reset (a serve)."""
+    from airhockey.diagrams.harness.match import RunMatch
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent
+    from airhockey.diagrams.scenario import load_scenario
+
+    seen = []
+
+    class Recording(HierarchicalAgent):
+        def draw_action(self, observation):
+            seen.append(np.array(observation, float))
+            return super().draw_action(observation)
+
+        def reset(self):
+            if hasattr(self, "_steps"):
+                seen.append(None)
+            super().reset()
+
+    RunMatch(
+        load_scenario("iiwa_vs_iiwa"),
+        {"home": Recording("iiwa"), "away": "baseline"},
+        steps=steps,
+        seed=seed,
+        show_progress=False,
+    )
+    return seen
+
+
+def make(module_root: str, agent: str):
+    if agent == "baseline":
+        return importlib.import_module(f"{module_root}.diagrams.baseline_agent").BaselineAgent("iiwa")
+    return importlib.import_module(f"{module_root}.diagrams.hierarchical_agent").HierarchicalAgent("iiwa")
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--old", required=True, type=Path, help="a checkout of the older commit")
+    parser.add_argument("--agent", choices=("hierarchical", "baseline"), default="hierarchical")
+    parser.add_argument("--steps", type=int, default=1500, help="match steps recorded (default 1500)")
+    parser.add_argument("--rounds", type=int, default=3, help="passes over the observations (default 3)")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    import_old(args.old)
+    observations = record_observations(args.steps, args.seed)
+    old, new = make("airhockey_old", args.agent), make("airhockey", args.agent)
+    times = {"old": [], "new": []}
+    for _ in range(args.rounds):
+        old.reset()
+        new.reset()
+        for k, observation in enumerate(observations):
+            if observation is None:
+                old.reset()
+                new.reset()
+                continue
+            order = (("old", old), ("new", new)) if k % 2 == 0 else (("new", new), ("old", old))
+            commands = []
+            for name, agent in order:
+                start = time.perf_counter()
+                commands.append(agent.draw_action(observation))
+                times[name].append(time.perf_counter() - start)
+            if not np.array_equal(commands[0], commands[1]):
+                raise SystemExit(f"step {k}: the two versions' commands differ")
+    a, b = 1e3 * np.array(times["old"]), 1e3 * np.array(times["new"])
+    print(
+        f"{args.agent} agent, {len(a)} steps each, commands bit-identical: median {np.median(a):.3f} ms (old) "
+        f"and {np.median(b):.3f} ms (new), ratio {np.median(b) / np.median(a):.3f}; mean {a.mean():.3f} and "
+        f"{b.mean():.3f}; p99 {np.percentile(a, 99):.2f} and {np.percentile(b, 99):.2f}; median of the "
+        f"step-by-step ratios {np.median(b / a):.3f}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

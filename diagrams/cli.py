@@ -402,12 +402,14 @@ def cmd_bench(args) -> int:
             print(f"{name:<38} {r['median']:>10.3f} {r['p99']:>8.3f} {r['max']:>8.3f}")
         print(f"(match loop {match['control_steps_per_s']:.0f} control steps/s; the targets are in the table below)")
     if tactics is not None:
-        print(f"\n{'hierarchical step in a match (iiwa)':<38} {'median ms':>10} {'max ms':>8}")
+        print(f"\n{'hierarchical step, same observations':<38} {'median ms':>10} {'max ms':>8}")
         for name in ("without_tactics", "with_tactics"):
             r = tactics[name]
             print(f"{name.replace('_', ' '):<38} {r['median_ms']:>10.3f} {r['max_ms']:>8.3f}")
         print(
-            f"(the tactics add {tactics['extra_median_ms']:+.3f} ms to the median, {tactics['repeats']} matches each)"
+            f"(the tactics add {tactics['extra_median_ms']:+.3f} ms to the median and {tactics['extra_mean_ms']:+.3f} ms "
+            f"to the mean; {tactics['repeats']} passes over "
+            f"one match's {tactics['steps']} observations, the two agents in turn)"
         )
     if envs is not None:
         print(f"\n{'gym env (its skill in the loop)':<38} {'env steps/s':>12}")
@@ -680,8 +682,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--tactics-steps",
         type=int,
         default=1000,
-        help="control steps of each match that times the hierarchical agent with and without its game "
-        "tactics, three of each, alternating (default 1000; 0 skips it)",
+        help="control steps of the match whose observations time the hierarchical agent with and without its "
+        "game tactics, the two in turn on each observation, three passes (default 1000; 0 skips it)",
     )
     p.add_argument(
         "--profile",

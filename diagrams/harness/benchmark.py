@@ -257,37 +257,74 @@ def without_game_tactics(config):
 
 def BenchmarkTactics(steps: int = 1500, repeats: int = 3, seed: int = 0) -> dict:
     """The game tactics' cost on the agent's step: the hierarchical agent as it ships and
-    :func:`without_game_tactics`, each (home) against the baseline in iiwa_vs_iiwa with noise on,
-    in alternating matches of this run; the median over the repeats of each match's median step,
-    and the largest step seen."""
+    :func:`without_game_tactics`, timed on the same observations. The observations are the home
+    side's in one match of the shipped agent against the baseline (iiwa_vs_iiwa, noise on,
+    ``seed``); each pass replays them to both agents in turn, the order swapped every step, so
+    that the machine's drift falls on both alike (two separate matches compared it as much as
+    the agents: on a shared machine their difference moved by 0.5 ms between runs). Per agent:
+    the median step of each pass, their median, and the largest step."""
     from ..hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
     from .match import RunMatch
 
     if steps < 1 or repeats < 1:
         raise ValueError(f"tactics benchmark needs steps >= 1 and repeats >= 1, got {steps} and {repeats}")
-    scenario = load_scenario("iiwa_vs_iiwa")
     period = 0.02
     variants = {
         "with_tactics": HierarchicalAgentConfig(),
         "without_tactics": without_game_tactics(HierarchicalAgentConfig()),
     }
+    observations = []  # None where the match reset the agents (a serve)
+
+    class Recording(HierarchicalAgent):
+        def draw_action(self, observation):
+            observations.append(np.array(observation, float))
+            return super().draw_action(observation)
+
+        def reset(self):
+            if hasattr(self, "_steps"):
+                observations.append(None)
+            super().reset()
+
+    RunMatch(
+        load_scenario("iiwa_vs_iiwa"),
+        {"home": Recording("iiwa", period), "away": "baseline"},
+        steps=steps,
+        seed=seed,
+        show_progress=False,
+    )
     agents = {name: HierarchicalAgent("iiwa", period, config) for name, config in variants.items()}
     medians = {name: [] for name in variants}
+    means = {name: [] for name in variants}
     largest = {name: 0.0 for name in variants}
-    for r in range(repeats):
-        order = list(variants) if r % 2 == 0 else list(reversed(variants))
-        for name in order:
-            summary = RunMatch(
-                scenario, {"home": agents[name], "away": "baseline"}, steps=steps, seed=seed, show_progress=False
-            )
-            home = summary["agent_step_ms"]["per_side"]["home"]
-            medians[name].append(home["median"])
-            largest[name] = max(largest[name], home["max"])
+    for _ in range(repeats):
+        times = {name: [] for name in variants}
+        for agent in agents.values():
+            agent.reset()
+        for k, observation in enumerate(observations):
+            if observation is None:
+                for agent in agents.values():
+                    agent.reset()
+                continue
+            for name in list(variants) if k % 2 == 0 else list(reversed(variants)):
+                start = time.perf_counter()
+                agents[name].draw_action(observation)
+                times[name].append(time.perf_counter() - start)
+        for name in variants:
+            medians[name].append(1e3 * statistics.median(times[name]))
+            means[name].append(1e3 * statistics.fmean(times[name]))
+            largest[name] = max(largest[name], 1e3 * max(times[name]))
     result = {
-        name: {"median_ms": statistics.median(medians[name]), "medians_ms": medians[name], "max_ms": largest[name]}
+        name: {
+            "median_ms": statistics.median(medians[name]),
+            "medians_ms": medians[name],
+            "mean_ms": statistics.median(means[name]),
+            "max_ms": largest[name],
+        }
         for name in variants
     }
     result["extra_median_ms"] = result["with_tactics"]["median_ms"] - result["without_tactics"]["median_ms"]
+    # the mean counts the strikes' steps, where the shot selection and the posture pull work
+    result["extra_mean_ms"] = result["with_tactics"]["mean_ms"] - result["without_tactics"]["mean_ms"]
     result["steps"] = steps
     result["repeats"] = repeats
     return result

@@ -8,9 +8,13 @@ at every step).
 
     git worktree add /tmp/old <commit>
     python docs/speed_ab.py --old /tmp/old [--agent hierarchical|baseline] [--steps 1500] [--rounds 3]
+    python docs/speed_ab.py --old /tmp/old --world iiwa_vs_iiwa [--steps 1500]
 
 The observations are the home side's in a seeded match of this checkout (hierarchical at home
 against the baseline, iiwa_vs_iiwa, noise on); the older tree is imported as ``airhockey_old``.
+``--world NAME``: the world alone instead (``airhockey bench``'s scenario run: the robots hold
+home, the puck served at 1-3 m/s), the two versions' worlds stepped in turn with the same seed;
+their puck paths agree only where the two versions' physics do, so nothing is compared but time.
 """
 
 import argparse
@@ -73,6 +77,33 @@ def make(module_root: str, agent: str):
     return importlib.import_module(f"{module_root}.diagrams.hierarchical_agent").HierarchicalAgent("iiwa")
 
 
+def world_ab(name: str, steps: int, seed: int) -> str:
+    """Control steps per second of the two versions' worlds, stepped in turn."""
+    sims = {}
+    for label, root in (("old", "airhockey_old"), ("new", "airhockey")):
+        scenario_module = importlib.import_module(f"{root}.diagrams.scenario")
+        simulate = importlib.import_module(f"{root}.diagrams.simulate")
+        world_module = importlib.import_module(f"{root}.diagrams.world")
+        scenario = simulate.scenario_with_serve_speed(scenario_module.load_scenario(name), (1.0, 3.0))
+        world = world_module.MakeWorld(scenario)
+        sim = world_module.WorldSimulation(world, seed=seed)
+        agents = {side: simulate.HoldHomeAgent(robot.hold_home_command) for side, robot in world.robots.items()}
+        sims[label] = (sim, world, agents, simulate.AgentCommands)
+    times = {"old": [], "new": []}
+    for k in range(steps):
+        for label in ("old", "new") if k % 2 == 0 else ("new", "old"):
+            sim, world, agents, commands = sims[label]
+            start = time.perf_counter()
+            sim.step(commands(world, sim.context, agents))
+            times[label].append(time.perf_counter() - start)
+    a, b = np.array(times["old"][50:]), np.array(times["new"][50:])  # past the first calls' allocations
+    return (
+        f"world {name}, {len(a)} steps each: {1 / np.median(a):.0f} (old) and {1 / np.median(b):.0f} (new) control "
+        f"steps/s by the median step, ratio new / old {np.median(a) / np.median(b):.3f}; by the mean "
+        f"{len(a) / a.sum():.0f} and {len(b) / b.sum():.0f}"
+    )
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--old", required=True, type=Path, help="a checkout of the older commit")
@@ -80,8 +111,12 @@ def main(argv=None) -> int:
     parser.add_argument("--steps", type=int, default=1500, help="match steps recorded (default 1500)")
     parser.add_argument("--rounds", type=int, default=3, help="passes over the observations (default 3)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--world", default=None, metavar="SCENARIO", help="time the world alone in this scenario")
     args = parser.parse_args(argv)
     import_old(args.old)
+    if args.world is not None:
+        print(world_ab(args.world, args.steps, args.seed))
+        return 0
     observations = record_observations(args.steps, args.seed)
     old, new = make("airhockey_old", args.agent), make("airhockey", args.agent)
     times = {"old": [], "new": []}

@@ -133,6 +133,14 @@ class AtacomLayer(JointCommandLayer):
         self._z_hi = spec.ee_height + (config.ee_height_band - config.ee_margin / 2)
         self._spatial = n == 7
         self._link_min = config.link_z_min + config.link_margin
+        # The constraint Jacobian's constant rows (the joint limits', and below the constraints
+        # the velocity limits' of the double integrator), filled in once: a step writes only the
+        # ee and link rows. Row order as in ``constraints``.
+        self._m = m = 2 * n + 3 + (2 + k.num_links if self._spatial else 0)
+        self._eye = I = np.eye(n)  # noqa: E741
+        self._J_template = np.zeros((m + 2 * n, n))
+        self._J_template[:n], self._J_template[n : 2 * n] = I, -I
+        self._J_template[m : m + n], self._J_template[m + n :] = I, -I
 
     @property
     def kinematics(self) -> RobotKinematics:
@@ -147,20 +155,26 @@ class AtacomLayer(JointCommandLayer):
 
     def constraints(self, q, v):
         """(c, J, b): constraint values c(q) <= 0, their Jacobian and J_dot v, stacked."""
+        c, J, b = self._constraints(q, v)
+        return c, J[: self._m].copy(), b
+
+    def _constraints(self, q, v):
+        """``constraints``, with J as the first rows of the double integrator's augmented Jacobian
+        (the velocity limits' identity rows below them)."""
         n, k = self._n, self._kin
         p, J_ee, b_ee, z, J_z, b_z = k.task_kinematics(q, v)
-        I = np.eye(n)  # noqa: E741 (the identity, as in the formulas)
         c = [q - self._q_hi, self._q_lo - q, [self._x_min - p[0], p[1] - self._y_max, -self._y_max - p[1]]]
-        J = [I, -I, np.vstack([-J_ee[0], J_ee[1], -J_ee[1]])]
+        J = self._J_template.copy()
+        J[2 * n], J[2 * n + 1], J[2 * n + 2] = -J_ee[0], J_ee[1], -J_ee[1]
         b = [np.zeros(n), np.zeros(n), [-b_ee[0], b_ee[1], -b_ee[1]]]
         if self._spatial:
             c.append([p[2] - self._z_hi, self._z_lo - p[2]])
-            J.append(np.vstack([J_ee[2], -J_ee[2]]))
+            J[2 * n + 3], J[2 * n + 4] = J_ee[2], -J_ee[2]
             b.append([b_ee[2], -b_ee[2]])
             c.append(self._link_min - z)
-            J.append(-J_z)
+            J[2 * n + 5 : self._m] = -J_z
             b.append(-b_z)
-        return np.concatenate(c), np.vstack(J), np.concatenate(b)
+        return np.concatenate(c), J, np.concatenate(b)
 
     def _slack(self, psi):
         """Slack s >= its floor with c + s = 0 where possible, and its derivative ds/dmu."""
@@ -178,15 +192,15 @@ class AtacomLayer(JointCommandLayer):
 
     def _manifold(self, q, v):
         """(J, ds, rhs, scale, active): the augmented Jacobian, slack derivatives, correction, action scale."""
-        c_q, J_q, b_q = self.constraints(q, v)
-        n = self._n
+        c_q, J_all, b_q = self._constraints(q, v)
+        n, J_q = self._n, J_all[: self._m]
         if self._mode == "single_integrator":
-            psi, J, b = c_q, J_q, np.zeros_like(c_q)
+            psi, J, b = c_q, J_q.copy(), np.zeros_like(c_q)
             scale = self._v_max
         else:
             rate = self._c.approach_rate
             psi = np.concatenate([J_q @ v + rate * c_q, v - self._v_max, -self._v_max - v])
-            J = np.vstack([J_q, np.eye(n), -np.eye(n)])
+            J = J_all  # [J_q; I; -I]
             b = np.concatenate([b_q + rate * (J_q @ v), np.zeros(2 * n)])
             scale = self._a_max
         s, ds = self._slack(psi)
@@ -211,11 +225,11 @@ class AtacomLayer(JointCommandLayer):
         J, ds, rhs, scale, _ = self._manifold(q, v)
         d2 = 1.0 / (ds * ds)
         JtD = J.T * d2
-        A = np.eye(J.shape[1]) + JtD @ J
+        A = self._eye + JtD @ J
         w = d2 * rhs - d2 * (J @ np.linalg.solve(A, JtD @ rhs))
         alpha = A @ (np.asarray(u_desired, float) + J.T @ w)
         if self._normalised:
-            alpha = np.linalg.solve(np.eye(J.shape[1]) + J.T @ J, alpha)
+            alpha = np.linalg.solve(self._eye + J.T @ J, alpha)
         if not np.all(np.isfinite(alpha)):  # a constraint at its slack floor: ask for braking
             return self.brake_action(v)
         return np.clip(alpha / scale, -1.0, 1.0)

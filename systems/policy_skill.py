@@ -93,6 +93,7 @@ class PolicySkill(SkillController):
         )
         self.kinematics = k
         self.gains = gains
+        self._eye = np.eye(k.n)
         self._lower, self._upper = agent_state_bounds(k)
         if policy is not None and (policy.obs_dim, policy.act_dim) != (self.view.size, k.n):
             problem = (
@@ -152,7 +153,7 @@ class PolicySkill(SkillController):
         v_target = np.array([ee_velocity_xy[0], ee_velocity_xy[1], 0.0])[:rows]
         a_task = g.kp * (target - p) + g.kd * (v_target - J @ dq)
         J_pinv = np.linalg.pinv(J)
-        null = np.eye(k.n) - J_pinv @ J
+        null = self._eye - J_pinv @ J
         u = J_pinv @ (a_task - b) + null @ (g.null_kp * (k.spec.q_home - q) - g.null_kd * dq)
         return self.joint_action(s, u)
 

@@ -161,20 +161,21 @@ class AtacomLayer(JointCommandLayer):
     def _constraints(self, q, v):
         """``constraints``, with J as the first rows of the double integrator's augmented Jacobian
         (the velocity limits' identity rows below them)."""
-        n, k = self._n, self._kin
+        n, m, k = self._n, self._m, self._kin
         p, J_ee, b_ee, z, J_z, b_z = k.task_kinematics(q, v)
-        c = [q - self._q_hi, self._q_lo - q, [self._x_min - p[0], p[1] - self._y_max, -self._y_max - p[1]]]
-        J = self._J_template.copy()
+        c, J, b = np.empty(m), self._J_template.copy(), np.zeros(m)
+        c[:n], c[n : 2 * n] = q - self._q_hi, self._q_lo - q
+        c[2 * n], c[2 * n + 1], c[2 * n + 2] = self._x_min - p[0], p[1] - self._y_max, -self._y_max - p[1]
         J[2 * n], J[2 * n + 1], J[2 * n + 2] = -J_ee[0], J_ee[1], -J_ee[1]
-        b = [np.zeros(n), np.zeros(n), [-b_ee[0], b_ee[1], -b_ee[1]]]
+        b[2 * n], b[2 * n + 1], b[2 * n + 2] = -b_ee[0], b_ee[1], -b_ee[1]
         if self._spatial:
-            c.append([p[2] - self._z_hi, self._z_lo - p[2]])
+            c[2 * n + 3], c[2 * n + 4] = p[2] - self._z_hi, self._z_lo - p[2]
             J[2 * n + 3], J[2 * n + 4] = J_ee[2], -J_ee[2]
-            b.append([b_ee[2], -b_ee[2]])
-            c.append(self._link_min - z)
-            J[2 * n + 5 : self._m] = -J_z
-            b.append(-b_z)
-        return np.concatenate(c), J, np.concatenate(b)
+            b[2 * n + 3], b[2 * n + 4] = b_ee[2], -b_ee[2]
+            c[2 * n + 5 :] = self._link_min - z
+            J[2 * n + 5 : m] = -J_z
+            b[2 * n + 5 :] = -b_z
+        return c, J, b
 
     def _slack(self, psi):
         """Slack s >= its floor with c + s = 0 where possible, and its derivative ds/dmu."""

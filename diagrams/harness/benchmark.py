@@ -260,8 +260,8 @@ def BenchmarkTactics(steps: int = 1500, repeats: int = 3, seed: int = 0) -> dict
     :func:`without_game_tactics`, timed on the same observations. The observations are the home
     side's in one match of the shipped agent against the baseline (iiwa_vs_iiwa, noise on,
     ``seed``); each pass replays them to both agents in turn, the order swapped every step, so
-    that the machine's drift falls on both alike (two separate matches compared it as much as
-    the agents: on a shared machine their difference moved by 0.5 ms between runs). Per agent:
+    that the machine's drift falls on both alike (two separate matches compare the machine's
+    moments as much as the agents). Per agent:
     the median step of each pass, their median, and the largest step."""
     from ..hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
     from .match import RunMatch

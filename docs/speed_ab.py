@@ -43,34 +43,6 @@ def import_old(root: Path):
     return importlib.import_module("airhockey_old.diagrams.hierarchical_agent")
 
 
-def record_observations(steps: int, seed: int) -> list:
-    """The home agent's observations in a match, with None where the agents were reset (a serve)."""
-    from airhockey.diagrams.harness.match import RunMatch
-    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent
-    from airhockey.diagrams.scenario import load_scenario
-
-    seen = []
-
-    class Recording(HierarchicalAgent):
-        def draw_action(self, observation):
-            seen.append(np.array(observation, float))
-            return super().draw_action(observation)
-
-        def reset(self):
-            if hasattr(self, "_steps"):
-                seen.append(None)
-            super().reset()
-
-    RunMatch(
-        load_scenario("iiwa_vs_iiwa"),
-        {"home": Recording("iiwa"), "away": "baseline"},
-        steps=steps,
-        seed=seed,
-        show_progress=False,
-    )
-    return seen
-
-
 def make(module_root: str, agent: str):
     if agent == "baseline":
         return importlib.import_module(f"{module_root}.diagrams.baseline_agent").BaselineAgent("iiwa")
@@ -117,25 +89,18 @@ def main(argv=None) -> int:
     if args.world is not None:
         print(world_ab(args.world, args.steps, args.seed))
         return 0
-    observations = record_observations(args.steps, args.seed)
-    old, new = make("airhockey_old", args.agent), make("airhockey", args.agent)
+    from airhockey.diagrams.harness.benchmark import RecordMatchObservations, TimeInTurn
+
+    observations = RecordMatchObservations(args.steps, args.seed)
+    agents = {"old": make("airhockey_old", args.agent), "new": make("airhockey", args.agent)}
     times = {"old": [], "new": []}
     for _ in range(args.rounds):
-        old.reset()
-        new.reset()
-        for k, observation in enumerate(observations):
-            if observation is None:
-                old.reset()
-                new.reset()
-                continue
-            order = (("old", old), ("new", new)) if k % 2 == 0 else (("new", new), ("old", old))
-            commands = []
-            for name, agent in order:
-                start = time.perf_counter()
-                commands.append(agent.draw_action(observation))
-                times[name].append(time.perf_counter() - start)
-            if not np.array_equal(commands[0], commands[1]):
-                raise SystemExit(f"step {k}: the two versions' commands differ")
+        try:
+            passed = TimeInTurn(agents, observations, same_commands=True)
+        except ValueError as error:
+            raise SystemExit(f"the two versions differ: {error}") from None
+        for name in times:
+            times[name] += passed[name]
     a, b = 1e3 * np.array(times["old"]), 1e3 * np.array(times["new"])
     print(
         f"{args.agent} agent, {len(a)} steps each, commands bit-identical: median {np.median(a):.3f} ms (old) "

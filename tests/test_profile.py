@@ -1,5 +1,6 @@
 """The match step's profile (airhockey bench --profile): regions, rates and the callbacks' timers."""
 
+import numpy as np
 import pytest
 from pydrake.systems.framework import LeafSystem
 
@@ -45,3 +46,27 @@ def test_target_table_says_met_or_by_how_much_it_is_missed():
     assert rows["hierarchical step p99 ms"]["missed_by"].startswith("50 %")  # 3 ms against 2
     assert rows["AirHockeyDefend-v0 env steps/s"]["met"]
     assert rows["evaluate defend episodes/s (1 worker)"]["missed_by"].startswith("100 %")
+
+
+def test_agents_timed_in_turn_take_every_observation_and_must_agree_when_asked():
+    from airhockey.diagrams.harness.benchmark import TimeInTurn
+
+    class Agent:
+        def __init__(self, gain):
+            self.gain, self.resets, self.seen = gain, 0, []
+
+        def reset(self):
+            self.resets += 1
+
+        def draw_action(self, observation):
+            self.seen.append(observation[0])
+            return self.gain * np.asarray(observation)
+
+    observations = [np.array([1.0]), np.array([2.0]), None, np.array([3.0])]
+    a, b = Agent(1.0), Agent(1.0)
+    times = TimeInTurn({"a": a, "b": b}, observations, same_commands=True)
+    assert [len(t) for t in times.values()] == [3, 3] and a.seen == b.seen == [1.0, 2.0, 3.0]
+    assert a.resets == b.resets == 2  # at the start and at the serve
+    with pytest.raises(ValueError, match="step 0"):
+        TimeInTurn({"a": Agent(1.0), "b": Agent(2.0)}, observations[1:], same_commands=True)
+    TimeInTurn({"a": Agent(1.0), "b": Agent(2.0)}, observations)  # timing alone: no check

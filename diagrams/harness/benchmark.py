@@ -255,25 +255,14 @@ def without_game_tactics(config):
     )
 
 
-def BenchmarkTactics(steps: int = 1500, repeats: int = 3, seed: int = 0) -> dict:
-    """The game tactics' cost on the agent's step: the hierarchical agent as it ships and
-    :func:`without_game_tactics`, timed on the same observations. The observations are the home
-    side's in one match of the shipped agent against the baseline (iiwa_vs_iiwa, noise on,
-    ``seed``); each pass replays them to both agents in turn, the order swapped every step, so
-    that the machine's drift falls on both alike (two separate matches compare the machine's
-    moments as much as the agents). Per agent:
-    the median step of each pass, their median, and the largest step."""
-    from ..hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
+def RecordMatchObservations(steps: int, seed: int = 0) -> list:
+    """The home side's observations in a match of the shipped hierarchical agent (home) against the
+    baseline (iiwa_vs_iiwa, noise on, ``seed``), with None where the match reset the agents (a
+    serve): the inputs on which two versions of an agent can be timed in turn."""
+    from ..hierarchical_agent import HierarchicalAgent
     from .match import RunMatch
 
-    if steps < 1 or repeats < 1:
-        raise ValueError(f"tactics benchmark needs steps >= 1 and repeats >= 1, got {steps} and {repeats}")
-    period = 0.02
-    variants = {
-        "with_tactics": HierarchicalAgentConfig(),
-        "without_tactics": without_game_tactics(HierarchicalAgentConfig()),
-    }
-    observations = []  # None where the match reset the agents (a serve)
+    observations = []
 
     class Recording(HierarchicalAgent):
         def draw_action(self, observation):
@@ -287,28 +276,61 @@ def BenchmarkTactics(steps: int = 1500, repeats: int = 3, seed: int = 0) -> dict
 
     RunMatch(
         load_scenario("iiwa_vs_iiwa"),
-        {"home": Recording("iiwa", period), "away": "baseline"},
+        {"home": Recording("iiwa"), "away": "baseline"},
         steps=steps,
         seed=seed,
         show_progress=False,
     )
+    return observations
+
+
+def TimeInTurn(agents: dict, observations: list, *, same_commands: bool = False) -> dict:
+    """One pass of ``observations`` (None: reset) to every agent of ``agents`` ({name: agent}) in
+    turn, the order reversed every step: {name: step times [s]}. With ``same_commands`` the agents'
+    commands must be bit-identical at every step (two versions of one agent); ValueError if not."""
+    times = {name: [] for name in agents}
+    for agent in agents.values():
+        agent.reset()
+    names = list(agents)
+    for k, observation in enumerate(observations):
+        if observation is None:
+            for agent in agents.values():
+                agent.reset()
+            continue
+        commands = []
+        for name in names if k % 2 == 0 else names[::-1]:
+            start = time.perf_counter()
+            commands.append(agents[name].draw_action(observation))
+            times[name].append(time.perf_counter() - start)
+        if same_commands and any(not np.array_equal(commands[0], c) for c in commands[1:]):
+            raise ValueError(f"step {k}: the agents' commands differ")
+    return times
+
+
+def BenchmarkTactics(steps: int = 1500, repeats: int = 3, seed: int = 0) -> dict:
+    """The game tactics' cost on the agent's step: the hierarchical agent as it ships and
+    :func:`without_game_tactics`, timed on the same observations. The observations are the home
+    side's in one match of the shipped agent against the baseline (iiwa_vs_iiwa, noise on,
+    ``seed``); each pass replays them to both agents in turn, the order swapped every step, so
+    that the machine's drift falls on both alike (two separate matches compare the machine's
+    moments as much as the agents). Per agent:
+    the median step of each pass, their median, and the largest step."""
+    from ..hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
+
+    if steps < 1 or repeats < 1:
+        raise ValueError(f"tactics benchmark needs steps >= 1 and repeats >= 1, got {steps} and {repeats}")
+    period = 0.02
+    variants = {
+        "with_tactics": HierarchicalAgentConfig(),
+        "without_tactics": without_game_tactics(HierarchicalAgentConfig()),
+    }
+    observations = RecordMatchObservations(steps, seed)
     agents = {name: HierarchicalAgent("iiwa", period, config) for name, config in variants.items()}
     medians = {name: [] for name in variants}
     means = {name: [] for name in variants}
     largest = {name: 0.0 for name in variants}
     for _ in range(repeats):
-        times = {name: [] for name in variants}
-        for agent in agents.values():
-            agent.reset()
-        for k, observation in enumerate(observations):
-            if observation is None:
-                for agent in agents.values():
-                    agent.reset()
-                continue
-            for name in list(variants) if k % 2 == 0 else list(reversed(variants)):
-                start = time.perf_counter()
-                agents[name].draw_action(observation)
-                times[name].append(time.perf_counter() - start)
+        times = TimeInTurn(agents, observations)
         for name in variants:
             medians[name].append(1e3 * statistics.median(times[name]))
             means[name].append(1e3 * statistics.fmean(times[name]))

@@ -12,6 +12,35 @@ def write_puck_start(base, start) -> None:
     base._write_data("puck_yaw_vel", float(start.get("yaw_rate", 0.0)))
 
 
+def install_start_hook(env, robot_setup, after_robot_setup=None) -> None:
+    """Replaces the base env's ``setup()``: with ``base._pending_start`` set, that puck start is
+    written instead of the task's random one, then ``robot_setup(base, obs)`` (the robot part of
+    the task's setup chain, unchanged) and ``after_robot_setup(base)`` run, and ``mj_forward``
+    unless REF_NO_MJ_FORWARD=1; without one, the task's own setup. MuJoCo.reset() builds the
+    first observation from ``_data`` after ``setup()``, so it reflects the imposed state."""
+    import os
+
+    import mujoco
+
+    base = env.base_env
+    task_setup = type(base).setup
+    base._pending_start = None
+
+    def setup(obs):
+        start = base._pending_start
+        if start is None:
+            task_setup(base, obs)
+            return
+        write_puck_start(base, start)
+        robot_setup(base, obs)
+        if after_robot_setup is not None:
+            after_robot_setup(base)
+        if os.environ.get("REF_NO_MJ_FORWARD") != "1":
+            mujoco.mj_forward(base._model, base._data)
+
+    base.setup = setup
+
+
 def step_record(base, agent, n, ee_world, info) -> dict:
     """One step's trace after ``env.step``: the puck [x, y, vx, vy] in the world frame, the
     agent's tactic, commanded ee and prediction, and the ee reached, in the robot frame (the

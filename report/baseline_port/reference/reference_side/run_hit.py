@@ -23,29 +23,19 @@ import numpy as np  # noqa
 from air_hockey_challenge.environments.iiwas.env_double import AirHockeyDouble  # noqa
 from air_hockey_challenge.framework.air_hockey_challenge_wrapper import AirHockeyChallengeWrapper  # noqa
 from baseline.baseline_agent.baseline_agent import build_agent  # noqa
-from common import play_episode, write_puck_start  # noqa: E402
+from common import install_start_hook, play_episode  # noqa: E402
 
 
 def install_hooks(env):
     base = env.base_env
-    task_setup = type(base).setup  # IiwaPositionHit.setup -> AirHockeyHit.setup (random) -> AirHockeyDouble.setup
-    base._pending_start = None
 
-    def setup(obs):
-        s = base._pending_start
-        if s is None:
-            task_setup(base, obs)
-            return
-        write_puck_start(base, s)
-        # robot part of the setup chain, unchanged: both robots' init joints, universal joint reset, mj_fwdPosition
-        AirHockeyDouble.setup(base, obs)
+    def restart_opponent(base):
         # what IiwaPositionHit.setup does after super().setup(): restart the opponent's figure-8 generator
         base._opponent_agent_gen = base._default_opponent_action_gen()
         base._setup_count_override = getattr(base, "_setup_count_override", 0) + 1
-        if os.environ.get("REF_NO_MJ_FORWARD") != "1":
-            mujoco.mj_forward(base._model, base._data)
 
-    base.setup = setup
+    # the robot part of the setup chain: both robots' init joints, universal joint reset, mj_fwdPosition
+    install_start_hook(env, AirHockeyDouble.setup, restart_opponent)
 
     # contact monitor at every 1 ms substep (observes only)
     ids_puck = base.collision_groups["puck"]

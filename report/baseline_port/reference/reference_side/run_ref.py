@@ -18,11 +18,10 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "src"))
 sys.path.insert(0, HERE)
 
-import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from air_hockey_challenge.framework.air_hockey_challenge_wrapper import AirHockeyChallengeWrapper  # noqa: E402
 from baseline.baseline_agent.baseline_agent import build_agent  # noqa: E402
-from common import play_episode, write_puck_start  # noqa: E402
+from common import install_start_hook, play_episode  # noqa: E402
 
 ENV_NAMES = {
     ("iiwa", "defend"): "7dof-defend",
@@ -32,30 +31,12 @@ ENV_NAMES = {
 
 
 def install_start_override(env):
-    """Replace the base env's setup() so that, when env._pending_start is set, the given puck state is written
-    instead of the task's random one. The robot part of setup (AirHockeySingle.setup: init joint config, universal
-    joint reset, mj_fwdPosition) is unchanged, and MuJoCo.reset() builds the first observation from _data after
-    setup(), so the first observation reflects the imposed state."""
-    base = env.base_env
+    """``common.install_start_hook`` with the single-robot env's robot setup (AirHockeySingle.setup)."""
     if env.env_info["robot"]["n_joints"] == 3:
         from air_hockey_challenge.environments.planar.single import AirHockeySingle
     else:
         from air_hockey_challenge.environments.iiwas.env_single import AirHockeySingle
-    task_setup = type(base).setup  # the task's own setup (random start)
-    base._pending_start = None
-
-    def setup(obs):
-        s = base._pending_start
-        if s is None:
-            task_setup(base, obs)
-            return
-        # same joints / same _write_data calls as the task's own setup(), plus yaw
-        write_puck_start(base, s)
-        AirHockeySingle.setup(base, obs)  # robot init + universal joint + mj_fwdPosition
-        if os.environ.get("REF_NO_MJ_FORWARD") != "1":
-            mujoco.mj_forward(base._model, base._data)
-
-    base.setup = setup
+    install_start_hook(env, AirHockeySingle.setup)  # robot init + universal joint + mj_fwdPosition
 
 
 def run_episode(env, agent, start=None, record=True, horizon=None):

@@ -29,8 +29,9 @@ import numpy as np
 FOLDERS = ("diagrams", "systems", "training", "models")
 
 
-def import_old(root: Path):
-    """The package of the checkout at ``root`` under the name ``airhockey_old``."""
+def import_old(root: Path) -> None:
+    """Makes the package of the checkout at ``root`` importable as ``airhockey_old`` (and imports
+    its agents once, so that a broken tree fails here)."""
     for folder in FOLDERS:
         if not (root / folder).is_dir():
             raise SystemExit(f"{root} is not a checkout of this project: it has no {folder}/")
@@ -40,7 +41,7 @@ def import_old(root: Path):
     for folder in FOLDERS:
         (shadow / folder).symlink_to(root.resolve() / folder)
     sys.path.insert(0, str(shadow.parent))
-    return importlib.import_module("airhockey_old.diagrams.hierarchical_agent")
+    importlib.import_module("airhockey_old.diagrams.hierarchical_agent")
 
 
 def make(module_root: str, agent: str):

@@ -129,7 +129,6 @@ class DiffIkConstraintLayer(JointCommandLayer):
         self._c = config
         # The strike's direction (x, y in R; zero or unconnected: none), for the posture pull.
         self._direction_port = self.DeclareVectorInputPort("strike_direction", 2)
-        self._direction = None
         self._T = control_period
         self._n = n = k.n
         spec = k.spec
@@ -216,13 +215,12 @@ class DiffIkConstraintLayer(JointCommandLayer):
         out[n : 2 * n] = v_next
         return out
 
-    def _next(self, context) -> np.ndarray:
-        # A disabled layer holds the previous command: its strike direction is not evaluated (the
-        # hit skill would compute it every step while another skill drives the arm).
-        port, enabled = self._direction_port, self._enabled_port
-        in_use = not (enabled.HasValue(context) and enabled.Eval(context)[0] < 0.5)
-        self._direction = port.Eval(context) if in_use and port.HasValue(context) else None
-        return super()._next(context)
+    def step_in_context(self, context, state: np.ndarray) -> np.ndarray:
+        # Only while the layer is in use: a disabled one does not evaluate the strike direction
+        # (the hit skill would compute it every step while another skill drives the arm).
+        port = self._direction_port
+        direction = port.Eval(context) if port.HasValue(context) else None
+        return self.step(state, self._input_port.Eval(context), direction)
 
     def manipulability_gradient(self, q, direction) -> np.ndarray:
         """d |d^T J(q)|^2 / dq for the ee position Jacobian J and the unit planar ``direction``."""
@@ -241,8 +239,7 @@ class DiffIkConstraintLayer(JointCommandLayer):
 
     def step(self, state: np.ndarray, target: np.ndarray, direction=None) -> np.ndarray:
         """The next state vector [q_cmd; dq_cmd; status...] for ``target`` (pure function of its
-        arguments; ``direction``: the strike's, default the ``strike_direction`` input's)."""
-        direction = self._direction if direction is None else direction
+        arguments; ``direction``: the strike's, None for none)."""
         c = self._c
         pull = (
             c.strike_posture_gain > 0

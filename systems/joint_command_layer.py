@@ -69,6 +69,11 @@ class JointCommandLayer(LeafSystem):
             state[: 2 * self._n] = self._previous_port.Eval(context)
         if self._enabled_port.HasValue(context) and self._enabled_port.Eval(context)[0] < 0.5:
             return state
+        return self.step_in_context(context, state)
+
+    def step_in_context(self, context, state: np.ndarray) -> np.ndarray:
+        """:meth:`step` with this step's input (called only while the layer is in use; a layer
+        with more inputs reads them here)."""
         return self.step(state, self._input_port.Eval(context))
 
     def _next_value(self, context) -> np.ndarray:

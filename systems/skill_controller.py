@@ -53,7 +53,8 @@ class SkillController(LeafSystem):
     the AtacomLayer) and ``done`` (1 when the skill has finished).
 
     State: ``[active, steps, memory..., output...]``, where ``steps`` counts the control steps of the
-    current phase (the output part is the last active step's: an idle skill's update stores nothing). As in the layers, the outputs are computed from the stored state of the previous
+    current phase (the output part is the last active step's: an idle skill's update stores
+    nothing). As in the layers, the outputs are computed from the stored state of the previous
     step and the current inputs, and the periodic update stores the result, so a skill activated
     in this step acts in this step. ``done`` reads only the stored state and the agent state: it
     is what the SkillFsm uses to decide this step's skill, and it cannot depend on that decision.

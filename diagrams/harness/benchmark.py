@@ -313,8 +313,8 @@ def BenchmarkTactics(steps: int = 1500, repeats: int = 3, seed: int = 0) -> dict
     side's in one match of the shipped agent against the baseline (iiwa_vs_iiwa, noise on,
     ``seed``); each pass replays them to both agents in turn, the order swapped every step, so
     that the machine's drift falls on both alike (two separate matches compare the machine's
-    moments as much as the agents). Per agent:
-    the median step of each pass, their median, and the largest step."""
+    moments as much as the agents). Per agent: the median step of each pass, their median, the
+    mean, and the largest step."""
     from ..hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
 
     if steps < 1 or repeats < 1:

@@ -25,6 +25,7 @@ from ..systems.atacom_layer import AtacomConfig, AtacomLayer
 from ..systems.challenge_observation import OPPONENT_EE_SIZE, split_observation
 from ..systems.diff_ik_constraint_layer import DiffIkConfig, DiffIkConstraintLayer
 from ..systems.observation_builder import ObservationBuilder
+from ..systems.opponent_forecast import OpponentForecast
 from ..systems.puck_kalman_filter import KalmanConfig, PuckKalmanFilter
 from ..systems.robot_frame import BASE_X
 from ..systems.shot_selection import SHOTS
@@ -48,6 +49,16 @@ TASK_SKILLS = {
 }
 
 
+# The game agent's DiffIK: strikes pull the null space toward a hitting posture solved at the
+# contact point, two search steps a control step (DiffIkConfig.strike_posture_iterations). In
+# games the strikes leave faster and score more, ours against ours too; in the hit task, whose
+# agent keeps the local pull, the faster strikes land off the aim and the figure-8 opponent
+# stops more (docs/game_tactics.md, "The solved hitting posture").
+GAME_DIFF_IK = dataclasses.replace(
+    SKILLS_DIFF_IK, strike_posture_iterations={"iiwa": 2, "planar": 0}, reach=SKILLS_DIFF_IK.reach | {"iiwa": 1.36}
+)
+
+
 @dataclasses.dataclass(frozen=True)
 class HierarchicalAgentConfig:
     kalman: KalmanConfig = KalmanConfig()
@@ -55,7 +66,9 @@ class HierarchicalAgentConfig:
     # The game's rules also attack a puck that slides away but will stop on our half (a task's
     # agent, ``for_task``, keeps SPEC section 11's rules).
     rules: SwitcherRules = SwitcherRules(slowing_damping_rate=0.5)
-    diff_ik: DiffIkConfig = SKILLS_DIFF_IK
+    # The game's strikes pull the arm toward a hitting posture solved at the contact point
+    # (GAME_DIFF_IK); a task's agent keeps the skills' local gradient pull (SKILLS_DIFF_IK).
+    diff_ik: DiffIkConfig = GAME_DIFF_IK
     atacom: AtacomConfig = AtacomConfig()
     # The skills see the agent's own previous command as the joint state instead of the measured
     # one (ObservationBuilder.use_commanded_joints): free of the joint noise, and the command delay
@@ -111,6 +124,7 @@ class HierarchicalAgentConfig:
                 fast_approach_beyond_home_x=early,
             ),
             commanded_joints=task in ("defend", "hit"),
+            diff_ik=SKILLS_DIFF_IK,
         )
 
 
@@ -128,7 +142,10 @@ class AgentSystems:
     atacom: AtacomLayer
     selector: SkillSelector
     observation_inputs: list  # input ports to feed the challenge-layout observation
-    opponent_input: object = None  # the opponent's ee (3, in R; NaN: none), read by the hit skill's shot selection
+    # The input ports fed the opponent's ee (3, in R; NaN: none): the hit skill's shot selection
+    # and, with the hit's strike timing, the OpponentForecast.
+    opponent_inputs: tuple = ()
+    forecast: OpponentForecast | None = None
 
     def Reset(self, root_context, q=None) -> None:
         """Home skill, filter cleared, layers and selector holding ``q`` (default q_home)."""
@@ -140,6 +157,8 @@ class AgentSystems:
         self.diff_ik.Reset(self.diff_ik.GetMyMutableContextFromRoot(root_context), q)
         self.atacom.Reset(self.atacom.GetMyMutableContextFromRoot(root_context), q)
         self.selector.Reset(self.selector.GetMyMutableContextFromRoot(root_context), q)
+        if self.forecast is not None:
+            self.forecast.Reset(self.forecast.GetMyMutableContextFromRoot(root_context))
 
     def active_skill(self, root_context) -> Skill:
         return self.fsm.current(self.fsm.GetMyContextFromRoot(root_context))
@@ -187,7 +206,14 @@ def AddHierarchicalAgent(
         skills[skill] = system
     assert set(ACTION_SKILLS) | set(TARGET_SKILLS) == set(Skill)
     builder.Connect(selector.GetOutputPort("ee_target"), diff_ik.GetInputPort("ee_target"))
-    builder.Connect(skills[Skill.HIT].GetOutputPort("strike_direction"), diff_ik.GetInputPort("strike_direction"))
+    for port in ("strike_direction", "strike_point"):
+        builder.Connect(skills[Skill.HIT].GetOutputPort(port), diff_ik.GetInputPort(port))
+    opponent_inputs = (skills[Skill.HIT].GetInputPort("opponent_ee"),)
+    forecast = None
+    if config.skills.hit.strike_timing:
+        forecast = add(OpponentForecast(T, name=f"{prefix}opponent_forecast"))
+        builder.Connect(forecast.GetOutputPort("forecast"), skills[Skill.HIT].GetInputPort("opponent_forecast"))
+        opponent_inputs += (forecast.GetInputPort("opponent_ee"),)
     builder.Connect(selector.GetOutputPort("action"), atacom.GetInputPort("action"))
     builder.Connect(diff_ik.GetOutputPort("command"), selector.GetInputPort("diff_ik_command"))
     builder.Connect(atacom.GetOutputPort("command"), selector.GetInputPort("atacom_command"))
@@ -207,17 +233,20 @@ def AddHierarchicalAgent(
         atacom=atacom,
         selector=selector,
         observation_inputs=[puck_filter.GetInputPort("observation"), observation.GetInputPort("observation")],
-        opponent_input=skills[Skill.HIT].GetInputPort("opponent_ee"),
+        opponent_inputs=opponent_inputs,
+        forecast=forecast,
     )
 
 
 def BuildAgentDiagram(
-    builder: DiagramBuilder, observation_inputs, command_port, name: str, extra_outputs=(), opponent_input=None
+    builder: DiagramBuilder, observation_inputs, command_port, name: str, extra_outputs=(), opponent_inputs=()
 ):
     """Exports ``observation`` (feeding every port of ``observation_inputs``), ``command``, and
-    with ``opponent_input`` an ``opponent_ee`` input."""
-    if opponent_input is not None:
-        builder.ExportInput(opponent_input, "opponent_ee")
+    with ``opponent_inputs`` an ``opponent_ee`` input feeding each of them."""
+    if opponent_inputs:
+        builder.ExportInput(opponent_inputs[0], "opponent_ee")
+        for port in opponent_inputs[1:]:
+            builder.ConnectInput("opponent_ee", port)
     builder.ExportInput(observation_inputs[0], "observation")
     for port in observation_inputs[1:]:
         builder.ConnectInput("observation", port)
@@ -339,7 +368,7 @@ class HierarchicalAgent(DiagramAgent):
                 (systems.fsm.GetOutputPort("active_skill"), "active_skill"),
                 (systems.skills[Skill.HIT].GetOutputPort("shot"), "shot"),
             ],
-            opponent_input=systems.opponent_input,
+            opponent_inputs=systems.opponent_inputs,
         )
         self.systems = systems
         self.config = config

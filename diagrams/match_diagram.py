@@ -34,9 +34,9 @@ def MakeMatchDiagram(scenario: Scenario, agents: dict, noise: NoiseModel = Noise
                 raise ValueError(f"cannot embed agent {name!r}; expected 'hierarchical' or 'baseline'")
             for port in systems.observation_inputs:
                 builder.Connect(chain.noise.GetOutputPort("noisy_observation"), port)
-            opponent_input = getattr(systems, "opponent_input", None)
-            if opponent_input is not None and chain.opponent_ee is not None:
-                builder.Connect(chain.opponent_ee, opponent_input)
+            if chain.opponent_ee is not None:
+                for port in getattr(systems, "opponent_inputs", ()):
+                    builder.Connect(chain.opponent_ee, port)
             builder.Connect(command, chain.noise.GetInputPort("command"))
             embedded[side] = systems
         return list(agents)

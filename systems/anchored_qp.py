@@ -6,6 +6,7 @@ import math
 import numpy as np
 from pydrake.solvers import MathematicalProgram, OsqpSolver, SolverOptions
 
+from .hitting_posture import PostureSearch, directional_manipulability, hitting_posture, posture_bounds
 from .robot_kinematics import RobotKinematics
 
 
@@ -137,9 +138,15 @@ class AnchoredQp:
         self._solver = OsqpSolver()
         self._options = osqp_options()
         self._programs = {}
-        mid = 0.5 * (self.kin.q_min + self.kin.q_max)
-        half = 0.5 * (self.kin.q_max - self.kin.q_min) * config.posture_limit_fraction
-        self._posture_lo, self._posture_hi = mid - half, mid + half
+        self._posture_search = PostureSearch(
+            iterations=config.posture_iterations,
+            damping=config.posture_damping,
+            tolerance=config.posture_tolerance,
+            max_update=config.posture_max_update,
+            limit_fraction=config.posture_limit_fraction,
+            min_progress=config.posture_min_progress,
+        )
+        self._posture_lo, self._posture_hi = posture_bounds(self.kin, config.posture_limit_fraction)
         self.solves = 0
         self.failures = 0
 
@@ -204,48 +211,17 @@ class AnchoredQp:
 
     def manipulability(self, q, direction) -> float:
         """|d^T J(q)|^2: how much ee speed along ``direction`` a unit joint speed can give."""
-        f = np.asarray(direction, float) @ self.kin.ee_jacobian(q)
-        return float(f @ f)
-
-    def _manipulability_gradient(self, q, direction) -> np.ndarray:
-        eps = math.sqrt(np.finfo(float).eps)
-        g = np.zeros(self.n)
-        for i in range(self.n):
-            dq = np.zeros(self.n)
-            dq[i] = eps
-            g[i] = (self.manipulability(q + dq, direction) - self.manipulability(q - dq, direction)) / (2 * eps)
-        return g
+        return directional_manipulability(self.kin, q, direction)
 
     def hitting_posture(self, x_hit, direction, q_start):
         """(success, q): a posture with the ee at ``x_hit`` (3) that raises the directional
         manipulability along ``direction`` (3), by damped least squares from ``q_start`` with a
         gradient step in the null space; joints within ``posture_limit_fraction`` of the limits."""
-        c = self.config
-        q = np.clip(np.asarray(q_start, float).copy(), self._posture_lo, self._posture_hi)
-        x_hit = np.asarray(x_hit, float)
-        success = False
-        for _ in range(c.posture_iterations + 1):
-            error = x_hit - self.kin.ee_position(q)
-            error_norm = float(np.linalg.norm(error))
-            if error_norm < c.posture_tolerance:
-                success = True
-            if _ == c.posture_iterations:
-                break
-            J = self.kin.ee_jacobian(q)
-            g = self._manipulability_gradient(q, direction)
-            g_norm = np.linalg.norm(g)
-            if g_norm > c.posture_max_update:
-                g = g / g_norm
-            update = J.T @ np.linalg.solve(J @ J.T + c.posture_damping * np.eye(3), error)
-            null_step = g - np.linalg.pinv(J) @ (J @ g)
-            if np.linalg.norm(null_step) < 1e-4:
-                break
-            update = update + null_step
-            update_norm = float(np.linalg.norm(update))
-            if update_norm > 0 and error_norm / update_norm > 1.0 / c.posture_min_progress:
-                success = False
-                break
-            if update_norm > c.posture_max_update:
-                update *= c.posture_max_update / update_norm
-            q = np.clip(q + update, self._posture_lo, self._posture_hi)
-        return success, q
+        return hitting_posture(
+            self.kin,
+            self._posture_search,
+            x_hit,
+            lambda q: directional_manipulability(self.kin, q, direction),
+            q_start,
+            (self._posture_lo, self._posture_hi),
+        )

@@ -10,6 +10,7 @@ from pydrake.multibody.inverse_kinematics import (
     DoDifferentialInverseKinematics,
 )
 
+from .hitting_posture import PostureSearch, hitting_posture, posture_bounds, strike_speed_measure
 from .joint_command_layer import JointCommandLayer
 from .robot_frame import BASE_X, ee_box
 from .robot_kinematics import RobotKinematics
@@ -52,6 +53,14 @@ class DiffIkConfig:
     # along the strike (SPEC section 10's hitting posture, step by step). 0: off.
     strike_posture_gain: float = 0.0
     strike_posture_step: float = 0.2
+    # > 0: with the strike's contact point given too (input ``strike_point``), the pull is toward a
+    # hitting posture solved at that point instead of up the local gradient: this many search
+    # iterations a step (``hitting_posture.PostureSearch``), each step continuing from the last
+    # step's posture, on the joint-speed ellipsoid along the strike (``strike_speed_measure``,
+    # the QP's joint velocity bounds). The local gradient turns the arm only as far as it travels
+    # while the skill circles; the solved posture is where that climb would end.
+    # The iiwa's only: the planar arm's ee position leaves it a single joint of null space.
+    strike_posture_iterations: dict = dataclasses.field(default_factory=lambda: {"iiwa": 0, "planar": 0})
 
     def __post_init__(self):
         if not (math.isfinite(self.box_braking_fraction) and 0.0 < self.box_braking_fraction <= 1.0):
@@ -63,6 +72,16 @@ class DiffIkConfig:
         for name in ("strike_posture_gain", "strike_posture_step"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
                 raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)!r}")
+        iterations = self.strike_posture_iterations
+        if not (
+            isinstance(iterations, dict)
+            and all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in iterations.values())
+            and iterations.get("planar", 0) == 0
+        ):
+            raise ValueError(
+                "strike_posture_iterations must map robot kinds to integers >= 0, 0 for the planar arm "
+                f"(its null space is a single joint), got {iterations!r}"
+            )
         if not (math.isfinite(self.clip_along_min_run) and self.clip_along_min_run >= 0.0):
             raise ValueError(f"clip_along_min_run must be finite and >= 0, got {self.clip_along_min_run!r}")
 
@@ -103,6 +122,7 @@ class DiffIkConstraintLayer(JointCommandLayer):
         - previous_command (optional)
         - enabled (optional)
         - strike_direction (optional)
+        - strike_point (optional)
         output_ports:
         - command
         - status
@@ -117,6 +137,7 @@ class DiffIkConstraintLayer(JointCommandLayer):
         name: str = "diff_ik",
     ):
         k = RobotKinematics(kind)
+        solved = config.strike_posture_iterations.get(kind, 0) > 0
         super().__init__(
             name=name,
             input_name="ee_target",
@@ -124,11 +145,17 @@ class DiffIkConstraintLayer(JointCommandLayer):
             q_initial=k.spec.q_home,
             num_status=3,
             control_period=control_period,
+            # the solved posture's [found; q] (found 0: none, the next strike starts afresh)
+            num_memory=1 + k.n if solved else 0,
         )
         self._kin = k
         self._c = config
         # The strike's direction (x, y in R; zero or unconnected: none), for the posture pull.
         self._direction_port = self.DeclareVectorInputPort("strike_direction", 2)
+        # The strike's contact point (the ee's x, y in R there; NaN or unconnected: none), where
+        # the hitting posture is solved (strike_posture_iterations > 0).
+        self._point_port = self.DeclareVectorInputPort("strike_point", 2)
+        self._posture_search = PostureSearch(iterations=config.strike_posture_iterations[kind]) if solved else None
         self._T = control_period
         self._n = n = k.n
         spec = k.spec
@@ -157,7 +184,10 @@ class DiffIkConstraintLayer(JointCommandLayer):
         self._reach = config.reach[kind]
         self._max_ee_acceleration = config.max_ee_acceleration[kind]
         self._box_braking_limit = config.box_braking_limit[kind]
-        # State: [q command (n); dq command (n); last status; bad targets; failed solves].
+        self._posture_bounds = posture_bounds(k, config.position_limit_fraction)
+        self._posture_velocities = config.velocity_limit_fraction * k.v_max
+        # State: [q command (n); dq command (n); last status; bad targets; failed solves], and with
+        # a solved posture [found; posture (n)].
 
     @property
     def kinematics(self) -> RobotKinematics:
@@ -220,7 +250,10 @@ class DiffIkConstraintLayer(JointCommandLayer):
         # (the hit skill would compute it every step while another skill drives the arm).
         port = self._direction_port
         direction = port.Eval(context) if port.HasValue(context) else None
-        return self.step(state, self._input_port.Eval(context), direction)
+        point = None
+        if self._posture_search is not None and self._point_port.HasValue(context):
+            point = self._point_port.Eval(context)
+        return self.step(state, self._input_port.Eval(context), direction, point)
 
     def manipulability_gradient(self, q, direction) -> np.ndarray:
         """d |d^T J(q)|^2 / dq for the ee position Jacobian J and the unit planar ``direction``."""
@@ -237,10 +270,29 @@ class DiffIkConstraintLayer(JointCommandLayer):
             g[i] = (float(f @ f) - m0) / h
         return g
 
-    def step(self, state: np.ndarray, target: np.ndarray, direction=None) -> np.ndarray:
-        """The next state vector [q_cmd; dq_cmd; status...] for ``target`` (pure function of its
-        arguments; ``direction``: the strike's, None for none)."""
+    def strike_posture(self, memory, point, direction, q) -> np.ndarray:
+        """The hitting posture for a contact at ``point`` (x, y; held inside the allowed table)
+        along the unit ``direction``: the search continued from the posture in ``memory``
+        ([found; q]), or from ``q`` when none was found yet."""
+        p = self.clip_target(point)
+        k, limits = self._kin, self._posture_velocities
+        _, posture = hitting_posture(
+            k,
+            self._posture_search,
+            np.array([p[0], p[1], self._ee_height]),
+            lambda qq: strike_speed_measure(k, qq, direction, limits),
+            memory[1:] if memory[0] > 0.5 else q,
+            self._posture_bounds,
+        )
+        return posture
+
+    def step(self, state: np.ndarray, target: np.ndarray, direction=None, point=None) -> np.ndarray:
+        """The next state vector [q_cmd; dq_cmd; status...; memory...] for ``target`` (pure function of its
+        arguments; ``direction``: the strike's, None for none; ``point``: its contact point, for
+        the solved posture, None for none)."""
         c = self._c
+        n = self._n
+        solved = self._posture_search is not None
         pull = (
             c.strike_posture_gain > 0
             and direction is not None
@@ -248,22 +300,38 @@ class DiffIkConstraintLayer(JointCommandLayer):
             and np.hypot(direction[0], direction[1]) > 1e-6
             and np.all(np.isfinite(target))
         )
+        use_point = solved and pull and point is not None and bool(np.all(np.isfinite(point)))
+        if solved and not use_point:
+            state = state.copy()
+            state[2 * n + 3 :] = 0.0  # no strike: the next one solves its posture afresh
         if not pull:
             return self._step(state, target)
-        q = state[: self._n]
+        q = state[:n]
         d = np.asarray(direction, float) / np.hypot(direction[0], direction[1])
-        g = self.manipulability_gradient(q, d)
-        norm = np.linalg.norm(g)
-        if norm < 1e-9:
-            return self._step(state, target)
+        memory = None
+        if use_point:
+            posture = self.strike_posture(state[2 * n + 3 :], point, d, q)
+            memory = np.concatenate([[1.0], posture])
+            offset = posture - q
+            distance = np.linalg.norm(offset)
+            nominal = q + offset * min(1.0, c.strike_posture_step / distance) if distance > 0 else posture
+        else:
+            g = self.manipulability_gradient(q, d)
+            norm = np.linalg.norm(g)
+            if norm < 1e-9:
+                return self._step(state, target)
+            nominal = q + c.strike_posture_step * g / norm
         params = self._params
-        params.set_nominal_joint_position(q + c.strike_posture_step * g / norm)
+        params.set_nominal_joint_position(nominal)
         params.set_joint_centering_gain(c.strike_posture_gain * np.eye(self._n))
         try:
-            return self._step(state, target)
+            out = self._step(state, target)
         finally:
             params.set_nominal_joint_position(self._kin.spec.q_home)
             params.set_joint_centering_gain(c.nominal_gain * np.eye(self._n))
+        if memory is not None:
+            out[2 * n + 3 :] = memory
+        return out
 
     def _step(self, state: np.ndarray, target: np.ndarray) -> np.ndarray:
         n, T, c, k = self._n, self._T, self._c, self._kin

@@ -135,6 +135,19 @@ class HitConfig:
     shot_selection: bool = True
     shots: ShotConfig = ShotConfig()
     shot_every: int = 5
+    # Strike timing (input ``opponent_forecast``, the OpponentForecast's): a puck at rest is not
+    # struck while the forecast puts the opponent's mallet on the shot's path when the puck
+    # passes (within ``timing_margin`` of touching it) and a strike up to ``timing_max_wait``
+    # [s] later would pass it; a moving puck is met at the feasible meeting time whose shot
+    # passes (of those, the one nearest ``meet_preferred_x``). The shot is taken to leave
+    # ``timing_strike_time`` [s] after the strike starts (at the meeting when met) at
+    # ``timing_shot_speed`` [m/s], decaying as the free slide. The adjustment's timeout still
+    # bounds the wait. Off: the strike goes as soon as the mallet is aligned.
+    strike_timing: bool = False
+    timing_shot_speed: float = 1.6
+    timing_strike_time: float = 0.2
+    timing_max_wait: float = 0.8
+    timing_margin: float = 0.02
     adjust_timeout_steps: int = 75  # [control steps]  # adjustment longer than this: accelerate anyway
     accelerate_timeout_steps: int = 75  # no contact within this: give up (done)
 
@@ -157,7 +170,14 @@ class HitConfig:
                 "hit step counts must be non-negative (final_steps, min_adjust_steps, brake_max_steps) "
                 "or positive (the timeouts)"
             )
-        positive = ("strike_lead", "head_on_strike_lead", "strike_speed", "reposition_speed", "wall_wait_y")
+        positive = (
+            "strike_lead",
+            "head_on_strike_lead",
+            "strike_speed",
+            "reposition_speed",
+            "wall_wait_y",
+            "timing_shot_speed",
+        )
         non_negative = (
             "run_box_margin",
             "meet_min_speed",
@@ -166,6 +186,9 @@ class HitConfig:
             "meet_max_lateral",
             "min_adjust_speed",
             "wall_wait_speed",
+            "timing_strike_time",
+            "timing_max_wait",
+            "timing_margin",
         )
         for name in ("head_on_strike_run", "brake_speed", "max_run"):
             if getattr(self, name) is not None:
@@ -238,8 +261,8 @@ class HitSkill(SkillController):
     without a hit. r_puck + r_mallet normalises the acceleration term (the reference gives "r + r_mallet").
 
     Input ``opponent_ee`` (optional): the opponent's ee in R, for the shot selection. Outputs
-    ``shot`` ([shot index, aim x, aim y, margin]) and ``strike_direction`` (for the DiffIK's
-    posture pull).
+    ``shot`` ([shot index, aim x, aim y, margin]), ``strike_direction`` and ``strike_point`` (for
+    the DiffIK's posture pull).
 
     .. pydrake_system::
 
@@ -253,6 +276,7 @@ class HitSkill(SkillController):
         - done
         - shot
         - strike_direction
+        - strike_point
     """
 
     def __init__(
@@ -266,6 +290,7 @@ class HitSkill(SkillController):
         *,
         mallet_friction: float = 0.0,
         impact_law: ImpactLaw = ImpactLaw(),
+        forecast_horizon: int = 100,
     ):
         # memory: [phase, r (WAIT / STRIKE: time to the meeting), phi, ds, ticks in phase, target_x, target_y,
         #          shot, shot margin, aim_x, aim_y]
@@ -280,10 +305,17 @@ class HitSkill(SkillController):
         )
         # The opponent's ee (x, y, z in R; NaN: none seen). Left unconnected: no opponent.
         self._opponent_port = self.DeclareVectorInputPort("opponent_ee", 3)
+        # The OpponentForecast's (x then y at 1 ... forecast_horizon steps ahead; NaN or
+        # unconnected: none), for the strike timing.
+        self._forecast_port = self.DeclareVectorInputPort("opponent_forecast", 2 * forecast_horizon)
+        self._forecast = None
         self.DeclareVectorOutputPort("shot", 4, self._CalcShot, prerequisites_of_calc=untimed(self))
         # Unit (x, y) from the puck to the aim while circling, waiting or striking; zero otherwise
         # (the DiffIkConstraintLayer's posture pull).
         self.DeclareVectorOutputPort("strike_direction", 2, self._CalcDirection, prerequisites_of_calc=untimed(self))
+        # The mallet centre at contact on that line, behind the puck where the mallet will reach
+        # it (``predicted_puck``); NaN otherwise (the layer's hitting posture is solved there).
+        self.DeclareVectorOutputPort("strike_point", 2, self._CalcPoint, prerequisites_of_calc=untimed(self))
         self._opponent = np.full(3, np.nan)
         self._aim = np.asarray(config.goal, float)
         self._law = impact_law
@@ -355,7 +387,46 @@ class HitSkill(SkillController):
     def _next(self, context):
         port = self._opponent_port
         self._opponent = port.Eval(context) if port.HasValue(context) else np.full(3, np.nan)
+        forecast = self._forecast_port
+        self._forecast = forecast.Eval(context) if self.config.strike_timing and forecast.HasValue(context) else None
         return super()._next(context)
+
+    def shots_blocked(self, puck, departures):
+        """(blocked, known) for shots from ``puck`` at the aim leaving at each of ``departures``
+        [s from now] (HitConfig.strike_timing): whether the forecast opponent mallet meets the
+        puck on its way over the opponent's half, and whether the forecast lasts until the puck
+        reaches the goal line. None without a forecast. The puck leaves at ``timing_shot_speed``
+        and slides freely; the opponent's mallet is taken to be as large as ours."""
+        f = self._forecast
+        if f is None or not np.all(np.isfinite(f)):
+            return None
+        c, T = self.config, self.control_period
+        u = self._aim - puck
+        norm = np.linalg.norm(u)
+        if norm < 1e-9:
+            return None
+        u = u / norm
+        H = len(f) // 2
+        opponent = np.stack([f[:H], f[H:]], axis=1)
+        tau = T * np.arange(1, H + 1)[None, :] - np.asarray(departures, float)[:, None]
+        k = c.puck_damping_rate
+        run = c.timing_shot_speed * ((1.0 - np.exp(-k * tau)) / k if k > 0 else tau)
+        path = puck[None, None, :] + np.maximum(run, 0.0)[:, :, None] * u[None, None, :]
+        on_their_half = (tau > 0) & (path[:, :, 0] > BASE_X) & (path[:, :, 0] < self._goal[0])
+        gap = np.linalg.norm(path - opponent[None, :, :], axis=2)
+        blocked = np.any(on_their_half & (gap < self._contact + c.timing_margin), axis=1)
+        return blocked, path[:, -1, 0] >= self._goal[0]
+
+    def opponent_in_the_way(self, puck) -> bool:
+        """Whether to hold a strike at a puck at rest at ``puck``: the shot of a strike now is
+        blocked, and that of a strike some later step within ``timing_max_wait`` is known to pass."""
+        c = self.config
+        delays = np.arange(0.0, c.timing_max_wait + 1e-9, self.control_period)
+        result = self.shots_blocked(puck, delays + c.timing_strike_time)
+        if result is None:
+            return False
+        blocked, known = result
+        return bool(blocked[0] and np.any(~blocked[1:] & known[1:]))
 
     def _CalcShot(self, context, output: BasicVector):
         """[shot (an index into shot_selection.SHOTS), aim x, aim y, margin [s]] of the current strike."""
@@ -371,6 +442,18 @@ class HitSkill(SkillController):
             if norm > 1e-9:
                 direction = w / norm
         output.SetFromVector(direction)
+
+    def _CalcPoint(self, context, output: BasicVector):
+        x = self._next_cache.Eval(context)
+        point = np.full(2, np.nan)
+        if x[0] > 0.5 and x[2] != FINAL:
+            s = self._state_port.Eval(context)
+            puck = self.predicted_puck(s)
+            w = x[2 + 9 : 2 + 11] - puck
+            norm = np.linalg.norm(w)
+            if norm > 1e-9:
+                point = puck - self._contact * w / norm
+        output.SetFromVector(point)
 
     def act(self, memory, steps, s):
         c = self.config
@@ -422,6 +505,8 @@ class HitSkill(SkillController):
         # a slow puck is struck only once the filter has had min_adjust_steps more samples of it
         hold = bool(np.linalg.norm(self.view.puck_velocity(s)) < c.min_adjust_speed and steps + 1 < c.min_adjust_steps)
         hold = hold or self.leaving_wall(puck, s)  # let a puck at a long rim drift off it first
+        if phase == ADJUST and not hold and self._forecast is not None:
+            hold = self.opponent_in_the_way(puck)  # strike when the shot passes the opponent
         for _ in range(max(1, int(round(T / c.tick)))):
             if phase == ADJUST:
                 correction, direction = self.correction(puck, phi)
@@ -462,8 +547,13 @@ class HitSkill(SkillController):
             times = c.meet_times
         else:
             times = [memory[1] - self.control_period]
+            if phase == WAIT and self._forecast is not None:
+                replanned = self.retimed_meeting(s, times[0])
+                if replanned is not None:
+                    times = [replanned]
         ee = self.view.ee(s)
         best = None
+        feasible = []
         for tau in times:
             plan = self._meet_plan(s, tau)
             if plan is None:
@@ -478,12 +568,17 @@ class HitSkill(SkillController):
                 travel = np.linalg.norm(wait_point - ee) / c.reposition_speed
                 if not reachable or travel + c.meet_slack > tau - lead:
                     continue
+                if self._forecast is not None:
+                    feasible.append((tau, point, normal, wait_point, lead))
+                    continue
                 if c.meet_preferred_x is not None:
                     if best is None or abs(point[0] - c.meet_preferred_x) < abs(best[1][0] - c.meet_preferred_x):
                         best = (tau, point, normal, wait_point, lead)
                     continue
             best = (tau, point, normal, wait_point, lead)
             break
+        if feasible:
+            best = self.timed_meeting(feasible)
         if best is not None:
             tau, point, normal, wait_point, lead = best
             if phase == STRIKE or tau <= lead:
@@ -504,6 +599,50 @@ class HitSkill(SkillController):
         if phase == STRIKE:  # the meeting is past: strike on at the last aim point
             return np.array([phase, memory[1] - self.control_period, *memory[2:7]]), steps + 1, memory[5:7].copy()
         return None
+
+    def retimed_meeting(self, s, tau: float):
+        """While waiting (HitConfig.strike_timing): a later meeting time of ``meet_times`` whose
+        shot the forecast opponent lets pass and whose wait point the mallet still reaches in
+        time, when the shot of the meeting at ``tau`` is blocked; else None."""
+        c = self.config
+        plan = self._meet_plan(s, tau)
+        if plan is None:
+            return None
+        result = self.shots_blocked(plan[0], [tau])
+        if result is None or not result[0][0]:
+            return None
+        ee = self.view.ee(s)
+        feasible = []
+        for later in c.meet_times:
+            if later <= tau:
+                continue
+            plan = self._meet_plan(s, later)
+            if plan is None:
+                continue
+            point, normal, v_meet = plan
+            run, lead = self.strike_profile(v_meet, normal)
+            wait_point = point - normal * (self._contact + run)
+            reachable = wait_point[0] >= c.meet_reach_x and abs(wait_point[1]) <= self._table.half_width - (
+                self._contact - self._table.puck_radius
+            )
+            if reachable and np.linalg.norm(wait_point - ee) / c.reposition_speed + c.meet_slack <= later - lead:
+                feasible.append((later, point, normal, wait_point, lead))
+        passing = [m for m in feasible if self._passes(m)]
+        return passing[0][0] if passing else None
+
+    def _passes(self, meeting) -> bool:
+        result = self.shots_blocked(meeting[1], [meeting[0]])
+        return result is not None and not result[0][0] and bool(result[1][0])
+
+    def timed_meeting(self, feasible):
+        """Of the feasible meetings ((tau, point, normal, wait point, lead), in time order), the
+        one nearest ``meet_preferred_x`` among those whose shot the forecast opponent lets pass
+        (HitConfig.strike_timing; all of them when none is known to pass)."""
+        c = self.config
+        candidates = [m for m in feasible if self._passes(m)] or feasible
+        if c.meet_preferred_x is None:
+            return candidates[0]
+        return min(candidates, key=lambda m: abs(m[1][0] - c.meet_preferred_x))
 
     def strike_profile(self, v_meet, normal) -> tuple:
         """(run, lead) of a meeting strike: the head-on one for a puck coming at the mallet along

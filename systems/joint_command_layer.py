@@ -9,7 +9,9 @@ from .tickets import declare_value_cache
 class JointCommandLayer(LeafSystem):
     """Base of the layers that turn an agent's input into ``[q_des; dq_des]`` every control step.
 
-    The layer's state is ``[q_cmd; dq_cmd; status...]``: it integrates its own previous command.
+    The layer's state is ``[q_cmd; dq_cmd; status...; memory...]``: it integrates its own previous
+    command; ``memory`` (``num_memory`` entries, zero at a reset, not an output) is what a layer
+    carries from step to step besides.
     Subclasses implement :meth:`step` (state, input) -> next state, a pure function. The outputs
     ``command`` and ``status`` are that next state, computed from the stored state of the previous
     step and the current input; the periodic update stores it. So a command for an input set
@@ -34,12 +36,21 @@ class JointCommandLayer(LeafSystem):
     """
 
     def __init__(
-        self, *, name: str, input_name: str, input_size: int, q_initial, num_status: int, control_period: float
+        self,
+        *,
+        name: str,
+        input_name: str,
+        input_size: int,
+        q_initial,
+        num_status: int,
+        control_period: float,
+        num_memory: int = 0,
     ):
         super().__init__()
         self.set_name(name)
         self._n = n = len(q_initial)
         self._num_status = num_status
+        self._num_memory = num_memory
         self._input_port = self.DeclareVectorInputPort(input_name, input_size)
         self._previous_port = self.DeclareVectorInputPort("previous_command", 2 * n)
         self._enabled_port = self.DeclareVectorInputPort("enabled", 1)
@@ -47,7 +58,9 @@ class JointCommandLayer(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
         # The next state is computed once per step: the outputs and the update read this cache
         # entry, whose value the Context keeps until an input, the state or a parameter changes.
-        self._next_cache = declare_value_cache(self, "next_state", np.zeros(2 * n + num_status), self._next_value)
+        self._next_cache = declare_value_cache(
+            self, "next_state", np.zeros(2 * n + num_status + num_memory), self._next_value
+        )
         self.DeclareVectorOutputPort("command", 2 * n, self._CalcCommand)
         self.DeclareVectorOutputPort("status", num_status, self._CalcStatus)
 
@@ -60,7 +73,7 @@ class JointCommandLayer(LeafSystem):
 
     def initial_state(self, q) -> np.ndarray:
         """The state of a layer holding ``q`` at rest, status cleared."""
-        return np.concatenate([q, np.zeros(self._n + self._num_status)])
+        return np.concatenate([q, np.zeros(self._n + self._num_status + self._num_memory)])
 
     def _next(self, context) -> np.ndarray:
         state = context.get_discrete_state(self._index).get_value()
@@ -90,4 +103,4 @@ class JointCommandLayer(LeafSystem):
         output.SetFromVector(self._next_cache.Eval(context)[: 2 * self._n])
 
     def _CalcStatus(self, context, output: BasicVector):
-        output.SetFromVector(self._next_cache.Eval(context)[2 * self._n :])
+        output.SetFromVector(self._next_cache.Eval(context)[2 * self._n : 2 * self._n + self._num_status])

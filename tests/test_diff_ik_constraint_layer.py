@@ -234,3 +234,43 @@ def test_the_layers_and_the_monitor_keep_spec_section_6_s_ee_box_from_the_table_
     # a wider table widens the layer's box with it
     wide = DiffIkConstraintLayer(kind, 0.02, table=TableGeometry(half_width=0.6))
     assert wide._y_max + wide._c.table_margin == pytest.approx(0.6 - robot_spec(kind).mallet_radius)
+
+
+def test_a_solved_hitting_posture_turns_the_arm_to_more_strike_speed_than_the_local_gradient():
+    """With the strike's contact point given, the null space is pulled toward a hitting posture
+    solved there (joint-speed ellipsoid along the strike) and the ee stays put; the posture is
+    kept from step to step and forgotten when the strike ends."""
+    from airhockey.systems.diff_ik_constraint_layer import DiffIkConfig
+    from airhockey.systems.hitting_posture import strike_speed_measure
+
+    gradient = DiffIkConstraintLayer("iiwa", 0.02, DiffIkConfig(strike_posture_gain=12.0, strike_posture_step=1.0))
+    config = DiffIkConfig(
+        strike_posture_gain=12.0, strike_posture_step=1.0, strike_posture_iterations={"iiwa": 2, "planar": 0}
+    )
+    solved = DiffIkConstraintLayer("iiwa", 0.02, config)
+    k = solved.kinematics
+    n = k.n
+    target = k.ee_position(k.spec.q_home)[:2]
+    d = np.array([1.0, 0.0])
+    limits = 0.85 * k.v_max
+    a, b = gradient.initial_state(k.spec.q_home), solved.initial_state(k.spec.q_home)
+    assert len(b) == len(a) + 1 + n
+    for _ in range(40):
+        a = gradient.step(a, target, direction=d)
+        b = solved.step(b, target, direction=d, point=target)
+    assert b[2 * n + 3] == 1.0
+    assert strike_speed_measure(k, b[:n], d, limits) > 1.15 * strike_speed_measure(k, a[:n], d, limits)
+    assert np.linalg.norm(k.ee_position(b[:n])[:2] - target) < 0.01
+    assert np.all(np.abs(b[n : 2 * n]) <= 0.85 * k.v_max + 1e-9)
+    after = solved.step(b, target)  # no strike: the posture is forgotten
+    assert np.all(after[2 * n + 3 :] == 0.0)
+    assert solved.step(b, target, direction=d)[2 * n + 3] == 0.0  # a direction without a point: the gradient
+
+
+def test_a_solved_hitting_posture_for_the_planar_arm_is_rejected():
+    from airhockey.systems.diff_ik_constraint_layer import DiffIkConfig
+
+    with pytest.raises(ValueError, match="planar arm"):
+        DiffIkConfig(strike_posture_iterations={"iiwa": 2, "planar": 1})
+    with pytest.raises(ValueError, match="strike_posture_iterations"):
+        DiffIkConfig(strike_posture_iterations={"iiwa": -1, "planar": 0})

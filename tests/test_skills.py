@@ -230,7 +230,7 @@ def test_the_skills_speed_headroom_strikes_faster_without_violations():
     from airhockey.diagrams.skills import SKILLS_DIFF_IK
     from airhockey.systems.diff_ik_constraint_layer import DiffIkConfig
 
-    assert HierarchicalAgentConfig().diff_ik == SKILLS_DIFF_IK == HierarchicalAgentConfig.for_task("hit").diff_ik
+    assert HierarchicalAgentConfig.for_task("hit").diff_ik == SKILLS_DIFF_IK
     shots = {}
     for name, ik in (("skills", SKILLS_DIFF_IK), ("default", DiffIkConfig())):
         rig = MakeSkillRig(load_scenario("iiwa"), "hit", noise=NoiseModel.off(), diff_ik=ik)
@@ -391,6 +391,85 @@ def puck_moved_by_the_game_agent(start_xy, config, steps: int) -> float:
     return float(np.linalg.norm(world.puck_state(sim.context)[:2] - np.asarray(start_xy)))
 
 
+def peak_puck_speed_from_the_agent(start_xy, config, steps: int):
+    """(the puck's peak speed, the constraint report) when the agent (``config``) plays a puck
+    put at rest at T ``start_xy`` in the single-iiwa world (noise off) for ``steps`` steps."""
+    from airhockey.diagrams.agent_chain import MakeNoisyWorld
+    from airhockey.diagrams.harness.evaluation import StartTaskEpisode
+    from airhockey.diagrams.harness.task_episodes import TaskStart
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent
+    from airhockey.diagrams.world import WorldSimulation
+
+    world, chains = MakeNoisyWorld(load_scenario("iiwa"), NoiseModel.off())
+    sim = WorldSimulation(world, seed=0)
+    StartTaskEpisode(sim, chains["home"], TaskStart(np.array([*start_xy, 0.0, 0.0, 0.0, 0.0])), 0)
+    agent = HierarchicalAgent("iiwa", world.control_period, config)
+    agent.reset()
+    observation = world.diagram.GetOutputPort("home_noisy_observation")
+    peak = 0.0
+    for _ in range(steps):
+        sim.step({"home": agent.draw_action(observation.Eval(sim.context))})
+        peak = max(peak, float(np.hypot(*world.puck_state(sim.context)[3:5])))
+    return peak, chains["home"].constraint_report(sim.context)
+
+
+@pytest.mark.parametrize("start", [(-0.45, 0.1), (-0.6, -0.25)])
+def test_the_game_agent_s_solved_hitting_posture_strikes_faster_than_the_local_pull(start):
+    """The game agent's DiffIK (GAME_DIFF_IK) pulls the arm toward a hitting posture solved at
+    the contact point: a puck at rest leaves faster than with the hit task's local gradient
+    pull (SKILLS_DIFF_IK), and no constraint is violated through the strike."""
+    import dataclasses
+
+    from airhockey.diagrams.hierarchical_agent import GAME_DIFF_IK, HierarchicalAgentConfig
+    from airhockey.diagrams.skills import SKILLS_DIFF_IK
+
+    game = HierarchicalAgentConfig()
+    assert game.diff_ik == GAME_DIFF_IK and GAME_DIFF_IK.strike_posture_iterations["iiwa"] > 0
+    local = dataclasses.replace(
+        game,
+        diff_ik=dataclasses.replace(GAME_DIFF_IK, strike_posture_iterations=SKILLS_DIFF_IK.strike_posture_iterations),
+    )
+    solved, report = peak_puck_speed_from_the_agent(start, game, 60)  # the strike and its follow-through
+    pulled, _ = peak_puck_speed_from_the_agent(start, local, 60)
+    assert solved > pulled + 0.1, (solved, pulled)
+    assert not any(report.violated.values()), report.violated
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("reach", [1.36, 1.32])
+def test_the_game_agent_gets_a_puck_creeping_along_a_long_rim_off_our_half(reach):
+    """A puck sliding along a long rim toward the centre line at 0.2 m/s (noise off, the game's
+    agent): the prepare push slides it on, and it stopped at T x -0.20, 1.39 m from our base,
+    where the mallet at the 1.32 m reach could not touch it (the 15 s fault). The game agent's
+    1.36 m reach (GAME_DIFF_IK) gets it off our half."""
+    import dataclasses
+
+    from airhockey.diagrams.agent_chain import MakeNoisyWorld
+    from airhockey.diagrams.harness.evaluation import StartTaskEpisode
+    from airhockey.diagrams.harness.task_episodes import TaskStart
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
+    from airhockey.diagrams.world import WorldSimulation
+    from airhockey.systems.table_geometry import TableGeometry
+
+    table = TableGeometry()
+    config = HierarchicalAgentConfig()
+    config = dataclasses.replace(
+        config, diff_ik=dataclasses.replace(config.diff_ik, reach=config.diff_ik.reach | {"iiwa": reach})
+    )
+    world, chains = MakeNoisyWorld(load_scenario("iiwa"), NoiseModel.off())
+    sim = WorldSimulation(world, seed=0)
+    start = np.array([-0.6, table.half_width - table.puck_radius, 0.0, 0.2, 0.0, 0.0])
+    StartTaskEpisode(sim, chains["home"], TaskStart(start), 0)
+    agent = HierarchicalAgent("iiwa", world.control_period, config)
+    agent.reset()
+    observation = world.diagram.GetOutputPort("home_noisy_observation")
+    left = False
+    for _ in range(750):  # the 15 s of the fault rule
+        sim.step({"home": agent.draw_action(observation.Eval(sim.context))})
+        left = left or world.puck_state(sim.context)[0] > -0.15
+    assert left == (reach == HierarchicalAgentConfig().diff_ik.reach["iiwa"]), world.puck_state(sim.context)
+
+
 def test_a_side_puck_resting_against_a_long_rim_gets_the_touch_the_clip_keeps_from_it():
     """Against a long rim the clipped push target lies farther from the puck than the contact
     distance, whatever the law wants: such a puck gets the touch, drawn in to 1.5 cm deep."""
@@ -440,7 +519,7 @@ def test_the_game_agent_strikes_a_puck_at_rest_by_a_long_rim_near_the_centre_lin
     config = HierarchicalAgentConfig()
     diff_ik = dataclasses.replace(config.diff_ik, reach=config.diff_ik.reach | {"iiwa": reach})
     moved = puck_moved_by_the_game_agent((-0.225, -0.442), dataclasses.replace(config, diff_ik=diff_ik), 200)
-    assert (moved > 0.1) == (reach == HierarchicalAgentConfig().diff_ik.reach["iiwa"]), moved
+    assert (moved > 0.1) == (reach >= 1.32), moved
 
 
 @pytest.mark.slow

@@ -243,14 +243,16 @@ def _target_row(name, value, target, *, higher_is_better=True, challenge=None, w
 
 def without_game_tactics(config):
     """``config`` without the game tactics: no shot selection (the hit aims at the goal centre),
-    no strike-posture pull in the skills' DiffIK, and SPEC section 11's switcher rules."""
+    no strike-posture pull (local or solved) in the skills' DiffIK, and SPEC section 11's switcher rules."""
     import dataclasses
 
     skills = dataclasses.replace(config.skills, hit=dataclasses.replace(config.skills.hit, shot_selection=False))
     return dataclasses.replace(
         config,
         skills=skills,
-        diff_ik=dataclasses.replace(config.diff_ik, strike_posture_gain=0.0),
+        diff_ik=dataclasses.replace(
+            config.diff_ik, strike_posture_gain=0.0, strike_posture_iterations={"iiwa": 0, "planar": 0}
+        ),
         rules=dataclasses.replace(config.rules, slowing_damping_rate=None),
     )
 

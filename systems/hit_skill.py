@@ -260,7 +260,8 @@ class HitSkill(SkillController):
     ``done`` also when the acceleration or the strike times out, or the puck leaves our half
     without a hit. r_puck + r_mallet normalises the acceleration term (the reference gives "r + r_mallet").
 
-    Input ``opponent_ee`` (optional): the opponent's ee in R, for the shot selection. Outputs
+    Input ``opponent_ee`` (optional): the opponent's ee in R, for the shot selection;
+    ``opponent_forecast`` (optional): the OpponentForecast's, for the strike timing. Outputs
     ``shot`` ([shot index, aim x, aim y, margin]), ``strike_direction`` and ``strike_point`` (for
     the DiffIK's posture pull).
 
@@ -271,6 +272,7 @@ class HitSkill(SkillController):
         - agent_state
         - active_skill
         - opponent_ee (optional)
+        - opponent_forecast (optional)
         output_ports:
         - ee_target
         - done

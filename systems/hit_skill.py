@@ -557,27 +557,18 @@ class HitSkill(SkillController):
         best = None
         feasible = []
         for tau in times:
-            plan = self._meet_plan(s, tau)
-            if plan is None:
+            meeting = self.meeting(s, tau, ee, check_reach=phase == ADJUST)
+            if meeting is None:
                 continue
-            point, normal, v_meet = plan
-            run, lead = self.strike_profile(v_meet, normal)
-            wait_point = point - normal * (self._contact + run)
             if phase == ADJUST:
-                reachable = wait_point[0] >= c.meet_reach_x and abs(wait_point[1]) <= self._table.half_width - (
-                    self._contact - self._table.puck_radius
-                )
-                travel = np.linalg.norm(wait_point - ee) / c.reposition_speed
-                if not reachable or travel + c.meet_slack > tau - lead:
-                    continue
                 if self._forecast is not None:
-                    feasible.append((tau, point, normal, wait_point, lead))
+                    feasible.append(meeting)
                     continue
                 if c.meet_preferred_x is not None:
-                    if best is None or abs(point[0] - c.meet_preferred_x) < abs(best[1][0] - c.meet_preferred_x):
-                        best = (tau, point, normal, wait_point, lead)
+                    if best is None or abs(meeting[1][0] - c.meet_preferred_x) < abs(best[1][0] - c.meet_preferred_x):
+                        best = meeting
                     continue
-            best = (tau, point, normal, wait_point, lead)
+            best = meeting
             break
         if feasible:
             best = self.timed_meeting(feasible)
@@ -602,6 +593,27 @@ class HitSkill(SkillController):
             return np.array([phase, memory[1] - self.control_period, *memory[2:7]]), steps + 1, memory[5:7].copy()
         return None
 
+    def meeting(self, s, tau: float, ee, *, check_reach: bool):
+        """(tau, the puck's place, the contact normal, the wait point, the strike's lead) of a
+        meeting ``tau`` s from now, or None when none can be planned; with ``check_reach``, also
+        None when the wait point lies outside the meeting region or the mallet, at
+        ``reposition_speed`` from ``ee``, cannot be there ``meet_slack`` before the strike."""
+        c = self.config
+        plan = self._meet_plan(s, tau)
+        if plan is None:
+            return None
+        point, normal, v_meet = plan
+        run, lead = self.strike_profile(v_meet, normal)
+        wait_point = point - normal * (self._contact + run)
+        if check_reach:
+            reachable = wait_point[0] >= c.meet_reach_x and abs(wait_point[1]) <= self._table.half_width - (
+                self._contact - self._table.puck_radius
+            )
+            travel = np.linalg.norm(wait_point - ee) / c.reposition_speed
+            if not reachable or travel + c.meet_slack > tau - lead:
+                return None
+        return tau, point, normal, wait_point, lead
+
     def retimed_meeting(self, s, tau: float):
         """While waiting (HitConfig.strike_timing): a later meeting time of ``meet_times`` whose
         shot the forecast opponent lets pass and whose wait point the mallet still reaches in
@@ -614,22 +626,8 @@ class HitSkill(SkillController):
         if result is None or not result[0][0]:
             return None
         ee = self.view.ee(s)
-        feasible = []
-        for later in c.meet_times:
-            if later <= tau:
-                continue
-            plan = self._meet_plan(s, later)
-            if plan is None:
-                continue
-            point, normal, v_meet = plan
-            run, lead = self.strike_profile(v_meet, normal)
-            wait_point = point - normal * (self._contact + run)
-            reachable = wait_point[0] >= c.meet_reach_x and abs(wait_point[1]) <= self._table.half_width - (
-                self._contact - self._table.puck_radius
-            )
-            if reachable and np.linalg.norm(wait_point - ee) / c.reposition_speed + c.meet_slack <= later - lead:
-                feasible.append((later, point, normal, wait_point, lead))
-        passing = [m for m in feasible if self._passes(m)]
+        feasible = [self.meeting(s, later, ee, check_reach=True) for later in c.meet_times if later > tau]
+        passing = [m for m in feasible if m is not None and self._passes(m)]
         return passing[0][0] if passing else None
 
     def _passes(self, meeting) -> bool:

@@ -6,7 +6,7 @@ import math
 import numpy as np
 from pydrake.solvers import MathematicalProgram, OsqpSolver, SolverOptions
 
-from .hitting_posture import PostureSearch, directional_manipulability, hitting_posture, posture_bounds
+from .hitting_posture import PostureSearch, directional_manipulability, hitting_posture
 from .robot_kinematics import RobotKinematics
 
 
@@ -146,7 +146,6 @@ class AnchoredQp:
             limit_fraction=config.posture_limit_fraction,
             min_progress=config.posture_min_progress,
         )
-        self._posture_lo, self._posture_hi = posture_bounds(self.kin, config.posture_limit_fraction)
         self.solves = 0
         self.failures = 0
 
@@ -223,5 +222,4 @@ class AnchoredQp:
             x_hit,
             lambda q: directional_manipulability(self.kin, q, direction),
             q_start,
-            (self._posture_lo, self._posture_hi),
         )

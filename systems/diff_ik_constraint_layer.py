@@ -10,7 +10,7 @@ from pydrake.multibody.inverse_kinematics import (
     DoDifferentialInverseKinematics,
 )
 
-from .hitting_posture import PostureSearch, hitting_posture, posture_bounds, strike_speed_measure
+from .hitting_posture import PostureSearch, hitting_posture, strike_speed_measure
 from .joint_command_layer import JointCommandLayer
 from .robot_frame import BASE_X, ee_box
 from .robot_kinematics import RobotKinematics
@@ -155,7 +155,13 @@ class DiffIkConstraintLayer(JointCommandLayer):
         # The strike's contact point (the ee's x, y in R there; NaN or unconnected: none), where
         # the hitting posture is solved (strike_posture_iterations > 0).
         self._point_port = self.DeclareVectorInputPort("strike_point", 2)
-        self._posture_search = PostureSearch(iterations=config.strike_posture_iterations[kind]) if solved else None
+        self._posture_search = (
+            PostureSearch(
+                iterations=config.strike_posture_iterations[kind], limit_fraction=config.position_limit_fraction
+            )
+            if solved
+            else None
+        )
         self._T = control_period
         self._n = n = k.n
         spec = k.spec
@@ -184,7 +190,6 @@ class DiffIkConstraintLayer(JointCommandLayer):
         self._reach = config.reach[kind]
         self._max_ee_acceleration = config.max_ee_acceleration[kind]
         self._box_braking_limit = config.box_braking_limit[kind]
-        self._posture_bounds = posture_bounds(k, config.position_limit_fraction)
         self._posture_velocities = config.velocity_limit_fraction * k.v_max
         # State: [q command (n); dq command (n); last status; bad targets; failed solves], and with
         # a solved posture [found; posture (n)].
@@ -282,7 +287,6 @@ class DiffIkConstraintLayer(JointCommandLayer):
             np.array([p[0], p[1], self._ee_height]),
             lambda qq: strike_speed_measure(k, qq, direction, limits),
             memory[1:] if memory[0] > 0.5 else q,
-            self._posture_bounds,
         )
         return posture
 

@@ -435,27 +435,28 @@ class HitSkill(SkillController):
         memory = self._next_cache.Eval(context)[2 : 2 + 11]
         output.SetFromVector([memory[7], memory[9], memory[10], memory[8]])
 
-    def _CalcDirection(self, context, output: BasicVector):
+    def _aim_line(self, context, puck_of):
+        """(puck, w, |w|): the puck's place ``puck_of(agent state)`` and the vector w from it to the
+        aim, while circling, waiting or striking with w not zero; None otherwise."""
         x = self._next_cache.Eval(context)
-        direction = np.zeros(2)
-        if x[0] > 0.5 and x[2] != FINAL:
-            w = x[2 + 9 : 2 + 11] - self.view.puck(self._state_port.Eval(context))
-            norm = np.linalg.norm(w)
-            if norm > 1e-9:
-                direction = w / norm
-        output.SetFromVector(direction)
+        if not (x[0] > 0.5 and x[2] != FINAL):
+            return None
+        puck = puck_of(self._state_port.Eval(context))
+        w = x[2 + 9 : 2 + 11] - puck
+        norm = np.linalg.norm(w)
+        return (puck, w, norm) if norm > 1e-9 else None
+
+    def _CalcDirection(self, context, output: BasicVector):
+        line = self._aim_line(context, self.view.puck)
+        output.SetFromVector(np.zeros(2) if line is None else line[1] / line[2])
 
     def _CalcPoint(self, context, output: BasicVector):
-        x = self._next_cache.Eval(context)
-        point = np.full(2, np.nan)
-        if x[0] > 0.5 and x[2] != FINAL:
-            s = self._state_port.Eval(context)
-            puck = self.predicted_puck(s)
-            w = x[2 + 9 : 2 + 11] - puck
-            norm = np.linalg.norm(w)
-            if norm > 1e-9:
-                point = puck - self._contact * w / norm
-        output.SetFromVector(point)
+        line = self._aim_line(context, self.predicted_puck)
+        if line is None:
+            output.SetFromVector(np.full(2, np.nan))
+            return
+        puck, w, norm = line
+        output.SetFromVector(puck - self._contact * w / norm)
 
     def act(self, memory, steps, s):
         c = self.config

@@ -70,12 +70,12 @@ def posture_bounds(kin: RobotKinematics, limit_fraction: float):
     return mid - half, mid + half
 
 
-def hitting_posture(kin: RobotKinematics, search: PostureSearch, x_hit, measure, q_start, bounds=None):
+def hitting_posture(kin: RobotKinematics, search: PostureSearch, x_hit, measure, q_start):
     """(success, q): a posture with the ee at ``x_hit`` (3) that raises ``measure(q)``, by damped
     least squares from ``q_start`` with a gradient step in the null space; joints within
-    ``bounds`` (default: ``search.limit_fraction`` of the range). Success: the ee within
-    ``search.tolerance`` of the hit point at the last iterate, without stalling."""
-    lo, hi = bounds if bounds is not None else posture_bounds(kin, search.limit_fraction)
+    ``search.limit_fraction`` of their range. Success: the ee within ``search.tolerance`` of the
+    hit point at the last iterate, without stalling."""
+    lo, hi = posture_bounds(kin, search.limit_fraction)
     q = np.clip(np.asarray(q_start, float).copy(), lo, hi)
     x_hit = np.asarray(x_hit, float)
     success = False

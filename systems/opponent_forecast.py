@@ -5,7 +5,7 @@ import math
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from .tickets import untimed
+from .tickets import declare_value_cache, untimed
 
 # The regression's prior: constant velocity (x_k = 2 x_(k-L) - x_(k-2L)).
 _PRIOR = np.array([2.0, 0.0])
@@ -65,6 +65,8 @@ class OpponentForecast(LeafSystem):
         # (newest first); then the number of samples seen.
         self._index = self.DeclareDiscreteState(np.zeros(2 * self._block + 1))
         self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._Update)
+        # The state with this step's observation, computed once for the update and the output.
+        self._next_cache = declare_value_cache(self, "next_state", np.zeros(2 * self._block + 1), self._next_value)
         self.DeclareVectorOutputPort("forecast", 2 * horizon, self._CalcForecast, prerequisites_of_calc=untimed(self))
 
     def Reset(self, context) -> None:
@@ -114,11 +116,13 @@ class OpponentForecast(LeafSystem):
             out[axis * h : (axis + 1) * h] = series[2 * L :]
         return out
 
-    def _Update(self, context, discrete_state):
+    def _next_value(self, context) -> np.ndarray:
         state = context.get_discrete_state(self._index).get_value()
-        discrete_state.set_value(self._index, self.updated(state, self._input.Eval(context)))
+        return np.array(self.updated(state, self._input.Eval(context)), dtype=float)
+
+    def _Update(self, context, discrete_state):
+        discrete_state.set_value(self._index, self._next_cache.Eval(context))
 
     def _CalcForecast(self, context, output: BasicVector):
-        state = context.get_discrete_state(self._index).get_value()
         # the forecast continues from this step's observation, not the last stored one
-        output.SetFromVector(self.forecast(self.updated(state, self._input.Eval(context))))
+        output.SetFromVector(self.forecast(self._next_cache.Eval(context)))

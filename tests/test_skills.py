@@ -16,6 +16,7 @@ from airhockey.systems.noise_injector import NoiseModel
 from airhockey.systems.observation_builder import agent_state_bounds, scale_agent_state
 from airhockey.systems.policy_network import PolicyNetwork
 from airhockey.systems.prepare_skill import PrepareConfig
+from airhockey.systems.return_home_skill import ReturnHomeConfig
 from airhockey.systems.skill import Skill
 
 HIT_WIDTH = 0.519 - 0.03165 - 2 * 0.04815
@@ -739,6 +740,99 @@ def test_return_home_leaves_our_back_corner(policy):
     assert np.max(np.abs(q_end - rig.world.robot("home").q_home)) < 0.05
     violations = rig.chain.constraint_report(rig.simulation.context).violation_steps
     assert violations == {"joint_pos": 0, "joint_vel": 0, "ee": 0, "link": 0}, violations
+
+
+# (q, v) where HOME began in games against the baseline (the game agent, noise on): after a
+# counter-attack, joint 4 on the AtacomLayer's bound and the ee on the side wall at R (0.94, -0.44)
+# (HOME held it there for 12 s, and the puck lay until the 15 s fault); after a long strike, the
+# arm stretched at R (1.06, 0.11).
+STALLED_HOME_START = (
+    [-1.6015, 0.8944, 1.0146, -1.87, -1.0324, -0.2776, 0.2746],
+    [0.6258, -0.7748, -0.6064, -0.0045, 0.6012, -0.2024, 0.1754],
+)
+STRETCHED_HOME_START = (
+    [-0.3731, 1.2148, 0.5223, -0.112, 0.2585, 1.4648, -0.0066],
+    [0.0439, -0.6979, -0.5196, -0.7626, -0.2095, -0.3711, -0.0591],
+)
+
+
+def home_rig(policy, beyond=ReturnHomeConfig().joint_space_beyond, noise=None):
+    configs = SkillConfigs(policies={"home": policy}, home=ReturnHomeConfig(joint_space_beyond=beyond))
+    return MakeSkillRig(load_scenario("iiwa"), "home", noise=noise or NoiseModel(), configs=configs)
+
+
+@pytest.mark.parametrize("policy", [None, "default"])
+def test_return_home_leaves_the_joint_bound_and_side_wall_where_a_game_stalled_it(policy):
+    """From a game's stalled HOME (above) the joint-space move brings the ee home within 2 s and
+    the joints within 0.05 rad of q_home in 3 s (noise on), with no violation; the ee approach
+    alone, policy or not, is still away after 6 s."""
+    q_start, v_start = (np.array(x) for x in STALLED_HOME_START)
+    for beyond, steps in ((ReturnHomeConfig().joint_space_beyond, 150), (None, 300)):
+        rig = home_rig(policy, beyond)
+        q_home = rig.world.robot("home").q_home
+        rig.reset(0, q=q_start, v=v_start)
+        was_done = []
+        run_until(rig, steps, lambda: was_done.append(rig.done()) or False)
+        q_end = rig.world.robot_state(rig.simulation.context, "home")[:7]
+        if beyond is None:
+            assert not any(was_done) and np.max(np.abs(q_end - q_home)) > 0.5, q_end
+            continue
+        assert any(was_done[:100]), "not home within 2 s"
+        assert np.max(np.abs(q_end - q_home)) < 0.05, q_end
+        violations = rig.chain.constraint_report(rig.simulation.context).violation_steps
+        assert violations == {"joint_pos": 0, "joint_vel": 0, "ee": 0, "link": 0}, violations
+
+
+def test_return_home_from_a_stretched_arm_moves_in_joint_space_and_arrives_sooner():
+    """After a long strike (above) the shipped skill reaches home in under 2.5 s (noise off), sooner
+    than the ee approach, and hands back to the ee approach (the policy's) near q_home."""
+    q_start, v_start = (np.array(x) for x in STRETCHED_HOME_START)
+    done_at = {}
+    for beyond in (ReturnHomeConfig().joint_space_beyond, None):
+        rig = home_rig("default", beyond, NoiseModel.off())
+        rig.reset(0, q=q_start, v=v_start)
+        modes = []
+        context = rig.skill.GetMyContextFromRoot(rig.simulation.context)
+        for k in range(1, 301):
+            rig.simulation.step()
+            modes.append(rig.skill.memory(context)[0])
+            if rig.done():
+                done_at[beyond] = k
+                break
+        if beyond is not None:
+            assert modes[0] == 1.0 and modes[-1] == 0.0, modes  # joint space first, the ee approach last
+    assert done_at[ReturnHomeConfig().joint_space_beyond] < 125, done_at
+    assert done_at[ReturnHomeConfig().joint_space_beyond] < done_at.get(None, 301), done_at
+
+
+def test_return_home_near_q_home_is_the_ee_approach_unchanged():
+    """A home-task start within joint_space_beyond of q_home plays the same steps with the
+    joint-space mode on or off."""
+    q, v = harvested_configuration((0.96, 0.41))
+    q_home = MakeSkill(Skill.HOME, "iiwa", 0.02).kinematics.spec.q_home
+    assert 0.2 < np.max(np.abs(q - q_home)) < ReturnHomeConfig().joint_space_beyond
+    paths = []
+    for beyond in (ReturnHomeConfig().joint_space_beyond, None):
+        rig = home_rig("default", beyond, NoiseModel.off())
+        rig.reset(0, q=q, v=v)
+        path = []
+        run_until(rig, 60, lambda: path.append(rig.world.robot_state(rig.simulation.context, "home").copy()) or False)
+        paths.append(np.array(path))
+    np.testing.assert_array_equal(paths[0], paths[1])
+
+
+@pytest.mark.parametrize(
+    "fields,message",
+    [
+        ({"joint_space_beyond": 0.2}, "joint_space_beyond"),
+        ({"joint_space_beyond": math.inf}, "joint_space_beyond"),
+        ({"joint_space_within": 0.0}, "joint_space_within"),
+        ({"home_tolerance": -0.01}, "home_tolerance"),
+    ],
+)
+def test_return_home_config_rejects_bad_values(fields, message):
+    with pytest.raises(ValueError, match=message):
+        ReturnHomeConfig(**fields)
 
 
 @pytest.mark.parametrize("y,heading", [(-0.21, 0.27), (-0.10, 0.17)])

@@ -11,6 +11,11 @@ script plays our BaselineAgent in our world on the same starts and compares:
     python paired.py compare ref_defend.json ours_defend.json    # paired outcome and divergence
     python paired.py fit-drift ref_defend.json --values 0 0.25 0.35 0.5
                                                                  # the mallet law against the contacts
+    python paired.py trace --task defend --robot planar --law '{"mallet_normal_drift": 0}' --out o.json
+                                                                 # ours under another puck law
+    python paired.py trace --task defend --robot planar --inject ref_planar_defend.json --out o.json
+                                                                 # ours from the reference's puck state
+                                                                 # 2 steps after the first divergence
 
 Frames: pucks in the table frame T (the reference's world frame), commands and ee in our
 robot's frame R (x_R = x_T + 1.51). Steps are recorded after each control step, 1-based.
@@ -60,8 +65,10 @@ class Player:
         impacts = self.world.puck_impacts
         self.defaults = impacts.GetParameters(impacts.GetMyContextFromRoot(self.sim.context))
 
-    def play(self, k, steps=HORIZON, law=None, record=True):
-        """(success, steps) of episode k; ``law``: puck physics parameters replacing the defaults."""
+    def play(self, k, steps=HORIZON, law=None, record=True, inject=None, lag=2):
+        """(success, steps) of episode k; ``law``: puck physics parameters replacing the defaults.
+        ``inject``: the reference's steps of episode k; ``lag`` steps after the puck's first
+        divergence from them (2 mm, 0.05 m/s) the puck takes the reference's x, y, vx, vy there."""
         w, sim = self.world, self.sim
         StartTaskEpisode(sim, self.chain, self.episodes.start(k), SEED * 100_003 + k)
         ctx = sim.context
@@ -71,10 +78,20 @@ class Player:
         observation = w.diagram.GetOutputPort("home_noisy_observation")
         w.diagram.GetInputPort("home_agent_step_time").FixValue(ctx, [0.001])
         serves = w.referee_status(ctx)["serves"]
-        out, success = [], False
+        out, success, diverged = [], False, None
         for step in range(1, steps + 1):
             sim.step({"home": np.asarray(self.agent.draw_action(observation.Eval(ctx)), float)})
             puck = w.puck_state(ctx)
+            if inject is not None and step <= len(inject):
+                ref = np.asarray(inject[step - 1]["puck"], float)
+                ours = puck[[0, 1, 3, 4]]
+                if diverged is None and (
+                    np.max(np.abs(ref[:2] - ours[:2])) > 0.002 or np.max(np.abs(ref[2:] - ours[2:])) > 0.05
+                ):
+                    diverged = step
+                if diverged is not None and step == diverged + lag:
+                    w.SetPuckState(ctx, [ref[0], ref[1], puck[2], ref[2], ref[3], puck[5]])
+                    puck = w.puck_state(ctx)
             counts = w.contact_counts(ctx)
             m = self.agent.memory
             row = {"puck": [float(puck[i]) for i in (0, 1, 3, 4)], "rim": counts["rim_bounces"]}
@@ -128,9 +145,11 @@ def cmd_trace(args):
         starts = data["starts"][args.task] if "starts" in data else data
     player = Player(args.task, starts, args.robot)
     n = args.episodes if starts is None else min(args.episodes, len(starts))
+    law = json.loads(args.law) if args.law else None
+    inject = {e["episode"]: e["steps"] for e in json.load(open(args.inject))["episodes"]} if args.inject else {}
     episodes = []
     for k in range(n):
-        success, steps = player.play(k)
+        success, steps = player.play(k, law=law, inject=inject.get(k))
         episodes.append({"episode": k, "success": int(success), "length": len(steps), "steps": steps})
         print(f"\r{args.task} {k + 1}/{n}", end="", file=sys.stderr, flush=True)
     print(file=sys.stderr)
@@ -220,6 +239,8 @@ def main(argv=None):
     p.add_argument("--episodes", type=int, default=100)
     p.add_argument("--starts")
     p.add_argument("--robot", choices=("iiwa", "planar"), default="iiwa")
+    p.add_argument("--law", help="JSON of puck physics parameters, e.g. '{\"mallet_normal_drift\": 0}'")
+    p.add_argument("--inject", help="a reference trace: its puck state replaces ours 2 steps after they part")
     p.add_argument("--out", required=True)
     p = sub.add_parser("compare")
     p.add_argument("ref")

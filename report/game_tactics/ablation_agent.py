@@ -6,7 +6,7 @@ variable (JSON), for the paired runs of report/game_tactics/README.md:
 
 Keys: ``hit`` (HitConfig fields; ``shots`` a dict of ShotConfig fields), ``diff_ik``
 (DiffIkConfig fields; ``max_ee_acceleration``, ``reach`` and ``strike_posture_iterations`` for the iiwa), ``rules``
-(SwitcherRules fields), ``prepare`` (PrepareConfig fields). ABLATION_TASK names the task whose agent is built (default hit; ``full``:
+(SwitcherRules fields), ``prepare`` (PrepareConfig fields), ``home`` (ReturnHomeConfig fields). ABLATION_TASK names the task whose agent is built (default hit; ``full``:
 the game's agent).
 """
 
@@ -22,9 +22,12 @@ def make_agent(kind: str):
     task = os.environ.get("ABLATION_TASK", "hit")
     config = HierarchicalAgentConfig.for_task(None if task == "full" else task)
     overrides = json.loads(os.environ.get("ABLATION", "{}"))
-    unknown = set(overrides) - {"hit", "diff_ik", "rules", "prepare"}
+    unknown = set(overrides) - {"hit", "diff_ik", "rules", "prepare", "home"}
     if unknown:
-        raise ValueError(f"ABLATION keys must be hit, diff_ik, rules or prepare, got {sorted(unknown)}")
+        raise ValueError(f"ABLATION keys must be hit, diff_ik, rules, prepare or home, got {sorted(unknown)}")
+    if "home" in overrides:
+        home = dataclasses.replace(config.skills.home, **overrides["home"])
+        config = dataclasses.replace(config, skills=dataclasses.replace(config.skills, home=home))
     if "prepare" in overrides:
         prepare = dataclasses.replace(config.skills.prepare, **overrides["prepare"])
         config = dataclasses.replace(config, skills=dataclasses.replace(config.skills, prepare=prepare))

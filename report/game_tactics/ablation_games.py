@@ -2,9 +2,10 @@
 (JSON, as ``ablation_agent.py`` reads it), for the paired game figures of README.md:
 
     ABLATION='{"diff_ik": {"strike_posture_iterations": 0, "reach": 1.32}}' \\
-        python report/game_tactics/ablation_games.py OUT.json GAMES [baseline]
+        python report/game_tactics/ablation_games.py OUT.json GAMES [baseline] [--first K]
 
-Plays GAMES games of 15 000 steps (noise on; game g has seed g, our agent at home in even games)
+Plays GAMES games of 15 000 steps (noise on; game g has seed g, our agent at home in even games;
+the games are K .. K + GAMES - 1, K 0 unless given)
 against the same agent, or with ``baseline`` against the BaselineAgent, two at a time, and
 prints each game's goals, shots on goal, shot speeds and faults (by the side that gave them).
 """
@@ -36,12 +37,16 @@ def play(job) -> dict:
 
 
 def main() -> None:
-    if len(sys.argv) not in (3, 4) or (len(sys.argv) == 4 and sys.argv[3] != "baseline"):
+    args = sys.argv[1:]
+    first = 0
+    if len(args) >= 2 and args[-2] == "--first":
+        first, args = int(args[-1]), args[:-2]
+    if len(args) not in (2, 3) or (len(args) == 3 and args[2] != "baseline"):
         sys.exit(__doc__)
-    out, games = Path(sys.argv[1]), int(sys.argv[2])
-    opponent = "baseline" if len(sys.argv) == 4 else "ours"
+    out, games = Path(args[0]), int(args[1])
+    opponent = "baseline" if len(args) == 3 else "ours"
     with multiprocessing.get_context("spawn").Pool(2) as pool:
-        results = pool.map(play, [(g, opponent) for g in range(games)])
+        results = pool.map(play, [(g, opponent) for g in range(first, first + games)])
     out.write_text(json.dumps({"ablation": os.environ.get("ABLATION", "{}"), "opponent": opponent, "games": results}))
     for r in results:
         speeds = {side: round(v["median"], 2) for side, v in r["shot_speeds"].items()}

@@ -693,6 +693,15 @@ def test_defend_starts_on_a_fast_puck_still_on_the_opponents_half():
                 assert end[0] > -0.05, end  # back at the centre line
 
 
+SHIPPED_BEYOND = ReturnHomeConfig().joint_space_beyond
+
+
+def home_rig(policy, beyond=SHIPPED_BEYOND, noise=None):
+    """The home skill's rig (noise on unless given) with ``policy`` and ``joint_space_beyond``."""
+    configs = SkillConfigs(policies={"home": policy}, home=ReturnHomeConfig(joint_space_beyond=beyond))
+    return MakeSkillRig(load_scenario("iiwa"), "home", noise=noise or NoiseModel(), configs=configs)
+
+
 def harvested_configuration(target, steps=40):
     """A configuration the arm reaches through the DiffIkConstraintLayer (the home task's starts)."""
     layer = DiffIkConstraintLayer("iiwa", 0.02)
@@ -706,9 +715,7 @@ def harvested_configuration(target, steps=40):
 @pytest.mark.parametrize("policy", [None, "default"])  # the fallback, the shipped residual policy
 @pytest.mark.parametrize("target", [(0.96, 0.41), (1.13, 0.03), (0.98, -0.43), (0.7, 0.4)])
 def test_return_home_reaches_q_home(target, policy):
-    rig = MakeSkillRig(
-        load_scenario("iiwa"), "home", noise=NoiseModel(), configs=SkillConfigs(policies={"home": policy})
-    )
+    rig = home_rig(policy)
     assert rig.skill.uses_policy == (policy is not None)
     q, v = harvested_configuration(target)
     rig.reset(0, q=q, v=v)
@@ -728,9 +735,7 @@ def test_return_home_leaves_our_back_corner(policy):
     R (0.600, -0.461), beyond the AtacomLayer's margins of both the x and the y bound. Home pinned
     it there (the fallback ended 2.6 rad from q_home, wandering, the policy 1.4 rad); now it goes
     home within 250 steps (noise on) with no violation."""
-    rig = MakeSkillRig(
-        load_scenario("iiwa"), "home", noise=NoiseModel(), configs=SkillConfigs(policies={"home": policy})
-    )
+    rig = home_rig(policy)
     q = np.array([-0.2411, 0.0056, -0.268, -1.7161, -0.2171, 0.8687, 0.0228])
     ee = rig.skill.kinematics.ee_position(q)
     assert ee[0] < 0.58415 + 0.02 and ee[1] < -(0.47085 - 0.02)  # beyond both margins
@@ -756,18 +761,13 @@ STRETCHED_HOME_START = (
 )
 
 
-def home_rig(policy, beyond=ReturnHomeConfig().joint_space_beyond, noise=None):
-    configs = SkillConfigs(policies={"home": policy}, home=ReturnHomeConfig(joint_space_beyond=beyond))
-    return MakeSkillRig(load_scenario("iiwa"), "home", noise=noise or NoiseModel(), configs=configs)
-
-
 @pytest.mark.parametrize("policy", [None, "default"])
 def test_return_home_leaves_the_joint_bound_and_side_wall_where_a_game_stalled_it(policy):
     """From a game's stalled HOME (above) the joint-space move brings the ee home within 2 s and
     the joints within 0.05 rad of q_home in 3 s (noise on), with no violation; the ee approach
     alone, policy or not, is still away after 6 s."""
     q_start, v_start = (np.array(x) for x in STALLED_HOME_START)
-    for beyond, steps in ((ReturnHomeConfig().joint_space_beyond, 150), (None, 300)):
+    for beyond, steps in ((SHIPPED_BEYOND, 150), (None, 300)):
         rig = home_rig(policy, beyond)
         q_home = rig.world.robot("home").q_home
         rig.reset(0, q=q_start, v=v_start)
@@ -788,7 +788,7 @@ def test_return_home_from_a_stretched_arm_moves_in_joint_space_and_arrives_soone
     than the ee approach, and hands back to the ee approach (the policy's) near q_home."""
     q_start, v_start = (np.array(x) for x in STRETCHED_HOME_START)
     done_at = {}
-    for beyond in (ReturnHomeConfig().joint_space_beyond, None):
+    for beyond in (SHIPPED_BEYOND, None):
         rig = home_rig("default", beyond, NoiseModel.off())
         rig.reset(0, q=q_start, v=v_start)
         modes = []
@@ -801,8 +801,8 @@ def test_return_home_from_a_stretched_arm_moves_in_joint_space_and_arrives_soone
                 break
         if beyond is not None:
             assert modes[0] == 1.0 and modes[-1] == 0.0, modes  # joint space first, the ee approach last
-    assert done_at[ReturnHomeConfig().joint_space_beyond] < 125, done_at
-    assert done_at[ReturnHomeConfig().joint_space_beyond] < done_at.get(None, 301), done_at
+    assert done_at[SHIPPED_BEYOND] < 125, done_at
+    assert done_at[SHIPPED_BEYOND] < done_at.get(None, 301), done_at
 
 
 def test_return_home_near_q_home_is_the_ee_approach_unchanged():
@@ -810,9 +810,9 @@ def test_return_home_near_q_home_is_the_ee_approach_unchanged():
     joint-space mode on or off."""
     q, v = harvested_configuration((0.96, 0.41))
     q_home = MakeSkill(Skill.HOME, "iiwa", 0.02).kinematics.spec.q_home
-    assert 0.2 < np.max(np.abs(q - q_home)) < ReturnHomeConfig().joint_space_beyond
+    assert 0.2 < np.max(np.abs(q - q_home)) < SHIPPED_BEYOND
     paths = []
-    for beyond in (ReturnHomeConfig().joint_space_beyond, None):
+    for beyond in (SHIPPED_BEYOND, None):
         rig = home_rig("default", beyond, NoiseModel.off())
         rig.reset(0, q=q, v=v)
         path = []

@@ -25,12 +25,10 @@ def make_agent(kind: str):
     unknown = set(overrides) - {"hit", "diff_ik", "rules", "prepare", "home"}
     if unknown:
         raise ValueError(f"ABLATION keys must be hit, diff_ik, rules, prepare or home, got {sorted(unknown)}")
-    if "home" in overrides:
-        home = dataclasses.replace(config.skills.home, **overrides["home"])
-        config = dataclasses.replace(config, skills=dataclasses.replace(config.skills, home=home))
-    if "prepare" in overrides:
-        prepare = dataclasses.replace(config.skills.prepare, **overrides["prepare"])
-        config = dataclasses.replace(config, skills=dataclasses.replace(config.skills, prepare=prepare))
+    for name in ("home", "prepare"):
+        if name in overrides:
+            skill = dataclasses.replace(getattr(config.skills, name), **overrides[name])
+            config = dataclasses.replace(config, skills=dataclasses.replace(config.skills, **{name: skill}))
     if "hit" in overrides:
         hit = dict(overrides["hit"])
         if "shots" in hit:

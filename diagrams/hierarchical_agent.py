@@ -64,7 +64,9 @@ class HierarchicalAgentConfig:
     kalman: KalmanConfig = KalmanConfig()
     skills: SkillConfigs = SkillConfigs()
     # The game's rules also attack a puck that slides away but will stop on our half (a task's
-    # agent, ``for_task``, keeps SPEC section 11's rules).
+    # agent, ``for_task``, keeps SPEC section 11's rules). Guard, the wait on the puck's line
+    # ("guard" in ``allowed``), stays off: in games against the baseline it scored no more goals
+    # and gave 15 s faults away (docs/game_tactics.md, "Guard: tried, off").
     rules: SwitcherRules = SwitcherRules(slowing_damping_rate=0.5)
     # The game's strikes pull the arm toward a hitting posture solved at the contact point
     # (GAME_DIFF_IK); a task's agent keeps the skills' local gradient pull (SKILLS_DIFF_IK).
@@ -194,7 +196,7 @@ def AddHierarchicalAgent(
     builder.Connect(active, selector.GetInputPort("active_skill"))
     skills = {}
     for skill in Skill:
-        system = add(MakeSkill(skill, kind, T, config.skills))
+        system = add(MakeSkill(skill, kind, T, config.skills, config.rules))
         system.set_name(f"{prefix}{system.get_name()}")
         builder.Connect(state, system.GetInputPort("agent_state"))
         builder.Connect(active, system.GetInputPort("active_skill"))

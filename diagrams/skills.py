@@ -8,12 +8,14 @@ from pathlib import Path
 from ..systems.counter_attack_skill import CounterAttackConfig, CounterAttackSkill
 from ..systems.defend_skill import DefendConfig, DefendSkill
 from ..systems.diff_ik_constraint_layer import DiffIkConfig
+from ..systems.guard_skill import GuardConfig, GuardSkill
 from ..systems.hit_skill import HitConfig, HitSkill
 from ..systems.policy_network import MissingArtifactError, PolicyNetwork, artifact_error
 from ..systems.prepare_skill import PrepareConfig, PrepareSkill
 from ..systems.puck_impacts import ImpactLaw
 from ..systems.return_home_skill import ReturnHomeConfig, ReturnHomeSkill
 from ..systems.skill import Skill
+from ..systems.task_switcher import SwitcherRules
 from .robots import model_path, robot_spec
 
 # Hit and prepare move the ee through the DiffIkConstraintLayer; the others act on joint
@@ -24,6 +26,7 @@ SKILL_LAYER = {
     Skill.PREPARE: "diff_ik",
     Skill.DEFEND: "atacom_double",
     Skill.COUNTER_ATTACK: "atacom_double",
+    Skill.GUARD: "atacom_double",
 }
 POLICY_SKILLS = (Skill.HOME, Skill.DEFEND, Skill.COUNTER_ATTACK)
 POLICY_DIR = model_path("policies")
@@ -163,6 +166,7 @@ class SkillConfigs:
     home: ReturnHomeConfig = ReturnHomeConfig()
     defend: DefendConfig = DefendConfig()
     counter_attack: CounterAttackConfig = CounterAttackConfig()
+    guard: GuardConfig = GuardConfig()
     policies: dict = dataclasses.field(default_factory=lambda: {s.name.lower(): "default" for s in POLICY_SKILLS})
     # The puck's impact law the skills' path predictions use: the world's scenario's
     # (``PuckPhysicsConfig.impact_law()``); the default is the world's default.
@@ -191,9 +195,20 @@ class SkillConfigs:
         return PolicyNetwork.load(choice)
 
 
-def MakeSkill(skill: Skill, kind: str, control_period: float, configs: SkillConfigs = SkillConfigs()):
-    """The LeafSystem of ``skill`` for a robot of ``kind``."""
+def MakeSkill(
+    skill: Skill,
+    kind: str,
+    control_period: float,
+    configs: SkillConfigs = SkillConfigs(),
+    rules: SwitcherRules | None = None,
+):
+    """The LeafSystem of ``skill`` for a robot of ``kind``. Guard, which ends when the switcher's
+    ``rules`` stop proposing it, needs the agent's rules."""
     skill = Skill(skill)
+    if skill == Skill.GUARD:
+        if rules is None:
+            raise ValueError("MakeSkill(GUARD) needs the switcher's rules: guard ends when they stop proposing it")
+        return GuardSkill(kind, control_period, configs.guard, rules=rules)
     spec = robot_spec(kind)
     n = spec.num_joints
     if skill in (Skill.HIT, Skill.PREPARE):

@@ -1,24 +1,31 @@
-"""SkillFsm: which skill drives the robot; Home between any two skills (SPEC section 11)."""
+"""SkillFsm: which skill drives the robot; Home between any two skills (SPEC section 11), Guard
+counting as Home's stance."""
 
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from .skill import Skill
 from .tickets import untimed
 
+# The skills that wait for the puck rather than act on it: Home, and Guard, home's stance moved
+# onto the puck's line in front of our goal, entered only from Home, with the null space held
+# toward q_home. Any skill may follow either.
+WAITING = (Skill.HOME, Skill.GUARD)
+
 
 def next_skill(current: Skill, proposal: Skill, done: bool, urgent=(Skill.DEFEND, Skill.COUNTER_ATTACK)) -> Skill:
     """The FSM's transition.
 
-    - A skill that is not done keeps the robot, except Home, which yields at once to an ``urgent``
-      proposal (a fast puck does not wait for the arm to be home).
+    - A skill that is not done keeps the robot, except a waiting one (Home, Guard), which yields at
+      once to an ``urgent`` proposal (a fast puck does not wait for the arm to be home).
     - A finished skill hands over to the proposal if it is Home, itself (it restarts), or if the
-      finished skill is Home; any other proposal goes through Home first.
+      finished skill is a waiting one; any other proposal goes through Home first (Guard too, so
+      that it starts from home).
     """
     if not done:
-        if current == Skill.HOME and proposal in urgent:
+        if current in WAITING and proposal in urgent:
             return proposal
         return current
-    if current == Skill.HOME or proposal in (Skill.HOME, current):
+    if current in WAITING or proposal in (Skill.HOME, current):
         return proposal
     return Skill.HOME
 
@@ -54,6 +61,7 @@ class SkillFsm(LeafSystem):
         - prepare_done
         - defend_done
         - counter_attack_done
+        - guard_done
         output_ports:
         - active_skill
     """

@@ -6,14 +6,14 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from .skill import Skill
 
 TARGET_SKILLS = (Skill.HIT, Skill.PREPARE)  # ee targets for the DiffIkConstraintLayer
-ACTION_SKILLS = (Skill.HOME, Skill.DEFEND, Skill.COUNTER_ATTACK)  # actions for the AtacomLayer
+ACTION_SKILLS = (Skill.HOME, Skill.DEFEND, Skill.COUNTER_ATTACK, Skill.GUARD)  # actions for the AtacomLayer
 
 
 class SkillSelector(LeafSystem):
     """The SkillFsm's choice made physical.
 
     Inputs: ``active_skill``; ``<skill>_target`` (2) for hit and prepare; ``<skill>_action`` (n) for
-    home, defend and counter_attack; ``diff_ik_command`` and ``atacom_command`` (2n) from the layers.
+    home, defend, counter_attack and guard; ``diff_ik_command`` and ``atacom_command`` (2n) from the layers.
     Outputs: ``ee_target`` (the active target skill's, or hit's idle output, the ee, while an
     action skill is active), ``action`` (likewise), ``command`` (the active layer's) and
     ``previous_command`` (the command sent at the previous step, from state: both layers continue
@@ -30,6 +30,7 @@ class SkillSelector(LeafSystem):
         - home_action
         - defend_action
         - counter_attack_action
+        - guard_action
         - diff_ik_command
         - atacom_command
         output_ports:

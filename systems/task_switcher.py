@@ -43,6 +43,8 @@ class SwitcherRules:
     home_tolerance: float = 0.05  # home is done with the ee this close to its home position
     # Skills the switcher may propose (names of Skill); any other proposal becomes home. A task's
     # evaluation restricts the agent to that task's skills (the challenge scores one task at a time).
+    # Where the puck is the opponent's (beyond ``home_x``, or leaving fast) the rules propose guard,
+    # which SPEC section 11's agent does not have: without "guard" here the arm goes home there.
     allowed: tuple = ("home", "hit", "prepare", "defend", "counter_attack")
     # (x_min, x_max, half_width) in R, or empty: where the rules would hit a puck lying outside
     # this region, prepare it instead (the prepare task's agent, which has no hit skill: a wall
@@ -85,7 +87,8 @@ class SwitcherRules:
 
 def propose(rules: SwitcherRules, puck_xy, puck_v, table: TableGeometry = TableGeometry()) -> Skill:
     """The skill the rules pick for a puck at ``puck_xy`` moving with ``puck_v`` (robot frame),
-    home when that skill is not ``allowed`` (after ``prepare_outside``)."""
+    home when that skill is not ``allowed`` (after ``prepare_outside``; guard, where the puck is
+    the opponent's, becomes home unless allowed)."""
     skill = _propose(rules, puck_xy, puck_v, table)
     if skill == Skill.HIT and rules.prepare_outside:
         x_min, x_max, half_width = rules.prepare_outside
@@ -100,7 +103,7 @@ def _propose(rules: SwitcherRules, puck_xy, puck_v, table: TableGeometry) -> Ski
     speed = math.hypot(vx, vy)
     approaching = vx < 0.0  # toward our goal, at the small-x end of R
     if x >= rules.home_x and not (rules.fast_approach_beyond_home_x and approaching and speed > rules.fast_speed):
-        return Skill.HOME
+        return Skill.GUARD
     room = (
         table.half_width - abs(y) >= rules.wall_clearance and x - (BASE_X - table.half_length) >= rules.wall_clearance
     )
@@ -110,11 +113,26 @@ def _propose(rules: SwitcherRules, puck_xy, puck_v, table: TableGeometry) -> Ski
         return Skill.HIT if room else Skill.PREPARE
     if rules.slowing_damping_rate is not None and x + vx / rules.slowing_damping_rate < rules.home_x:
         return Skill.HIT if room else Skill.PREPARE
-    return Skill.HOME
+    return Skill.GUARD
 
 
-def skill_done(rules: SwitcherRules, skill: Skill, *, puck_v, contact: bool, ee_xy, home_ee_xy) -> bool:
-    """Whether ``skill`` has finished (SPEC section 11)."""
+def skill_done(
+    rules: SwitcherRules,
+    skill: Skill,
+    *,
+    puck_v,
+    contact: bool,
+    ee_xy,
+    home_ee_xy,
+    puck_xy=None,
+    table: TableGeometry = TableGeometry(),
+) -> bool:
+    """Whether ``skill`` has finished (SPEC section 11); guard (which needs ``puck_xy``) when the
+    rules no longer propose it."""
+    if skill == Skill.GUARD:
+        if puck_xy is None:
+            raise ValueError("skill_done(GUARD) needs puck_xy: guard ends when the rules stop proposing it")
+        return propose(rules, puck_xy, puck_v, table) != Skill.GUARD
     if skill in (Skill.DEFEND, Skill.COUNTER_ATTACK):
         contact = contact and (skill == Skill.COUNTER_ATTACK or rules.defend_done_on_contact)
         return bool(contact or puck_v[0] > 0.0 or math.hypot(puck_v[0], puck_v[1]) < rules.defend_done_speed)
@@ -171,6 +189,8 @@ class TaskSwitcher(LeafSystem):
             skill_done(
                 self._rules,
                 skill,
+                puck_xy=s[0:2],
+                table=self._table,
                 puck_v=s[2:4],
                 contact=s[self._contact] > 0.5,
                 ee_xy=s[self._ee],

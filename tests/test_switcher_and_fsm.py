@@ -10,7 +10,7 @@ from airhockey.systems.skill_controller import SkillController
 from airhockey.systems.skill_fsm import SkillFsm, done_port_name, next_skill
 from airhockey.systems.task_switcher import SwitcherRules, TaskSwitcher, propose, skill_done
 
-H, HIT, P, D, C = Skill.HOME, Skill.HIT, Skill.PREPARE, Skill.DEFEND, Skill.COUNTER_ATTACK
+H, HIT, P, D, C, G = Skill.HOME, Skill.HIT, Skill.PREPARE, Skill.DEFEND, Skill.COUNTER_ATTACK, Skill.GUARD
 RULES = SwitcherRules()
 
 # Robot frame: our short rim at x = 0.536, the long rims at |y| = 0.519.
@@ -67,6 +67,44 @@ def test_a_puck_sliding_away_that_will_stop_on_our_half_is_attacked_with_the_gam
     assert propose(game, [1.20, 0.0], [0.1, 0.0]) == HIT  # slower than 0.2: hit either way
     with pytest.raises(ValueError, match="slowing_damping_rate"):
         SwitcherRules(slowing_damping_rate=0.0)
+
+
+GUARDED = SwitcherRules(slowing_damping_rate=0.5, allowed=(*SwitcherRules().allowed, "guard"))
+
+
+def test_with_guard_allowed_the_rules_guard_where_spec_s_rules_go_home():
+    """With "guard" allowed the switcher proposes guard where the puck is the opponent's (beyond
+    home_x, or leaving fast); everywhere else it proposes what the rules without it do. Every
+    shipped agent (tasks' and game's) goes home there."""
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgentConfig
+
+    unguarded = SwitcherRules(slowing_damping_rate=GUARDED.slowing_damping_rate)
+    for x, y, vx, vy, _, _ in PROPOSALS:
+        expected = propose(unguarded, [x, y], [vx, vy])
+        assert propose(GUARDED, [x, y], [vx, vy]) == (G if expected == H else expected), (x, y, vx, vy)
+    assert propose(GUARDED, [1.00, 0.0], [0.5, 0.0]) == G  # slides on past the centre line
+    for task in (None, "hit", "defend", "prepare", "counter_attack", "home"):
+        rules = HierarchicalAgentConfig.for_task(task).rules
+        assert propose(rules, [1.8, 0.2], [0.0, 0.0]) == H, task
+
+
+@pytest.mark.parametrize(
+    "puck_xy,puck_v,done",
+    [
+        ((1.8, 0.2), (0.0, 0.0), False),  # the opponent's puck: guard on
+        ((1.0, 0.0), (0.8, 0.0), False),  # leaving fast
+        ((1.2, 0.1), (0.0, 0.0), True),  # at rest on our half: the hit's
+        ((1.8, 0.2), (-1.0, 0.0), False),  # fast, but beyond home_x (SPEC's order): still guard
+        ((1.2, 0.1), (-1.0, 0.0), True),  # fast toward us on our half: counter-attack's
+    ],
+)
+def test_guard_is_done_when_the_rules_stop_proposing_it(puck_xy, puck_v, done):
+    home = np.array([0.65, 0.0])
+    kw = dict(puck_v=puck_v, contact=False, ee_xy=home, home_ee_xy=home)
+    assert skill_done(GUARDED, G, puck_xy=puck_xy, **kw) == done
+    assert skill_done(RULES, G, puck_xy=puck_xy, **kw)  # never proposed without "guard" allowed
+    with pytest.raises(ValueError, match="needs puck_xy"):
+        skill_done(GUARDED, G, **kw)
 
 
 def test_thresholds_are_parameters():
@@ -158,6 +196,16 @@ TRANSITIONS = [
     (D, P, True, H),
     (HIT, HIT, True, HIT),  # the same skill may follow itself
     (P, H, True, H),
+    (H, G, True, G),  # guarding starts from home
+    (H, G, False, H),
+    (HIT, G, True, H),  # after a strike, home first
+    (G, C, False, C),  # a fast puck does not wait for guard either
+    (G, D, True, D),
+    (G, HIT, True, HIT),  # guard is home's stance: any skill may follow it
+    (G, P, True, P),
+    (G, H, True, H),
+    (G, G, True, G),
+    (G, HIT, False, G),
 ]
 
 
@@ -167,12 +215,18 @@ def test_fsm_transitions(current, proposal, done, expected):
 
 
 def test_no_sequence_jumps_between_skills():
+    """Any skill starts only from Home or Guard, and Guard only from Home: every other change goes
+    through Home."""
     rng = np.random.default_rng(0)
     current = H
+    seen = set()
     for _ in range(2000):
         nxt = next_skill(current, Skill(int(rng.integers(len(Skill)))), bool(rng.random() < 0.5))
-        assert current == H or nxt in (current, H)
+        assert current in (H, G) or nxt in (current, H)
+        assert nxt != G or current in (H, G)
+        seen.add((current, nxt))
         current = nxt
+    assert {(G, D), (G, C), (G, HIT), (H, G)} <= seen
 
 
 def test_fsm_system_steps_in_a_diagram():

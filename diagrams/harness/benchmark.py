@@ -243,7 +243,8 @@ def _target_row(name, value, target, *, higher_is_better=True, challenge=None, w
 
 def without_game_tactics(config):
     """``config`` without the game tactics: no shot selection (the hit aims at the goal centre),
-    no strike-posture pull (local or solved) in the skills' DiffIK, and SPEC section 11's switcher rules."""
+    no strike-posture pull (local or solved) in the skills' DiffIK, and SPEC section 11's switcher
+    rules (no guard: home while the puck is the opponent's)."""
     import dataclasses
 
     skills = dataclasses.replace(config.skills, hit=dataclasses.replace(config.skills.hit, shot_selection=False))
@@ -253,7 +254,11 @@ def without_game_tactics(config):
         diff_ik=dataclasses.replace(
             config.diff_ik, strike_posture_gain=0.0, strike_posture_iterations={"iiwa": 0, "planar": 0}
         ),
-        rules=dataclasses.replace(config.rules, slowing_damping_rate=None),
+        rules=dataclasses.replace(
+            config.rules,
+            slowing_damping_rate=None,
+            allowed=tuple(name for name in config.rules.allowed if name != "guard"),
+        ),
     )
 
 

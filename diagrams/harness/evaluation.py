@@ -502,6 +502,7 @@ def Tournament(
         totals[key] = sum(r[key] for r in results)
     totals["goals_per_game"] = {"for": totals["goals_for"] / games, "against": totals["goals_against"] / games}
     totals["home_share"] = float(np.mean([r["home_share"] for r in results]))
+    totals["guard_share"] = float(np.mean([r["guard_share"] for r in results]))
     totals["puck_on_our_half"] = float(np.mean([r["puck_on_our_half"] for r in results]))
     totals["home_share_puck_on_our_half"] = float(np.mean([r["home_share_puck_on_our_half"] for r in results]))
     totals["faults_for"] = sum(r["faults_for"] for r in results)
@@ -558,8 +559,11 @@ def _play_game(job) -> dict:
     }
     steps_by_skill = summary["skill_steps"][our_side]
     ours_view["home_share"] = steps_by_skill.get("HOME", 0) / max(1, sum(steps_by_skill.values()))
+    # With guard on (an option) the agent waits in front of its goal where SPEC section 11's rules
+    # wait at home: the two shares together are the time spent waiting.
+    ours_view["guard_share"] = steps_by_skill.get("GUARD", 0) / max(1, sum(steps_by_skill.values()))
     # Where the puck lay: the share of steps on our half, and our HOME share of those steps (on
-    # the opponent's half the switcher's rules send us home).
+    # the opponent's half the switcher's rules send us home, or with guard on to guard).
     own = summary["skill_steps_by_puck_half"][our_side]["own"]
     ours_view["puck_on_our_half"] = sum(own.values()) / max(1, sum(steps_by_skill.values()))
     ours_view["home_share_puck_on_our_half"] = own.get("HOME", 0) / max(1, sum(own.values()))

@@ -7,7 +7,8 @@
     world <- NoiseInjector (delay) <- DiffIkConstraintLayer / AtacomLayer <- ee_target / action
 
 The skill is always active (its ``active_skill`` input is left unconnected); every other robot of
-the scenario holds home through its exported ``<side>_command``.
+the scenario holds home through its exported ``<side>_command``. Guard takes the switcher's
+``rules``, which tell when it is done.
 """
 
 import dataclasses
@@ -16,6 +17,7 @@ from ...systems.diff_ik_constraint_layer import DiffIkConfig
 from ...systems.noise_injector import NoiseModel
 from ...systems.puck_kalman_filter import KalmanConfig
 from ...systems.skill import Skill
+from ...systems.task_switcher import SwitcherRules
 from ..agent_chain import MakeNoisyWorld
 from ..scenario import Scenario
 from ..skills import SKILL_LAYER, SKILLS_DIFF_IK, MakeSkill, SkillConfigs
@@ -56,6 +58,7 @@ def MakeSkillRig(
     kalman: KalmanConfig = KalmanConfig(),
     configs: SkillConfigs = SkillConfigs(),
     diff_ik: DiffIkConfig = SKILLS_DIFF_IK,
+    rules: SwitcherRules | None = None,
     seed: int = 0,
     meshcat=None,
 ) -> SkillRig:
@@ -66,7 +69,7 @@ def MakeSkillRig(
     def connect(builder, world, chains):
         chain = chains[side]
         robot = world.robot(side)
-        system = builder.AddSystem(MakeSkill(skill, robot.spec.kind, world.control_period, configs))
+        system = builder.AddSystem(MakeSkill(skill, robot.spec.kind, world.control_period, configs, rules))
         builder.Connect(chain.observation.GetOutputPort("agent_state_raw"), system.GetInputPort("agent_state"))
         builder.Connect(system.get_command_output_port(), chain.layer.get_input_port(0))
         held["skill"] = system

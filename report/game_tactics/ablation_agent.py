@@ -6,7 +6,8 @@ variable (JSON), for the paired runs of report/game_tactics/README.md:
 
 Keys: ``hit`` (HitConfig fields; ``shots`` a dict of ShotConfig fields), ``diff_ik``
 (DiffIkConfig fields; ``max_ee_acceleration``, ``reach`` and ``strike_posture_iterations`` for the iiwa), ``rules``
-(SwitcherRules fields), ``prepare`` (PrepareConfig fields), ``home`` (ReturnHomeConfig fields). ABLATION_TASK names the task whose agent is built (default hit; ``full``:
+(SwitcherRules fields), ``prepare`` (PrepareConfig fields), ``home`` (ReturnHomeConfig fields), ``guard``
+(GuardConfig fields). ABLATION_TASK names the task whose agent is built (default hit; ``full``:
 the game's agent).
 """
 
@@ -22,10 +23,10 @@ def make_agent(kind: str):
     task = os.environ.get("ABLATION_TASK", "hit")
     config = HierarchicalAgentConfig.for_task(None if task == "full" else task)
     overrides = json.loads(os.environ.get("ABLATION", "{}"))
-    unknown = set(overrides) - {"hit", "diff_ik", "rules", "prepare", "home"}
+    unknown = set(overrides) - {"hit", "diff_ik", "rules", "prepare", "home", "guard"}
     if unknown:
-        raise ValueError(f"ABLATION keys must be hit, diff_ik, rules, prepare or home, got {sorted(unknown)}")
-    for name in ("home", "prepare"):
+        raise ValueError(f"ABLATION keys must be hit, diff_ik, rules, prepare, home or guard, got {sorted(unknown)}")
+    for name in ("home", "prepare", "guard"):
         if name in overrides:
             skill = dataclasses.replace(getattr(config.skills, name), **overrides[name])
             config = dataclasses.replace(config, skills=dataclasses.replace(config.skills, **{name: skill}))
@@ -42,5 +43,8 @@ def make_agent(kind: str):
                 diff_ik[name] = getattr(config.diff_ik, name) | {"iiwa": diff_ik[name]}
         config = dataclasses.replace(config, diff_ik=dataclasses.replace(config.diff_ik, **diff_ik))
     if "rules" in overrides:
-        config = dataclasses.replace(config, rules=dataclasses.replace(config.rules, **overrides["rules"]))
+        rules = dict(overrides["rules"])
+        if "allowed" in rules:
+            rules["allowed"] = tuple(rules["allowed"])
+        config = dataclasses.replace(config, rules=dataclasses.replace(config.rules, **rules))
     return HierarchicalAgent(kind, 0.02, config)

@@ -1,6 +1,6 @@
 """The shot chosen at each strike (from ``shot_logger.py``'s log) against the episode's outcome:
 
-    python report/game_tactics/hit_diagnosis/summarise_shots.py shots.jsonl hit200.records.jsonl
+python report/game_tactics/hit_diagnosis/summarise_shots.py shots.jsonl hit200.records.jsonl
 """
 
 import collections

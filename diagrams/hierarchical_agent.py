@@ -64,9 +64,10 @@ class HierarchicalAgentConfig:
     kalman: KalmanConfig = KalmanConfig()
     skills: SkillConfigs = SkillConfigs()
     # The game's rules also attack a puck that slides away but will stop on our half (a task's
-    # agent, ``for_task``, keeps SPEC section 11's rules). Guard, the wait on the puck's line
-    # ("guard" in ``allowed``), stays off: in games against the baseline it scored no more goals
-    # and gave 15 s faults away (docs/game_tactics.md, "Guard: tried, off").
+    # agent, ``for_task``, keeps SPEC section 11's rules). Two options stay off, each of which
+    # gave 15 s faults away in games against the baseline (docs/game_tactics.md): guard, the wait
+    # on the puck's line ("guard" in ``allowed``), and preparing pucks in our back corners
+    # (``back_corner``).
     rules: SwitcherRules = SwitcherRules(slowing_damping_rate=0.5)
     # The game's strikes pull the arm toward a hitting posture solved at the contact point
     # (GAME_DIFF_IK); a task's agent keeps the skills' local gradient pull (SKILLS_DIFF_IK).

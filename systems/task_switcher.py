@@ -50,6 +50,12 @@ class SwitcherRules:
     # this region, prepare it instead (the prepare task's agent, which has no hit skill: a wall
     # puck with room for a hit but outside the hit region is moved in, one inside is left alone)
     prepare_outside: tuple = ()
+    # (x_max, |y| min) in R, or empty: a puck in one of our back corners (x below x_max, |y| above
+    # the other), or sliding to rest there (with ``slowing_damping_rate``), is prepared, not hit. The mallet cannot get behind it for a strike at the goal,
+    # and the clipped strike drove such pucks into the corner, where no push moves them (the
+    # 15 s fault). An option, off: with it the game agent gave more faults away than the jams
+    # did, likely through the prepare skill's slow pushes there (docs/game_tactics.md).
+    back_corner: tuple = ()
 
     def __post_init__(self):
         if self.fast_approach_skill not in ("counter_attack", "defend", "hit"):
@@ -69,6 +75,13 @@ class SwitcherRules:
                 f"prepare_outside must be (x_min, x_max, half_width) with x_min < x_max and "
                 f"half_width > 0, got {self.prepare_outside!r}"
             )
+        if self.back_corner and not (
+            len(self.back_corner) == 2
+            and all(math.isfinite(v) for v in self.back_corner)
+            and self.back_corner[0] > 0
+            and self.back_corner[1] >= 0
+        ):
+            raise ValueError(f"back_corner must be (x_max > 0, |y| min >= 0) or empty, got {self.back_corner!r}")
         if self.slowing_damping_rate is not None and not (
             math.isfinite(self.slowing_damping_rate) and self.slowing_damping_rate > 0
         ):
@@ -107,6 +120,8 @@ def _propose(rules: SwitcherRules, puck_xy, puck_v, table: TableGeometry) -> Ski
     room = (
         table.half_width - abs(y) >= rules.wall_clearance and x - (BASE_X - table.half_length) >= rules.wall_clearance
     )
+    if rules.back_corner and _in_back_corner(rules, x, y, vx, vy, table):
+        room = False
     if approaching and speed > rules.fast_speed:
         return Skill[rules.fast_approach_skill.upper()]
     if approaching or speed < rules.slow_away_speed:
@@ -114,6 +129,19 @@ def _propose(rules: SwitcherRules, puck_xy, puck_v, table: TableGeometry) -> Ski
     if rules.slowing_damping_rate is not None and x + vx / rules.slowing_damping_rate < rules.home_x:
         return Skill.HIT if room else Skill.PREPARE
     return Skill.GUARD
+
+
+def _in_back_corner(rules: SwitcherRules, x: float, y: float, vx: float, vy: float, table: TableGeometry) -> bool:
+    """Whether the puck lies in a back corner (``rules.back_corner``), or with
+    ``slowing_damping_rate`` will come to rest there (its free slide's end, kept on the table)."""
+    x_max, y_min = rules.back_corner
+    points = [(x, y)]
+    k = rules.slowing_damping_rate
+    if k is not None:
+        end_x = max(x + vx / k, BASE_X - table.half_length + table.puck_radius)
+        wall = table.half_width - table.puck_radius
+        points.append((end_x, float(np.clip(y + vy / k, -wall, wall))))
+    return any(px < x_max and abs(py) > y_min for px, py in points)
 
 
 def skill_done(

@@ -1,5 +1,6 @@
 """The skills in the running diagram (SkillRig: world, chain, skill, layer), and their pieces."""
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -413,6 +414,25 @@ def peak_puck_speed_from_the_agent(start_xy, config, steps: int):
         lambda world, sim: speeds.append(float(np.hypot(*world.puck_state(sim.context)[3:5]))),
     )
     return max(speeds), chain.constraint_report(sim.context)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("back_corner", [(0.71, 0.30), ()])
+def test_the_game_agent_keeps_a_puck_drifting_to_our_back_corner_out_of_it(back_corner):
+    """A slow puck drifting along a long rim toward our end wall, T (-0.88, 0.447) at 0.06 m/s:
+    hit, the clipped strike drove it into the corner, against both rims, where no push moves it
+    (a 15 s fault in games). Prepared instead (``SwitcherRules.back_corner``, an option the game
+    agent does not take), it is brought forward out of the back band within 10 s."""
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgentConfig
+
+    config = HierarchicalAgentConfig()
+    config = dataclasses.replace(config, rules=dataclasses.replace(config.rules, back_corner=back_corner))
+    world, sim, _ = play_the_game_agent([-0.88, 0.447, 0.0, -0.06, 0.0, 0.0], config, 500)
+    x, y = world.puck_state(sim.context)[:2]
+    jammed = x < -0.93 and abs(y) > 0.48
+    assert jammed == (back_corner == ()), (x, y)
+    if back_corner:
+        assert x > -0.8, (x, y)  # out of the back band (R x 0.71)
 
 
 @pytest.mark.parametrize("start", [(-0.45, 0.1), (-0.6, -0.25)])

@@ -1,5 +1,7 @@
 """TaskSwitcher rules and the SkillFsm transitions (SPEC section 11), as tables."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
@@ -105,6 +107,26 @@ def test_guard_is_done_when_the_rules_stop_proposing_it(puck_xy, puck_v, done):
     assert skill_done(RULES, G, puck_xy=puck_xy, **kw)  # never proposed without "guard" allowed
     with pytest.raises(ValueError, match="needs puck_xy"):
         skill_done(GUARDED, G, **kw)
+
+
+def test_the_back_corner_rule_prepares_a_puck_in_or_sliding_into_a_back_corner():
+    """With ``back_corner`` (R x < 0.71, |y| > 0.30) a puck in our back corners, or whose slide
+    ends there, is prepared although SPEC section 11's wall clearance leaves room for a hit;
+    elsewhere in the back band it is hit as before. No shipped agent has the rule."""
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgentConfig
+
+    spec = SwitcherRules(slowing_damping_rate=0.5)
+    game = dataclasses.replace(spec, back_corner=(0.71, 0.30))
+    drifting, sliding = ([0.63, 0.447], [-0.06, 0.0]), ([0.72, -0.42], [-0.15, -0.03])
+    assert propose(spec, *drifting) == HIT and propose(game, *drifting) == P
+    assert propose(spec, *sliding) == HIT and propose(game, *sliding) == P  # comes to rest in the corner
+    assert propose(game, [0.72, -0.42], [0.0, 0.0]) == HIT  # at rest just outside it
+    assert propose(game, [0.63, 0.10], [0.0, 0.0]) == HIT  # the back band's middle
+    for task in (None, "hit", "defend", "prepare", "counter_attack", "home"):
+        assert HierarchicalAgentConfig.for_task(task).rules.back_corner == ()
+    for bad in ((0.71,), (0.71, -0.1), (float("nan"), 0.3)):
+        with pytest.raises(ValueError, match="back_corner"):
+            SwitcherRules(back_corner=bad)
 
 
 def test_thresholds_are_parameters():

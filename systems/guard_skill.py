@@ -17,7 +17,7 @@ from .task_switcher import SwitcherRules, propose
 class GuardConfig:
     # [m] The guard point lies this far from our goal's centre, toward the puck: a mallet there
     # covers more of the mouth against a straight shot than one at home (0.114 m out), and is
-    # still near enough to home that the pass through Home before a strike is short.
+    # still near enough to home that the skills which follow guard start from a home-like arm.
     radius: float = 0.2
     max_offset: float = 0.15  # [m] |y| of the guard point at most (the mouth's half-width is 0.125)
     # The ee PD toward the guard point, with the null space pulled toward q_home (the home

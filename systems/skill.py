@@ -9,6 +9,6 @@ class Skill(enum.IntEnum):
     PREPARE = 2
     DEFEND = 3
     COUNTER_ATTACK = 4
-    # Waits in front of our goal on the puck's line while the puck is the opponent's (the game
-    # agent's switcher only; SPEC section 11's rules send the arm home instead)
+    # Waits in front of our goal on the puck's line while the puck is the opponent's, where SPEC
+    # section 11's rules send the arm home (an option of the switcher, off in every shipped agent)
     GUARD = 5

@@ -51,10 +51,11 @@ class SwitcherRules:
     # puck with room for a hit but outside the hit region is moved in, one inside is left alone)
     prepare_outside: tuple = ()
     # (x_max, |y| min) in R, or empty: a puck in one of our back corners (x below x_max, |y| above
-    # the other), or sliding to rest there (with ``slowing_damping_rate``), is prepared, not hit. The mallet cannot get behind it for a strike at the goal,
-    # and the clipped strike drove such pucks into the corner, where no push moves them (the
-    # 15 s fault). An option, off: with it the game agent gave more faults away than the jams
-    # did, likely through the prepare skill's slow pushes there (docs/game_tactics.md).
+    # the other), or sliding to rest there (with ``slowing_damping_rate``), is prepared, not hit.
+    # The mallet cannot get behind it for a strike at the goal, and the clipped strike drove such
+    # pucks into the corner, where no push moves them (the 15 s fault). An option, off: with it
+    # the game agent gave more faults away than the jams did, likely through the prepare skill's
+    # slow pushes there (docs/game_tactics.md).
     back_corner: tuple = ()
 
     def __post_init__(self):

@@ -104,3 +104,26 @@ def ee_path_commands(world, side: str, path, duration: float):
         Jp = J.T @ np.linalg.inv(J @ J.T + 1e-10 * np.eye(J.shape[0]))
         commands.append(np.concatenate([q, Jp @ v_des]))
     return commands
+
+
+def play_the_game_agent(puck_state, config, steps: int, on_step=None):
+    """(world, sim, chain) after the agent (``config``) played ``steps`` control steps from the
+    puck state ``puck_state`` (T: x, y, yaw, vx, vy, yaw rate) in the single-iiwa world (noise
+    off); ``on_step(world, sim, agent)`` after each."""
+    from airhockey.diagrams.agent_chain import MakeNoisyWorld
+    from airhockey.diagrams.harness.evaluation import StartTaskEpisode
+    from airhockey.diagrams.harness.task_episodes import TaskStart
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent
+    from airhockey.systems.noise_injector import NoiseModel
+
+    world, chains = MakeNoisyWorld(load_scenario("iiwa"), NoiseModel.off())
+    sim = WorldSimulation(world, seed=0)
+    StartTaskEpisode(sim, chains["home"], TaskStart(np.asarray(puck_state, float)), 0)
+    agent = HierarchicalAgent("iiwa", world.control_period, config)
+    agent.reset()
+    observation = world.diagram.GetOutputPort("home_noisy_observation")
+    for _ in range(steps):
+        sim.step({"home": agent.draw_action(observation.Eval(sim.context))})
+        if on_step is not None:
+            on_step(world, sim, agent)
+    return world, sim, chains["home"]

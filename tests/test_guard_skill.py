@@ -4,9 +4,10 @@ import dataclasses
 
 import numpy as np
 import pytest
+from conftest import play_the_game_agent
 
 from airhockey.diagrams.harness.skill_rig import MakeSkillRig
-from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
+from airhockey.diagrams.hierarchical_agent import HierarchicalAgentConfig
 from airhockey.diagrams.scenario import load_scenario
 from airhockey.diagrams.skills import MakeSkill
 from airhockey.systems.guard_skill import GuardConfig, guard_point
@@ -72,21 +73,10 @@ def test_guard_moves_the_ee_onto_the_puck_s_line_and_holds_it_there(puck_t):
 def play_agent_with_puck_at_rest(puck_t, config, steps):
     """(skills used, last ee xy in R) of the agent (``config``) in the single-iiwa world (noise
     off) with the puck at rest at T ``puck_t``."""
-    from airhockey.diagrams.agent_chain import MakeNoisyWorld
-    from airhockey.diagrams.harness.evaluation import StartTaskEpisode
-    from airhockey.diagrams.harness.task_episodes import TaskStart
-    from airhockey.diagrams.world import WorldSimulation
-
-    world, chains = MakeNoisyWorld(load_scenario("iiwa"), NoiseModel.off())
-    sim = WorldSimulation(world, seed=0)
-    StartTaskEpisode(sim, chains["home"], TaskStart(np.array([*puck_t, 0.0, 0.0, 0.0, 0.0])), 0)
-    agent = HierarchicalAgent("iiwa", world.control_period, config)
-    agent.reset()
-    observation = world.diagram.GetOutputPort("home_noisy_observation")
     used = []
-    for _ in range(steps):
-        sim.step({"home": agent.draw_action(observation.Eval(sim.context))})
-        used.append(agent.active_skill)
+    world, sim, _ = play_the_game_agent(
+        [*puck_t, 0.0, 0.0, 0.0, 0.0], config, steps, lambda world, sim, agent: used.append(agent.active_skill)
+    )
     return used, world.ee_position(sim.context, "home")[:2]
 
 

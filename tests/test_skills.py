@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import play_the_game_agent
 
 from airhockey.diagrams.harness.skill_rig import MakeSkillRig
 from airhockey.diagrams.scenario import load_scenario
@@ -373,29 +374,6 @@ def test_the_prepare_push_reaches_a_corner_puck_past_the_rim_clearance():
         PrepareConfig(rim_touch_depth=-0.01)
 
 
-def play_the_game_agent(puck_state, config, steps: int, on_step=None):
-    """(world, sim, chain) after the agent (``config``) played ``steps`` control steps from the
-    puck state ``puck_state`` (T: x, y, yaw, vx, vy, yaw rate) in the single-iiwa world (noise
-    off); ``on_step(world, sim)`` after each."""
-    from airhockey.diagrams.agent_chain import MakeNoisyWorld
-    from airhockey.diagrams.harness.evaluation import StartTaskEpisode
-    from airhockey.diagrams.harness.task_episodes import TaskStart
-    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent
-    from airhockey.diagrams.world import WorldSimulation
-
-    world, chains = MakeNoisyWorld(load_scenario("iiwa"), NoiseModel.off())
-    sim = WorldSimulation(world, seed=0)
-    StartTaskEpisode(sim, chains["home"], TaskStart(np.asarray(puck_state, float)), 0)
-    agent = HierarchicalAgent("iiwa", world.control_period, config)
-    agent.reset()
-    observation = world.diagram.GetOutputPort("home_noisy_observation")
-    for _ in range(steps):
-        sim.step({"home": agent.draw_action(observation.Eval(sim.context))})
-        if on_step is not None:
-            on_step(world, sim)
-    return world, sim, chains["home"]
-
-
 def puck_moved_by_the_game_agent(start_xy, config, steps: int) -> float:
     """How far the game's agent (``config``) moves a puck put at rest at T ``start_xy`` in the
     single-iiwa world (noise off) in ``steps`` control steps [m]."""
@@ -411,7 +389,7 @@ def peak_puck_speed_from_the_agent(start_xy, config, steps: int):
         [*start_xy, 0.0, 0.0, 0.0, 0.0],
         config,
         steps,
-        lambda world, sim: speeds.append(float(np.hypot(*world.puck_state(sim.context)[3:5]))),
+        lambda world, sim, agent: speeds.append(float(np.hypot(*world.puck_state(sim.context)[3:5]))),
     )
     return max(speeds), chain.constraint_report(sim.context)
 
@@ -477,7 +455,7 @@ def test_the_game_agent_gets_a_puck_creeping_along_a_long_rim_off_our_half(reach
     start = [-0.6, table.half_width - table.puck_radius, 0.0, 0.2, 0.0, 0.0]
     xs = []
     # the 15 s of the fault rule
-    world, sim, _ = play_the_game_agent(start, config, 750, lambda w, s: xs.append(w.puck_state(s.context)[0]))
+    world, sim, _ = play_the_game_agent(start, config, 750, lambda w, s, a: xs.append(w.puck_state(s.context)[0]))
     left = max(xs) > -0.15
     assert left == (reach == HierarchicalAgentConfig().diff_ik.reach["iiwa"]), world.puck_state(sim.context)
 

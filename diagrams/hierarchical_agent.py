@@ -119,7 +119,14 @@ class HierarchicalAgentConfig:
         # The defend and counter-attack tasks' pucks start on the opponent's half, beyond the
         # switcher's home line: their skill starts at once (SwitcherRules.fast_approach_beyond_home_x).
         early = task in ("defend", "counter_attack")
+        # The hit task's strikes run at 1 m/s (HitConfig.max_strike_speed), below the arm's top
+        # speed: against the figure-8 opponent the shots that go where they were aimed score more
+        # than faster ones (docs/game_tactics.md, "A strike speed the arm holds").
+        skills = cls.skills
+        if task == "hit":
+            skills = dataclasses.replace(skills, hit=dataclasses.replace(skills.hit, max_strike_speed={"iiwa": 1.0}))
         return cls(
+            skills=skills,
             rules=SwitcherRules(
                 allowed=TASK_SKILLS[task],
                 fast_approach_skill=fast,
@@ -209,7 +216,7 @@ def AddHierarchicalAgent(
         skills[skill] = system
     assert set(ACTION_SKILLS) | set(TARGET_SKILLS) == set(Skill)
     builder.Connect(selector.GetOutputPort("ee_target"), diff_ik.GetInputPort("ee_target"))
-    for port in ("strike_direction", "strike_point"):
+    for port in ("strike_direction", "strike_point", "max_ee_speed"):
         builder.Connect(skills[Skill.HIT].GetOutputPort(port), diff_ik.GetInputPort(port))
     opponent_inputs = (skills[Skill.HIT].GetInputPort("opponent_ee"),)
     forecast = None

@@ -223,6 +223,7 @@ def MakeSkill(
                 config,
                 mallet_friction=spec.mallet_friction,
                 impact_law=configs.impact_law,
+                kind=kind,
             )
         return PrepareSkill(n, spec.mallet_radius, control_period, config)
     policy = configs.policy(kind, skill)

@@ -123,6 +123,7 @@ class DiffIkConstraintLayer(JointCommandLayer):
         - enabled (optional)
         - strike_direction (optional)
         - strike_point (optional)
+        - max_ee_speed (optional)
         output_ports:
         - command
         - status
@@ -155,6 +156,9 @@ class DiffIkConstraintLayer(JointCommandLayer):
         # The strike's contact point (the ee's x, y in R there; NaN or unconnected: none), where
         # the hitting posture is solved (strike_posture_iterations > 0).
         self._point_port = self.DeclareVectorInputPort("strike_point", 2)
+        # A cap of the commanded ee speed for this step [m/s] below ``max_ee_speed`` (NaN or
+        # unconnected: none): the hit skill's strike speed (HitConfig.max_strike_speed).
+        self._speed_cap_port = self.DeclareVectorInputPort("max_ee_speed", 1)
         self._posture_search = (
             PostureSearch(
                 iterations=config.strike_posture_iterations[kind], limit_fraction=config.position_limit_fraction
@@ -258,7 +262,10 @@ class DiffIkConstraintLayer(JointCommandLayer):
         point = None
         if self._posture_search is not None and self._point_port.HasValue(context):
             point = self._point_port.Eval(context)
-        return self.step(state, self._input_port.Eval(context), direction, point)
+        cap = None
+        if self._speed_cap_port.HasValue(context):
+            cap = float(self._speed_cap_port.Eval(context)[0])
+        return self.step(state, self._input_port.Eval(context), direction, point, max_ee_speed=cap)
 
     def manipulability_gradient(self, q, direction) -> np.ndarray:
         """d |d^T J(q)|^2 / dq for the ee position Jacobian J and the unit planar ``direction``."""
@@ -290,12 +297,20 @@ class DiffIkConstraintLayer(JointCommandLayer):
         )
         return posture
 
-    def step(self, state: np.ndarray, target: np.ndarray, direction=None, point=None) -> np.ndarray:
+    def step(
+        self, state: np.ndarray, target: np.ndarray, direction=None, point=None, *, max_ee_speed=None
+    ) -> np.ndarray:
         """The next state vector [q_cmd; dq_cmd; status...; memory...] for ``target`` (pure function of its
         arguments; ``direction``: the strike's, None for none; ``point``: its contact point, for
-        the solved posture, None for none)."""
+        the solved posture, None for none; ``max_ee_speed``: this step's cap of the ee speed
+        [m/s], kept below the config's, None or NaN for the config's)."""
         c = self._c
         n = self._n
+        cap = c.max_ee_speed
+        if max_ee_speed is not None and max_ee_speed < cap:  # a NaN compares False
+            if not max_ee_speed > 0.0:
+                raise ValueError(f"{self.get_name()}: max_ee_speed must be > 0 [m/s] or NaN, got {max_ee_speed!r}")
+            cap = max_ee_speed
         solved = self._posture_search is not None
         pull = (
             c.strike_posture_gain > 0
@@ -309,7 +324,7 @@ class DiffIkConstraintLayer(JointCommandLayer):
             state = state.copy()
             state[2 * n + 3 :] = 0.0  # no strike: the next one solves its posture afresh
         if not pull:
-            return self._step(state, target)
+            return self._step(state, target, cap)
         q = state[:n]
         d = np.asarray(direction, float) / np.hypot(direction[0], direction[1])
         memory = None
@@ -323,13 +338,13 @@ class DiffIkConstraintLayer(JointCommandLayer):
             g = self.manipulability_gradient(q, d)
             norm = np.linalg.norm(g)
             if norm < 1e-9:
-                return self._step(state, target)
+                return self._step(state, target, cap)
             nominal = q + c.strike_posture_step * g / norm
         params = self._params
         params.set_nominal_joint_position(nominal)
         params.set_joint_centering_gain(c.strike_posture_gain * np.eye(self._n))
         try:
-            out = self._step(state, target)
+            out = self._step(state, target, cap)
         finally:
             params.set_nominal_joint_position(self._kin.spec.q_home)
             params.set_joint_centering_gain(c.nominal_gain * np.eye(self._n))
@@ -337,7 +352,7 @@ class DiffIkConstraintLayer(JointCommandLayer):
             out[2 * n + 3 :] = memory
         return out
 
-    def _step(self, state: np.ndarray, target: np.ndarray) -> np.ndarray:
+    def _step(self, state: np.ndarray, target: np.ndarray, max_ee_speed: float) -> np.ndarray:
         n, T, c, k = self._n, self._T, self._c, self._kin
         q, v = state[:n], state[n : 2 * n]
         if not np.all(np.isfinite(target)):
@@ -354,8 +369,8 @@ class DiffIkConstraintLayer(JointCommandLayer):
         if self._spatial:
             V[2] = c.height_gain * (self._ee_height - ee[2]) / T
         speed = np.linalg.norm(V[:2])
-        if speed > c.max_ee_speed:
-            V[:2] *= c.max_ee_speed / speed
+        if speed > max_ee_speed:
+            V[:2] *= max_ee_speed / speed
         # Turn and brake gradually: a velocity the joints' acceleration limits can reach.
         v_ee = J_ee[:2] @ v
         change = V[:2] - v_ee

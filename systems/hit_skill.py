@@ -128,6 +128,11 @@ class HitConfig:
     # The strike aims its target follow_through past the puck from its first step, so the DiffIK
     # drives the ee at its speed and acceleration caps over the run-up (False: the polar law's ds ramp).
     strike_burst: bool = False
+    # [m/s] per robot kind, the ee speed the DiffIK may command while this skill drives the arm
+    # (output ``max_ee_speed``; absent: the layer's own cap). Held to a speed the arm reaches
+    # wherever it strikes, the mallet meets the puck as the aim assumes, and the shot goes where it
+    # was aimed more often than at the arm's top speed.
+    max_strike_speed: dict = dataclasses.field(default_factory=dict)
     # Shot selection (systems/shot_selection.py): with the opponent's ee seen (input
     # ``opponent_ee``), the strike aims the direct or one-rim bank shot that the opponent's mallet
     # covers least, chosen every ``shot_every`` steps while circling or waiting and kept through
@@ -204,6 +209,15 @@ class HitConfig:
                 f"hit meet_times must be a non-empty list of times after strike_lead "
                 f"({self.strike_lead} s), got {self.meet_times!r}"
             )
+        speeds = self.max_strike_speed
+        if not (
+            isinstance(speeds, dict)
+            and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
+                for v in speeds.values()
+            )
+        ):
+            raise ValueError(f"hit max_strike_speed must map robot kinds to speeds > 0 [m/s], got {speeds!r}")
         if not self.meet_line_x < self.meet_max_x:
             raise ValueError(f"hit meet_line_x ({self.meet_line_x}) must lie below meet_max_x ({self.meet_max_x})")
 
@@ -263,7 +277,8 @@ class HitSkill(SkillController):
     Input ``opponent_ee`` (optional): the opponent's ee in R, for the shot selection;
     ``opponent_forecast`` (optional): the OpponentForecast's, for the strike timing. Outputs
     ``shot`` ([shot index, aim x, aim y, margin]), ``strike_direction`` and ``strike_point`` (for
-    the DiffIK's posture pull).
+    the DiffIK's posture pull) and ``max_ee_speed`` (the DiffIK's ee speed cap while active, NaN
+    otherwise; HitConfig.max_strike_speed).
 
     .. pydrake_system::
 
@@ -279,6 +294,7 @@ class HitSkill(SkillController):
         - shot
         - strike_direction
         - strike_point
+        - max_ee_speed
     """
 
     def __init__(
@@ -293,7 +309,9 @@ class HitSkill(SkillController):
         mallet_friction: float = 0.0,
         impact_law: ImpactLaw = ImpactLaw(),
         forecast_horizon: int = 100,
+        kind: str | None = None,
     ):
+        """``kind``: the robot's, for ``HitConfig.max_strike_speed`` (None: no cap)."""
         # memory: [phase, r (WAIT / STRIKE: time to the meeting), phi, ds, ticks in phase, target_x, target_y,
         #          shot, shot margin, aim_x, aim_y]
         super().__init__(
@@ -318,6 +336,9 @@ class HitSkill(SkillController):
         # The mallet centre at contact on that line, behind the puck where the mallet will reach
         # it (``predicted_puck``); NaN otherwise (the layer's hitting posture is solved there).
         self.DeclareVectorOutputPort("strike_point", 2, self._CalcPoint, prerequisites_of_calc=untimed(self))
+        # The DiffIK's ee speed cap while this skill is active (NaN otherwise, or without one).
+        self._speed_cap = float(config.max_strike_speed.get(kind, math.nan)) if kind is not None else math.nan
+        self.DeclareVectorOutputPort("max_ee_speed", 1, self._CalcSpeedCap, prerequisites_of_calc=untimed(self))
         self._opponent = np.full(3, np.nan)
         self._aim = np.asarray(config.goal, float)
         self._law = impact_law
@@ -445,6 +466,10 @@ class HitSkill(SkillController):
         w = x[2 + 9 : 2 + 11] - puck
         norm = np.linalg.norm(w)
         return (puck, w, norm) if norm > 1e-9 else None
+
+    def _CalcSpeedCap(self, context, output: BasicVector):
+        active = math.isfinite(self._speed_cap) and self._next_cache.Eval(context)[0] > 0.5
+        output.SetAtIndex(0, self._speed_cap if active else math.nan)
 
     def _CalcDirection(self, context, output: BasicVector):
         line = self._aim_line(context, self.view.puck)

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from airhockey.diagrams.harness.safety_evaluation import RandomTargetEpisodes
+from airhockey.diagrams.skills import SKILLS_DIFF_IK
 from airhockey.systems.diff_ik_constraint_layer import DiffIkConstraintLayer
 
 
@@ -274,3 +275,35 @@ def test_a_solved_hitting_posture_for_the_planar_arm_is_rejected():
         DiffIkConfig(strike_posture_iterations={"iiwa": 2, "planar": 1})
     with pytest.raises(ValueError, match="strike_posture_iterations"):
         DiffIkConfig(strike_posture_iterations={"iiwa": -1, "planar": 0})
+
+
+def test_a_step_s_speed_cap_holds_the_ee_to_it_and_nan_leaves_the_layer_s_own():
+    """A long run to a far target: with a step cap (the hit skill's ``max_ee_speed``) the ee's
+    speed stays near it; with NaN, or a cap above the layer's, it goes well past it."""
+    layer = DiffIkConstraintLayer("iiwa", 0.02, SKILLS_DIFF_IK)
+    k = layer.kinematics
+    start = layer.initial_state(k.spec.q_home)
+    ee0 = k.ee_position(k.spec.q_home)[:2]
+    target = ee0 + np.array([0.5, 0.3])
+    d = (target - ee0) / np.linalg.norm(target - ee0)
+
+    def peak_speed(cap):
+        state, peak = start.copy(), 0.0
+        for _ in range(20):
+            state = layer.step(state, target, direction=d, max_ee_speed=cap)
+            peak = max(peak, float(np.linalg.norm(k.ee_jacobian(state[:7])[:2] @ state[7:14])))
+        return peak
+
+    capped = peak_speed(0.9)
+    # the joints' ee speed J(q) dq of the command, where the cap acts on the QP's ee velocity
+    assert 0.85 <= capped <= 0.9 * 1.1
+    assert peak_speed(float("nan")) > 1.2 * capped
+    assert peak_speed(None) == peak_speed(float("nan")) == peak_speed(5.0)
+
+
+@pytest.mark.parametrize("cap", [0.0, -1.0])
+def test_a_bad_step_speed_cap_is_rejected(cap):
+    layer = DiffIkConstraintLayer("iiwa", 0.02)
+    state = layer.initial_state(layer.kinematics.spec.q_home)
+    with pytest.raises(ValueError, match="max_ee_speed"):
+        layer.step(state, np.array([0.9, 0.0]), max_ee_speed=cap)

@@ -1708,3 +1708,47 @@ def test_hit_meeting_plan_predicts_rim_bounces_by_the_scenarios_law():
         plans[name] = plan
     assert plans["soft"][0][1] > plans["default"][0][1] + 0.02
     assert abs(plans["soft"][2][1]) < abs(plans["default"][2][1])
+
+
+@pytest.mark.slow
+def test_the_hit_skill_s_strike_speed_cap_holds_the_ee_below_it_in_the_hit_task():
+    """HitConfig.max_strike_speed: in the hit task's world (the figure-8 opponent, noise off), the
+    ee moves no faster than the cap while the hit skill drives it, and strikes at about that speed;
+    the same episodes without the cap run the ee well past it."""
+    from airhockey.diagrams.harness.evaluation import MakeTaskWorld, RunTaskEpisode
+    from airhockey.diagrams.harness.task_episodes import TaskEpisodes
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
+    from airhockey.diagrams.world import WorldSimulation
+
+    world, chain = MakeTaskWorld("iiwa", NoiseModel.off(), opponent=True)
+    sim = WorldSimulation(world, seed=0)
+    tasks = TaskEpisodes("hit", "iiwa", 0)
+    base = HierarchicalAgentConfig.for_task("hit")
+
+    def peak_hit_speed(caps):
+        hit = dataclasses.replace(base.skills.hit, max_strike_speed=caps)
+        config = dataclasses.replace(base, skills=dataclasses.replace(base.skills, hit=hit))
+        agent = HierarchicalAgent("iiwa", world.control_period, config)
+        peaks = []
+        for k in range(3):
+            seen = {"ee": None, "peak": 0.0}
+
+            def on_step(step, context):
+                ee = world.ee_position(context, "home")[:2]
+                if seen["ee"] is not None and agent.active_skill == Skill.HIT:
+                    seen["peak"] = max(seen["peak"], float(np.linalg.norm(ee - seen["ee"])) / world.control_period)
+                seen["ee"] = ee
+
+            RunTaskEpisode(sim, chain, agent, tasks, k, 0, fixed_step_time=0.001, on_step=on_step)
+            peaks.append(seen["peak"])
+        return np.array(peaks)
+
+    capped = peak_hit_speed({"iiwa": 0.9, "planar": 0.5})
+    assert np.all(capped <= 0.9 * 1.1) and np.all(capped >= 0.8), capped
+    assert np.all(peak_hit_speed({"planar": 0.5}) > 1.1), "without an iiwa cap the strikes are faster"
+
+
+@pytest.mark.parametrize("speeds", [{"iiwa": 0.0}, {"iiwa": -1.0}, {"iiwa": math.inf}, {"iiwa": True}, [1.0]])
+def test_a_bad_strike_speed_cap_is_rejected(speeds):
+    with pytest.raises(ValueError, match="max_strike_speed"):
+        HitConfig(max_strike_speed=speeds)

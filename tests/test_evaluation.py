@@ -326,8 +326,8 @@ def test_the_hit_task_without_its_opponent_is_the_single_robot_task_as_before():
     the per-episode successes, lengths and commands of a run recorded on it
     (tests/data/hit_no_opponent_reference.json: hierarchical agent, 8 episodes, seed 0, noise on,
     1 ms agent steps; recorded before the opponent came in, and again when the impact law, the
-    mallet's tangential restitution, the agent's strike, the hit normal's drift and the home
-    skill's joint-space move changed). If the agent or the world is changed on purpose, record it
+    mallet's tangential restitution, the agent's strike, the hit normal's drift, the home
+    skill's joint-space move and the hit task's strike speed cap changed). If the agent or the world is changed on purpose, record it
     anew."""
     from pathlib import Path
 

@@ -10,7 +10,7 @@ from .policy_skill import PolicySkill, TaskSpaceGains
 from .robot_frame import BASE_X
 from .skill import Skill
 from .table_geometry import TableGeometry
-from .task_switcher import SwitcherRules, propose
+from .task_switcher import SwitcherRules, guard_done
 
 
 @dataclasses.dataclass(frozen=True)
@@ -83,4 +83,4 @@ class GuardSkill(PolicySkill):
         return memory, steps + 1, self.ee_action(s, guard_point(self.view.puck(s), self.config, self._table))
 
     def finished(self, memory, steps, s):
-        return propose(self.rules, self.view.puck(s), self.view.puck_velocity(s), self._table) != Skill.GUARD
+        return guard_done(self.rules, self.view.puck(s), self.view.puck_velocity(s), self._table)

@@ -145,6 +145,11 @@ def _in_back_corner(rules: SwitcherRules, x: float, y: float, vx: float, vy: flo
     return any(px < x_max and abs(py) > y_min for px, py in points)
 
 
+def guard_done(rules: SwitcherRules, puck_xy, puck_v, table: TableGeometry = TableGeometry()) -> bool:
+    """Whether guard has finished: the rules no longer propose it (guarding has no end of its own)."""
+    return propose(rules, puck_xy, puck_v, table) != Skill.GUARD
+
+
 def skill_done(
     rules: SwitcherRules,
     skill: Skill,
@@ -161,7 +166,7 @@ def skill_done(
     if skill == Skill.GUARD:
         if puck_xy is None:
             raise ValueError("skill_done(GUARD) needs puck_xy: guard ends when the rules stop proposing it")
-        return propose(rules, puck_xy, puck_v, table) != Skill.GUARD
+        return guard_done(rules, puck_xy, puck_v, table)
     if skill in (Skill.DEFEND, Skill.COUNTER_ATTACK):
         contact = contact and (skill == Skill.COUNTER_ATTACK or rules.defend_done_on_contact)
         return bool(contact or puck_v[0] > 0.0 or math.hypot(puck_v[0], puck_v[1]) < rules.defend_done_speed)

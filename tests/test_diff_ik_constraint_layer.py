@@ -84,7 +84,6 @@ def test_a_fast_turning_run_at_our_end_s_face_stops_on_it(start, first, then, sw
     circling a puck in our corner) brakes in time: the commanded ee never crosses the evaluator's
     bound x = 0.58415. (Braking at the full ee acceleration cap, these runs cross it by 0.6-1.3 cm:
     turning and braking share the cap, and the joints do not always deliver it.)"""
-    from airhockey.diagrams.skills import SKILLS_DIFF_IK
 
     layer = DiffIkConstraintLayer("iiwa", 0.02, SKILLS_DIFF_IK)
     n = layer.kinematics.n
@@ -166,7 +165,6 @@ def test_a_stretched_arm_asked_to_turn_back_is_slowed_by_a_solve_not_by_the_join
     a target behind the ee. Neither the task nor a slow-down along the ee's line is within the
     joints' acceleration limits; the layer still finds a QP solution (the joint brake's own ee
     velocity), so no failed solve is counted, and the ee slows down."""
-    from airhockey.diagrams.skills import SKILLS_DIFF_IK
 
     layer = DiffIkConstraintLayer("iiwa", 0.02, SKILLS_DIFF_IK)
     k = layer.kinematics

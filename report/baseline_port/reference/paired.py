@@ -16,6 +16,9 @@ script plays our BaselineAgent in our world on the same starts and compares:
     python paired.py trace --task defend --robot planar --inject ref_planar_defend.json --out o.json
                                                                  # ours from the reference's puck state
                                                                  # 2 steps after the first divergence
+    python paired.py game-trace --seed 0 --out ours_game0.npz    # our baseline against itself, traced
+    python paired.py game-shots trace_seed0.npz [...]            # shots on goal, goals and the defender's
+                                                                 # tactic in traced games (either side's)
 
 Frames: pucks in the table frame T (the reference's world frame), commands and ee in our
 robot's frame R (x_R = x_T + 1.51). Steps are recorded after each control step, 1-based.
@@ -228,6 +231,156 @@ def cmd_fit_drift(args):
         json.dump({"task": args.task, "events": len(events), "fit": rows}, open(args.json, "w"), indent=1)
 
 
+def cmd_game_trace(args):
+    """Our baseline against itself in our world, noise off, traced per control step in the format of
+    reference_side/run_tournament.py --trace, with the goals from our referee (its serve has
+    already replaced the puck when a step ends an episode)."""
+    from airhockey.diagrams.harness.match import RunMatch, agent_mode
+    from airhockey.diagrams.scenario import load_scenario
+
+    keys = (
+        "puck",
+        "mallet_contacts",
+        "episode_end",
+        "goal",
+        "tactic_home",
+        "tactic_away",
+        "ee_home",
+        "ee_away",
+        "puck_yaw_rate",
+    )
+    trace = {k: [] for k in keys}
+    last = {"goals_home": 0.0, "goals_away": 0.0, "serves": 0.0}
+
+    def on_step(step, sim, players):
+        world = sim.world
+        puck = world.puck_state(sim.context)
+        status = world.referee_status(sim.context)
+        goal = int(status["goals_home"] > last["goals_home"]) - int(status["goals_away"] > last["goals_away"])
+        trace["puck"].append([float(puck[i]) for i in (0, 1, 3, 4)])
+        trace["puck_yaw_rate"].append(float(puck[5]))
+        trace["mallet_contacts"].append(int(world.mallet_hit_count(sim.context)))
+        trace["episode_end"].append(bool(status["serves"] > last["serves"]))
+        trace["goal"].append(goal)
+        for side in ("home", "away"):
+            trace[f"tactic_{side}"].append(agent_mode(players[side]))
+            ee_T = world.robot(side).frame.point_to_table(world.ee_position(sim.context, side))
+            trace[f"ee_{side}"].append([float(v) for v in ee_T[:2]])
+        last.update({k: status[k] for k in last})
+
+    summary = RunMatch(
+        load_scenario("iiwa_vs_iiwa"),
+        {"home": "baseline", "away": "baseline"},
+        steps=args.steps,
+        seed=args.seed,
+        noise=NoiseModel.off(),
+        on_step=on_step,
+    )
+    np.savez_compressed(args.out, **{k: np.asarray(v) for k, v in trace.items()})
+    print(json.dumps({k: summary[k] for k in ("goals", "shots_on_goal", "faults")}))
+
+
+BACK_BAND = 0.71  # [m] from the centre line (T): x_R < 0.8, where PREPARE pushes toward the end wall
+
+
+def _goal_sign(d, k, table) -> int:
+    """+1 home scored, -1 away scored, 0 no goal at step k of a game trace."""
+    if "goal" in d:
+        return int(d["goal"][k])
+    x, y = d["puck"][k][:2]
+    return (1 if x > 0 else -1) if abs(y) <= table.goal_half_width and abs(x) > table.half_length else 0
+
+
+def cmd_game_shots(args):
+    """Per game trace: goals, own goals (the last mallet contact before the goal by the conceding
+    side's mallet, the nearer of the two mallets, where the trace has them), shots on goal by our
+    match's ShotCounter (the same rule and nominal rim law as `airhockey tournament`), and the
+    PREPARE runs that start with the puck in the own back band (deeper than BACK_BAND from the
+    centre line) and how each ends within 4 s: an own goal, the puck out forward (shallower than
+    0.5 m), the other goal, a reset, or still there."""
+    from airhockey.diagrams.harness.match import ShotCounter
+    from airhockey.diagrams.scenario import load_scenario
+    from airhockey.diagrams.world import MakeWorld
+
+    scenario = load_scenario("iiwa_vs_iiwa")
+    world = MakeWorld(scenario)
+    physics = world.puck_physics(world.diagram.CreateDefaultContext())
+    law = dict(
+        damping_rate=physics["linear_damping"] / world.plant.GetBodyByName("puck", world.puck_instance).default_mass(),
+        rim_restitution=physics["rim_restitution"],
+        rim_tangential_ratio=physics["rim_tangential_ratio"],
+    )
+    table = scenario.table.geometry()
+    depth_sign = {"home": -1.0, "away": 1.0}  # x (T) times this: the depth into that side's half
+    rows = []
+    for path in args.traces:
+        d = np.load(path)
+        P, C, E = d["puck"], d["mallet_contacts"], d["episode_end"]
+        counter = ShotCounter(table, **law)
+        shots = {"home": 0, "away": 0}
+        goals = {"home": 0, "away": 0}
+        own_goals = {"home": 0, "away": 0}  # conceded by that side's own last touch
+        for k, (x, y, vx, vy) in enumerate(P):
+            counter.update([x, y, 0.0, vx, vy, 0.0], int(C[k]))
+            g = _goal_sign(d, k, table)
+            if g:
+                scorer = "home" if g > 0 else "away"
+                goals[scorer] += 1
+                conceding = "away" if g > 0 else "home"
+                j = k - 1 if "goal" in d else k  # our trace's last step already holds the serve
+                while j > 0 and C[j] == C[j - 1]:
+                    j -= 1
+                if f"ee_{conceding}" in d and j > 0:
+                    near = {s: float(np.hypot(*(d[f"ee_{s}"][j] - P[j][:2]))) for s in depth_sign}
+                    own_goals[conceding] += int(near[conceding] < near[scorer])
+            if E[k]:
+                for side in shots:
+                    shots[side] += counter.shots[side]
+                counter = ShotCounter(table, **law)
+        for side in shots:
+            shots[side] += counter.shots[side]
+        prepare = {}
+        if "tactic_home" in d:
+            for side, sign in depth_sign.items():
+                tactic, depth = d[f"tactic_{side}"], P[:, 0] * sign
+                k, free_from = 1, 0
+                while k < len(P):
+                    if (
+                        k >= free_from
+                        and tactic[k] == "PREPARE"
+                        and tactic[k - 1] != "PREPARE"
+                        and depth[k] > BACK_BAND
+                    ):
+                        end, j = "stays", k
+                        for j in range(k, min(len(P), k + 200)):
+                            g = _goal_sign(d, j, table)
+                            if g:
+                                end = "own_goal" if (g > 0) == (side == "away") else "other_goal"
+                                break
+                            if E[j]:
+                                end = "reset"
+                                break
+                            if depth[j] < 0.5:
+                                end = "out_forward"
+                                break
+                        prepare[end] = prepare.get(end, 0) + 1
+                        free_from = j + 1
+                    k += 1
+        rows.append(
+            {
+                "trace": path,
+                "steps": int(len(P)),
+                "goals": goals,
+                "own_goals_conceded": own_goals if "ee_home" in d else None,
+                "shots_on_goal": shots,
+                "back_band_prepare": prepare or None,
+            }
+        )
+        print(json.dumps(rows[-1]))
+    if args.json:
+        json.dump({"shot_law": law, "back_band": BACK_BAND, "games": rows}, open(args.json, "w"), indent=1)
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -252,8 +405,17 @@ def main(argv=None):
     p.add_argument("--values", type=float, nargs="+", default=[0.0, 0.25, 0.35, 0.5])
     p.add_argument("--robot", choices=("iiwa", "planar"), default="iiwa")
     p.add_argument("--json")
+    p = sub.add_parser("game-trace")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--steps", type=int, default=15000)
+    p.add_argument("--out", required=True)
+    p = sub.add_parser("game-shots")
+    p.add_argument("traces", nargs="+", help="npz traces of reference_side/run_tournament.py --trace")
+    p.add_argument("--json")
     args = parser.parse_args(argv)
-    {"starts": cmd_starts, "trace": cmd_trace, "compare": cmd_compare, "fit-drift": cmd_fit_drift}[args.command](args)
+    commands = {"starts": cmd_starts, "trace": cmd_trace, "compare": cmd_compare, "fit-drift": cmd_fit_drift}
+    commands.update({"game-trace": cmd_game_trace, "game-shots": cmd_game_shots})
+    commands[args.command](args)
 
 
 if __name__ == "__main__":

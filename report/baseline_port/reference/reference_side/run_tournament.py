@@ -6,6 +6,11 @@ replaced by the previous action with zeroed velocity). Episodes reset on absorbi
 (mushroom Core.evaluate(n_steps=...)).
 
     venv/bin/python run_tournament.py --seed 0 --steps 15000 [--out tournament_seed0.json] [--no-time-limit]
+        [--trace trace_seed0.npz]
+
+--trace writes, per control step, the puck [x, y, vx, vy] (world frame = the table's centre) after the
+step, the running count of 1 ms substeps with a puck/mallet contact (either robot), whether the step
+ended an episode, both agents' tactics, both mallets' [x, y] and the puck's yaw rate, for ``paired.py game-shots`` to count shots on goal with our match's ShotCounter.
 """
 
 import argparse
@@ -27,6 +32,7 @@ def main():
     p.add_argument("--steps", type=int, default=15000)
     p.add_argument("--out", default=None)
     p.add_argument("--no-time-limit", action="store_true")
+    p.add_argument("--trace", default=None)
     args = p.parse_args()
     time_limit = None if args.no_time_limit else 0.02
 
@@ -37,6 +43,30 @@ def main():
     a2 = BaselineAgent(env.env_info, 2)
     L, G = env.env_info["table"]["length"], env.env_info["table"]["goal_width"]
     init = base.init_state
+    trace = {
+        "puck": [],
+        "mallet_contacts": [],
+        "episode_end": [],
+        "tactic_home": [],
+        "tactic_away": [],
+        "ee_home": [],
+        "ee_away": [],
+        "puck_yaw_rate": [],
+    }
+    contacts = [0]
+    if args.trace:
+        ids_puck = base.collision_groups["puck"]
+        ids_ee = set(base.collision_groups["robot_1/ee"]) | set(base.collision_groups["robot_2/ee"])
+
+        def post_step():  # observes only: counts substeps with a puck/mallet contact
+            d = base._data
+            for i in range(d.ncon):
+                g1, g2 = d.contact[i].geom1, d.contact[i].geom2
+                if (g1 in ids_puck and g2 in ids_ee) or (g2 in ids_puck and g1 in ids_ee):
+                    contacts[0] += 1
+                    return
+
+        base._simulation_post_step = post_step
 
     def reset():
         a1.episode_start()
@@ -89,6 +119,19 @@ def main():
         obs, r, absorbing, info = env.step((act1, act2))
         ep_steps += 1
         last = absorbing or ep_steps >= env.info.horizon
+        if args.trace:
+            d = base._data
+            trace["puck"].append(
+                [float(d.joint(j).qpos[0]) for j in ("puck_x", "puck_y")]
+                + [float(d.joint(j).qvel[0]) for j in ("puck_x", "puck_y")]
+            )
+            trace["puck_yaw_rate"].append(float(d.joint("puck_yaw").qvel[0]))
+            trace["mallet_contacts"].append(contacts[0])
+            trace["episode_end"].append(bool(last))
+            trace["tactic_home"].append(a1.state.tactic_current.name)
+            trace["tactic_away"].append(a2.state.tactic_current.name)
+            trace["ee_home"].append([float(v) for v in base.get_ee(robot=1)[0][:2]])
+            trace["ee_away"].append([float(v) for v in base.get_ee(robot=2)[0][:2]])
         if last:
             px, py = float(base._data.joint("puck_x").qpos[0]), float(base._data.joint("puck_y").qpos[0])
             vx, vy = float(base._data.joint("puck_x").qvel[0]), float(base._data.joint("puck_y").qvel[0])
@@ -154,6 +197,9 @@ def main():
     json.dump(res, open(out, "w"), indent=1)
     print("== tournament", json.dumps({k: v for k, v in res.items() if k != "events"}), flush=True)
     print("wrote", out)
+    if args.trace:
+        np.savez_compressed(args.trace, **{k: np.asarray(v) for k, v in trace.items()})
+        print("wrote", args.trace)
 
 
 if __name__ == "__main__":

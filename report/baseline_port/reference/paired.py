@@ -17,8 +17,11 @@ script plays our BaselineAgent in our world on the same starts and compares:
                                                                  # ours from the reference's puck state
                                                                  # 2 steps after the first divergence
     python paired.py game-trace --seed 0 --out ours_game0.npz    # our baseline against itself, traced
-    python paired.py game-shots trace_seed0.npz [...]            # shots on goal, goals and the defender's
-                                                                 # tactic in traced games (either side's)
+    python paired.py game-shots trace_seed0.npz [...]            # goals, own goals, shots on goal and the
+                                                                 # back-band PREPARE runs of traced games
+    python paired.py game-situations trace_seed4.npz --tactic SMASH --lead 10 --window 400
+                                                                 # the reference's game states played on
+                                                                 # in our world by our baselines
 
 Frames: pucks in the table frame T (the reference's world frame), commands and ee in our
 robot's frame R (x_R = x_T + 1.51). Steps are recorded after each control step, 1-based.
@@ -314,7 +317,7 @@ def cmd_game_shots(args):
     depth_sign = {"home": -1.0, "away": 1.0}  # x (T) times this: the depth into that side's half
     rows = []
     for path in args.traces:
-        d = np.load(path)
+        d = dict(np.load(path))  # an NpzFile reads an array again at every lookup
         P, C, E = d["puck"], d["mallet_contacts"], d["episode_end"]
         counter = ShotCounter(table, **law)
         shots = {"home": 0, "away": 0}
@@ -381,6 +384,158 @@ def cmd_game_shots(args):
         json.dump({"shot_law": law, "back_band": BACK_BAND, "games": rows}, open(args.json, "w"), indent=1)
 
 
+def _tactic_starts(d, side: str, tactic: str, lead: int):
+    """Steps k where ``side`` starts ``tactic`` with no mallet contact and no reset in the ``lead``
+    steps before; a PREPARE only with the puck in the side's back band."""
+    sign = {"home": -1.0, "away": 1.0}[side]
+    P, C, tactics = d["puck"], d["mallet_contacts"], d[f"tactic_{side}"]
+    for k in range(lead + 1, len(P)):
+        if tactics[k] == tactic and tactics[k - 1] != tactic:
+            if tactic == "PREPARE" and P[k][0] * sign <= BACK_BAND:
+                continue
+            if C[k] == C[k - lead] and not np.any(d["episode_end"][k - lead : k]):
+                yield k
+
+
+def _situation_end(P, goal, ends, sign: float, start: int, steps: int, forward: bool = True) -> str:
+    """How a situation of the side with depth sign ``sign`` ended from ``start`` on: a goal either
+    way, a reset, (with ``forward``) the puck out of the back band forward, or none of them."""
+    for j in range(start, min(len(P), start + steps)):
+        if goal[j]:
+            return "own_goal" if (goal[j] > 0) == (sign > 0) else "other_goal"
+        if ends[j]:
+            return "reset"
+        if forward and P[j][0] * sign < 0.5:
+            return "out_forward"
+    return "stays" if forward else "no_goal"
+
+
+def _speed_before(ee, hit) -> float:
+    """The mallet's largest speed over the 3 control steps up to a contact step (20 ms
+    differences), NaN without a contact."""
+    if hit is None or hit < 1:
+        return float("nan")
+    ee = np.asarray(ee, float)
+    return float(max(np.linalg.norm(ee[i] - ee[i - 1]) / 0.02 for i in range(max(1, hit - 3), hit + 1)))
+
+
+def _percentiles(values) -> dict:
+    v = np.asarray([x for x in values if np.isfinite(x)], float)
+    if not len(v):
+        return {"n": 0}
+    q = np.percentile(v, [25, 50, 75])
+    return {
+        "n": int(len(v)),
+        "p25": float(q[0]),
+        "median": float(q[1]),
+        "p75": float(q[2]),
+        "above_1_2": int(np.sum(v > 1.2)),
+    }
+
+
+def cmd_game_situations(args):
+    """Replays the reference's game situations in our world: the reference's puck state (with its
+    yaw rate where the trace has it) ``lead`` steps before one of its baselines started ``tactic``
+    (PREPARE: with the puck in that side's back band), both of our robots at home at rest (with
+    ``--reference-joints``: at the reference's joints, at rest) and our baselines fresh (READY),
+    noise off; each situation's outcome for that side within ``window`` steps of the reference's
+    tactic start, beside the reference's, and the side's mallet speed at its first contact.
+    PREPARE's outcomes include the puck leaving the back band."""
+    import dataclasses
+
+    from airhockey.diagrams.agent_chain import MakeNoisyWorld
+    from airhockey.diagrams.baseline_agent import BaselineAgent, BaselineAgentConfig
+    from airhockey.diagrams.harness.match import agent_mode
+    from airhockey.diagrams.scenario import load_scenario
+
+    scenario = load_scenario("iiwa_vs_iiwa")
+    world, _ = MakeNoisyWorld(scenario, NoiseModel.off(), agent_state=False)
+    table = scenario.table.geometry()
+    observation = {side: world.diagram.GetOutputPort(f"{side}_noisy_observation") for side in world.sides}
+    step_time = {side: world.diagram.GetInputPort(f"{side}_agent_step_time") for side in world.sides}
+    config = BaselineAgentConfig()
+    if args.qp:
+        config = dataclasses.replace(config, qp=dataclasses.replace(config.qp, **json.loads(args.qp)))
+    agents = {side: BaselineAgent(world.robot(side).spec.kind, world.control_period, config) for side in world.sides}
+    sim = WorldSimulation(world, seed=0)
+    rows, pairs = [], {}
+    ee_speeds = {"reference": [], "ours": []}  # the side's mallet speed at its first contact
+    for path in args.traces:
+        d = dict(np.load(path))  # an NpzFile reads an array again at every lookup
+        needed = {"puck", "mallet_contacts", "episode_end", "tactic_home", "tactic_away"}
+        needed |= {"ee_home", "ee_away", "q_home", "q_away"} if args.reference_joints else set()
+        if needed - set(d):
+            raise SystemExit(f"{path} lacks {sorted(needed - set(d))}: trace it with run_tournament.py --trace")
+        ref_goal = np.array([_goal_sign(d, k, table) for k in range(len(d["puck"]))])
+        spin = d["puck_yaw_rate"] if "puck_yaw_rate" in d else np.zeros(len(d["puck"]))
+        for side, sign in (("home", -1.0), ("away", 1.0)):
+            forward = args.tactic == "PREPARE"
+            for k in _tactic_starts(d, side, args.tactic, args.lead):
+                ref_end = _situation_end(d["puck"], ref_goal, d["episode_end"], sign, k, args.window, forward)
+                sim.reset(0)
+                for agent in agents.values():
+                    agent.reset()
+                x, y, vx, vy = d["puck"][k - args.lead]
+                world.SetPuckState(sim.context, [x, y, 0.0, vx, vy, float(spin[k - args.lead])])
+                if args.reference_joints:
+                    for s in world.sides:
+                        world.SetRobotState(sim.context, s, d[f"q_{s}"][k - args.lead])
+                P, goal, ends, tactics, ee = [], [], [], [], []
+                hits = world.mallet_hit_count(sim.context)
+                first_hit = None
+                scored = {"goals_home": 0.0, "goals_away": 0.0}
+                for _ in range(args.lead + args.window):
+                    commands = {}
+                    for s in world.sides:
+                        step_time[s].FixValue(sim.context, [0.0])
+                        commands[s] = agents[s].draw_action(observation[s].Eval(sim.context))
+                    _, serve = sim.step(commands)
+                    status = world.referee_status(sim.context)
+                    g = int(status["goals_home"] > scored["goals_home"]) - int(
+                        status["goals_away"] > scored["goals_away"]
+                    )
+                    scored = {key: status[key] for key in scored}
+                    puck = world.puck_state(sim.context)
+                    P.append([puck[0], puck[1]])
+                    goal.append(g)
+                    ends.append(serve is not None)
+                    tactics.append(agent_mode(agents[side]))
+                    ee.append(world.robot(side).frame.point_to_table(world.ee_position(sim.context, side))[:2])
+                    if first_hit is None and world.mallet_hit_count(sim.context) > hits:
+                        first_hit = len(ee) - 1
+                    if serve is not None:
+                        break
+                ours = _situation_end(np.array(P), goal, ends, sign, args.lead, args.window, forward)
+                took = args.tactic in tactics
+                rows.append(
+                    {
+                        "trace": path,
+                        "step": int(k),
+                        "side": side,
+                        "reference": ref_end,
+                        "ours": ours,
+                        "ours_took_it": took,
+                    }
+                )
+                if "ee_home" in d:
+                    ref_ee = d[f"ee_{side}"][k - args.lead : k + args.window]
+                    C = d["mallet_contacts"][k - args.lead : k + args.window]
+                    ref_hit = next((i for i in range(1, len(C)) if C[i] > C[0]), None)
+                    ee_speeds["reference"].append(_speed_before(ref_ee, ref_hit))
+                    ee_speeds["ours"].append(_speed_before(ee, first_hit))
+                    rows[-1]["ee_speed_at_first_contact"] = {w: ee_speeds[w][-1] for w in ee_speeds}
+                pairs[(ref_end, ours)] = pairs.get((ref_end, ours), 0) + 1
+                print(json.dumps(rows[-1]), flush=True)
+    table_rows = {f"{a} / {b}": n for (a, b), n in sorted(pairs.items())}
+    speeds = {who: _percentiles(v) for who, v in ee_speeds.items()}
+    print(json.dumps({"reference / ours": table_rows, "ee_speed_at_first_contact": speeds}))
+    if args.json:
+        record = {"tactic": args.tactic, "lead": args.lead, "window": args.window, "qp": args.qp}
+        record |= {"reference_joints": args.reference_joints, "pairs": table_rows}
+        record["ee_speed_at_first_contact"] = speeds
+        json.dump(record | {"situations": rows}, open(args.json, "w"), indent=1)
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -409,12 +564,22 @@ def main(argv=None):
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--steps", type=int, default=15000)
     p.add_argument("--out", required=True)
+    p = sub.add_parser("game-situations")
+    p.add_argument("traces", nargs="+", help="npz traces of reference_side/run_tournament.py --trace")
+    p.add_argument("--tactic", choices=("PREPARE", "DEFEND", "SMASH", "READY"), default="PREPARE")
+    p.add_argument("--lead", type=int, default=40, help="steps before the reference's tactic to start from")
+    p.add_argument("--window", type=int, default=200, help="steps from the reference's tactic start on")
+    p.add_argument("--reference-joints", action="store_true", help="start our arms at the reference's joints")
+    p.add_argument("--qp", help="JSON of AnchoredQpConfig fields for our baselines, e.g. '{\"posture_iterations\": 8}'")
+    p.add_argument("--json")
     p = sub.add_parser("game-shots")
     p.add_argument("traces", nargs="+", help="npz traces of reference_side/run_tournament.py --trace")
     p.add_argument("--json")
     args = parser.parse_args(argv)
     commands = {"starts": cmd_starts, "trace": cmd_trace, "compare": cmd_compare, "fit-drift": cmd_fit_drift}
-    commands.update({"game-trace": cmd_game_trace, "game-shots": cmd_game_shots})
+    commands.update(
+        {"game-trace": cmd_game_trace, "game-shots": cmd_game_shots, "game-situations": cmd_game_situations}
+    )
     commands[args.command](args)
 
 

@@ -10,7 +10,7 @@ replaced by the previous action with zeroed velocity). Episodes reset on absorbi
 
 --trace writes, per control step, the puck [x, y, vx, vy] (world frame = the table's centre) after the
 step, the running count of 1 ms substeps with a puck/mallet contact (either robot), whether the step
-ended an episode, both agents' tactics, both mallets' [x, y] and the puck's yaw rate, for ``paired.py game-shots`` to count shots on goal with our match's ShotCounter.
+ended an episode, both agents' tactics, both mallets' [x, y], the puck's yaw rate and both arms' joints, for ``paired.py game-shots`` to count shots on goal with our match's ShotCounter.
 """
 
 import argparse
@@ -52,6 +52,8 @@ def main():
         "ee_home": [],
         "ee_away": [],
         "puck_yaw_rate": [],
+        "q_home": [],
+        "q_away": [],
     }
     contacts = [0]
     if args.trace:
@@ -126,6 +128,8 @@ def main():
                 + [float(d.joint(j).qvel[0]) for j in ("puck_x", "puck_y")]
             )
             trace["puck_yaw_rate"].append(float(d.joint("puck_yaw").qvel[0]))
+            for key, robot in (("q_home", "iiwa_1"), ("q_away", "iiwa_2")):
+                trace[key].append([float(d.joint(f"{robot}/joint_{i}").qpos[0]) for i in range(1, 8)])
             trace["mallet_contacts"].append(contacts[0])
             trace["episode_end"].append(bool(last))
             trace["tactic_home"].append(a1.state.tactic_current.name)

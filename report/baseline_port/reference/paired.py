@@ -437,7 +437,8 @@ def cmd_game_situations(args):
     """Replays the reference's game situations in our world: the reference's puck state (with its
     yaw rate where the trace has it) ``lead`` steps before one of its baselines started ``tactic``
     (PREPARE: with the puck in that side's back band), both of our robots at home at rest (with
-    ``--reference-joints``: at the reference's joints, at rest) and our baselines fresh (READY),
+    ``--reference-joints``: at the reference's joints and their velocities) and our baselines
+    fresh (READY),
     noise off; each situation's outcome for that side within ``window`` steps of the reference's
     tactic start, beside the reference's, and the side's mallet speed at its first contact.
     PREPARE's outcomes include the puck leaving the back band."""
@@ -477,9 +478,11 @@ def cmd_game_situations(args):
                     agent.reset()
                 x, y, vx, vy = d["puck"][k - args.lead]
                 world.SetPuckState(sim.context, [x, y, 0.0, vx, vy, float(spin[k - args.lead])])
-                if args.reference_joints:
+                if args.reference_joints:  # at its joints, moving at their central difference
+                    j = k - args.lead
                     for s in world.sides:
-                        world.SetRobotState(sim.context, s, d[f"q_{s}"][k - args.lead])
+                        q = d[f"q_{s}"]
+                        world.SetRobotState(sim.context, s, q[j], (q[j + 1] - q[j - 1]) / (2 * world.control_period))
                 P, goal, ends, tactics, ee = [], [], [], [], []
                 hits = world.mallet_hit_count(sim.context)
                 first_hit = None
@@ -569,7 +572,7 @@ def main(argv=None):
     p.add_argument("--tactic", choices=("PREPARE", "DEFEND", "SMASH", "READY"), default="PREPARE")
     p.add_argument("--lead", type=int, default=40, help="steps before the reference's tactic to start from")
     p.add_argument("--window", type=int, default=200, help="steps from the reference's tactic start on")
-    p.add_argument("--reference-joints", action="store_true", help="start our arms at the reference's joints")
+    p.add_argument("--reference-joints", action="store_true", help="start our arms at the reference's joints, moving")
     p.add_argument("--qp", help="JSON of AnchoredQpConfig fields for our baselines, e.g. '{\"posture_iterations\": 8}'")
     p.add_argument("--json")
     p = sub.add_parser("game-shots")

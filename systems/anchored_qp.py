@@ -28,9 +28,9 @@ class AnchoredQpConfig:
     rank_tolerance: float = 1e-6  # singular values of J below this (relative) span the null space
     # Hitting posture: damped least-squares IK on the hit point, with a null-space gradient step
     # on the directional manipulability |d^T J(q)|^2. The reference stops after 5 ms; a fixed
-    # iteration budget keeps runs deterministic: 6 updates, what those 5 ms allow the reference
-    # on a 2-core machine (docs/baseline.md). More lets the smash reach a stronger posture.
-    posture_iterations: int = 6
+    # iteration budget keeps runs deterministic: 23 updates, the median those 5 ms allow the
+    # reference on a quiet 2-core machine (docs/baseline.md); under load it gets fewer.
+    posture_iterations: int = 23
     posture_damping: float = 1e-3
     posture_tolerance: float = 1e-4  # [m] the IK has converged within this
     posture_max_update: float = 0.1  # [rad] norm of one step (and of the gradient step)

@@ -28,12 +28,14 @@ robot's frame R (x_R = x_T + 1.51). Steps are recorded after each control step, 
 """
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
 
 import numpy as np
 
+from airhockey.diagrams.baseline_agent import BaselineAgent, BaselineAgentConfig
 from airhockey.diagrams.harness.evaluation import MakeTaskWorld, StartTaskEpisode, load_agent
 from airhockey.diagrams.harness.task_episodes import HORIZON, TaskEpisodes, TaskStart
 from airhockey.diagrams.simulate import WorldSimulation
@@ -60,11 +62,16 @@ class GivenStarts(TaskEpisodes):
 class Player:
     """Our BaselineAgent in our world (noise off, the agent's step taken as 1 ms), one task."""
 
-    def __init__(self, task, starts=None, kind="iiwa"):
+    def __init__(self, task, starts=None, kind="iiwa", qp=None):
         self.task = task
         self.world, self.chain = MakeTaskWorld(kind, NoiseModel.off(), task == "hit" and kind == "iiwa")
         self.sim = WorldSimulation(self.world, seed=SEED)
-        self.agent = load_agent("baseline", kind, self.world.control_period, task)
+        if qp:  # the task's baseline with AnchoredQpConfig fields replaced
+            config = BaselineAgentConfig.for_task(task)
+            config = dataclasses.replace(config, qp=dataclasses.replace(config.qp, **json.loads(qp)))
+            self.agent = BaselineAgent(kind, self.world.control_period, config)
+        else:
+            self.agent = load_agent("baseline", kind, self.world.control_period, task)
         self.episodes = GivenStarts(task, starts, kind) if starts is not None else TaskEpisodes(task, kind, SEED)
         self.kin = RobotKinematics(kind)
         self.n = self.kin.n
@@ -149,7 +156,7 @@ def cmd_trace(args):
     if args.starts:
         data = json.load(open(args.starts))
         starts = data["starts"][args.task] if "starts" in data else data
-    player = Player(args.task, starts, args.robot)
+    player = Player(args.task, starts, args.robot, args.qp)
     n = args.episodes if starts is None else min(args.episodes, len(starts))
     law = json.loads(args.law) if args.law else None
     inject = {e["episode"]: e["steps"] for e in json.load(open(args.inject))["episodes"]} if args.inject else {}
@@ -442,10 +449,7 @@ def cmd_game_situations(args):
     noise off; each situation's outcome for that side within ``window`` steps of the reference's
     tactic start, beside the reference's, and the side's mallet speed at its first contact.
     PREPARE's outcomes include the puck leaving the back band."""
-    import dataclasses
-
     from airhockey.diagrams.agent_chain import MakeNoisyWorld
-    from airhockey.diagrams.baseline_agent import BaselineAgent, BaselineAgentConfig
     from airhockey.diagrams.harness.match import agent_mode
     from airhockey.diagrams.scenario import load_scenario
 
@@ -552,6 +556,7 @@ def main(argv=None):
     p.add_argument("--robot", choices=("iiwa", "planar"), default="iiwa")
     p.add_argument("--law", help="JSON of puck physics parameters, e.g. '{\"mallet_normal_drift\": 0}'")
     p.add_argument("--inject", help="a reference trace: its puck state replaces ours 2 steps after they part")
+    p.add_argument("--qp", help="JSON of AnchoredQpConfig fields for our baseline, e.g. '{\"posture_iterations\": 26}'")
     p.add_argument("--out", required=True)
     p = sub.add_parser("compare")
     p.add_argument("ref")

@@ -291,6 +291,7 @@ def cmd_game_trace(args):
 
 
 BACK_BAND = 0.71  # [m] from the centre line (T): x_R < 0.8, where PREPARE pushes toward the end wall
+DEPTH_SIGN = {"home": -1.0, "away": 1.0}  # x (T) times this: the depth into that side's half
 
 
 def _goal_sign(d, k, table) -> int:
@@ -321,7 +322,6 @@ def cmd_game_shots(args):
         rim_tangential_ratio=physics["rim_tangential_ratio"],
     )
     table = scenario.table.geometry()
-    depth_sign = {"home": -1.0, "away": 1.0}  # x (T) times this: the depth into that side's half
     rows = []
     for path in args.traces:
         d = dict(np.load(path))  # an NpzFile reads an array again at every lookup
@@ -341,7 +341,7 @@ def cmd_game_shots(args):
                 while j > 0 and C[j] == C[j - 1]:
                     j -= 1
                 if f"ee_{conceding}" in d and j > 0:
-                    near = {s: float(np.hypot(*(d[f"ee_{s}"][j] - P[j][:2]))) for s in depth_sign}
+                    near = {s: float(np.hypot(*(d[f"ee_{s}"][j] - P[j][:2]))) for s in DEPTH_SIGN}
                     own_goals[conceding] += int(near[conceding] < near[scorer])
             if E[k]:
                 for side in shots:
@@ -351,7 +351,7 @@ def cmd_game_shots(args):
             shots[side] += counter.shots[side]
         prepare = {}
         if "tactic_home" in d:
-            for side, sign in depth_sign.items():
+            for side, sign in DEPTH_SIGN.items():
                 tactic, depth = d[f"tactic_{side}"], P[:, 0] * sign
                 k, free_from = 1, 0
                 while k < len(P):
@@ -394,7 +394,7 @@ def cmd_game_shots(args):
 def _tactic_starts(d, side: str, tactic: str, lead: int):
     """Steps k where ``side`` starts ``tactic`` with no mallet contact and no reset in the ``lead``
     steps before; a PREPARE only with the puck in the side's back band."""
-    sign = {"home": -1.0, "away": 1.0}[side]
+    sign = DEPTH_SIGN[side]
     P, C, tactics = d["puck"], d["mallet_contacts"], d[f"tactic_{side}"]
     for k in range(lead + 1, len(P)):
         if tactics[k] == tactic and tactics[k - 1] != tactic:
@@ -473,7 +473,7 @@ def cmd_game_situations(args):
             raise SystemExit(f"{path} lacks {sorted(needed - set(d))}: trace it with run_tournament.py --trace")
         ref_goal = np.array([_goal_sign(d, k, table) for k in range(len(d["puck"]))])
         spin = d["puck_yaw_rate"] if "puck_yaw_rate" in d else np.zeros(len(d["puck"]))
-        for side, sign in (("home", -1.0), ("away", 1.0)):
+        for side, sign in DEPTH_SIGN.items():
             forward = args.tactic == "PREPARE"
             for k in _tactic_starts(d, side, args.tactic, args.lead):
                 ref_end = _situation_end(d["puck"], ref_goal, d["episode_end"], sign, k, args.window, forward)

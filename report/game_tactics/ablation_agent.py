@@ -5,8 +5,7 @@ variable (JSON), for the paired runs of report/game_tactics/README.md:
         airhockey evaluate --task hit --agent report/game_tactics/ablation_agent.py ...
 
 Keys: ``hit`` (HitConfig fields; ``shots`` a dict of ShotConfig fields), ``diff_ik``
-(DiffIkConfig fields; ``max_ee_acceleration``, ``reach``, ``strike_posture_iterations`` and
-``strike_max_ee_speed`` for the iiwa), ``rules``
+(DiffIkConfig fields; ``max_ee_acceleration``, ``reach`` and ``strike_posture_iterations`` for the iiwa), ``rules``
 (SwitcherRules fields), ``prepare`` (PrepareConfig fields), ``home`` (ReturnHomeConfig fields), ``guard``
 (GuardConfig fields). ABLATION_TASK names the task whose agent is built (default hit; ``full``:
 the game's agent).
@@ -39,7 +38,7 @@ def make_agent(kind: str):
         config = dataclasses.replace(config, skills=skills)
     if "diff_ik" in overrides:
         diff_ik = dict(overrides["diff_ik"])
-        for name in ("max_ee_acceleration", "reach", "strike_posture_iterations", "strike_max_ee_speed"):
+        for name in ("max_ee_acceleration", "reach", "strike_posture_iterations"):
             if name in diff_ik:
                 diff_ik[name] = getattr(config.diff_ik, name) | {"iiwa": diff_ik[name]}
         config = dataclasses.replace(config, diff_ik=dataclasses.replace(config.diff_ik, **diff_ik))

@@ -119,6 +119,24 @@ class ShotCounter:
         self._hits = None
         self._counted = set()  # the sides credited in the current strike
 
+    @classmethod
+    def for_world(cls, world, context, table: TableGeometry) -> "ShotCounter":
+        """A counter with the world's puck law in ``context``: its damping rate (damping over the
+        puck's mass), rim restitution and tangential ratio."""
+        physics = world.puck_physics(context)
+        mass = world.plant.GetBodyByName("puck", world.puck_instance).default_mass()
+        return cls(
+            table,
+            damping_rate=physics["linear_damping"] / mass,
+            rim_restitution=physics["rim_restitution"],
+            rim_tangential_ratio=physics["rim_tangential_ratio"],
+        )
+
+    @property
+    def law(self) -> dict:
+        """The puck law the free paths follow: damping rate, rim restitution and tangential ratio."""
+        return {k: v for k, v in self._law.items() if k != "table"}
+
     def update(self, puck, mallet_hits: int) -> None:
         """One control step: the puck (T) after it, and the world's mallet hit count so far."""
         vx = float(puck[3])
@@ -254,13 +272,7 @@ def RunMatch(
     violations = {side: {name: 0 for name in VIOLATION_TYPES} for side in world.sides}
     block_violations = {side: {name: 0 for name in VIOLATION_TYPES} for side in world.sides}
     blocks = 0
-    physics = world.puck_physics(sim.context)
-    shots = ShotCounter(
-        scenario.table.geometry(),
-        damping_rate=physics["linear_damping"] / world.plant.GetBodyByName("puck", world.puck_instance).default_mass(),
-        rim_restitution=physics["rim_restitution"],
-        rim_tangential_ratio=physics["rim_tangential_ratio"],
-    )
+    shots = ShotCounter.for_world(world, sim.context, scenario.table.geometry())
     start = time.perf_counter()
     played = 0
     for k in range(steps):

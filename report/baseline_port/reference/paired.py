@@ -315,18 +315,14 @@ def cmd_game_shots(args):
 
     scenario = load_scenario("iiwa_vs_iiwa")
     world = MakeWorld(scenario)
-    physics = world.puck_physics(world.diagram.CreateDefaultContext())
-    law = dict(
-        damping_rate=physics["linear_damping"] / world.plant.GetBodyByName("puck", world.puck_instance).default_mass(),
-        rim_restitution=physics["rim_restitution"],
-        rim_tangential_ratio=physics["rim_tangential_ratio"],
-    )
     table = scenario.table.geometry()
+    context = world.diagram.CreateDefaultContext()
+    new_counter = lambda: ShotCounter.for_world(world, context, table)  # noqa: E731
     rows = []
     for path in args.traces:
         d = dict(np.load(path))  # an NpzFile reads an array again at every lookup
         P, C, E = d["puck"], d["mallet_contacts"], d["episode_end"]
-        counter = ShotCounter(table, **law)
+        counter = new_counter()
         shots = {"home": 0, "away": 0}
         goals = {"home": 0, "away": 0}
         own_goals = {"home": 0, "away": 0}  # conceded by that side's own last touch
@@ -346,7 +342,7 @@ def cmd_game_shots(args):
             if E[k]:
                 for side in shots:
                     shots[side] += counter.shots[side]
-                counter = ShotCounter(table, **law)
+                counter = new_counter()
         for side in shots:
             shots[side] += counter.shots[side]
         prepare = {}
@@ -388,7 +384,9 @@ def cmd_game_shots(args):
         )
         print(json.dumps(rows[-1]))
     if args.json:
-        json.dump({"shot_law": law, "back_band": BACK_BAND, "games": rows}, open(args.json, "w"), indent=1)
+        json.dump(
+            {"shot_law": new_counter().law, "back_band": BACK_BAND, "games": rows}, open(args.json, "w"), indent=1
+        )
 
 
 def _tactic_starts(d, side: str, tactic: str, lead: int):

@@ -1,5 +1,6 @@
 """Shared helpers: worlds built from shipped scenarios, 1 ms stepping, and ee-path commands."""
 
+import blas_kernel  # noqa: F401  (before numpy: one BLAS kernel on every machine)
 import numpy as np
 
 from airhockey.diagrams.scenario import load_scenario

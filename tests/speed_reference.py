@@ -9,6 +9,7 @@ import json
 import sys
 from pathlib import Path
 
+import blas_kernel  # noqa: F401  (before numpy: the kernel the reference is recorded with)
 import numpy as np
 
 REFERENCE = Path(__file__).parent / "data" / "speed_reference.json"
@@ -143,7 +144,12 @@ def env_fingerprints(steps: int = 120, seed: int = 0) -> dict:
 
 
 def fingerprints() -> dict:
-    return {"match": match_fingerprint(), "episodes": episode_fingerprints(), "envs": env_fingerprints()}
+    return {
+        "blas_core": blas_kernel.core_name(),
+        "match": match_fingerprint(),
+        "episodes": episode_fingerprints(),
+        "envs": env_fingerprints(),
+    }
 
 
 if __name__ == "__main__":

@@ -3,13 +3,24 @@ match, task episodes and env rollouts, every per-step state hashed."""
 
 import json
 
+import blas_kernel
 import pytest
 from speed_reference import REFERENCE, env_fingerprints, episode_fingerprints, match_fingerprint
 
 
 @pytest.fixture(scope="module")
 def reference():
-    return json.loads(REFERENCE.read_text())
+    data = json.loads(REFERENCE.read_text())
+    core = blas_kernel.core_name()
+    if core != data["blas_core"]:
+        why = (
+            f"the reference was recorded with OpenBLAS's {data['blas_core']} kernel and this run has {core}, "
+            "whose sums differ in the last bits"
+        )
+        if blas_kernel.can_pin():  # the pin should have held: numpy was loaded before it
+            pytest.fail(f"{why}; tests/blas_kernel.py must be imported before numpy")
+        pytest.skip(f"{why}; this machine cannot run it (rerecord here with python tests/speed_reference.py)")
+    return data
 
 
 def test_match_is_bit_identical_to_the_reference(reference):

@@ -26,6 +26,7 @@ from ..systems.challenge_observation import OPPONENT_EE_SIZE, split_observation
 from ..systems.diff_ik_constraint_layer import DiffIkConfig, DiffIkConstraintLayer
 from ..systems.observation_builder import ObservationBuilder
 from ..systems.opponent_forecast import OpponentForecast
+from ..systems.prepare_skill import PrepareConfig
 from ..systems.puck_kalman_filter import KalmanConfig, PuckKalmanFilter
 from ..systems.robot_frame import BASE_X
 from ..systems.shot_selection import SHOTS
@@ -59,10 +60,16 @@ GAME_DIFF_IK = dataclasses.replace(
 )
 
 
+# The game agent's skills: the prepare skill pushes a puck hugging a long rim along it at 0.6 m/s
+# (PrepareConfig.hug_push_step); at the tuned push speed such a puck crept along the rim and
+# stopped short of the centre line until the 15 s fault. A task's agent keeps the tuned push.
+GAME_SKILLS = SkillConfigs(prepare=PrepareConfig(hug_push_step=0.012))
+
+
 @dataclasses.dataclass(frozen=True)
 class HierarchicalAgentConfig:
     kalman: KalmanConfig = KalmanConfig()
-    skills: SkillConfigs = SkillConfigs()
+    skills: SkillConfigs = GAME_SKILLS
     # The game's rules also attack a puck that slides away but will stop on our half (a task's
     # agent, ``for_task``, keeps SPEC section 11's rules). Two options stay off, each of which
     # gave 15 s faults away in games against the baseline (docs/game_tactics.md): guard, the wait
@@ -122,7 +129,7 @@ class HierarchicalAgentConfig:
         # The hit task's strikes run at 1 m/s (HitConfig.max_strike_speed), below the arm's top
         # speed: against the figure-8 opponent the shots that go where they were aimed score more
         # than faster ones (docs/game_tactics.md, "A strike speed the arm holds").
-        skills = cls.skills
+        skills = SkillConfigs()
         if task == "hit":
             skills = dataclasses.replace(skills, hit=dataclasses.replace(skills.hit, max_strike_speed={"iiwa": 1.0}))
         return cls(

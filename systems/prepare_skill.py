@@ -44,6 +44,11 @@ class PrepareConfig:
     # off it from the centre side without pinching it: it is pushed along the wall instead.
     hug_distance: float = 0.035
     hug_tilt_deg: float = 60.0
+    # [m per control step] how fast the push point runs through such a hugging puck outside the
+    # back band (None: theta's ds_push). At ds_push the point closes on a puck that slides on
+    # along the rim, and it leaves at about 0.1-0.2 m/s: in a game it stops short of the centre
+    # line push after push until the 15 s fault. The game agent pushes it along the rim faster.
+    hug_push_step: float | None = None
     circle_clearance: float = 0.02  # [m] while adjusting, the ee keeps at least this far off the puck
     push_through: float = 0.01  # [m] the aim point runs at most this far past the puck centre
     retreat: float = 0.12  # [m] after contact the mallet backs off this far, away from the puck
@@ -105,6 +110,8 @@ class PrepareConfig:
             raise ValueError(f"back_moved_distance must be None or finite and > 0, got {self.back_moved_distance!r}")
         if self.end_touch_gap is not None and not (math.isfinite(self.end_touch_gap) and self.end_touch_gap >= 0.0):
             raise ValueError(f"end_touch_gap must be None or finite and >= 0, got {self.end_touch_gap!r}")
+        if self.hug_push_step is not None and not (math.isfinite(self.hug_push_step) and self.hug_push_step > 0.0):
+            raise ValueError(f"hug_push_step must be None or finite and > 0, got {self.hug_push_step!r}")
         if not math.isfinite(self.end_touch_margin):
             raise ValueError(f"end_touch_margin must be finite, got {self.end_touch_margin!r}")
         if not (math.isfinite(self.end_tilt_y) and self.end_tilt_y >= 0.0):
@@ -186,11 +193,15 @@ class PrepareSkill(SkillController):
             return -tilt if puck[1] <= 0.0 else tilt
         if puck[0] < c.back_band_x:
             tilt = c.back_tilt_deg
-        elif self._half_width - abs(puck[1]) - self._puck_radius < c.hug_distance:
+        elif self.hugs_rim(puck):
             tilt = c.hug_tilt_deg
         else:
             tilt = c.tilt_deg
         return 90.0 + tilt if puck[1] <= 0.0 else 270.0 - tilt
+
+    def hugs_rim(self, puck) -> bool:
+        """Whether a puck outside the back band lies within ``hug_distance`` of a long rim."""
+        return self._half_width - abs(puck[1]) - self._puck_radius < self.config.hug_distance
 
     def correction(self, puck, phi: float) -> float:
         """beta - beta*, in (-180, 180] (positive: phi must decrease)."""
@@ -224,6 +235,8 @@ class PrepareSkill(SkillController):
         else:
             if r > self._contact:
                 phi -= math.radians(correction)
+            if c.hug_push_step is not None and puck[0] >= c.back_band_x and self.hugs_rim(puck):
+                ds_push = c.hug_push_step
             r = max(r - ds_push, -c.push_through)
         target = puck + r * np.array([math.cos(phi), math.sin(phi)])
         if phase == ACCELERATE:

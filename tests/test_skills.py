@@ -9,6 +9,7 @@ import pytest
 from conftest import play_the_game_agent
 
 from airhockey.diagrams.harness.skill_rig import MakeSkillRig
+from airhockey.diagrams.hierarchical_agent import GAME_SKILLS
 from airhockey.diagrams.scenario import load_scenario
 from airhockey.diagrams.skills import MakeSkill, SkillConfigs
 from airhockey.systems.defend_skill import DefendSkill
@@ -458,6 +459,31 @@ def test_the_game_agent_gets_a_puck_creeping_along_a_long_rim_off_our_half(reach
     world, sim, _ = play_the_game_agent(start, config, 750, lambda w, s, a: xs.append(w.puck_state(s.context)[0]))
     left = max(xs) > -0.15
     assert left == (reach == HierarchicalAgentConfig().diff_ik.reach["iiwa"]), world.puck_state(sim.context)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("hug_push_step", [GAME_SKILLS.prepare.hug_push_step, None])
+def test_the_game_agent_pushes_a_puck_hugging_a_long_rim_across_the_centre_line(hug_push_step):
+    """A puck at rest against a long rim in our back band, T (-0.876, 0.487) (noise off, the
+    game's agent), as in a game that gave the 15 s fault away: the end-wall push sends it
+    forward along the rim at about 0.2 m/s, and the tuned pushes that follow it leave it at
+    0.1-0.2 m/s, short of the centre line, push after push. The game's faster push along the
+    rim gets it across within the 15 s; the tuned push does not."""
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgentConfig
+    from airhockey.systems.table_geometry import TableGeometry
+
+    table = TableGeometry()
+    config = HierarchicalAgentConfig()
+    prepare = dataclasses.replace(config.skills.prepare, hug_push_step=hug_push_step)
+    config = dataclasses.replace(config, skills=dataclasses.replace(config.skills, prepare=prepare))
+    xs = []
+    start = [-0.876, table.half_width - table.puck_radius, 0.0, 0.0, 0.0, 0.0]
+    play_the_game_agent(start, config, 750, lambda w, s, a: xs.append(float(w.puck_state(s.context)[0])))
+    # up to a serve (the puck put back at once), which the world makes once the puck stops near
+    # the centre line
+    served = next((k for k in range(1, len(xs)) if abs(xs[k] - xs[k - 1]) > 0.05), len(xs))
+    crossed = max(xs[:served]) > 0.0
+    assert crossed == (hug_push_step is not None), (served, max(xs[:served]))
 
 
 def test_a_side_puck_resting_against_a_long_rim_gets_the_touch_the_clip_keeps_from_it():

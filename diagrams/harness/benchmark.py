@@ -243,11 +243,15 @@ def _target_row(name, value, target, *, higher_is_better=True, challenge=None, w
 
 def without_game_tactics(config):
     """``config`` without the game tactics: no shot selection (the hit aims at the goal centre),
-    no strike-posture pull (local or solved) in the skills' DiffIK, and SPEC section 11's switcher
-    rules (no guard: home while the puck is the opponent's)."""
+    no strike-posture pull (local or solved) in the skills' DiffIK, the tuned prepare push along a
+    long rim, and SPEC section 11's switcher rules (no guard: home while the puck is the opponent's)."""
     import dataclasses
 
-    skills = dataclasses.replace(config.skills, hit=dataclasses.replace(config.skills.hit, shot_selection=False))
+    skills = dataclasses.replace(
+        config.skills,
+        hit=dataclasses.replace(config.skills.hit, shot_selection=False),
+        prepare=dataclasses.replace(config.skills.prepare, hug_push_step=None),
+    )
     return dataclasses.replace(
         config,
         skills=skills,

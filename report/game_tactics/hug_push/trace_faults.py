@@ -2,7 +2,7 @@
 game g with seed 1000 * SEED + g, our agent at home in even games), with the last 16 s before
 each 15 s fault logged (the puck in T, both sides' skill or tactic, the referee's fault timer):
 
-    python report/game_tactics/hug_push/trace_faults.py OUT.json GAMES [--seed S] [--hug-push-step none|M]
+    python report/game_tactics/hug_push/trace_faults.py OUT.json GAMES [--seed S] [--steps N] [--hug-push-step none|M]
 
 ``--hug-push-step none`` plays the agent with the tuned prepare push along a long rim (the agent
 before PrepareConfig.hug_push_step). Two games at a time; prints each game's goals and faults.
@@ -16,7 +16,7 @@ from pathlib import Path
 
 
 def play(job) -> dict:
-    g, seed, hug = job
+    g, seed, hug, steps = job
     from airhockey.diagrams.harness.match import RunMatch, agent_mode
     from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
     from airhockey.diagrams.scenario import load_scenario
@@ -59,7 +59,7 @@ def play(job) -> dict:
     s = RunMatch(
         load_scenario("iiwa_vs_iiwa"),
         {ours: agent, other: "baseline"},
-        steps=15000,
+        steps=steps,
         seed=1000 * seed + g,
         noise=NoiseModel(),
         show_progress=False,
@@ -73,10 +73,11 @@ def main() -> None:
     p.add_argument("out", type=Path)
     p.add_argument("games", type=int)
     p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--steps", type=int, default=15000)
     p.add_argument("--hug-push-step", default="shipped")
     a = p.parse_args()
     with multiprocessing.get_context("spawn").Pool(2) as pool:
-        games = pool.map(play, [(g, a.seed, a.hug_push_step) for g in range(a.games)])
+        games = pool.map(play, [(g, a.seed, a.hug_push_step, a.steps) for g in range(a.games)])
     a.out.write_text(json.dumps({"seed": a.seed, "hug_push_step": a.hug_push_step, "games": games}))
     given = taken = goals_for = goals_against = 0
     for r in games:

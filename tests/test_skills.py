@@ -440,9 +440,10 @@ def test_the_game_agent_s_solved_hitting_posture_strikes_faster_than_the_local_p
 @pytest.mark.parametrize("reach", [1.36, 1.32])
 def test_the_game_agent_gets_a_puck_creeping_along_a_long_rim_off_our_half(reach):
     """A puck sliding along a long rim toward the centre line at 0.2 m/s (noise off, the game's
-    agent): the prepare push slides it on, and it stopped at T x -0.20, 1.39 m from our base,
-    where the mallet at the 1.32 m reach could not touch it (the 15 s fault). The game agent's
-    1.36 m reach (GAME_DIFF_IK) gets it off our half."""
+    agent with the tuned prepare push): the push slides it on, and it stopped at T x -0.20,
+    1.39 m from our base, where the mallet at the 1.32 m reach could not touch it (the 15 s
+    fault). The game agent's 1.36 m reach (GAME_DIFF_IK) gets it off our half. (Its faster push
+    along the rim, ``hug_push_step``, gets it off at either reach; the reach is what is tested.)"""
     import dataclasses
 
     from airhockey.diagrams.hierarchical_agent import HierarchicalAgentConfig
@@ -450,8 +451,11 @@ def test_the_game_agent_gets_a_puck_creeping_along_a_long_rim_off_our_half(reach
 
     table = TableGeometry()
     config = HierarchicalAgentConfig()
+    prepare = dataclasses.replace(config.skills.prepare, hug_push_step=None)
     config = dataclasses.replace(
-        config, diff_ik=dataclasses.replace(config.diff_ik, reach=config.diff_ik.reach | {"iiwa": reach})
+        config,
+        diff_ik=dataclasses.replace(config.diff_ik, reach=config.diff_ik.reach | {"iiwa": reach}),
+        skills=dataclasses.replace(config.skills, prepare=prepare),
     )
     start = [-0.6, table.half_width - table.puck_radius, 0.0, 0.2, 0.0, 0.0]
     xs = []

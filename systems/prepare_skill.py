@@ -200,7 +200,8 @@ class PrepareSkill(SkillController):
         return 90.0 + tilt if puck[1] <= 0.0 else 270.0 - tilt
 
     def hugs_rim(self, puck) -> bool:
-        """Whether a puck outside the back band lies within ``hug_distance`` of a long rim."""
+        """Whether a puck lies within ``hug_distance`` of a long rim (the callers apply it only
+        outside the back band, where the end-wall push does not)."""
         return self._half_width - abs(puck[1]) - self._puck_radius < self.config.hug_distance
 
     def correction(self, puck, phi: float) -> float:

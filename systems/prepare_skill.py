@@ -193,16 +193,18 @@ class PrepareSkill(SkillController):
             return -tilt if puck[1] <= 0.0 else tilt
         if puck[0] < c.back_band_x:
             tilt = c.back_tilt_deg
-        elif self.hugs_rim(puck):
+        elif self.pushes_along_rim(puck):
             tilt = c.hug_tilt_deg
         else:
             tilt = c.tilt_deg
         return 90.0 + tilt if puck[1] <= 0.0 else 270.0 - tilt
 
-    def hugs_rim(self, puck) -> bool:
-        """Whether a puck lies within ``hug_distance`` of a long rim (the callers apply it only
-        outside the back band, where the end-wall push does not)."""
-        return self._half_width - abs(puck[1]) - self._puck_radius < self.config.hug_distance
+    def pushes_along_rim(self, puck) -> bool:
+        """Whether the push runs along a long rim: a puck within ``hug_distance`` of it outside
+        the back band (the hug tilt of ``aim_angle`` and the game agent's ``hug_push_step`` both
+        hang on it)."""
+        gap = self._half_width - abs(puck[1]) - self._puck_radius
+        return puck[0] >= self.config.back_band_x and gap < self.config.hug_distance
 
     def correction(self, puck, phi: float) -> float:
         """beta - beta*, in (-180, 180] (positive: phi must decrease)."""
@@ -236,7 +238,7 @@ class PrepareSkill(SkillController):
         else:
             if r > self._contact:
                 phi -= math.radians(correction)
-            if c.hug_push_step is not None and puck[0] >= c.back_band_x and self.hugs_rim(puck):
+            if c.hug_push_step is not None and self.pushes_along_rim(puck):
                 ds_push = c.hug_push_step
             r = max(r - ds_push, -c.push_through)
         target = puck + r * np.array([math.cos(phi), math.sin(phi)])

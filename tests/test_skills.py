@@ -348,6 +348,31 @@ def test_prepare_pushes_a_back_band_puck_into_the_end_wall():
         PrepareConfig(end_tilt_y=float("nan"))
 
 
+def test_the_prepare_push_runs_along_a_long_rim_only_for_a_hugging_puck_outside_the_back_band():
+    """The hug tilt and the game agent's faster push along the rim hang on one predicate: a puck
+    within hug_distance of a long rim, outside the back band (where the end-wall push rules)."""
+    from airhockey.systems.prepare_skill import ACCELERATE, PrepareSkill
+    from airhockey.systems.robot_frame import BASE_X
+
+    config = PrepareConfig(hug_push_step=0.012)
+    skill = PrepareSkill(7, 0.04815, 0.02, config)
+    rim_y = 0.519 - 0.03165  # the puck centre against the left long rim
+    hugging = np.array([BASE_X - 0.5, rim_y - 0.01])
+    assert skill.pushes_along_rim(hugging) and skill.pushes_along_rim(hugging * [1, -1])
+    assert not skill.pushes_along_rim(np.array([BASE_X - 0.5, rim_y - 0.05]))  # off the rim
+    assert not skill.pushes_along_rim(np.array([BASE_X - 0.88, rim_y - 0.01]))  # back band
+    assert skill.aim_angle(hugging) == 270.0 - config.hug_tilt_deg
+    # the push shortens the radius by the hug step for the hugging puck, by theta's ds_push else
+    for puck, step in ((hugging, config.hug_push_step), (np.array([BASE_X - 0.5, rim_y - 0.05]), config.theta[3])):
+        phi = math.radians(skill.aim_angle(puck))
+        memory = np.array([ACCELERATE, 0.2, phi, 0.0, 0.0, puck[0], puck[1]])
+        s = np.zeros(skill.view.size)
+        s[0:2] = puck
+        s[skill.view._ee] = puck + 0.2 * np.array([math.cos(phi), math.sin(phi)])  # on the circle
+        out, _, _ = skill.act(memory, 5, s)
+        assert out[1] == pytest.approx(0.2 - step)
+
+
 def test_the_prepare_push_reaches_a_corner_puck_past_the_rim_clearance():
     """A back-band puck in a corner: the push target clipped to the rim clearance stays out of the
     mallet's reach, so the clipped target is drawn in to a 1.5 cm touch. Targets the clip does

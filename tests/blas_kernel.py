@@ -11,6 +11,9 @@ import os
 import platform
 
 PINNED_CORE = "Haswell"
+# A kernel the environment already names wins over the pin (to check another kernel on purpose);
+# kept so that a mismatch can be blamed on it rather than on the import order.
+PRESET_CORE = os.environ.get("OPENBLAS_CORETYPE")
 
 
 def _has_avx2() -> bool:

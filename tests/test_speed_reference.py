@@ -17,6 +17,10 @@ def reference():
             f"the reference was recorded with OpenBLAS's {data['blas_core']} kernel and this run has {core}, "
             "whose sums differ in the last bits"
         )
+        if blas_kernel.PRESET_CORE not in (None, blas_kernel.PINNED_CORE):
+            pytest.skip(
+                f"{why}; the environment sets OPENBLAS_CORETYPE={blas_kernel.PRESET_CORE}, which overrides the pin"
+            )
         if blas_kernel.can_pin():  # the pin should have held: numpy was loaded before it
             pytest.fail(f"{why}; tests/blas_kernel.py must be imported before numpy")
         pytest.skip(f"{why}; this machine cannot run it (rerecord here with python tests/speed_reference.py)")

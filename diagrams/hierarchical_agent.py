@@ -24,6 +24,7 @@ from pydrake.systems.framework import DiagramBuilder
 from ..systems.atacom_layer import AtacomConfig, AtacomLayer
 from ..systems.challenge_observation import OPPONENT_EE_SIZE, split_observation
 from ..systems.diff_ik_constraint_layer import DiffIkConfig, DiffIkConstraintLayer
+from ..systems.hit_skill import HitConfig
 from ..systems.observation_builder import ObservationBuilder
 from ..systems.opponent_forecast import OpponentForecast
 from ..systems.prepare_skill import PrepareConfig
@@ -54,16 +55,26 @@ TASK_SKILLS = {
 # contact point, two search steps a control step (DiffIkConfig.strike_posture_iterations). In
 # games the strikes leave faster and score more, ours against ours too; in the hit task, whose
 # agent keeps the local pull, the faster strikes land off the aim and the figure-8 opponent
-# stops more (docs/game_tactics.md, "The solved hitting posture").
+# stops more (docs/game_tactics.md, "The solved hitting posture"). The ee turns and speeds up at
+# 10 m/s^2 (the skills' 8): a meeting strike's short run ends at the speed that cap allows.
 GAME_DIFF_IK = dataclasses.replace(
-    SKILLS_DIFF_IK, strike_posture_iterations={"iiwa": 2, "planar": 0}, reach=SKILLS_DIFF_IK.reach | {"iiwa": 1.36}
+    SKILLS_DIFF_IK,
+    strike_posture_iterations={"iiwa": 2, "planar": 0},
+    reach=SKILLS_DIFF_IK.reach | {"iiwa": 1.36},
+    max_ee_acceleration=SKILLS_DIFF_IK.max_ee_acceleration | {"iiwa": 10.0},
 )
 
 
 # The game agent's skills: the prepare skill pushes a puck hugging a long rim along it at 0.6 m/s
 # (PrepareConfig.hug_push_step); at the tuned push speed such a puck crept along the rim and
 # stopped short of the centre line until the 15 s fault. A task's agent keeps the tuned push.
-GAME_SKILLS = SkillConfigs(prepare=PrepareConfig(hug_push_step=0.012))
+# A puck coming at the mallet is met from 12 cm behind the contact, 0.19 s ahead (the task's
+# 4 cm, 0.12 s): from the short run the ee met such pucks at 0.8-0.9 m/s
+# (docs/game_tactics.md, "Head-on strikes at speed").
+GAME_SKILLS = SkillConfigs(
+    hit=HitConfig(head_on_strike_run=0.12, head_on_strike_lead=0.19),
+    prepare=PrepareConfig(hug_push_step=0.012),
+)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1560,6 +1560,38 @@ def test_hit_head_on_strike_profile_for_a_puck_coming_at_the_mallet():
             assert skill.meet(memory, 1, s)[0][0] == phase, (v, tau)
 
 
+@pytest.mark.slow
+def test_the_game_agent_meets_a_puck_coming_at_the_mallet_near_its_top_speed():
+    """Two hit-task starts (seed 0, noise on, the figure-8 opponent) whose first strike is a
+    meeting of a puck coming at the mallet: from the game agent's 12 cm run at 10 m/s^2 the ee
+    meets the puck above 1.3 m/s; from the task agents' 4 cm run at 8 m/s^2 below 1 m/s."""
+    from airhockey.diagrams.harness.evaluation import MakeTaskWorld
+    from airhockey.diagrams.harness.task_episodes import TaskEpisodes
+    from airhockey.diagrams.hierarchical_agent import GAME_DIFF_IK, HierarchicalAgent, HierarchicalAgentConfig
+    from airhockey.diagrams.skills import SKILLS_DIFF_IK
+    from airhockey.diagrams.world import WorldSimulation
+    from airhockey.systems.noise_injector import NoiseModel
+
+    game = HierarchicalAgentConfig()
+    assert game.skills.hit.head_on_strike_run > HitConfig().head_on_strike_run
+    short = dataclasses.replace(
+        game,
+        skills=dataclasses.replace(
+            game.skills, hit=dataclasses.replace(game.skills.hit, head_on_strike_run=0.04, head_on_strike_lead=0.12)
+        ),
+        diff_ik=dataclasses.replace(GAME_DIFF_IK, max_ee_acceleration=SKILLS_DIFF_IK.max_ee_acceleration),
+    )
+    world, chain = MakeTaskWorld("iiwa", NoiseModel(), opponent=True)
+    sim = WorldSimulation(world, seed=0)
+    episodes = TaskEpisodes("hit", "iiwa", 0)
+    for config, fast in ((game, True), (short, False)):
+        agent = HierarchicalAgent("iiwa", world.control_period, config)
+        for k in (2, 10):
+            record, _ = play_task_episode(world, sim, chain, agent, episodes, k)
+            speed = record["ee_speed_at_contact"]
+            assert speed is not None and (speed > 1.3 if fast else speed < 1.0), (k, fast, speed)
+
+
 def test_hit_meets_a_puck_sliding_at_our_end_deeper_than_the_old_meeting_line():
     """A puck 0.17 m in front of the mallet at home, sliding at it at 0.3 m/s, can only be met
     0.3 s out, at R x 0.736: past the old meeting line (0.74) and, with the old 6 cm run, with

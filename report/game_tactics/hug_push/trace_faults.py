@@ -2,10 +2,11 @@
 game g with seed 1000 * SEED + g, our agent at home in even games), with the last 16 s before
 each 15 s fault logged (the puck in T, both sides' skill or tactic, the referee's fault timer):
 
-    python report/game_tactics/hug_push/trace_faults.py OUT.json GAMES [--seed S] [--steps N] [--hug-push-step none|M]
+    python report/game_tactics/hug_push/trace_faults.py OUT.json GAMES [--seed S] [--steps N] [--hug-push-step none|M] [--only G,G,...]
 
 ``--hug-push-step none`` plays the agent with the tuned prepare push along a long rim (the agent
-before PrepareConfig.hug_push_step). Two games at a time; prints each game's goals and faults.
+before PrepareConfig.hug_push_step); ``--only`` plays those of the first GAMES games alone. Two
+games at a time; prints each game's goals and faults.
 """
 
 import argparse
@@ -75,9 +76,13 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--steps", type=int, default=15000)
     p.add_argument("--hug-push-step", default="shipped")
+    p.add_argument("--only", help="comma-separated game indices, each below GAMES")
     a = p.parse_args()
+    chosen = range(a.games) if a.only is None else sorted({int(g) for g in a.only.split(",")})
+    if any(not 0 <= g < a.games for g in chosen):
+        p.error(f"--only names games outside 0 ... {a.games - 1}: {a.only}")
     with multiprocessing.get_context("spawn").Pool(2) as pool:
-        games = pool.map(play, [(g, a.seed, a.hug_push_step, a.steps) for g in range(a.games)])
+        games = pool.map(play, [(g, a.seed, a.hug_push_step, a.steps) for g in chosen])
     a.out.write_text(json.dumps({"seed": a.seed, "hug_push_step": a.hug_push_step, "games": games}))
     given = taken = goals_for = goals_against = 0
     for r in games:

@@ -91,6 +91,10 @@ class HitConfig:
     # none and circled the puck into our end.
     head_on_strike_run: float | None = 0.04  # [m]
     head_on_strike_lead: float = 0.12  # [s]
+    # (run [m], lead [s]) of a head-on strike whose wait point, ``head_on_strike_run`` behind
+    # the contact, lies nearer our end than ``meet_reach_x`` (None: no meeting then). A long
+    # head-on run finds no wait point for a puck sliding at our end; a short one still does.
+    head_on_fallback: tuple | None = None
     # [m/s] the mallet's assumed speed at contact, for the aim: with the skills' DiffIK speed
     # headroom (SKILLS_DIFF_IK) the mallet arrives faster than 1 m/s
     strike_speed: float = 1.3
@@ -218,6 +222,15 @@ class HitConfig:
             )
         ):
             raise ValueError(f"hit max_strike_speed must map robot kinds to speeds > 0 [m/s], got {speeds!r}")
+        fallback = self.head_on_fallback
+        if fallback is not None and not (
+            isinstance(fallback, tuple)
+            and len(fallback) == 2
+            and all(isinstance(v, (int, float)) and math.isfinite(v) for v in fallback)
+            and fallback[0] >= 0.0
+            and fallback[1] > 0.0
+        ):
+            raise ValueError(f"hit head_on_fallback must be None or (run >= 0 [m], lead > 0 [s]), got {fallback!r}")
         if not self.meet_line_x < self.meet_max_x:
             raise ValueError(f"hit meet_line_x ({self.meet_line_x}) must lie below meet_max_x ({self.meet_max_x})")
 
@@ -631,6 +644,10 @@ class HitSkill(SkillController):
         point, normal, v_meet = plan
         run, lead = self.strike_profile(v_meet, normal)
         wait_point = point - normal * (self._contact + run)
+        if c.head_on_fallback is not None and wait_point[0] < c.meet_reach_x and self.head_on(v_meet, normal):
+            # by the same rule while waiting and striking, so that the plan keeps its profile
+            run, lead = c.head_on_fallback
+            wait_point = point - normal * (self._contact + run)
         if check_reach:
             reachable = wait_point[0] >= c.meet_reach_x and abs(wait_point[1]) <= self._table.half_width - (
                 self._contact - self._table.puck_radius
@@ -674,9 +691,15 @@ class HitSkill(SkillController):
         """(run, lead) of a meeting strike: the head-on one for a puck coming at the mallet along
         the normal faster than ``meet_min_speed``, else ``strike_run`` and ``strike_lead``."""
         c = self.config
-        if c.head_on_strike_run is not None and float(v_meet @ normal) < -c.meet_min_speed:
+        if self.head_on(v_meet, normal):
             return c.head_on_strike_run, c.head_on_strike_lead
         return c.strike_run, c.strike_lead
+
+    def head_on(self, v_meet, normal) -> bool:
+        """Whether a meeting strike is head-on: the puck comes at the mallet along the normal
+        faster than ``meet_min_speed`` (and ``head_on_strike_run`` is set)."""
+        c = self.config
+        return c.head_on_strike_run is not None and float(v_meet @ normal) < -c.meet_min_speed
 
     def leaving_wall(self, puck, s) -> bool:
         """Whether ``puck`` (a place) lies beyond ``wall_wait_y`` and the puck moves off its rim."""

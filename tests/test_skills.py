@@ -1619,6 +1619,36 @@ def test_hit_meets_a_puck_sliding_at_our_end_deeper_than_the_old_meeting_line():
             assert np.isclose(target[0], point[0] - 0.03165 - 0.04815 - config.head_on_strike_run)
 
 
+def test_a_long_head_on_run_falls_back_to_a_short_one_for_a_puck_sliding_at_our_end():
+    """With a 12 cm head-on run the wait point behind a puck sliding at our end lies nearer our
+    end than meet_reach_x and no meeting is planned; with ``head_on_fallback`` the skill meets it
+    from the short run, and keeps that run while it waits. A puck met farther out keeps the long
+    run."""
+    contact = 0.03165 + 0.04815
+    long = HitConfig(head_on_strike_run=0.12, head_on_strike_lead=0.19)
+    both = dataclasses.replace(long, head_on_fallback=(0.04, 0.12))
+    near, far = ([0.82, 0.0], [-0.3, 0.0]), ([1.0, 0.0], [-0.3, 0.0])
+    skill = HitSkill(7, 0.04815, 0.02, long)
+    s = _hit_state(skill, *near, [0.65, 0.0])
+    assert skill.meet(skill.start(s), 0, s) is None
+    skill = HitSkill(7, 0.04815, 0.02, both)
+    for (puck, v), run in ((near, 0.04), (far, 0.12)):
+        s = _hit_state(skill, puck, v, [0.65, 0.0])
+        memory, _, target = skill.meet(skill.start(s), 0, s)
+        assert memory[0] == WAIT, puck
+        point, normal = skill.meet_plan(s, memory[1])
+        assert np.allclose(target, point - normal * (contact + run)), puck
+        assert target[0] >= both.meet_reach_x
+        # the next step, the same puck a step on: the same profile
+        s_next = _hit_state(skill, np.add(puck, 0.02 * np.array(v)), v, target)
+        memory_next, _, target_next = skill.meet(memory, 1, s_next)
+        point, normal = skill.meet_plan(s_next, memory_next[1])
+        assert np.allclose(target_next, point - normal * (contact + run)), puck
+    for bad in ((0.04,), (-0.01, 0.1), (0.04, 0.0), [0.04, 0.12]):
+        with pytest.raises(ValueError, match="head_on_fallback"):
+            HitConfig(head_on_fallback=bad)
+
+
 @pytest.mark.slow
 def test_hit_task_pucks_sliding_at_our_end_are_met_head_on_and_leave_fast():
     """Two hit-task starts (noise off), pucks in the hit region sliding at our end at 0.32-0.37

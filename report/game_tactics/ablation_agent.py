@@ -34,6 +34,8 @@ def make_agent(kind: str):
         hit = dict(overrides["hit"])
         if "shots" in hit:
             hit["shots"] = ShotConfig(**hit["shots"])
+        if isinstance(hit.get("head_on_fallback"), list):  # JSON has no tuples
+            hit["head_on_fallback"] = tuple(hit["head_on_fallback"])
         skills = dataclasses.replace(config.skills, hit=dataclasses.replace(config.skills.hit, **hit))
         config = dataclasses.replace(config, skills=skills)
     if "diff_ik" in overrides:

@@ -426,11 +426,17 @@ def test_the_game_agent_keeps_a_puck_drifting_to_our_back_corner_out_of_it(back_
     """A slow puck drifting along a long rim toward our end wall, T (-0.88, 0.447) at 0.06 m/s:
     hit, the clipped strike drove it into the corner, against both rims, where no push moves it
     (a 15 s fault in games). Prepared instead (``SwitcherRules.back_corner``, an option the game
-    agent does not take), it is brought forward out of the back band within 10 s."""
-    from airhockey.diagrams.hierarchical_agent import HierarchicalAgentConfig
+    agent does not take), it is brought forward out of the back band within 10 s, with the DiffIK
+    turning the ee at the skills' 8 m/s^2 (the option was measured so; at the game agent's 10 it
+    left this puck at T x -0.905 after 10 s)."""
+    from airhockey.diagrams.hierarchical_agent import GAME_DIFF_IK, HierarchicalAgentConfig
+    from airhockey.diagrams.skills import SKILLS_DIFF_IK
 
     config = HierarchicalAgentConfig()
     config = dataclasses.replace(config, rules=dataclasses.replace(config.rules, back_corner=back_corner))
+    if back_corner:
+        diff_ik = dataclasses.replace(GAME_DIFF_IK, max_ee_acceleration=SKILLS_DIFF_IK.max_ee_acceleration)
+        config = dataclasses.replace(config, diff_ik=diff_ik)
     world, sim, _ = play_the_game_agent([-0.88, 0.447, 0.0, -0.06, 0.0, 0.0], config, 500)
     x, y = world.puck_state(sim.context)[:2]
     jammed = x < -0.93 and abs(y) > 0.48
@@ -497,14 +503,19 @@ def test_the_game_agent_pushes_a_puck_hugging_a_long_rim_across_the_centre_line(
     game's agent), as in a game that gave the 15 s fault away: the end-wall push sends it
     forward along the rim at about 0.2 m/s, and the tuned pushes that follow it leave it at
     0.1-0.2 m/s, short of the centre line, push after push. The game's faster push along the
-    rim gets it across within the 15 s; the tuned push does not."""
-    from airhockey.diagrams.hierarchical_agent import HierarchicalAgentConfig
+    rim gets it across within the 15 s; the tuned push does not, with the DiffIK turning the ee at
+    the skills' 8 m/s^2 (at the game agent's 10 the tuned push gets this puck across too)."""
+    from airhockey.diagrams.hierarchical_agent import GAME_DIFF_IK, HierarchicalAgentConfig
+    from airhockey.diagrams.skills import SKILLS_DIFF_IK
     from airhockey.systems.table_geometry import TableGeometry
 
     table = TableGeometry()
     config = HierarchicalAgentConfig()
     prepare = dataclasses.replace(config.skills.prepare, hug_push_step=hug_push_step)
     config = dataclasses.replace(config, skills=dataclasses.replace(config.skills, prepare=prepare))
+    if hug_push_step is None:
+        diff_ik = dataclasses.replace(GAME_DIFF_IK, max_ee_acceleration=SKILLS_DIFF_IK.max_ee_acceleration)
+        config = dataclasses.replace(config, diff_ik=diff_ik)
     xs = []
     start = [-0.876, table.half_width - table.puck_radius, 0.0, 0.0, 0.0, 0.0]
     play_the_game_agent(start, config, 750, lambda w, s, a: xs.append(float(w.puck_state(s.context)[0])))

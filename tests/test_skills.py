@@ -9,9 +9,9 @@ import pytest
 from conftest import play_the_game_agent
 
 from airhockey.diagrams.harness.skill_rig import MakeSkillRig
-from airhockey.diagrams.hierarchical_agent import GAME_SKILLS
+from airhockey.diagrams.hierarchical_agent import GAME_DIFF_IK, GAME_SKILLS
 from airhockey.diagrams.scenario import load_scenario
-from airhockey.diagrams.skills import MakeSkill, SkillConfigs
+from airhockey.diagrams.skills import SKILLS_DIFF_IK, MakeSkill, SkillConfigs
 from airhockey.systems.defend_skill import DefendSkill
 from airhockey.systems.diff_ik_constraint_layer import DiffIkConstraintLayer
 from airhockey.systems.hit_skill import STRIKE, WAIT, HitConfig, HitSkill
@@ -23,6 +23,11 @@ from airhockey.systems.return_home_skill import ReturnHomeConfig
 from airhockey.systems.skill import Skill
 
 HIT_WIDTH = 0.519 - 0.03165 - 2 * 0.04815
+
+
+def game_diff_ik_at_skills_acceleration():
+    """The game agent's DiffIK with the ee turning at the skills' 8 m/s^2 instead of its 10."""
+    return dataclasses.replace(GAME_DIFF_IK, max_ee_acceleration=SKILLS_DIFF_IK.max_ee_acceleration)
 
 
 def run_until(rig, steps, stop):
@@ -429,14 +434,12 @@ def test_the_game_agent_keeps_a_puck_drifting_to_our_back_corner_out_of_it(back_
     agent does not take), it is brought forward out of the back band within 10 s, with the DiffIK
     turning the ee at the skills' 8 m/s^2 (the option was measured so; at the game agent's 10 it
     left this puck at T x -0.905 after 10 s)."""
-    from airhockey.diagrams.hierarchical_agent import GAME_DIFF_IK, HierarchicalAgentConfig
-    from airhockey.diagrams.skills import SKILLS_DIFF_IK
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgentConfig
 
     config = HierarchicalAgentConfig()
     config = dataclasses.replace(config, rules=dataclasses.replace(config.rules, back_corner=back_corner))
     if back_corner:
-        diff_ik = dataclasses.replace(GAME_DIFF_IK, max_ee_acceleration=SKILLS_DIFF_IK.max_ee_acceleration)
-        config = dataclasses.replace(config, diff_ik=diff_ik)
+        config = dataclasses.replace(config, diff_ik=game_diff_ik_at_skills_acceleration())
     world, sim, _ = play_the_game_agent([-0.88, 0.447, 0.0, -0.06, 0.0, 0.0], config, 500)
     x, y = world.puck_state(sim.context)[:2]
     jammed = x < -0.93 and abs(y) > 0.48
@@ -505,8 +508,7 @@ def test_the_game_agent_pushes_a_puck_hugging_a_long_rim_across_the_centre_line(
     0.1-0.2 m/s, short of the centre line, push after push. The game's faster push along the
     rim gets it across within the 15 s; the tuned push does not, with the DiffIK turning the ee at
     the skills' 8 m/s^2 (at the game agent's 10 the tuned push gets this puck across too)."""
-    from airhockey.diagrams.hierarchical_agent import GAME_DIFF_IK, HierarchicalAgentConfig
-    from airhockey.diagrams.skills import SKILLS_DIFF_IK
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgentConfig
     from airhockey.systems.table_geometry import TableGeometry
 
     table = TableGeometry()
@@ -514,8 +516,7 @@ def test_the_game_agent_pushes_a_puck_hugging_a_long_rim_across_the_centre_line(
     prepare = dataclasses.replace(config.skills.prepare, hug_push_step=hug_push_step)
     config = dataclasses.replace(config, skills=dataclasses.replace(config.skills, prepare=prepare))
     if hug_push_step is None:
-        diff_ik = dataclasses.replace(GAME_DIFF_IK, max_ee_acceleration=SKILLS_DIFF_IK.max_ee_acceleration)
-        config = dataclasses.replace(config, diff_ik=diff_ik)
+        config = dataclasses.replace(config, diff_ik=game_diff_ik_at_skills_acceleration())
     xs = []
     start = [-0.876, table.half_width - table.puck_radius, 0.0, 0.0, 0.0, 0.0]
     play_the_game_agent(start, config, 750, lambda w, s, a: xs.append(float(w.puck_state(s.context)[0])))
@@ -1578,8 +1579,7 @@ def test_the_game_agent_meets_a_puck_coming_at_the_mallet_near_its_top_speed():
     meets the puck above 1.3 m/s; from the task agents' 4 cm run at 8 m/s^2 below 1 m/s."""
     from airhockey.diagrams.harness.evaluation import MakeTaskWorld
     from airhockey.diagrams.harness.task_episodes import TaskEpisodes
-    from airhockey.diagrams.hierarchical_agent import GAME_DIFF_IK, HierarchicalAgent, HierarchicalAgentConfig
-    from airhockey.diagrams.skills import SKILLS_DIFF_IK
+    from airhockey.diagrams.hierarchical_agent import HierarchicalAgent, HierarchicalAgentConfig
     from airhockey.diagrams.world import WorldSimulation
     from airhockey.systems.noise_injector import NoiseModel
 
@@ -1590,7 +1590,7 @@ def test_the_game_agent_meets_a_puck_coming_at_the_mallet_near_its_top_speed():
         skills=dataclasses.replace(
             game.skills, hit=dataclasses.replace(game.skills.hit, head_on_strike_run=0.04, head_on_strike_lead=0.12)
         ),
-        diff_ik=dataclasses.replace(GAME_DIFF_IK, max_ee_acceleration=SKILLS_DIFF_IK.max_ee_acceleration),
+        diff_ik=game_diff_ik_at_skills_acceleration(),
     )
     world, chain = MakeTaskWorld("iiwa", NoiseModel(), opponent=True)
     sim = WorldSimulation(world, seed=0)

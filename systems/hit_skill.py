@@ -642,12 +642,8 @@ class HitSkill(SkillController):
         if plan is None:
             return None
         point, normal, v_meet = plan
-        run, lead = self.strike_profile(v_meet, normal)
+        run, lead = self.strike_profile(v_meet, normal, point)
         wait_point = point - normal * (self._contact + run)
-        if c.head_on_fallback is not None and wait_point[0] < c.meet_reach_x and self.head_on(v_meet, normal):
-            # by the same rule while waiting and striking, so that the plan keeps its profile
-            run, lead = c.head_on_fallback
-            wait_point = point - normal * (self._contact + run)
         if check_reach:
             reachable = wait_point[0] >= c.meet_reach_x and abs(wait_point[1]) <= self._table.half_width - (
                 self._contact - self._table.puck_radius
@@ -687,19 +683,19 @@ class HitSkill(SkillController):
             return candidates[0]
         return min(candidates, key=lambda m: abs(m[1][0] - c.meet_preferred_x))
 
-    def strike_profile(self, v_meet, normal) -> tuple:
-        """(run, lead) of a meeting strike: the head-on one for a puck coming at the mallet along
-        the normal faster than ``meet_min_speed``, else ``strike_run`` and ``strike_lead``."""
+    def strike_profile(self, v_meet, normal, point) -> tuple:
+        """(run, lead) of a meeting strike at ``point``: the head-on one for a puck coming at the
+        mallet along the normal faster than ``meet_min_speed`` (``head_on_fallback`` where its
+        wait point would lie nearer our end than ``meet_reach_x``; the same rule while waiting
+        and striking, so that a plan keeps its profile), else ``strike_run`` and ``strike_lead``."""
         c = self.config
-        if self.head_on(v_meet, normal):
+        if c.head_on_strike_run is not None and float(v_meet @ normal) < -c.meet_min_speed:
+            if c.head_on_fallback is not None and (
+                point[0] - normal[0] * (self._contact + c.head_on_strike_run) < c.meet_reach_x
+            ):
+                return c.head_on_fallback
             return c.head_on_strike_run, c.head_on_strike_lead
         return c.strike_run, c.strike_lead
-
-    def head_on(self, v_meet, normal) -> bool:
-        """Whether a meeting strike is head-on: the puck comes at the mallet along the normal
-        faster than ``meet_min_speed`` (and ``head_on_strike_run`` is set)."""
-        c = self.config
-        return c.head_on_strike_run is not None and float(v_meet @ normal) < -c.meet_min_speed
 
     def leaving_wall(self, puck, s) -> bool:
         """Whether ``puck`` (a place) lies beyond ``wall_wait_y`` and the puck moves off its rim."""

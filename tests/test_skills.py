@@ -1588,7 +1588,12 @@ def test_the_game_agent_meets_a_puck_coming_at_the_mallet_near_its_top_speed():
     short = dataclasses.replace(
         game,
         skills=dataclasses.replace(
-            game.skills, hit=dataclasses.replace(game.skills.hit, head_on_strike_run=0.04, head_on_strike_lead=0.12)
+            game.skills,
+            hit=dataclasses.replace(
+                game.skills.hit,
+                head_on_strike_run=HitConfig().head_on_strike_run,
+                head_on_strike_lead=HitConfig().head_on_strike_lead,
+            ),
         ),
         diff_ik=game_diff_ik_at_skills_acceleration(),
     )

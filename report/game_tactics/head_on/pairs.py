@@ -18,7 +18,7 @@ FIELDS = ("success", "opponent_touches", "ee_speed_at_contact", "puck_speed_afte
 
 
 def load(path: str) -> dict:
-    """episode -> record, from a records file (JSON Lines) or a --slim file's entry."""
+    """episode -> record, from an evaluation's records file or a --slim copy of one (JSON Lines)."""
     if not path.endswith(".jsonl"):
         raise SystemExit(f"{path}: give an evaluation's records file (.records.jsonl)")
     lines = [json.loads(line) for line in Path(path).read_text().splitlines() if line.strip()]
